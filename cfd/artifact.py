@@ -1,0 +1,112 @@
+"""The canonical flow artifact that every flow source writes and `cfd.resample` reads.
+
+A VTK unstructured grid (``.vtu``) holding:
+
+- ``U``: the velocity, three components in m/s (w = 0 in 2D), and ``speed`` = |U|;
+  as *cell data* when the source has a mesh (builtin solver, OpenFOAM: one value per cell,
+  located at the cell centre) or as *point data* on a cloud of vertices (user exports);
+- field data ``pierpath``: one JSON string of metadata: ``source`` (builtin | openfoam | export),
+  ``ndim`` (2 | 3), ``inlet_speed`` (m/s), ``piers`` (list of {x, y, d}), ``domain`` (length,
+  width[, height]) and whatever the source records (solver settings, residuals, file read, …).
+
+`read_flow` returns the data locations and velocities whichever way they were stored.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from pierpath.errors import UserError
+from pierpath.files import atomic_path
+
+METADATA_KEY = "pierpath"
+
+
+@dataclass
+class FlowField:
+    """Velocity samples: `points` (N, 3) metres, `velocity` (N, 3) m/s, and metadata.
+
+    `mesh` is the pyvista grid the samples live on, when there is one (cell data), else None.
+    """
+
+    points: np.ndarray
+    velocity: np.ndarray
+    metadata: dict = field(default_factory=dict)
+    mesh: object | None = None
+
+    def __post_init__(self):
+        self.points = _as3(np.asarray(self.points, dtype=float))
+        self.velocity = _as3(np.asarray(self.velocity, dtype=float))
+        if self.points.shape != self.velocity.shape:
+            raise UserError(f"flow field: {len(self.points)} points but "
+                            f"{len(self.velocity)} velocity vectors")
+
+    @property
+    def speed(self) -> np.ndarray:
+        return np.linalg.norm(self.velocity, axis=1)
+
+    @property
+    def ndim(self) -> int:
+        return int(self.metadata.get("ndim", 3 if np.ptp(self.points[:, 2]) > 0 else 2))
+
+
+def _as3(a: np.ndarray) -> np.ndarray:
+    if a.ndim != 2 or a.shape[1] not in (2, 3):
+        raise UserError(f"flow field: expected N×2 or N×3 arrays, got shape {a.shape}")
+    if a.shape[1] == 2:
+        a = np.column_stack([a, np.zeros(len(a))])
+    return a
+
+
+def write_flow(path, flow: FlowField) -> None:
+    """Write `flow` as the canonical ``.vtu``, atomically."""
+    import pyvista as pv
+
+    path = Path(path)
+    if path.suffix.lower() != ".vtu":
+        raise UserError(f"{path}: the flow artifact is a .vtu file")
+    meta = dict(flow.metadata)
+    meta.setdefault("ndim", flow.ndim)
+    if flow.mesh is not None:
+        grid = flow.mesh.cast_to_unstructured_grid() if not isinstance(
+            flow.mesh, pv.UnstructuredGrid) else flow.mesh.copy()
+        if grid.n_cells != len(flow.velocity):
+            raise UserError(f"flow field: mesh has {grid.n_cells} cells but "
+                            f"{len(flow.velocity)} velocity vectors")
+        grid.clear_data()
+        grid.cell_data["U"] = flow.velocity
+        grid.cell_data["speed"] = flow.speed
+    else:
+        grid = pv.PolyData(flow.points).cast_to_unstructured_grid()
+        grid.point_data["U"] = flow.velocity
+        grid.point_data["speed"] = flow.speed
+    grid.field_data[METADATA_KEY] = np.array([json.dumps(meta, sort_keys=True)])
+    with atomic_path(path) as tmp:
+        grid.save(tmp, binary=True)
+
+
+def read_flow(path) -> FlowField:
+    """Read a canonical flow artifact written by `write_flow`."""
+    import pyvista as pv
+
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path}: no such flow file")
+    try:
+        grid = pv.read(path)
+    except Exception as exc:  # VTK raises many types for a bad file
+        raise UserError(f"{path}: not a readable VTK file ({exc})") from None
+    meta = {}
+    if METADATA_KEY in grid.field_data:
+        meta = json.loads(str(grid.field_data[METADATA_KEY][0]))
+    if "U" in grid.cell_data:
+        return FlowField(np.asarray(grid.cell_centers().points), np.asarray(grid.cell_data["U"]),
+                         meta, mesh=grid)
+    if "U" in grid.point_data:
+        return FlowField(np.asarray(grid.points), np.asarray(grid.point_data["U"]), meta)
+    raise UserError(f"{path}: no velocity array 'U' in the file (arrays: "
+                    f"{', '.join(list(grid.point_data) + list(grid.cell_data)) or 'none'})")

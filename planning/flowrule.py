@@ -1,0 +1,89 @@
+"""The paper's flow rule (section 3.2, Algorithm 2, Eqs. 12–13) and a physical travel time.
+
+A segment from cell a to cell b is judged in both of its cells: in each, β is the angle
+between the move and the local current (Eq. 13, β = θ − α, wrapped to [0°, 180°]; in 3D the
+angle between the two vectors). The segment is **infeasible** when, in either cell,
+β ≥ threshold (90° by default: moving against or across the current) and the current's
+speed ≥ vmax (the vehicle cannot make headway). At exactly 90° the rule says infeasible,
+consistent with the physics below: a current as fast as the vehicle cannot be crossed.
+
+Travel time (beyond the paper): on a segment with unit direction e in a current c, the ground
+speed g along e solves |g·e − c| = vmax, so g = c·e + sqrt(vmax² − |c|² + (c·e)²); the
+segment's first half is flown in cell a's current and its second half in cell b's, and it
+is unreachable when the root is imaginary or g ≤ 0 in either half.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pierpath.gridmap import GridMap
+
+DEFAULT_THRESHOLD_DEG = 90.0
+
+
+def _cell_velocity(gridmap: GridMap, cells: np.ndarray) -> np.ndarray:
+    """Current (m/s) at each 1-based cell in `cells`, shape (n, ndim)."""
+    velocity = gridmap.velocity
+    return velocity[tuple(cells[:, a] - 1 for a in range(gridmap.ndim))]
+
+
+def move_current_angles(directions: np.ndarray, currents: np.ndarray) -> np.ndarray:
+    """|β| in degrees, 0..180, between move directions and currents (rows); 0 where c = 0."""
+    directions = np.asarray(directions, dtype=float)
+    currents = np.asarray(currents, dtype=float)
+    dn = np.linalg.norm(directions, axis=-1)
+    cn = np.linalg.norm(currents, axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.einsum("...i,...i->...", directions, currents) / (dn * cn)
+    cos = np.where(cn > 0, cos, 1.0)
+    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+
+
+def infeasible_steps(directions: np.ndarray, currents: np.ndarray, vmax: float,
+                     threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> np.ndarray:
+    """True where a move in `directions` through `currents` breaks the rule (one cell each)."""
+    speed = np.linalg.norm(np.asarray(currents, dtype=float), axis=-1)
+    beta = move_current_angles(directions, currents)
+    return (beta >= threshold_deg - 1e-9) & (speed >= vmax)
+
+
+def infeasible_segments(gridmap: GridMap, path: np.ndarray, vmax: float,
+                        threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> np.ndarray:
+    """Indices of the path's infeasible segments (segment i joins node i to node i+1)."""
+    path = np.asarray(path, dtype=np.int64)
+    if len(path) < 2:
+        return np.zeros(0, dtype=np.int64)
+    steps = np.diff(path, axis=0)
+    bad = (infeasible_steps(steps, _cell_velocity(gridmap, path[:-1]), vmax, threshold_deg)
+           | infeasible_steps(steps, _cell_velocity(gridmap, path[1:]), vmax, threshold_deg))
+    return np.flatnonzero(bad)
+
+
+def ground_speed(directions: np.ndarray, currents: np.ndarray, vmax: float) -> np.ndarray:
+    """Ground speed g along unit `directions` in `currents` (NaN where unreachable)."""
+    e = np.asarray(directions, dtype=float)
+    e = e / np.linalg.norm(e, axis=-1, keepdims=True)
+    c = np.asarray(currents, dtype=float)
+    ce = np.einsum("...i,...i->...", c, e)
+    disc = vmax**2 - np.einsum("...i,...i->...", c, c) + ce**2
+    with np.errstate(invalid="ignore"):
+        g = ce + np.sqrt(disc)
+    return np.where((disc >= 0) & (g > 1e-12), g, np.nan)
+
+
+def segment_times(gridmap: GridMap, path: np.ndarray, vmax: float) -> np.ndarray:
+    """Travel time of each segment, seconds (inf where unreachable)."""
+    path = np.asarray(path, dtype=np.int64)
+    steps = np.diff(path, axis=0)
+    half = 0.5 * np.linalg.norm(steps, axis=1) * gridmap.cell_size
+    g_a = ground_speed(steps, _cell_velocity(gridmap, path[:-1]), vmax)
+    g_b = ground_speed(steps, _cell_velocity(gridmap, path[1:]), vmax)
+    with np.errstate(invalid="ignore"):
+        times = half / g_a + half / g_b
+    return np.where(np.isnan(times), np.inf, times)
+
+
+def travel_time(gridmap: GridMap, path: np.ndarray, vmax: float) -> float:
+    """Total travel time of the path in the current, seconds (inf if any segment can't be flown)."""
+    return float(segment_times(gridmap, path, vmax).sum())
