@@ -168,9 +168,8 @@ class GridMap:
                 arrays.update(u=self.u, v=self.v)
                 if self.ndim == 3:
                     arrays["w"] = self.w
-            with atomic_path(path) as tmp:
-                with open(tmp, "wb") as fh:
-                    np.savez_compressed(fh, **arrays)
+            with atomic_path(path) as tmp, open(tmp, "wb") as fh:
+                np.savez_compressed(fh, **arrays)
         elif suffix == ".csv":
             write_text_atomic(path, self._to_csv())
         elif suffix in (".txt", ".map"):

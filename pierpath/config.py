@@ -1,0 +1,127 @@
+"""The workflow configuration: loading, schema validation with one-line errors, scenario defaults.
+
+The schema is ``workflow/schemas/config.schema.yaml``; config/README.md documents every key.
+A scenario inherits the ``defaults`` block; its own keys override it (dicts merge one level).
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import yaml
+
+from pierpath.errors import UserError
+
+ROOT = Path(__file__).resolve().parent.parent
+SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
+
+#: The built-in defaults, used when the config's `defaults` block leaves a key out.
+BUILTIN_DEFAULTS = {
+    "trials": 10,
+    "ga": {"population": 50, "iterations": 50, "pc": 0.8, "pm": 0.2},
+    "weights": {"length": 1.0, "smoothness": 0.1},
+    "threshold_deg": 90.0,
+}
+MERGED_KEYS = ("ga", "weights")
+STATIC_ALGORITHMS = ("ga", "improved-ga", "gam")
+TOUR_STRATEGIES = ("ga+ga", "ga+improved-ga", "tsp-gam+gam")
+
+
+def load_config(path) -> dict:
+    """Read a YAML config file; UserError if it is missing or not YAML."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"{path}: no such config file")
+    try:
+        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" line {mark.line + 1}" if mark else ""
+        raise UserError(f"{path}:{where} not valid YAML ({getattr(exc, 'problem', exc)})") from None
+    if not isinstance(data, dict):
+        raise UserError(f"{path}: the config must be a mapping with a 'scenarios' key")
+    return data
+
+
+def _where(path) -> str:
+    return ".".join(str(p) for p in path) or "(top level)"
+
+
+def _schema_message(error) -> str:
+    """One line for a jsonschema error: the key's path and what is allowed."""
+    where = _where(error.absolute_path)
+    if error.validator == "additionalProperties":
+        allowed = sorted(error.schema.get("properties", {}))
+        extra = sorted(set(error.instance) - set(allowed))
+        hint = f" (allowed: {', '.join(allowed)})" if allowed else ""
+        return f"{where}: unknown key {', '.join(repr(e) for e in extra)}{hint}"
+    if error.validator == "enum":
+        return (f"{where}: {error.instance!r} is not one of "
+                f"{', '.join(repr(v) for v in error.validator_value)}")
+    if error.validator == "required":
+        return f"{where}: {error.message}"
+    return f"{where}: {error.message}"
+
+
+def validate_config(config: dict, source: str = "config") -> dict:
+    """Check `config` against the schema and the cross-key rules; UserError naming the key."""
+    import jsonschema
+
+    schema = yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
+    if errors:
+        best = jsonschema.exceptions.best_match(errors)
+        raise UserError(f"{source}: {_schema_message(best)}")
+    for name in config["scenarios"]:
+        settings = scenario_settings(config, name)
+        _check_scenario(name, settings, source)
+    return config
+
+
+def _check_scenario(name: str, s: dict, source: str) -> None:
+    where = f"{source}: scenarios.{name}"
+    has_map, has_flow = "map" in s, "flow" in s
+    if has_map == has_flow:
+        raise UserError(f"{where}: give exactly one of 'map' (a static grid map) or 'flow' "
+                        f"(with 'gridmap')")
+    if has_flow and "gridmap" not in s:
+        raise UserError(f"{where}: a flow scenario needs a 'gridmap' block (window, n)")
+    if has_map and not (ROOT / s["map"]).is_file() and not Path(s["map"]).is_file():
+        raise UserError(f"{where}.map: no such file {s['map']!r}")
+    if "targets" in s:
+        if "start" in s or "goal" in s:
+            raise UserError(f"{where}: give either 'targets' (multi-target, the first is the "
+                            f"start) or 'start' and 'goal'")
+    elif not ("start" in s and "goal" in s):
+        raise UserError(f"{where}: needs 'start' and 'goal' (or 'targets')")
+    flow = s.get("flow", {})
+    if flow.get("source") == "export" and "path" not in flow:
+        raise UserError(f"{where}.flow: source 'export' needs 'path' (the exported file)")
+    if flow.get("layout") == "custom" and not ("piers" in flow and "domain" in flow):
+        raise UserError(f"{where}.flow: layout 'custom' needs 'domain' [length, width] and "
+                        f"'piers' [[x, y, D], …]")
+    known = TOUR_STRATEGIES if "targets" in s else STATIC_ALGORITHMS
+    for algorithm in s.get("algorithms", []):
+        if algorithm not in known:
+            raise UserError(f"{where}.algorithms: unknown planner {algorithm!r} "
+                            f"(known: {', '.join(known)})")
+
+
+def scenario_settings(config: dict, name: str) -> dict:
+    """The scenario's settings with the defaults filled in."""
+    if name not in config.get("scenarios", {}):
+        known = ", ".join(config.get("scenarios", {})) or "none"
+        raise UserError(f"unknown scenario {name!r} (configured: {known})")
+    merged = copy.deepcopy(BUILTIN_DEFAULTS)
+    for layer in (config.get("defaults") or {}, config["scenarios"][name]):
+        for key, value in layer.items():
+            if key in MERGED_KEYS and isinstance(value, dict):
+                merged[key] = {**merged.get(key, {}), **value}
+            else:
+                merged[key] = copy.deepcopy(value)
+    merged["name"] = name
+    merged.setdefault("algorithms", list(TOUR_STRATEGIES if "targets" in merged
+                                         else STATIC_ALGORITHMS))
+    return merged

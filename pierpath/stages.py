@@ -1,0 +1,293 @@
+"""The pipeline's stages as library calls: what the workflow rules and the CLI both run.
+
+mesh → flow → gridmap → plan (one run per planner and trial, plus the exact references)
+→ report. Each function takes a scenario's settings (`pierpath.config.scenario_settings`)
+and file paths, and writes its outputs atomically.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from pierpath.config import ROOT
+from pierpath.files import write_text_atomic
+from pierpath.gridmap import GridMap, load_gridmap
+from pierpath.seeding import rng_for, seed_int
+
+log = logging.getLogger("pierpath")
+
+
+def dump_json(data) -> str:
+    """The one JSON style of every output: sorted keys, two-space indent, final newline."""
+    return json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n"
+
+
+def write_json(path, data) -> None:
+    write_text_atomic(path, dump_json(data))
+
+
+def _resolve(path: str) -> Path:
+    p = Path(path)
+    return p if p.is_absolute() or p.exists() else ROOT / p
+
+
+# --- CFD --------------------------------------------------------------------------------------
+def domain_of(settings: dict):
+    """The scenario's pier domain (cfd.geometry.Domain) from its `flow` block."""
+    from cfd import geometry
+
+    flow = settings.get("flow", {})
+    d = flow.get("diameter", geometry.PAPER_D)
+    inlet = flow.get("inlet_speed", 1.2)
+    height = flow.get("height")
+    if flow.get("profile") == "inverse-c" and height is None:
+        height = geometry.PAPER_Z * d
+    layout = flow.get("layout", "tandem")
+    if layout == "custom":
+        dims = flow["domain"]
+        return geometry.custom_piers(dims[0], dims[1], flow["piers"], inlet_speed=inlet,
+                                     height=dims[2] if len(dims) > 2 else height)
+    return geometry.LAYOUTS[layout](d=d, inlet_speed=inlet, height=height)
+
+
+def mesh_stage(settings: dict, msh_path, vtu_path) -> dict:
+    from cfd.mesh import mesh_domain
+
+    flow = settings["flow"]
+    domain = domain_of(settings)
+    info = mesh_domain(domain, flow.get("mesh_size", 1.0), near_size=flow.get("near_size"),
+                       near_radius=flow.get("near_radius"), msh_path=msh_path,
+                       vtu_path=vtu_path, layers=flow.get("layers"))
+    return info
+
+
+def flow_stage(settings: dict, out_vtu, out_png=None, msh_path=None, work_dir=None,
+               threads=None):
+    """Compute or read the scenario's flow field and write the canonical artifact."""
+    from cfd.artifact import write_flow
+
+    flow_cfg = settings["flow"]
+    source = flow_cfg["source"]
+    if source == "builtin":
+        from cfd.builtin import WakeParams, solve_builtin
+
+        wake_cfg = flow_cfg.get("wake", {})
+        wake = None if wake_cfg is None else WakeParams(**wake_cfg)
+        flow = solve_builtin(domain_of(settings), msh_path=msh_path,
+                             mesh_size=flow_cfg.get("mesh_size", 1.0),
+                             near_size=flow_cfg.get("near_size"), wake=wake,
+                             profile=flow_cfg.get("profile", "uniform"))
+    elif source == "openfoam":
+        from cfd.openfoam import run_openfoam
+
+        work_dir = Path(work_dir or Path(out_vtu).with_suffix(".case"))
+        flow = run_openfoam(domain_of(settings), work_dir, flow_cfg.get("mesh_size", 1.0),
+                            near_size=flow_cfg.get("near_size"),
+                            turbulence=flow_cfg.get("turbulence", "kOmegaSST"),
+                            iterations=flow_cfg.get("iterations", 2000),
+                            average_last=flow_cfg.get("average_last", 200),
+                            threads=threads or flow_cfg.get("threads", 1))
+    else:
+        from cfd.exports import read_export
+
+        flow = read_export(_resolve(flow_cfg["path"]), flow_cfg.get("format", "auto"))
+    write_flow(out_vtu, flow)
+    if out_png:
+        flow_figure(settings, flow, out_png)
+    return flow
+
+
+def flow_figure(settings: dict, flow, out_png) -> None:
+    from cfd import figures
+
+    window = settings.get("gridmap", {}).get("window")
+    title = f"{settings.get('title', settings['name'])}: current speed"
+    if flow.ndim == 3:
+        figures.plot_flow_depths(flow, out_png)
+    else:
+        figures.plot_flow_field(flow, out_png, title=title,
+                                window=None if window is None else window[:4])
+
+
+def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> GridMap:
+    """Build the planning grid: a static map file, or the flow resampled onto the window."""
+    if "map" in settings:
+        gridmap = load_gridmap(_resolve(settings["map"]))
+    else:
+        from cfd.artifact import read_flow
+        from cfd.resample import flow_to_gridmap
+
+        g = settings["gridmap"]
+        flow = read_flow(flow_path)
+        gridmap = flow_to_gridmap(flow, tuple(g["window"]), g["n"], m=g.get("m", 1),
+                                  inflate=g.get("inflate", 0.0), near=g.get("near"),
+                                  k=g.get("k"), file=str(flow_path))
+    gridmap.save(out_npz)
+    if out_png:
+        from planning.figures import plot_gridmap
+
+        plot_gridmap(gridmap, out_png, title=settings.get("title", settings["name"]),
+                     vmax=settings.get("vmax"))
+    return gridmap
+
+
+# --- planning ---------------------------------------------------------------------------------
+def ga_params(settings: dict):
+    from planning.algorithms import GAParams
+
+    return GAParams(**settings["ga"])
+
+
+def weights_of(settings: dict) -> tuple[float, float]:
+    w = settings["weights"]
+    return (float(w["length"]), float(w["smoothness"]))
+
+
+def plan_stage(settings: dict, gridmap_path, algorithm: str, trial: int, out_json) -> dict:
+    """One run of one planner (GA family or tour strategy) on the scenario; writes its JSON."""
+    gridmap = load_gridmap(gridmap_path)
+    name = settings["name"]
+    vmax = settings.get("vmax")
+    record = {"scenario": name, "algorithm": algorithm, "trial": int(trial),
+              "seed": seed_int(name, algorithm, int(trial))}
+    if "targets" in settings:
+        from planning.tsp import plan_tour
+
+        result = plan_tour(gridmap, [tuple(t) for t in settings["targets"]], algorithm,
+                           ga_params(settings),
+                           lambda *tag: rng_for(name, algorithm, int(trial), *tag),
+                           vmax=vmax, threshold_deg=settings["threshold_deg"],
+                           weights=weights_of(settings))
+    else:
+        from planning.algorithms import PathProblem, run_planner
+
+        problem = PathProblem(gridmap, tuple(settings["start"]), tuple(settings["goal"]),
+                              weights=weights_of(settings), vmax=vmax,
+                              threshold_deg=settings["threshold_deg"])
+        result = run_planner(problem, algorithm, ga_params(settings),
+                             rng_for(name, algorithm, int(trial)))
+    record.update(result.to_dict())
+    write_json(out_json, record)
+    return record
+
+
+def exact_algorithms(settings: dict) -> list[str]:
+    """The exact references a scenario reports."""
+    if "targets" in settings:
+        return ["exact", "exact-time"] if settings.get("vmax") else ["exact"]
+    names = ["exact", "exact-fitness"]
+    if settings.get("vmax"):
+        names.append("exact-time")
+    return names
+
+
+def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
+    gridmap = load_gridmap(gridmap_path)
+    vmax = settings.get("vmax")
+    record = {"scenario": settings["name"], "algorithm": algorithm, "trial": None, "seed": None}
+    if "targets" in settings:
+        from planning.tsp import plan_tour
+
+        result = plan_tour(gridmap, [tuple(t) for t in settings["targets"]], algorithm,
+                           ga_params(settings), lambda *tag: rng_for(settings["name"], *tag),
+                           vmax=vmax, threshold_deg=settings["threshold_deg"],
+                           weights=weights_of(settings))
+    else:
+        from planning.exact import run_exact
+
+        result = run_exact(algorithm, gridmap, tuple(settings["start"]),
+                           tuple(settings["goal"]), weights=weights_of(settings), vmax=vmax,
+                           threshold_deg=settings["threshold_deg"])
+    record.update(result.to_dict())
+    write_json(out_json, record)
+    return record
+
+
+def read_runs(paths) -> list[dict]:
+    return [json.loads(Path(p).read_text(encoding="utf-8")) for p in paths]
+
+
+def report_stage(settings: dict, gridmap_path, run_paths, exact_paths, out: dict) -> None:
+    """The scenario's table (CSV + Markdown), path and convergence figures."""
+    from planning import figures, report
+
+    runs = read_runs(run_paths)
+    exact = read_runs(exact_paths)
+    table = report.scenario_table(settings, runs, exact, report.load_paper_tables())
+    write_text_atomic(out["csv"], table.to_csv())
+    write_text_atomic(out["md"], table.to_markdown())
+    gridmap = load_gridmap(gridmap_path)
+    best = report.best_runs(runs)
+    paths = {alg: np.asarray(r["path"]) for alg, r in best.items() if r.get("path")}
+    infeasible = {alg: r.get("infeasible_segments", []) for alg, r in best.items()}
+    if exact:
+        ref = exact[0]
+        paths[ref["algorithm"]] = np.asarray(ref["path"])
+    targets = settings.get("targets")
+    figures.plot_paths(gridmap, paths, out["paths_png"], title=settings.get("title"),
+                       infeasible=infeasible,
+                       start=None if targets else tuple(settings["start"]),
+                       goal=None if targets else tuple(settings["goal"]),
+                       targets=[tuple(t) for t in targets] if targets else None,
+                       vmax=settings.get("vmax"))
+    histories = {}
+    for r in runs:
+        histories.setdefault(r["algorithm"], []).append(r.get("history", []))
+    figures.plot_convergence(histories, out["convergence_png"], title=settings.get("title"))
+
+
+FOLDER_README = """# {title}
+
+Generated by `snakemake -c2 results/{name}`; everything here comes from the workflow and is
+reproduced byte for byte by a rerun from scratch.
+
+| file | what it is |
+|---|---|
+| `table.md`, `table.csv` | the scenario's table{table_ref}: each planner's metrics over its trials beside the paper's values, and the exact references |
+| `paths.png` | the map with each planner's best path (infeasible segments marked) |
+| `convergence.png` | best fitness E per iteration for each planner (mean over trials, min–max band) |
+| `gridmap.png`, `gridmap.npz` | the planning grid (obstacles{flow_ref}) |
+{flow_row}| `runs/<planner>/trial<k>.json` | one record per run: path, length, inflections, convergence iteration, history{flow_fields} |
+| `exact/<reference>.json` | the exact reference planners' paths |
+"""
+
+
+def assemble_stage(settings: dict, inputs: dict, out_dir) -> None:
+    """Assemble the scenario's results folder from the stages' outputs (rename into place)."""
+    import shutil
+    import tempfile
+
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        for key, src in inputs.items():
+            if key in ("runs", "exact"):
+                continue
+            shutil.copyfile(src, tmp / Path(src).name)
+        for key in ("runs", "exact"):
+            for src in inputs.get(key, []):
+                src = Path(src)
+                rel = src.relative_to(src.parents[1 if key == "runs" else 0])
+                dest = tmp / key / rel
+                dest.parent.mkdir(parents=True, exist_ok=True)
+                shutil.copyfile(src, dest)
+        flow = "flow" in settings
+        text = FOLDER_README.format(
+            title=settings.get("title", settings["name"]), name=settings["name"],
+            table_ref=f" (the paper's Table {settings['table']})" if settings.get("table") else "",
+            flow_ref=", and the current per cell: speed colour, direction arrows" if flow else "",
+            flow_row="| `flow.png` | the flow field's speed around the piers, with the planning "
+                     "window |\n" if flow else "",
+            flow_fields=", infeasible segments, travel time" if flow else "")
+        (tmp / "README.md").write_text(text, encoding="utf-8")
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)

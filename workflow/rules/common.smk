@@ -1,0 +1,21 @@
+# Helpers shared by the rules: which files a scenario's stages read and write.
+from pierpath.stages import exact_algorithms
+
+
+def settings(wildcards):
+    return SETTINGS[wildcards.scenario]
+
+
+def has_flow(scenario):
+    return "flow" in SETTINGS[scenario]
+
+
+def run_files(scenario):
+    s = SETTINGS[scenario]
+    return expand(f"{WORK}/{scenario}/runs/{{algorithm}}/trial{{trial}}.json",
+                  algorithm=s["algorithms"], trial=range(s["trials"]))
+
+
+def exact_files(scenario):
+    return expand(f"{WORK}/{scenario}/exact/{{algorithm}}.json",
+                  algorithm=exact_algorithms(SETTINGS[scenario]))

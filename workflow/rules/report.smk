@@ -1,0 +1,54 @@
+# Reporting: the scenario's table and figures, then its results folder.
+
+
+rule report:
+    input:
+        gridmap=f"{WORK}/{{scenario}}/gridmap.npz",
+        runs=lambda wc: run_files(wc.scenario),
+        exact=lambda wc: exact_files(wc.scenario),
+    output:
+        csv=f"{WORK}/{{scenario}}/table.csv",
+        md=f"{WORK}/{{scenario}}/table.md",
+        paths_png=f"{WORK}/{{scenario}}/paths.png",
+        convergence_png=f"{WORK}/{{scenario}}/convergence.png",
+    params:
+        stage="report",
+        settings=settings,
+    log:
+        f"{WORK}/{{scenario}}/logs/report.log",
+    benchmark:
+        f"{WORK}/{{scenario}}/benchmarks/report.tsv"
+    resources:
+        mem_mb=1000,
+        runtime=10,
+    script:
+        "../scripts/run_stage.py"
+
+
+def folder_inputs(wildcards):
+    base = f"{WORK}/{wildcards.scenario}"
+    files = {name: f"{base}/{name}" for name in
+             ("table.csv", "table.md", "paths.png", "convergence.png", "gridmap.npz",
+              "gridmap.png")}
+    if has_flow(wildcards.scenario):
+        files["flow.png"] = f"{base}/flow.png"
+    return files
+
+
+rule scenario_folder:
+    input:
+        unpack(folder_inputs),
+        runs=lambda wc: run_files(wc.scenario),
+        exact=lambda wc: exact_files(wc.scenario),
+    output:
+        directory("results/{scenario}"),
+    params:
+        stage="assemble",
+        settings=settings,
+    log:
+        f"{WORK}/{{scenario}}/logs/assemble.log",
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/run_stage.py"

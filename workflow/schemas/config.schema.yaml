@@ -1,0 +1,106 @@
+$schema: "https://json-schema.org/draft/2020-12/schema"
+description: pierpath workflow configuration (config/README.md documents every key)
+type: object
+additionalProperties: false
+required: [scenarios]
+$defs:
+  cell:
+    type: array
+    items: {type: integer, minimum: 1}
+    minItems: 2
+    maxItems: 3
+  ga:
+    type: object
+    additionalProperties: false
+    properties:
+      population: {type: integer, minimum: 4}
+      iterations: {type: integer, minimum: 1}
+      pc: {type: number, minimum: 0, maximum: 1}
+      pm: {type: number, minimum: 0, maximum: 1}
+      crossover_attempts: {type: integer, minimum: 1}
+      bridge_attempts: {type: integer, minimum: 1}
+      migration_I: {type: number, minimum: 0, maximum: 1}
+      migration_E: {type: number, minimum: 0, maximum: 1}
+      elite_fraction: {type: number, minimum: 0, maximum: 1}
+      flow_penalty: {type: number, minimum: 0}
+  weights:
+    type: object
+    additionalProperties: false
+    properties:
+      length: {type: number, minimum: 0}
+      smoothness: {type: number, minimum: 0}
+  defaults:
+    type: object
+    additionalProperties: false
+    properties:
+      trials: {type: integer, minimum: 1}
+      ga: {$ref: "#/$defs/ga"}
+      weights: {$ref: "#/$defs/weights"}
+      threshold_deg: {type: number, exclusiveMinimum: 0, maximum: 180}
+  pier:
+    type: array
+    items: {type: number}
+    minItems: 3
+    maxItems: 3
+  wake:
+    type: object
+    additionalProperties: {type: number}
+  flow:
+    type: object
+    additionalProperties: false
+    required: [source]
+    properties:
+      source: {enum: [builtin, openfoam, export]}
+      layout: {enum: [single, tandem, four, custom]}
+      diameter: {type: number, exclusiveMinimum: 0}
+      inlet_speed: {type: number, exclusiveMinimum: 0}
+      height: {type: number, exclusiveMinimum: 0}
+      layers: {type: integer, minimum: 1}
+      profile: {enum: [uniform, inverse-c]}
+      domain: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 3}
+      piers: {type: array, items: {$ref: "#/$defs/pier"}, minItems: 1}
+      mesh_size: {type: number, exclusiveMinimum: 0}
+      near_size: {type: number, exclusiveMinimum: 0}
+      near_radius: {type: number, exclusiveMinimum: 0}
+      wake: {anyOf: [{$ref: "#/$defs/wake"}, {type: "null"}]}
+      path: {type: string}
+      format: {enum: [auto, fluent, cfdpost, paraview, vtk, openfoam]}
+      turbulence: {enum: [kOmegaSST, kOmega]}
+      iterations: {type: integer, minimum: 1}
+      average_last: {type: integer, minimum: 0}
+      threads: {type: integer, minimum: 1}
+  gridmap:
+    type: object
+    additionalProperties: false
+    required: [window, n]
+    properties:
+      window: {type: array, items: {type: number}, minItems: 4, maxItems: 6}
+      n: {type: integer, minimum: 1}
+      m: {type: integer, minimum: 1}
+      k: {type: integer, minimum: 1}
+      inflate: {type: number, minimum: 0}
+      near: {type: number, minimum: 0}
+properties:
+  defaults: {$ref: "#/$defs/defaults"}
+  scenarios:
+    type: object
+    minProperties: 1
+    propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]*$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      properties:
+        table: {type: integer, minimum: 1}
+        title: {type: string}
+        map: {type: string}
+        flow: {$ref: "#/$defs/flow"}
+        gridmap: {$ref: "#/$defs/gridmap"}
+        vmax: {type: number, exclusiveMinimum: 0}
+        start: {$ref: "#/$defs/cell"}
+        goal: {$ref: "#/$defs/cell"}
+        targets: {type: array, items: {$ref: "#/$defs/cell"}, minItems: 2}
+        algorithms: {type: array, items: {type: string}, minItems: 1}
+        trials: {type: integer, minimum: 1}
+        ga: {$ref: "#/$defs/ga"}
+        weights: {$ref: "#/$defs/weights"}
+        threshold_deg: {type: number, exclusiveMinimum: 0, maximum: 180}

@@ -1,0 +1,38 @@
+"""Run one pipeline stage for a Snakemake rule: wire the rule's files to pierpath.stages."""
+
+import logging
+import sys
+
+from pierpath import stages
+from pierpath.errors import UserError
+
+smk = snakemake  # noqa: F821  (injected by Snakemake)
+logging.basicConfig(filename=smk.log[0] if smk.log else None, level=logging.INFO,
+                    format="%(asctime)s %(name)s: %(message)s")
+settings = smk.params.settings
+stage = smk.params.stage
+try:
+    if stage == "mesh":
+        stages.mesh_stage(settings, smk.output.msh, smk.output.vtu)
+    elif stage == "flow":
+        stages.flow_stage(settings, smk.output.vtu, smk.output.png,
+                          msh_path=smk.input.get("msh"), work_dir=smk.params.case,
+                          threads=smk.threads)
+    elif stage == "gridmap":
+        stages.gridmap_stage(settings, smk.output.npz, smk.output.png,
+                             flow_path=smk.input.get("flow"))
+    elif stage == "plan":
+        stages.plan_stage(settings, smk.input.gridmap, smk.wildcards.algorithm,
+                          int(smk.wildcards.trial), smk.output.json)
+    elif stage == "exact":
+        stages.exact_stage(settings, smk.input.gridmap, smk.wildcards.algorithm, smk.output.json)
+    elif stage == "report":
+        stages.report_stage(settings, smk.input.gridmap, smk.input.runs, smk.input.exact,
+                            dict(smk.output.items()))
+    elif stage == "assemble":
+        stages.assemble_stage(settings, dict(smk.input.items()), smk.output[0])
+    else:
+        raise RuntimeError(f"unknown stage {stage!r}")
+except UserError as error:
+    sys.stderr.write(f"pierpath: {settings['name']}: {error}\n")
+    sys.exit(1)
