@@ -1,0 +1,91 @@
+"""The shared grid map: Eq. 1 numbering, text/npz/csv files, and the errors a user can make."""
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from pierpath.errors import UserError
+from pierpath.gridmap import GridMap, load_gridmap, parse_text_map
+
+
+@given(st.integers(1, 12), st.integers(1, 12), st.integers(1, 4), st.data())
+def test_eq1_round_trip(nx, ny, nz, data):
+    shape = (nx, ny) if nz == 1 else (nx, ny, nz)
+    gm = GridMap(np.zeros(shape, bool))
+    num = data.draw(st.integers(0, gm.n_cells - 1))
+    coords = gm.coords(num)
+    assert gm.in_bounds(coords)
+    assert gm.number(coords) == num
+
+
+def test_eq1_matches_the_paper_numbering():
+    gm = GridMap(np.zeros((20, 20), bool))
+    # numbered left to right, bottom to top: Nx = mod(Num, X) + 1, Ny = fix(Num / X) + 1
+    assert tuple(gm.coords(0)) == (1, 1)
+    assert tuple(gm.coords(19)) == (20, 1)
+    assert tuple(gm.coords(20)) == (1, 2)
+    assert tuple(gm.coords(399)) == (20, 20)
+
+
+def test_text_map_top_row_first():
+    gm = parse_text_map("#..\n...\n..#\n")
+    assert gm.shape == (3, 3)
+    assert gm.is_obstacle((1, 3)) and gm.is_obstacle((3, 1))
+    assert gm.obstacle.sum() == 2
+    assert parse_text_map("1 0 0\n0 0 0\n0 0 1").obstacle.tolist() == gm.obstacle.tolist()
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "empty"),
+    ("...\n..\n...", "line 2 has 2 cells, expected 3"),
+    ("..x\n...", "character 'x'"),
+])
+def test_bad_text_maps(text, message):
+    with pytest.raises(UserError, match=message):
+        parse_text_map(text, "m.txt")
+
+
+def test_unreadable_and_missing_files(tmp_path):
+    with pytest.raises(UserError, match="no such map file"):
+        load_gridmap(tmp_path / "absent.txt")
+    binary = tmp_path / "b.txt"
+    binary.write_bytes(b"\xff\xfe\x00")
+    with pytest.raises(UserError, match="not a text map"):
+        load_gridmap(binary)
+    bad_npz = tmp_path / "b.npz"
+    bad_npz.write_bytes(b"not a zip")
+    with pytest.raises(UserError, match="not a readable .npz"):
+        load_gridmap(bad_npz)
+
+
+def test_check_cell():
+    gm = parse_text_map("#..\n...\n...")
+    assert gm.check_cell((2, 2)) == (2, 2)
+    with pytest.raises(UserError, match="outside"):
+        gm.check_cell((4, 1), "goal")
+    with pytest.raises(UserError, match="on an obstacle"):
+        gm.check_cell((1, 3), "start")
+
+
+@pytest.mark.parametrize("suffix", [".npz", ".csv"])
+def test_flow_map_round_trip(tmp_path, suffix):
+    rng = np.random.default_rng(1)
+    gm = GridMap(rng.random((4, 3)) < 0.3, cell_size=0.5, origin=(10.0, -2.0),
+                 u=rng.normal(size=(4, 3)), v=rng.normal(size=(4, 3)))
+    gm.save(tmp_path / f"m{suffix}")
+    back = load_gridmap(tmp_path / f"m{suffix}")
+    assert back.shape == gm.shape
+    assert np.array_equal(back.obstacle, gm.obstacle)
+    np.testing.assert_allclose(back.u, gm.u, rtol=1e-5)
+    np.testing.assert_allclose(back.angle_deg, np.degrees(np.arctan2(gm.v, gm.u)), rtol=1e-4)
+    assert back.cell_size == pytest.approx(0.5)
+    np.testing.assert_allclose(back.origin, (10.0, -2.0))
+    assert not list(tmp_path.glob(".*"))  # no temporary file left behind
+
+
+def test_paper_static_maps_load():
+    for name, n in (("grid20", 20), ("grid30", 30)):
+        gm = load_gridmap(f"config/maps/{name}.txt")
+        assert gm.shape == (n, n)
+        assert not gm.is_obstacle((1, 1)) and not gm.is_obstacle((n, n))
