@@ -1,0 +1,357 @@
+"""Exact reference planners on the 8-connected (2D) / 26-connected (3D) grid graph.
+
+Three exact optima, each a shortest path solved by `scipy.sparse.csgraph.dijkstra`:
+
+- ``exact``: the shortest path (D of Eq. 6) over free cells; with ``vmax`` the directed graph
+  loses every move the paper's flow rule forbids (section 3.2, Eqs. 12-13), judged exactly as
+  `planning.flowrule.infeasible_segments` judges a segment (in both end cells);
+- ``exact-fitness``: the minimum of the paper's fitness E = ω1·D + ω2·S (Eqs. 5-7). S depends on
+  consecutive move pairs only, so E is a shortest path on the line graph of the grid graph: a
+  state is a move that arrives in a cell (an edge of the grid graph), and a transition
+  (a → b) → (b → c) costs ω1·|b − c|·cell_size + ω2·(Eq. 7 cost of the angle at b);
+- ``exact-time``: the minimum travel time in the current, each move costing
+  `planning.flowrule` segment time (half the step in each end cell's current); moves the
+  vehicle cannot make headway on are dropped.
+
+Paths, lengths, smoothness and times are reported through `planning.costs` and
+`planning.flowrule`, the same functions the GA planners use, so the numbers compare directly.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from pierpath.errors import UserError
+from pierpath.gridmap import GridMap
+from planning import costs, flowrule
+
+log = logging.getLogger(__name__)
+
+DEFAULT_WEIGHTS = (1.0, 1.0)
+
+
+def round_sig(value):
+    """Round a float to 10 significant digits (byte-stable JSON); non-finite -> None (as the
+    GA's RunResult does); None and ints pass through."""
+    if value is None or isinstance(value, (bool, int, np.integer)):
+        return value if not isinstance(value, np.integer) else int(value)
+    value = float(value)
+    if not math.isfinite(value):
+        return None
+    return float(f"{value:.10g}")
+
+
+class NoPath(UserError):
+    """No path joins the two cells on this map (under the flow rule, when one applies)."""
+
+
+@dataclass
+class ExactResult:
+    """The outcome of one exact planner run; `to_dict` has the keys of the GA's RunResult."""
+
+    algorithm: str
+    path: np.ndarray
+    length_m: float
+    fitness: float
+    smoothness: float
+    inflections: int
+    travel_time_s: float | None = None
+    infeasible_segments: list = field(default_factory=list)
+    feasible: bool = True
+    converged_iteration: int | None = None
+    history: list = field(default_factory=list)
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict, floats rounded to 10 significant digits."""
+        return {
+            "algorithm": self.algorithm,
+            "feasible": bool(self.feasible),
+            "path": [[int(c) for c in node] for node in np.asarray(self.path)],
+            "length_m": round_sig(self.length_m),
+            "inflections": int(self.inflections),
+            "smoothness": round_sig(self.smoothness),
+            "fitness": round_sig(self.fitness),
+            "converged_iteration": self.converged_iteration,
+            "history": [round_sig(h) for h in self.history],
+            "infeasible_segments": [int(i) for i in self.infeasible_segments],
+            "travel_time_s": round_sig(self.travel_time_s),
+        }
+
+
+@dataclass
+class _Edges:
+    """The directed grid graph: edge e goes from cell number src[e] to dst[e] by move k[e]."""
+
+    src: np.ndarray
+    dst: np.ndarray
+    k: np.ndarray
+    length: np.ndarray
+    n_cells: int
+
+
+def format_cell(cell) -> str:
+    """A cell as "(x, y[, z])" for messages."""
+    return "(" + ", ".join(str(int(c)) for c in cell) + ")"
+
+
+def _grid_edges(gridmap: GridMap) -> _Edges:
+    """All moves between free neighbouring cells (vectorized over cells and moves)."""
+    moves = costs.moves(gridmap.ndim)
+    free_num = np.flatnonzero(~gridmap.obstacle.ravel(order="F"))
+    free = gridmap.coords(free_num)
+    dst = free[:, None, :] + moves[None, :, :]
+    inside = np.all((dst >= 1) & (dst <= np.array(gridmap.shape)), axis=-1)
+    dst_num = gridmap.number(np.where(inside[..., None], dst, 1))
+    ok = inside & ~gridmap.obstacle.ravel(order="F")[dst_num]
+    cell_idx, k = np.nonzero(ok)
+    step_len = np.linalg.norm(moves.astype(float), axis=1) * gridmap.cell_size
+    return _Edges(src=free_num[cell_idx], dst=dst_num[cell_idx, k], k=k,
+                  length=step_len[k], n_cells=gridmap.n_cells)
+
+
+def _subset(edges: _Edges, keep: np.ndarray) -> _Edges:
+    return _Edges(edges.src[keep], edges.dst[keep], edges.k[keep], edges.length[keep],
+                  edges.n_cells)
+
+
+def _flow_allowed(gridmap: GridMap, edges: _Edges, vmax: float, threshold_deg: float):
+    """True for moves the flow rule allows (judged in both end cells, as infeasible_segments)."""
+    velocity = gridmap.velocity.reshape(-1, gridmap.ndim, order="F")
+    steps = costs.moves(gridmap.ndim)[edges.k]
+    bad = (flowrule.infeasible_steps(steps, velocity[edges.src], vmax, threshold_deg)
+           | flowrule.infeasible_steps(steps, velocity[edges.dst], vmax, threshold_deg))
+    return ~bad
+
+
+def _edge_times(gridmap: GridMap, edges: _Edges, vmax: float) -> np.ndarray:
+    """Travel time of every move (flowrule.segment_times, vectorized over edges); inf = no way."""
+    velocity = gridmap.velocity.reshape(-1, gridmap.ndim, order="F")
+    steps = costs.moves(gridmap.ndim)[edges.k]
+    half = 0.5 * np.linalg.norm(steps.astype(float), axis=1) * gridmap.cell_size
+    g_a = flowrule.ground_speed(steps, velocity[edges.src], vmax)
+    g_b = flowrule.ground_speed(steps, velocity[edges.dst], vmax)
+    with np.errstate(invalid="ignore"):
+        times = half / g_a + half / g_b
+    return np.where(np.isnan(times), np.inf, times)
+
+
+def _turn_costs(ndim: int) -> np.ndarray:
+    """Eq. 7 cost of the node angle between an arriving move i and a leaving move j, (k, k)."""
+    moves = costs.moves(ndim).astype(float)
+    back = -moves[:, None, :]
+    ahead = moves[None, :, :]
+    cos = np.einsum("ijk,ijk->ij", np.broadcast_to(back, (len(moves),) * 2 + (ndim,)),
+                    np.broadcast_to(ahead, (len(moves),) * 2 + (ndim,))) / (
+        np.linalg.norm(back, axis=-1) * np.linalg.norm(ahead, axis=-1))
+    angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return costs.smoothness_cost_of_angles(angles)
+
+
+def _cell_dijkstra(edges: _Edges, weight: np.ndarray, start: int):
+    graph = csr_matrix((weight, (edges.src, edges.dst)), shape=(edges.n_cells,) * 2)
+    return dijkstra(graph, directed=True, indices=start, return_predecessors=True)
+
+
+def _walk_back(pred: np.ndarray, node: int) -> list[int]:
+    chain = [node]
+    while pred[chain[-1]] >= 0:
+        chain.append(int(pred[chain[-1]]))
+    return chain[::-1]
+
+
+def _validate(gridmap: GridMap, start, goal, vmax, need_flow: bool = False):
+    start = gridmap.check_cell(start, "start")
+    goal = gridmap.check_cell(goal, "goal")
+    if vmax is not None:
+        vmax = float(vmax)
+        if not vmax > 0:
+            raise UserError(f"vmax must be a positive speed in m/s, got {vmax}")
+        if not gridmap.has_flow:
+            raise UserError("the map has no flow data; plan without vmax or use a flow grid "
+                            "map (built with `pierpath gridmap`)")
+    elif need_flow:
+        raise UserError("exact-time needs vmax (the vehicle's maximum speed, m/s) and a flow map")
+    return start, goal, vmax
+
+
+def _no_path(start, goal, why: str = "") -> NoPath:
+    return NoPath(f"no path from {format_cell(start)} to {format_cell(goal)} on this map{why}")
+
+
+def _reachable(edges: _Edges, start_num: int, goal_num: int) -> bool:
+    dist = _cell_dijkstra(edges, edges.length, start_num)[0]
+    return bool(np.isfinite(dist[goal_num]))
+
+
+def reachable(gridmap: GridMap, cells, vmax: float | None = None,
+              threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> np.ndarray:
+    """(n, n) bool: whether cell i reaches cell j over free cells (obeying the flow rule when
+    vmax is set and the map has flow). Cells must be valid (`GridMap.check_cell`)."""
+    edges = _grid_edges(gridmap)
+    if vmax is not None and gridmap.has_flow:
+        edges = _subset(edges, _flow_allowed(gridmap, edges, float(vmax), threshold_deg))
+    nums = gridmap.number(np.asarray(cells, dtype=np.int64).reshape(-1, gridmap.ndim))
+    graph = csr_matrix((edges.length, (edges.src, edges.dst)), shape=(edges.n_cells,) * 2)
+    dist = dijkstra(graph, directed=True, indices=nums)
+    return np.isfinite(dist[:, nums])
+
+
+def _result(algorithm: str, gridmap: GridMap, path: np.ndarray, weights, vmax,
+            threshold_deg: float) -> ExactResult:
+    """Score a path with the GA's own cost functions (planning.costs, planning.flowrule)."""
+    length = costs.path_length(path, gridmap.cell_size)
+    smooth = costs.smoothness(path)
+    bad: list = []
+    time = None
+    if vmax is not None and gridmap.has_flow:
+        bad = [int(i) for i in flowrule.infeasible_segments(gridmap, path, vmax, threshold_deg)]
+        time = flowrule.travel_time(gridmap, path, vmax)
+    return ExactResult(algorithm=algorithm, path=path, length_m=length,
+                       fitness=weights[0] * length + weights[1] * smooth, smoothness=smooth,
+                       inflections=costs.inflections(path), travel_time_s=time,
+                       infeasible_segments=bad, feasible=not bad)
+
+
+def _check_weights(weights) -> tuple[float, float]:
+    try:
+        w1, w2 = (float(w) for w in weights)
+    except (TypeError, ValueError):
+        raise UserError(f"weights must be two numbers (ω1, ω2), got {weights!r}") from None
+    if not (w1 > 0 and w2 >= 0 and math.isfinite(w1) and math.isfinite(w2)):
+        raise UserError(f"weights (ω1, ω2) = ({w1}, {w2}): ω1 must be > 0 and ω2 ≥ 0")
+    return w1, w2
+
+
+def _rule_text(vmax, threshold_deg) -> str:
+    return f" under the flow rule (vmax {vmax:g} m/s, threshold {threshold_deg:g}°)"
+
+
+def shortest_path(gridmap: GridMap, start, goal, vmax: float | None = None,
+                  threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> ExactResult:
+    """The exact shortest path (Eq. 6), avoiding moves the flow rule forbids when vmax is set."""
+    start, goal, vmax = _validate(gridmap, start, goal, vmax)
+    edges = _grid_edges(gridmap)
+    full = edges
+    if vmax is not None:
+        edges = _subset(edges, _flow_allowed(gridmap, edges, vmax, threshold_deg))
+    s, g = int(gridmap.number(start)), int(gridmap.number(goal))
+    dist, pred = _cell_dijkstra(edges, edges.length, s)
+    if not np.isfinite(dist[g]):
+        why = (_rule_text(vmax, threshold_deg)
+               if vmax is not None and _reachable(full, s, g) else "")
+        raise _no_path(start, goal, why)
+    path = gridmap.coords(np.array(_walk_back(pred, g)))
+    return _result("exact", gridmap, path, DEFAULT_WEIGHTS, vmax, threshold_deg)
+
+
+def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
+                         vmax: float | None = None,
+                         threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> ExactResult:
+    """The exact minimum of E = ω1·D + ω2·S (Eqs. 5-7) by Dijkstra on the move-state graph.
+
+    States are the grid graph's edges (a move arriving in a cell) plus one source state at the
+    start; the optimum is the best state arriving at the goal. Memory grows with the number of
+    move pairs (about 64 per free cell in 2D, 676 in 3D).
+    """
+    start, goal, vmax = _validate(gridmap, start, goal, vmax)
+    w1, w2 = _check_weights(weights)
+    edges = _grid_edges(gridmap)
+    full = edges
+    if vmax is not None:
+        edges = _subset(edges, _flow_allowed(gridmap, edges, vmax, threshold_deg))
+    s, g = int(gridmap.number(start)), int(gridmap.number(goal))
+    if s == g:
+        return _result("exact-fitness", gridmap, np.array([start], dtype=np.int64), (w1, w2),
+                       vmax, threshold_deg)
+    n_edges = len(edges.src)
+    first_out = np.searchsorted(edges.src, np.arange(edges.n_cells + 1))
+    # transitions, row by row (CSR): edge e (a -> b) followed by each edge f leaving b, i.e.
+    # f = first_out[b] + 0 .. out_deg[b] - 1; built in place to keep memory at ~14 B each
+    counts = np.diff(first_out)[edges.dst]
+    row_start = np.cumsum(counts) - counts
+    f_idx = np.arange(int(counts.sum()), dtype=np.int32)
+    f_idx -= np.repeat((row_start - first_out[edges.dst]).astype(np.int32), counts)
+    n_moves = len(costs.moves(gridmap.ndim))
+    table = (w1 * np.linalg.norm(costs.moves(gridmap.ndim).astype(float), axis=1)
+             * gridmap.cell_size)[None, :] + w2 * _turn_costs(gridmap.ndim)
+    pair = np.repeat((edges.k * n_moves).astype(np.int16), counts)
+    pair += edges.k.astype(np.int16)[f_idx]
+    leave = np.arange(first_out[s], first_out[s + 1], dtype=np.int32)
+    data = np.concatenate([table.ravel()[pair], w1 * edges.length[leave]])
+    del pair
+    indptr = np.concatenate([[0], np.cumsum(counts), [len(f_idx) + len(leave)]])
+    graph = csr_matrix((data, np.concatenate([f_idx, leave]), indptr),
+                       shape=(n_edges + 1,) * 2)
+    del f_idx, data
+    source = n_edges
+    log.debug("exact-fitness: %d states, %d transitions", n_edges + 1, graph.nnz)
+    dist, pred = dijkstra(graph, directed=True, indices=source, return_predecessors=True)
+    arriving = np.flatnonzero(edges.dst == g)
+    if len(arriving) == 0 or not np.isfinite(dist[arriving]).any():
+        why = (_rule_text(vmax, threshold_deg)
+               if vmax is not None and _reachable(full, s, g) else "")
+        raise _no_path(start, goal, why)
+    best = int(arriving[np.argmin(dist[arriving])])
+    chain = _walk_back(pred, best)[1:]
+    cells = np.concatenate([[s], edges.dst[chain]])
+    path = gridmap.coords(cells)
+    result = _result("exact-fitness", gridmap, path, (w1, w2), vmax, threshold_deg)
+    if not math.isclose(result.fitness, float(dist[best]), rel_tol=1e-9, abs_tol=1e-9):
+        raise RuntimeError(f"exact-fitness: recomputed E {result.fitness} differs from the "
+                           f"optimum {dist[best]}")
+    return result
+
+
+def time_optimal_path(gridmap: GridMap, start, goal, vmax: float,
+                      threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> ExactResult:
+    """The minimum travel time path in the current (flowrule segment times as edge costs).
+
+    `threshold_deg` only affects which segments are reported as breaking the flow rule.
+    """
+    start, goal, vmax = _validate(gridmap, start, goal, vmax, need_flow=True)
+    edges = _grid_edges(gridmap)
+    full = edges
+    times = _edge_times(gridmap, edges, vmax)
+    keep = np.isfinite(times)
+    edges = _subset(edges, keep)
+    s, g = int(gridmap.number(start)), int(gridmap.number(goal))
+    dist, pred = _cell_dijkstra(edges, times[keep], s)
+    if not np.isfinite(dist[g]):
+        why = (f" against the current (vmax {vmax:g} m/s)" if _reachable(full, s, g) else "")
+        raise _no_path(start, goal, why)
+    path = gridmap.coords(np.array(_walk_back(pred, g)))
+    return _result("exact-time", gridmap, path, DEFAULT_WEIGHTS, vmax, threshold_deg)
+
+
+def _run_shortest(gridmap, start, goal, weights, vmax, threshold_deg):
+    return shortest_path(gridmap, start, goal, vmax=vmax, threshold_deg=threshold_deg)
+
+
+def _run_fitness(gridmap, start, goal, weights, vmax, threshold_deg):
+    return fitness_optimal_path(gridmap, start, goal, weights=weights, vmax=vmax,
+                                threshold_deg=threshold_deg)
+
+
+def _run_time(gridmap, start, goal, weights, vmax, threshold_deg):
+    return time_optimal_path(gridmap, start, goal, vmax=vmax, threshold_deg=threshold_deg)
+
+
+#: name -> runner(gridmap, start, goal, weights, vmax, threshold_deg) -> ExactResult
+EXACT_ALGORITHMS = {"exact": _run_shortest, "exact-fitness": _run_fitness,
+                    "exact-time": _run_time}
+
+
+def run_exact(name: str, gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
+              vmax: float | None = None,
+              threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> ExactResult:
+    """Run the exact planner `name` (one of EXACT_ALGORITHMS)."""
+    if name not in EXACT_ALGORITHMS:
+        raise UserError(f"unknown exact algorithm '{name}' (choose from "
+                        f"{', '.join(sorted(EXACT_ALGORITHMS))})")
+    return EXACT_ALGORITHMS[name](gridmap, start, goal, weights, vmax, threshold_deg)

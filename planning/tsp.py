@@ -1,0 +1,596 @@
+"""Multi-target planning (section 4.1.2): the visiting order (TSP-GAM, Algorithm 3) and the tour.
+
+The tour is open: it starts at the first target P1, visits every other target once, in an
+order to be chosen, and does not return. A cost matrix ``C`` (n × n, asymmetric allowed, inf
+where no feasible leg exists) scores an order; an individual of the order GA is a read-only
+int64 permutation of the targets 1..n-1.
+
+Two GA recipes over the one loop `planning.evolution.evolve`:
+
+- ``tsp-gam`` (Algorithm 3): feasible random orders first, elitism (the loop's), migration
+  (Eq. 4 rates; a random slice of a superior order copied into the inferior one at the same
+  positions, the rest kept in the inferior order), roulette selection (Eq. 9), order crossover
+  (OX) within good/medium/poor thirds with probability Pc, inversion mutation with the top
+  fifth exempt (probability Pm);
+- ``tsp-ga``, the conventional GA over the order (the GA+GA and GA+improved-GA baselines):
+  random orders, roulette, OX over the whole population, inversion for everyone.
+
+`held_karp` gives the exact best order. `plan_tour` combines an order with the legs' paths.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pierpath.errors import UserError
+from pierpath.gridmap import GridMap
+from planning import costs, flowrule
+from planning.algorithms import PathProblem, run_planner
+from planning.evolution import Recipe, evolve
+from planning.exact import NoPath, format_cell, reachable, round_sig, run_exact
+from planning.flowrule import DEFAULT_THRESHOLD_DEG
+from planning.operators import fitness_from_costs, migration_rates, roulette
+
+log = logging.getLogger(__name__)
+
+#: the largest number of targets `held_karp` accepts (2^(n-1)·n² work)
+HELD_KARP_MAX = 16
+#: random orders drawn per individual while looking for feasible ones (TSP-GAM initialization)
+INIT_DRAWS = 20
+
+
+# --- the order problem -----------------------------------------------------------------------
+@dataclass
+class TourProblem:
+    """An open tour from target 0 over the cost matrix `matrix` (inf = no feasible leg)."""
+
+    matrix: np.ndarray
+    penalty: float = field(init=False)
+
+    def __post_init__(self):
+        self.matrix = np.asarray(self.matrix, dtype=float)
+        if self.matrix.ndim != 2 or self.matrix.shape[0] != self.matrix.shape[1]:
+            raise UserError(f"tour cost matrix: shape {self.matrix.shape} is not square")
+        finite = self.matrix[np.isfinite(self.matrix)]
+        largest = float(np.abs(finite).max()) if finite.size else 1.0
+        # one infeasible leg costs more than any tour of feasible legs
+        self.penalty = 10.0 * max(1.0, self.n * largest)
+
+    @property
+    def n(self) -> int:
+        return int(self.matrix.shape[0])
+
+
+@dataclass(frozen=True)
+class TSPParams:
+    """Parameters of the order GA (the paper's: population 50, Pc 0.8, Pm 0.2, 50 iterations)."""
+
+    population: int = 50
+    iterations: int = 50
+    pc: float = 0.8
+    pm: float = 0.2
+    migration_I: float = 1.0
+    migration_E: float = 1.0
+
+    @classmethod
+    def like(cls, params) -> TSPParams:
+        """The order GA's parameters taken from a path GA's (fields of the same name)."""
+        names = ("population", "iterations", "pc", "pm", "migration_I", "migration_E")
+        values = {n: getattr(params, n) for n in names if hasattr(params, n)}
+        return cls(**values)
+
+
+def _perm(values) -> np.ndarray:
+    out = np.array(values, dtype=np.int64)
+    out.flags.writeable = False
+    return out
+
+
+def order_costs(orders, matrix: np.ndarray) -> np.ndarray:
+    """Cost of each order (rows of target indices 1..n-1) from target 0; inf if a leg is."""
+    orders = np.atleast_2d(np.asarray(orders, dtype=np.int64))
+    matrix = np.asarray(matrix, dtype=float)
+    full = np.concatenate([np.zeros((len(orders), 1), dtype=np.int64), orders], axis=1)
+    return matrix[full[:, :-1], full[:, 1:]].sum(axis=1)
+
+
+def evaluate_orders(individuals, problem: TourProblem, params) -> np.ndarray:
+    """Tour cost of each order; an infeasible leg counts `problem.penalty` (finite, roulette)."""
+    if problem.n < 2:
+        return np.zeros(len(individuals))
+    orders = np.stack([np.asarray(o) for o in individuals])
+    full = np.concatenate([np.zeros((len(orders), 1), dtype=np.int64), orders], axis=1)
+    legs = problem.matrix[full[:, :-1], full[:, 1:]]
+    return np.where(np.isfinite(legs), legs, problem.penalty).sum(axis=1)
+
+
+# --- operators ---------------------------------------------------------------------------------
+def _cuts(length: int, rng: np.random.Generator, min_span: int = 1):
+    """Random slice [a, b) with b - a >= min_span (None when the order is too short)."""
+    if length < min_span or length < 1:
+        return None
+    a = int(rng.integers(0, length - min_span + 1))
+    b = int(rng.integers(a + min_span, length + 1))
+    return a, b
+
+
+def _member(values: np.ndarray, subset: np.ndarray) -> np.ndarray:
+    """values ∈ subset for small non-negative target indices (faster than np.isin here)."""
+    mask = np.zeros(int(max(values.max(), subset.max(initial=0))) + 1, dtype=bool)
+    mask[subset] = True
+    return mask[values]
+
+
+def order_crossover(p1: np.ndarray, p2: np.ndarray, a: int, b: int) -> np.ndarray:
+    """OX: the child keeps p1[a:b] in place and takes the other targets in p2's order,
+    filling the positions from b onwards (wrapping round)."""
+    length = len(p1)
+    segment = p1[a:b]
+    rolled = np.concatenate([p2[b:], p2[:b]])
+    fill = rolled[~_member(rolled, segment)]
+    child = np.empty(length, dtype=np.int64)
+    child[(b + np.arange(length - (b - a))) % length] = fill
+    child[a:b] = segment
+    return _perm(child)
+
+
+def insert_segment(immigrant: np.ndarray, emigrant: np.ndarray, a: int, b: int) -> np.ndarray:
+    """Migration's T(·) for orders: emigrant[a:b] copied into the immigrant at the same
+    positions; the immigrant's other targets keep their own order around it."""
+    segment = emigrant[a:b]
+    rest = immigrant[~_member(immigrant, segment)]
+    return _perm(np.concatenate([rest[:a], segment, rest[a:]]))
+
+
+def invert(order: np.ndarray, a: int, b: int) -> np.ndarray:
+    """Inversion mutation: the slice [a, b) reversed."""
+    child = np.array(order)
+    child[a:b] = child[a:b][::-1]
+    return _perm(child)
+
+
+def initialize_random(problem: TourProblem, params, rng) -> list:
+    """Conventional GA: `population` random orders."""
+    targets = np.arange(1, problem.n)
+    return [_perm(rng.permutation(targets)) for _ in range(int(params.population))]
+
+
+def initialize_feasible_first(problem: TourProblem, params, rng) -> list:
+    """TSP-GAM initialization: random orders, the feasible ones (every leg finite) first."""
+    size = int(params.population)
+    targets = np.arange(1, problem.n)
+    feasible, other = [], []
+    for _ in range(INIT_DRAWS * size):
+        order = _perm(rng.permutation(targets))
+        (feasible if np.isfinite(order_costs(order, problem.matrix)[0]) else other).append(order)
+        if len(feasible) >= size:
+            break
+    return (feasible + other)[:size]
+
+
+def migrate_orders(population, costs, problem, params, rng):
+    """Migration (Eqs. 4, 8): order k immigrates with probability λ_k from an emigrant chosen
+    by roulette on μ among the others, taking a random slice of it (`insert_segment`)."""
+    n = len(population)
+    if n < 2:
+        return population
+    immigration, emigration = migration_rates(costs, params)
+    out = list(population)
+    for k in np.flatnonzero(rng.random(n) < immigration):
+        weights = emigration.copy()
+        weights[k] = 0.0
+        if weights.sum() <= 0:
+            continue
+        j = int(roulette(weights, rng))
+        cut = _cuts(len(population[k]), rng)
+        if cut is not None:
+            out[k] = insert_segment(population[k], population[j], *cut)
+    return out
+
+
+def select_orders(population, costs, problem, params, rng):
+    """Roulette-wheel selection (Eq. 9) on the fitness 1/cost."""
+    picks = roulette(fitness_from_costs(costs), rng, size=len(population))
+    return [population[i] for i in picks]
+
+
+def _pairs(indices, rng):
+    shuffled = rng.permutation(indices)
+    return [(int(shuffled[i]), int(shuffled[i + 1])) for i in range(0, len(shuffled) - 1, 2)]
+
+
+def _cross_pairs(population, pairs, params, rng):
+    out = list(population)
+    for i, j in pairs:
+        if rng.random() >= params.pc:
+            continue
+        cut = _cuts(len(population[i]), rng)
+        if cut is None:
+            continue
+        out[i] = order_crossover(population[i], population[j], *cut)
+        out[j] = order_crossover(population[j], population[i], *cut)
+    return out
+
+
+def crossover_orders_grouped(population, costs, problem, params, rng):
+    """TSP-GAM crossover: rank by cost, good/medium/poor thirds, OX pairs within a third (Pc)."""
+    ranked = np.argsort(costs, kind="stable")
+    pairs = [p for group in np.array_split(ranked, 3) for p in _pairs(group, rng)]
+    return _cross_pairs(population, pairs, params, rng)
+
+
+def crossover_orders(population, costs, problem, params, rng):
+    """Conventional crossover: OX pairs drawn from the whole population (Pc)."""
+    return _cross_pairs(population, _pairs(np.arange(len(population)), rng), params, rng)
+
+
+def _mutate(population, candidates, params, rng):
+    out = list(population)
+    for i in candidates:
+        if rng.random() < params.pm:
+            cut = _cuts(len(population[i]), rng, min_span=2)
+            if cut is not None:
+                out[i] = invert(population[i], *cut)
+    return out
+
+
+def mutate_orders_elite_exempt(population, costs, problem, params, rng):
+    """TSP-GAM mutation: inversion with probability Pm; the top ceil(N/5) are exempt (Eq. 11)."""
+    ranked = np.argsort(costs, kind="stable")
+    return _mutate(population, ranked[math.ceil(len(population) / 5):], params, rng)
+
+
+def mutate_orders(population, costs, problem, params, rng):
+    """Conventional mutation: inversion with probability Pm for every order."""
+    return _mutate(population, range(len(population)), params, rng)
+
+
+TSP_RECIPES = {
+    "tsp-gam": Recipe("tsp-gam", initialize_feasible_first, evaluate_orders,
+                      (migrate_orders, select_orders, crossover_orders_grouped,
+                       mutate_orders_elite_exempt)),
+    "tsp-ga": Recipe("tsp-ga", initialize_random, evaluate_orders,
+                     (select_orders, crossover_orders, mutate_orders)),
+}
+
+
+@dataclass
+class OrderResult:
+    """The order found by an order GA (or the exact one): targets from 0, cost, convergence."""
+
+    order: list
+    cost: float
+    converged_iteration: int | None = None
+    history: list = field(default_factory=list)
+
+
+def solve_order(matrix, recipe: str, params, rng: np.random.Generator) -> OrderResult:
+    """Run the order GA `recipe` ("tsp-gam" or "tsp-ga") on `matrix`."""
+    if recipe not in TSP_RECIPES:
+        raise UserError(f"unknown order algorithm '{recipe}' (choose from "
+                        f"{', '.join(sorted(TSP_RECIPES))})")
+    problem = TourProblem(matrix)
+    if problem.n < 2:
+        raise UserError("a tour needs at least two targets")
+    if problem.n == 2:
+        return OrderResult([0, 1], float(problem.matrix[0, 1]), 0, [])
+    run = evolve(TSP_RECIPES[recipe], problem, params, rng)
+    order = [0] + [int(t) for t in run.best]
+    cost = float(order_costs(run.best, problem.matrix)[0])
+    history = [float(h) if h < problem.penalty else math.inf for h in run.history]
+    return OrderResult(order, cost, run.converged_iteration, history)
+
+
+# --- exact orders -----------------------------------------------------------------------------
+def held_karp(matrix) -> tuple[list, float]:
+    """The exact best open tour from target 0 (Held-Karp dynamic programme over subsets).
+
+    Returns (order starting with 0, cost); the cost is inf when no order has all legs finite.
+    Ties go to the lexicographically first order found by the programme.
+    """
+    matrix = np.asarray(matrix, dtype=float)
+    n = matrix.shape[0]
+    if n < 1 or matrix.shape != (n, n):
+        raise UserError(f"tour cost matrix: shape {matrix.shape} is not square")
+    if n > HELD_KARP_MAX:
+        raise UserError(f"the exact tour handles at most {HELD_KARP_MAX} targets, got {n}")
+    if n == 1:
+        return [0], 0.0
+    m = n - 1                                  # targets 1..n-1 are bits 0..m-1
+    full = 1 << m
+    best = np.full((full, m), np.inf)
+    parent = np.full((full, m), -1, dtype=np.int64)
+    for j in range(m):
+        best[1 << j, j] = matrix[0, j + 1]
+    leg = matrix[1:, 1:]                       # leg[i, j]: target i+1 -> target j+1
+    for mask in range(1, full):
+        members = [j for j in range(m) if mask >> j & 1]
+        if len(members) < 2:
+            continue
+        for j in members:
+            prev = mask ^ (1 << j)
+            before = np.array([i for i in members if i != j])
+            options = best[prev, before] + leg[before, j]
+            k = int(np.argmin(options))
+            best[mask, j] = options[k]
+            parent[mask, j] = before[k]
+    last = int(np.argmin(best[full - 1]))
+    cost = float(best[full - 1, last])
+    order, mask = [], full - 1
+    j = last
+    while j >= 0:
+        order.append(j + 1)
+        prev_j = int(parent[mask, j])
+        mask ^= 1 << j
+        j = prev_j
+    return [0] + order[::-1], cost
+
+
+def enumerate_tours(matrix) -> tuple[list, float]:
+    """The exact best open tour from target 0 by trying every order (small n; a reference)."""
+    matrix = np.asarray(matrix, dtype=float)
+    n = matrix.shape[0]
+    if n > 10:
+        raise UserError(f"enumerating tours handles at most 10 targets, got {n}")
+    orders = np.array(list(itertools.permutations(range(1, n))), dtype=np.int64)
+    if orders.size == 0:
+        return [0], 0.0
+    total = order_costs(orders, matrix)
+    k = int(np.argmin(total))
+    return [0] + [int(t) for t in orders[k]], float(total[k])
+
+
+# --- leg matrices ------------------------------------------------------------------------------
+def euclidean_matrix(targets, cell_size: float = 1.0) -> np.ndarray:
+    """Straight-line distances between the targets' cells, metres (the paper's TSP matrix)."""
+    points = np.asarray(targets, dtype=float)
+    return np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1) * float(cell_size)
+
+
+def leg_matrix(gridmap: GridMap, targets, plan_leg, cost: str = "length_m"):
+    """Cost matrix from a planner run for every ordered pair of targets (i -> j ≠ j -> i).
+
+    ``plan_leg(i, j)`` returns a RunResult or ExactResult for the leg from target i to target
+    j (or raises `planning.exact.NoPath`). The entry is the result's `cost` attribute, inf when
+    the leg has no path or is not feasible. Returns ``(matrix, legs)`` with ``legs[(i, j)]``
+    the result (None where NoPath was raised).
+    """
+    targets = [tuple(int(c) for c in t) for t in targets]
+    n = len(targets)
+    matrix = np.full((n, n), np.inf)
+    np.fill_diagonal(matrix, 0.0)
+    legs: dict = {}
+    for i, j in itertools.permutations(range(n), 2):
+        try:
+            result = plan_leg(i, j)
+        except NoPath:
+            legs[(i, j)] = None
+            continue
+        legs[(i, j)] = result
+        value = getattr(result, cost)
+        if result.path is not None and result.feasible and value is not None:
+            matrix[i, j] = float(value)
+    return matrix, legs
+
+
+# --- the combined strategies ---------------------------------------------------------------------
+#: strategy -> (how the matrix is built, the order solver, the leg planner)
+STRATEGIES = {
+    "tsp-gam+gam": ("gam-legs", "tsp-gam", "gam"),
+    "ga+ga": ("euclidean", "tsp-ga", "ga"),
+    "ga+improved-ga": ("euclidean", "tsp-ga", "improved-ga"),
+    "exact": ("exact-legs", "held-karp", "exact"),
+    "exact-time": ("exact-legs", "held-karp", "exact-time"),
+}
+
+
+def _label(order) -> str:
+    return "".join(f"P{i + 1}" for i in order)
+
+
+@dataclass
+class TourResult:
+    """A multi-target plan: the order, the legs and the joined path, scored as one path.
+
+    ``converged_iteration`` (GA strategies): the order GA's convergence iteration plus the mean
+    convergence iteration of the legs flown (the iterations to fix the order, then those a
+    typical leg needs to fix its path); None for the exact strategies. ``history``: the summed
+    best cost of the legs flown after every iteration (the tour's convergence curve).
+    """
+
+    strategy: str
+    targets: list
+    order: list
+    order_cost: float
+    legs: list
+    path: np.ndarray | None
+    length_m: float | None
+    inflections: int | None
+    smoothness: float | None
+    fitness: float | None
+    converged_iteration: float | None
+    history: list
+    order_converged_iteration: int | None
+    order_history: list
+    infeasible_segments: list
+    travel_time_s: float | None
+    feasible: bool
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict (byte-stable: floats to 10 significant digits, non-finite -> null)."""
+        return {
+            "algorithm": self.strategy,
+            "strategy": self.strategy,
+            "targets": [list(t) for t in self.targets],
+            "order": [int(i) for i in self.order],
+            "order_label": _label(self.order),
+            "order_cost": round_sig(self.order_cost),
+            "feasible": bool(self.feasible),
+            "path": None if self.path is None else np.asarray(self.path).tolist(),
+            "length_m": round_sig(self.length_m),
+            "inflections": None if self.inflections is None else int(self.inflections),
+            "smoothness": round_sig(self.smoothness),
+            "fitness": round_sig(self.fitness),
+            "converged_iteration": round_sig(self.converged_iteration),
+            "history": [round_sig(h) for h in self.history],
+            "order_converged_iteration": self.order_converged_iteration,
+            "order_history": [round_sig(h) for h in self.order_history],
+            "infeasible_segments": [int(i) for i in self.infeasible_segments],
+            "travel_time_s": round_sig(self.travel_time_s),
+            "legs": self.legs,
+        }
+
+
+def _check_targets(gridmap: GridMap, targets) -> list[tuple]:
+    try:
+        points = [tuple(t) for t in targets]
+    except TypeError:
+        raise UserError(f"targets must be a list of grid cells, got {targets!r}") from None
+    if len(points) < 2:
+        raise UserError(f"a tour needs at least two points (the start P1 and a target), "
+                        f"got {len(points)}")
+    cells = [gridmap.check_cell(p, f"target P{k + 1}") for k, p in enumerate(points)]
+    seen: dict = {}
+    for k, cell in enumerate(cells):
+        if cell in seen:
+            raise UserError(f"targets P{seen[cell] + 1} and P{k + 1} are the same cell "
+                            f"{format_cell(cell)}")
+        seen[cell] = k
+    return cells
+
+
+def _check_reachable(gridmap, cells, vmax, threshold_deg):
+    """UserError naming a target no other target reaches (or the start when it reaches none)."""
+    for flow in (False, True):
+        if flow and vmax is None:
+            break
+        ok = reachable(gridmap, cells, vmax if flow else None, threshold_deg)
+        np.fill_diagonal(ok, False)
+        why = (f" under the flow rule (vmax {vmax:g} m/s, threshold {threshold_deg:g}°)"
+               if flow else "")
+        if not ok[0].any():
+            raise UserError(f"the start P1 {format_cell(cells[0])} reaches no other target on this "
+                            f"map{why}")
+        for j in range(1, len(cells)):
+            if not ok[:, j].any():
+                raise UserError(f"target P{j + 1} {format_cell(cells[j])} cannot be reached from any "
+                                f"other target on this map{why}")
+
+
+def _leg_dict(i, j, result) -> dict:
+    record = {"from": int(i), "to": int(j)}
+    record.update(result.to_dict())
+    record["infeasible_count"] = len(result.infeasible_segments)
+    return record
+
+
+def _join(paths) -> np.ndarray:
+    return np.concatenate([paths[0]] + [np.asarray(p)[1:] for p in paths[1:]]).astype(np.int64)
+
+
+def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
+              vmax: float | None = None, threshold_deg: float = DEFAULT_THRESHOLD_DEG,
+              weights=(1.0, 1.0), known_legs: dict | None = None) -> TourResult:
+    """Plan an open tour over `targets` (the first is the start P1) with a combined strategy.
+
+    - ``tsp-gam+gam``: GAM legs for every ordered pair (flow-aware with vmax) -> their lengths
+      (inf if infeasible) -> the TSP-GAM order -> those legs joined;
+    - ``ga+ga`` / ``ga+improved-ga``: Euclidean matrix -> conventional order GA -> the legs of
+      that order planned by the (flow-blind) conventional / improved GA;
+    - ``exact``: exact shortest legs obeying the flow rule -> Held-Karp order;
+    - ``exact-time``: exact fastest legs in the current -> the order of least total time.
+
+    ``params`` are the path GA's (`GAParams`; the order GA uses its population, iterations, Pc,
+    Pm and migration rates); ``rng_for(tag)`` gives the generator of a sub-task: ``"order"``
+    for the order GA and ``"leg-P<i>-P<j>"`` (1-based) for a leg's GA. ``known_legs`` ({(i, j): result}, 0-based) are legs already planned (for
+    example in parallel by the workflow, with the same generators); they are used as given.
+    """
+    if strategy not in STRATEGIES:
+        raise UserError(f"unknown tour strategy '{strategy}' (choose from "
+                        f"{', '.join(sorted(STRATEGIES))})")
+    cells = _check_targets(gridmap, targets)
+    if vmax is not None:
+        if not float(vmax) > 0:
+            raise UserError(f"vmax = {vmax} must be a positive speed in m/s")
+        if not gridmap.has_flow:
+            raise UserError("the map has no flow data; plan without vmax or use a flow grid "
+                            "map (built with `pierpath gridmap`)")
+        vmax = float(vmax)
+    if strategy == "exact-time" and vmax is None:
+        raise UserError("exact-time needs vmax (the vehicle's maximum speed, m/s) and a flow map")
+    matrix_kind, order_kind, leg_kind = STRATEGIES[strategy]
+    _check_reachable(gridmap, cells, vmax if leg_kind in ("gam", "exact", "exact-time") else None,
+                     threshold_deg)
+
+    def plan_leg(i, j):
+        if known_legs is not None and (i, j) in known_legs:
+            return known_legs[(i, j)]
+        if leg_kind in ("exact", "exact-time"):
+            return run_exact(leg_kind, gridmap, cells[i], cells[j], weights=weights, vmax=vmax,
+                             threshold_deg=threshold_deg)
+        problem = PathProblem(gridmap, cells[i], cells[j], weights=weights, vmax=vmax,
+                              threshold_deg=threshold_deg)
+        return run_planner(problem, leg_kind, params, rng_for(f"leg-P{i + 1}-P{j + 1}"))
+
+    legs: dict = {}
+    if matrix_kind == "euclidean":
+        matrix = euclidean_matrix(cells, gridmap.cell_size)
+    else:
+        matrix, legs = leg_matrix(gridmap, cells, plan_leg,
+                                  cost="travel_time_s" if leg_kind == "exact-time" else "length_m")
+    if order_kind == "held-karp":
+        order, order_cost = held_karp(matrix)
+        if not math.isfinite(order_cost):
+            raise UserError(f"no order of the targets {' '.join(format_cell(c) for c in cells)} can be "
+                            f"flown leg by leg on this map"
+                            + (f" (vmax {vmax:g} m/s)" if vmax is not None else ""))
+        solved = OrderResult(order, order_cost, None, [])
+    else:
+        solved = solve_order(matrix, order_kind, TSPParams.like(params), rng_for("order"))
+    pairs = list(zip(solved.order[:-1], solved.order[1:]))
+    flown = []
+    for i, j in pairs:
+        if (i, j) not in legs:
+            legs[(i, j)] = plan_leg(i, j)
+        flown.append(legs[(i, j)])
+    return _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax,
+                        threshold_deg, ga=order_kind != "held-karp")
+
+
+def _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax, threshold_deg,
+                 ga: bool) -> TourResult:
+    leg_dicts = [_leg_dict(i, j, r) for (i, j), r in zip(pairs, flown)]
+    converged = history = None
+    if ga:
+        converged = (solved.converged_iteration or 0) + float(
+            np.mean([r.converged_iteration for r in flown]))
+        histories = [r.history for r in flown]
+        history = [None if any(h[t] is None for h in histories) else
+                   float(sum(h[t] for h in histories))
+                   for t in range(min(len(h) for h in histories))] if histories else []
+    common = {"strategy": strategy, "targets": list(cells), "order": list(solved.order),
+              "order_cost": solved.cost, "legs": leg_dicts, "converged_iteration": converged,
+              "history": history or [],
+              "order_converged_iteration": solved.converged_iteration,
+              "order_history": list(solved.history)}
+    if any(r.path is None for r in flown):
+        return TourResult(path=None, length_m=None, inflections=None, smoothness=None,
+                          fitness=None, infeasible_segments=[], travel_time_s=None,
+                          feasible=False, **common)
+    path = _join([np.asarray(r.path, dtype=np.int64) for r in flown])
+    length = costs.path_length(path, gridmap.cell_size)
+    smooth = costs.smoothness(path)
+    bad: list = []
+    time_s = None
+    if vmax is not None and gridmap.has_flow:
+        bad = [int(i) for i in flowrule.infeasible_segments(gridmap, path, vmax, threshold_deg)]
+        time_s = flowrule.travel_time(gridmap, path, vmax)
+    return TourResult(path=path, length_m=length, inflections=costs.inflections(path),
+                      smoothness=smooth, fitness=weights[0] * length + weights[1] * smooth,
+                      infeasible_segments=bad, travel_time_s=time_s,
+                      feasible=not bad and all(r.feasible for r in flown), **common)
