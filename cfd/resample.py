@@ -1,0 +1,373 @@
+"""Resampling a flow field onto the planning grid (the grid map of the paper's Fig. 10, 13, 19).
+
+Section 4.1.1: "n × n data points are uniformly selected within the region of the flow field.
+Obstacle inflation is performed for the piers ... m × m data points near the bridge pier are
+selected. The data from each point are assigned to the grid cells". Here:
+
+- the window (x0, y0, x1, y1) [3D: (x0, y0, z0, x1, y1, z1)] is cut into n square cells
+  along x; ny = round(n·(y1 − y0)/(x1 − x0)), so the grid covers y0 … y0 + ny·h
+  (h = (x1 − x0)/n); in 3D into k layers of thickness (z1 − z0)/k (k defaults to cubic cells);
+- a cell's current is the flow at its data point, the cell centre, interpolated linearly;
+- a free cell that comes within `near` of a pier wall is sampled at m × m sub-points (the
+  centres of an m × m subdivision of the cell, in 3D at the layer's mid-depth) plus its centre,
+  and keeps the velocity of its STRONGEST sample (the largest speed), so the narrow speed-up
+  beside a pier is not averaged away;
+- obstacles are the cells whose square has a positive-area overlap with a pier disc inflated
+  by `inflate` (distance from the disc centre to the cell rectangle < r + inflate; a mere
+  tangent contact does not count, so a 2 m pier centred on a vertex of 1 m cells gives the 2×2
+  square of Fig. 10), extruded through all layers in 3D; and the cells without flow data
+  (outside the data's convex hull or the mesh, or where the data are NaN). Obstacle cells carry
+  a zero current.
+
+Interpolation (measured on a 303,944-cell tandem-pier field, 30 × 30 window, m = 5):
+when the flow has its mesh (cell data from the builtin solver or OpenFOAM), the cell values
+are averaged to the mesh points and the queries probed with VTK (``pyvista`` ``sample``: linear
+inside each mesh cell, no data outside the mesh or inside a pier hole): 0.05 s. A point cloud
+(a user export) is triangulated once with scipy's ``Delaunay``, restricted to the window plus
+a margin (the whole 300k-point cloud takes 6 s to triangulate), and that triangulation is
+probed the same way (linear per triangle/tetrahedron, no data outside the hull): 0.5–1 s.
+``LinearNDInterpolator`` on the same triangulation gives the same values but its first query
+computes one LAPACK-backed barycentric transform per simplex; with OpenBLAS threads on a busy
+2-core machine that took 11 s for 80k points (0.6 s single-threaded), so it is not used.
+All queries (cell centres and sub-points) go through one call.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import numbers
+
+import numpy as np
+
+from pierpath.errors import UserError
+from pierpath.gridmap import GridMap
+
+log = logging.getLogger(__name__)
+
+#: Relative tolerance (of the cell size) under which a disc and a cell only touch.
+CONTACT_TOL = 1e-9
+
+
+class FlowSampler:
+    """Linear interpolation of a flow field's velocity at arbitrary points (NaN = no data).
+
+    Built once per flow (and region) and reused for every query: a VTK probe of the mesh
+    when `flow.mesh` is there, else a Delaunay triangulation of the points inside `bounds`
+    (lo, hi arrays over the flow's dimensions) expanded by `margin`.
+    """
+
+    def __init__(self, flow, bounds=None, margin: float = 0.0):
+        self.ndim = 3 if flow.ndim == 3 else 2
+        mesh = flow.mesh
+        if mesh is not None and mesh.n_cells == len(flow.velocity):
+            self._init_mesh(flow, cell_data=True)
+        elif mesh is not None and mesh.n_points == len(flow.velocity):
+            self._init_mesh(flow, cell_data=False)
+        else:
+            self._init_cloud(flow, bounds, margin)
+
+    def _init_mesh(self, flow, cell_data: bool):
+        grid = flow.mesh.copy(deep=False)
+        grid.clear_data()
+        if cell_data:
+            grid.cell_data["U"] = flow.velocity
+            grid = grid.cell_data_to_point_data()
+        else:
+            grid.point_data["U"] = flow.velocity
+        self._grid = grid
+        zmin, zmax = grid.bounds[4], grid.bounds[5]
+        self._z2d = 0.5 * (zmin + zmax)
+        self._mode = "mesh"
+        self.method = (f"pyvista probe of the mesh ({grid.n_cells} cells, "
+                       f"{'cell data averaged to points' if cell_data else 'point data'}, linear)")
+
+    def _init_cloud(self, flow, bounds, margin):
+        import pyvista as pv
+        from scipy.spatial import Delaunay, QhullError
+
+        nd = self.ndim
+        pts = flow.points[:, :nd]
+        vel = flow.velocity
+        if bounds is not None:
+            lo = np.asarray(bounds[0], dtype=float) - margin
+            hi = np.asarray(bounds[1], dtype=float) + margin
+            keep = np.all((pts >= lo) & (pts <= hi), axis=1)
+            pts, vel = pts[keep], vel[keep]
+        simplices = np.zeros((0, nd + 1), dtype=np.int64)
+        if len(pts) > nd:
+            try:
+                simplices = Delaunay(pts).simplices.astype(np.int64)
+            except QhullError:
+                log.info("flow points inside the window are degenerate; no triangulation")
+        cell_type = pv.CellType.TRIANGLE if nd == 2 else pv.CellType.TETRA
+        cells = np.column_stack([np.full(len(simplices), nd + 1), simplices]).ravel()
+        xyz = np.zeros((len(pts), 3))
+        xyz[:, :nd] = pts
+        grid = pv.UnstructuredGrid(cells, np.full(len(simplices), cell_type, dtype=np.uint8),
+                                   xyz)
+        grid.point_data["U"] = vel
+        self._grid = grid
+        self._z2d = 0.0
+        self._mode = "mesh" if len(simplices) else "empty"
+        self.method = (f"scipy Delaunay triangulation of {len(pts)} points in the window, "
+                       f"probed linearly with pyvista")
+
+    def __call__(self, points: np.ndarray) -> np.ndarray:
+        """Velocity (Q, 3) at `points` (Q, ndim) metres; rows of NaN where there is no data."""
+        points = np.asarray(points, dtype=float)
+        out = np.full((len(points), 3), np.nan)
+        if len(points) == 0:
+            return out
+        if self._mode == "mesh":
+            import pyvista as pv
+
+            q = np.zeros((len(points), 3))
+            q[:, : self.ndim] = points[:, : self.ndim]
+            if self.ndim == 2:
+                q[:, 2] = self._z2d
+            probe = pv.PolyData(q).sample(self._grid)
+            valid = np.asarray(probe.point_data["vtkValidPointMask"]).astype(bool)
+            out[valid] = np.asarray(probe.point_data["U"])[valid]
+        return out
+
+
+def _label(flow, file) -> str:
+    return str(file or flow.metadata.get("file") or "flow field")
+
+
+def _count(name: str, value, where: str, minimum: int = 1) -> int:
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+        if isinstance(value, numbers.Real) and float(value).is_integer():
+            value = int(value)
+        else:
+            raise UserError(f"{where}: {name} must be an integer, got {value!r}")
+    if value < minimum:
+        raise UserError(f"{where}: {name} must be at least {minimum}, got {value}")
+    return int(value)
+
+
+def pier_array(piers, flow, where: str) -> np.ndarray:
+    """Piers as an (P, 3) array of x, y, d from tuples, dicts, Pier objects or the metadata."""
+    if piers is None:
+        piers = flow.metadata.get("piers") or []
+    rows = []
+    for i, p in enumerate(piers, start=1):
+        try:
+            if isinstance(p, dict):
+                row = (p["x"], p["y"], p["d"])
+            elif hasattr(p, "d"):
+                row = (p.x, p.y, p.d)
+            else:
+                row = tuple(p)
+            row = tuple(float(c) for c in row)
+        except (KeyError, TypeError, ValueError):
+            raise UserError(f"{where}: pier {i} is {p!r}; expected (x, y, d) in metres") from None
+        if len(row) != 3 or not all(math.isfinite(c) for c in row):
+            raise UserError(f"{where}: pier {i} is {p!r}; expected (x, y, d) in metres")
+        if row[2] <= 0:
+            raise UserError(f"{where}: pier {i} at ({row[0]:g}, {row[1]:g}) has diameter "
+                            f"{row[2]:g} m; it must be positive")
+        rows.append(row)
+    return np.array(rows, dtype=float).reshape(-1, 3)
+
+
+def _window(window, flow, k, where: str):
+    """(lo, hi) arrays of the window, checked for shape, order and the flow's dimension."""
+    try:
+        w = [float(c) for c in window]
+    except (TypeError, ValueError):
+        raise UserError(f"{where}: window {window!r} must be numbers (x0, y0, x1, y1) or "
+                        f"(x0, y0, z0, x1, y1, z1) in metres") from None
+    if len(w) not in (4, 6) or not all(math.isfinite(c) for c in w):
+        raise UserError(f"{where}: window {window!r} must be 4 numbers (x0, y0, x1, y1) or 6 "
+                        f"(x0, y0, z0, x1, y1, z1) in metres")
+    nd = len(w) // 2
+    lo, hi = np.array(w[:nd]), np.array(w[nd:])
+    for a, name in enumerate("xyz"[:nd]):
+        if not hi[a] > lo[a]:
+            raise UserError(f"{where}: window {name}1 = {hi[a]:g} m must exceed {name}0 = "
+                            f"{lo[a]:g} m (the window is empty or inverted)")
+    if nd == 3 and flow.ndim != 3:
+        raise UserError(f"{where}: a 3D window (x0, y0, z0, x1, y1, z1) needs a 3D flow field; "
+                        f"this one is 2D, give (x0, y0, x1, y1)")
+    if nd == 2 and flow.ndim == 3:
+        raise UserError(f"{where}: the flow field is 3D; give a 3D window "
+                        f"(x0, y0, z0, x1, y1, z1)")
+    if nd == 2 and k is not None:
+        raise UserError(f"{where}: k (layers) = {k} applies to a 3D window only")
+    return lo, hi
+
+
+def field_extent(flow) -> tuple[np.ndarray, np.ndarray]:
+    """(lo, hi) corners (x, y, z) of the flow's data: the mesh bounds, else the finite points."""
+    if flow.mesh is not None:
+        b = np.asarray(flow.mesh.bounds, dtype=float)
+        return b[0::2], b[1::2]
+    finite = np.all(np.isfinite(flow.velocity), axis=1)
+    pts = flow.points[finite] if finite.any() else flow.points
+    return pts.min(axis=0), pts.max(axis=0)
+
+
+def _uncovered(lo, hi, elo, ehi) -> list[str]:
+    """Phrases naming each side of the window that lies outside the field's extent."""
+    out = []
+    for a, name in enumerate("xyz"[: len(lo)]):
+        span = f"({name} {elo[a]:g}..{ehi[a]:g} m)"
+        if lo[a] < elo[a] - 1e-9:
+            out.append(f"window {name}0 = {lo[a]:g} m lies before the field's extent {span} "
+                       f"by {elo[a] - lo[a]:g} m")
+        if hi[a] > ehi[a] + 1e-9:
+            out.append(f"window {name}1 = {hi[a]:g} m lies beyond the field's extent {span} "
+                       f"by {hi[a] - ehi[a]:g} m")
+    return out
+
+
+def _rect_distance(cx, cy, half, px, py):
+    """Distance from points (px, py) to axis-aligned squares centred (cx, cy), half-side half."""
+    dx = np.maximum(np.abs(px - cx) - half, 0.0)
+    dy = np.maximum(np.abs(py - cy) - half, 0.0)
+    return np.hypot(dx, dy)
+
+
+def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float = 0.0,
+                    near: float | None = None, k: int | None = None, file=None) -> GridMap:
+    """Resample `flow` (a `cfd.artifact.FlowField`) onto an n × ny (× k) grid map (Fig. 10).
+
+    `piers`: (x, y, d) triples (default: ``flow.metadata["piers"]``); `inflate`: metres added
+    to each pier radius before the obstacle test; `near`: distance from a pier wall within
+    which free cells take the strongest of m × m sub-samples (default: one pier diameter);
+    `k`: number of layers of a 3D window (default: cubic cells). See the module docstring for
+    the rules. Raises UserError on a bad window, counts or a window mostly without data.
+    """
+    where = _label(flow, file)
+    if len(flow.points) == 0:
+        raise UserError(f"{where}: the flow field has no data points")
+    n = _count("n (cells along x)", n, where)
+    m = _count("m (sub-points per cell side)", m, where)
+    if k is not None:
+        k = _count("k (layers)", k, where)
+    lo, hi = _window(window, flow, k, where)
+    nd = len(lo)
+    try:
+        inflate = float(inflate)
+    except (TypeError, ValueError):
+        raise UserError(f"{where}: inflate must be a distance in metres, got {inflate!r}") from None
+    if not (math.isfinite(inflate) and inflate >= 0):
+        raise UserError(f"{where}: inflate must be a non-negative distance, got {inflate!r} m")
+    if near is not None:
+        try:
+            near = float(near)
+        except (TypeError, ValueError):
+            raise UserError(f"{where}: near must be a distance in metres, got {near!r}") from None
+        if not near >= 0:
+            raise UserError(f"{where}: near must be a non-negative distance, got {near!r} m")
+    pier = pier_array(piers, flow, where)
+
+    h = (hi[0] - lo[0]) / n
+    ny = round(n * (hi[1] - lo[1]) / (hi[0] - lo[0]))
+    if ny < 1:
+        raise UserError(f"{where}: the window is {hi[1] - lo[1]:g} m high, under half a cell "
+                        f"({h:g} m) for n = {n}; widen it in y or use more cells")
+    if nd == 3 and k is None:
+        k = max(1, round(n * (hi[2] - lo[2]) / (hi[0] - lo[0])))
+    dz = (hi[2] - lo[2]) / k if nd == 3 else None
+    grid_hi = lo + np.array([n * h, ny * h] + ([k * dz] if nd == 3 else []))
+
+    elo, ehi = field_extent(flow)
+    elo, ehi = elo[:nd], ehi[:nd]
+    for a, name in enumerate("xyz"[:nd]):
+        if grid_hi[a] <= elo[a] or lo[a] >= ehi[a]:
+            raise UserError(f"{where}: the window ({name} {lo[a]:g}..{grid_hi[a]:g} m) lies "
+                            f"outside the field's extent ({name} {elo[a]:g}..{ehi[a]:g} m): "
+                            + "; ".join(_uncovered(lo, grid_hi, elo, ehi)))
+
+    xc = lo[0] + (np.arange(n) + 0.5) * h
+    yc = lo[1] + (np.arange(ny) + 0.5) * h
+    cx, cy = np.meshgrid(xc, yc, indexing="ij")                       # (n, ny) footprint
+    zc = lo[2] + (np.arange(k) + 0.5) * dz if nd == 3 else np.zeros(1)
+    layers = len(zc)
+
+    # Obstacles: positive-area overlap of each cell square with an inflated pier disc.
+    dist = _rect_distance(cx[None], cy[None], h / 2, pier[:, 0, None, None],
+                          pier[:, 1, None, None])                       # (P, n, ny)
+    radius = pier[:, 2] / 2
+    tol = CONTACT_TOL * h
+    pier_foot = np.any(dist < (radius + inflate)[:, None, None] - tol, axis=0)
+    near_by = radius if near is None else np.full(len(pier), near)
+    near_foot = np.zeros_like(pier_foot) if m == 1 else (
+        np.any(dist <= (radius + near_by)[:, None, None], axis=0) & ~pier_foot)
+
+    # Query points: every cell centre, then the sub-points of the refined cells, one call.
+    def with_z(xy: np.ndarray) -> np.ndarray:
+        if nd == 2:
+            return xy
+        rep = np.repeat(xy[None], layers, axis=0)                       # (k, q, 2)
+        z = np.broadcast_to(zc[:, None, None], rep.shape[:2] + (1,))
+        return np.concatenate([rep, z], axis=2).reshape(-1, 3)
+
+    centres = np.column_stack([cx.ravel(), cy.ravel()])
+    offs = (np.arange(m) + 0.5) / m - 0.5
+    ox, oy = np.meshgrid(offs * h, offs * h, indexing="ij")
+    refined = np.flatnonzero(near_foot.ravel())
+    subs = (centres[refined, None, :] + np.column_stack([ox.ravel(), oy.ravel()])[None])
+    subs = subs.reshape(-1, 2)
+    queries = np.vstack([with_z(centres), with_z(subs)])
+
+    sampler = FlowSampler(flow, bounds=(lo, grid_hi), margin=max(3 * h, 0.1 * (hi[0] - lo[0])))
+    values = sampler(queries)
+    n_foot = n * ny
+    vel = values[: layers * n_foot].reshape(layers, n_foot, 3)
+    if len(refined):
+        sub_vals = values[layers * n_foot:].reshape(layers, len(refined), m * m, 3)
+        cand = np.concatenate([vel[:, refined, None, :], sub_vals], axis=2)
+        speed = np.linalg.norm(cand, axis=-1)
+        speed = np.where(np.isfinite(speed), speed, -np.inf)
+        best = np.argmax(speed, axis=2)
+        vel[:, refined] = np.take_along_axis(cand, best[..., None, None], axis=2)[:, :, 0]
+
+    # Back to the GridMap layout [x, y(, z)].
+    vel = vel.reshape(layers, n, ny, 3)
+    vel = np.moveaxis(vel, 0, 2) if nd == 3 else vel[0]
+    no_data = ~np.all(np.isfinite(vel), axis=-1)
+    pier_cells = np.repeat(pier_foot[:, :, None], layers, axis=2) if nd == 3 else pier_foot
+    no_data &= ~pier_cells
+    obstacle = pier_cells | no_data
+    vel = np.where(obstacle[..., None], 0.0, vel)
+    n_cells = obstacle.size
+    n_no_data = int(no_data.sum())
+    if n_no_data > n_cells / 2:
+        sides = _uncovered(lo, grid_hi, elo, ehi)
+        why = "; ".join(sides) if sides else "they lie outside the data's convex hull or mesh"
+        raise UserError(f"{where}: {n_no_data} of {n_cells} cells of the window have no flow "
+                        f"data: {why}")
+
+    source_file = file if file is not None else flow.metadata.get("file")
+    provenance = {
+        "source": "flow field",
+        "flow_source": str(flow.metadata.get("source", "unknown")),
+        "file": None if source_file is None else str(source_file),
+        "window": [float(c) for c in list(lo) + list(hi)],
+        "extent": [float(c) for c in list(lo) + list(grid_hi)],
+        "ndim": nd, "n": n, "shape": list(obstacle.shape), "cell_size": float(h),
+        "m": m, "inflate": inflate, "near": near,
+        "near_rule": "one pier diameter" if near is None else "given",
+        "piers": pier.tolist(),
+        "n_pier_cells": int(pier_cells.sum()), "n_no_data_cells": n_no_data,
+        "n_refined_cells": int(len(refined) * layers),
+        "sampling": "cell centre; within `near` of a pier wall the strongest of the centre "
+                    "and m×m sub-points",
+        "interpolation": sampler.method,
+    }
+    if nd == 3:
+        provenance["layer_thickness"] = float(dz)
+        provenance["z_centres"] = zc.tolist()
+        if not math.isclose(dz, h, rel_tol=1e-9):
+            log.info("3D grid map: layers are %.4g m thick, cells %.4g m wide", dz, h)
+    log.info("grid map %s from %s: %d pier cells, %d cells without data, %d refined",
+             "×".join(map(str, obstacle.shape)), where, provenance["n_pier_cells"], n_no_data,
+             provenance["n_refined_cells"])
+    u, v = vel[..., 0], vel[..., 1]
+    w = vel[..., 2] if nd == 3 else None
+    return GridMap(obstacle=obstacle, cell_size=h, origin=tuple(float(c) for c in lo),
+                   u=u, v=v, w=w, provenance=provenance)

@@ -1,0 +1,246 @@
+"""cfd.resample.flow_to_gridmap: interpolation, strongest sub-sample, obstacles, 3D, errors."""
+
+import numpy as np
+import pytest
+import pyvista as pv
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cfd.artifact import FlowField
+from cfd.resample import flow_to_gridmap
+from pierpath.errors import UserError
+from pierpath.gridmap import load_gridmap
+
+U0, R, XC, YC = 1.2, 1.0, 15.0, 15.0
+
+
+def cylinder_velocity(x, y, u0=U0, r0=R, xc=XC, yc=YC):
+    """Potential flow past a cylinder: u = U(1 − R²cos2θ/r²), v = −U R² sin2θ/r²."""
+    dx, dy = x - xc, y - yc
+    r2 = dx**2 + dy**2
+    cos2, sin2 = (dx**2 - dy**2) / r2, 2 * dx * dy / r2
+    return u0 * (1 - r0**2 * cos2 / r2), -u0 * r0**2 * sin2 / r2
+
+
+@pytest.fixture(scope="module")
+def cylinder_flow():
+    rng = np.random.default_rng(20240611)
+    pts = rng.uniform(-0.5, 30.5, size=(60000, 2))
+    pts = pts[np.hypot(pts[:, 0] - XC, pts[:, 1] - YC) > R]
+    theta = np.linspace(0, 2 * np.pi, 200, endpoint=False)
+    wall = np.column_stack([XC + R * np.cos(theta), YC + R * np.sin(theta)]) * 1.0
+    pts = np.vstack([pts, XC + (wall - XC) * 1.0001])
+    u, v = cylinder_velocity(pts[:, 0], pts[:, 1])
+    meta = {"source": "analytic", "ndim": 2, "piers": [{"x": XC, "y": YC, "d": 2 * R}]}
+    return FlowField(pts, np.column_stack([u, v]), meta)
+
+
+def uniform_flow(x1=30.0, y1=30.0, step=0.5, piers=(), speed=1.0):
+    x = np.arange(0.0, x1 + step / 2, step)
+    y = np.arange(0.0, y1 + step / 2, step)
+    pts = np.stack(np.meshgrid(x, y, indexing="ij"), -1).reshape(-1, 2)
+    vel = np.column_stack([np.full(len(pts), speed), np.zeros(len(pts))])
+    meta = {"ndim": 2, "source": "test",
+            "piers": [{"x": p[0], "y": p[1], "d": p[2]} for p in piers]}
+    return FlowField(pts, vel, meta)
+
+
+def test_potential_flow_matches_analytic_at_cell_centres(cylinder_flow):
+    gm = flow_to_gridmap(cylinder_flow, (0, 0, 30, 30), 30)
+    assert gm.shape == (30, 30) and gm.cell_size == 1.0
+    c = gm.cell_centres()
+    ua, va = cylinder_velocity(c[..., 0], c[..., 1])
+    r = np.hypot(c[..., 0] - XC, c[..., 1] - YC)
+    far = (r >= 3 * R) & ~gm.obstacle
+    assert far.sum() > 800
+    err = np.hypot(gm.u - ua, gm.v - va)
+    assert err[far].max() <= 0.01 * U0
+    closer = (r >= 1.5 * R) & ~gm.obstacle
+    assert err[closer].max() <= 0.05 * U0
+    assert gm.provenance["n_no_data_cells"] == 0
+    assert gm.provenance["n_pier_cells"] == 4
+
+
+def test_strongest_subsample_lifts_shoulder_cells_toward_2U(cylinder_flow):
+    coarse = flow_to_gridmap(cylinder_flow, (0, 0, 30, 30), 30, m=1)
+    fine = flow_to_gridmap(cylinder_flow, (0, 0, 30, 30), 30, m=5, near=0.9)
+    # the shoulders: the cells just above and below the pier (pier cells are x 14..16)
+    shoulder = (slice(14, 16), [13, 16])
+    assert coarse.speed[shoulder].max() < 1.45 * U0
+    assert fine.speed[shoulder].max() > 1.6 * U0
+    assert fine.speed[shoulder].min() > coarse.speed[shoulder].max()
+    # the centre is among the samples: no cell gets slower, and far cells are unchanged
+    assert np.all(fine.speed >= coarse.speed)
+    c = fine.cell_centres()
+    far = np.hypot(c[..., 0] - XC, c[..., 1] - YC) > 4 * R
+    np.testing.assert_array_equal(fine.u[far], coarse.u[far])
+    # each refined cell holds the analytic velocity of its strongest sub-point
+    offs = (np.arange(5) + 0.5) / 5 - 0.5
+    for ix, iy in [(14, 13), (15, 16), (14, 16), (13, 15)]:
+        sx, sy = np.meshgrid(c[ix, iy, 0] + offs, c[ix, iy, 1] + offs, indexing="ij")
+        ua, va = cylinder_velocity(sx.ravel(), sy.ravel())
+        best = np.argmax(np.hypot(ua, va))
+        assert abs(fine.u[ix, iy] - ua[best]) < 0.03 * U0
+        assert abs(fine.v[ix, iy] - va[best]) < 0.03 * U0
+    assert fine.provenance["n_refined_cells"] == 12
+
+
+def test_mesh_path_matches_analytic():
+    step = 0.25
+    grid = pv.ImageData(dimensions=(121, 121, 1), spacing=(step, step, 1.0)) \
+        .cast_to_unstructured_grid()
+    cc = np.asarray(grid.cell_centers().points)
+    grid = grid.extract_cells(np.flatnonzero(np.hypot(cc[:, 0] - XC, cc[:, 1] - YC) > R))
+    cc = np.asarray(grid.cell_centers().points)
+    u, v = cylinder_velocity(cc[:, 0], cc[:, 1])
+    flow = FlowField(cc, np.column_stack([u, v]),
+                     {"ndim": 2, "piers": [{"x": XC, "y": YC, "d": 2 * R}]}, mesh=grid)
+    gm = flow_to_gridmap(flow, (0, 0, 30, 30), 30)
+    assert "pyvista probe of the mesh" in gm.provenance["interpolation"]
+    c = gm.cell_centres()
+    ua, va = cylinder_velocity(c[..., 0], c[..., 1])
+    far = (np.hypot(c[..., 0] - XC, c[..., 1] - YC) >= 3 * R) & ~gm.obstacle
+    assert np.hypot(gm.u - ua, gm.v - va)[far].max() <= 0.01 * U0
+    # without the pier list, the cells in the mesh's pier hole have no data: counted obstacles
+    bare = flow_to_gridmap(flow, (0, 0, 30, 30), 30, piers=[])
+    assert bare.provenance["n_pier_cells"] == 0 and bare.provenance["n_no_data_cells"] == 4
+    assert bare.obstacle[14:16, 14:16].all() and bare.obstacle.sum() == 4
+
+
+def brute_force_touches(cx, cy, half, px, py, radius):
+    """Positive-area overlap of a square and a disc: the centre is inside the square, or an
+    edge of the square passes strictly closer than the radius (segment-point distance)."""
+    if abs(px - cx) < half and abs(py - cy) < half:
+        return True
+    corners = [(cx - half, cy - half), (cx + half, cy - half), (cx + half, cy + half),
+               (cx - half, cy + half)]
+    for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1]):
+        ex, ey = bx - ax, by - ay
+        t = min(max(((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
+        if np.hypot(ax + t * ex - px, ay + t * ey - py) < radius - 1e-9:
+            return True
+    return False
+
+
+@settings(max_examples=25, deadline=None)
+@given(px=st.floats(3, 27), py=st.floats(3, 27), d=st.floats(0.3, 4.0),
+       inflate=st.floats(0.0, 1.5))
+def test_obstacles_are_the_cells_touching_the_inflated_disc(px, py, d, inflate):
+    flow = uniform_flow(step=1.0)
+    gm = flow_to_gridmap(flow, (0, 0, 30, 30), 30, piers=[(px, py, d)], inflate=inflate)
+    c = gm.cell_centres()
+    expected = np.array([[brute_force_touches(c[i, j, 0], c[i, j, 1], 0.5, px, py,
+                                              d / 2 + inflate)
+                          for j in range(30)] for i in range(30)])
+    np.testing.assert_array_equal(gm.obstacle, expected)
+    assert gm.provenance["n_pier_cells"] == expected.sum()
+    assert np.all(gm.u[gm.obstacle] == 0)
+
+
+def test_pier_on_a_grid_vertex_gives_the_squares_of_fig10():
+    flow = uniform_flow(step=1.0, piers=[(15, 15, 2), (21, 15, 2)])
+    gm = flow_to_gridmap(flow, (0, 0, 30, 30), 30)
+    assert gm.obstacle.sum() == 8
+    assert gm.obstacle[14:16, 14:16].all() and gm.obstacle[20:22, 14:16].all()
+    inflated = flow_to_gridmap(flow, (0, 0, 30, 30), 30, inflate=0.5)
+    assert inflated.obstacle.sum() == 32 and inflated.obstacle[13:17, 13:17].all()
+
+
+def test_cells_outside_the_data_hull_are_counted_obstacles():
+    flow = uniform_flow(x1=20.0, y1=30.0, step=0.5)
+    gm = flow_to_gridmap(flow, (0, 0, 30, 30), 30)
+    assert gm.provenance["n_no_data_cells"] == 300
+    assert gm.provenance["n_pier_cells"] == 0
+    assert gm.obstacle[20:].all() and not gm.obstacle[:20].any()
+
+
+def test_a_uniform_field_gives_a_uniform_map(tmp_path):
+    flow = uniform_flow(speed=1.3)
+    gm = flow_to_gridmap(flow, (2, 4, 26, 28), 12, m=3, file="uniform.csv")
+    assert gm.shape == (12, 12) and gm.cell_size == 2.0 and gm.origin == (2.0, 4.0)
+    np.testing.assert_allclose(gm.u, 1.3, atol=1e-12)
+    np.testing.assert_allclose(gm.v, 0.0, atol=1e-12)
+    assert not gm.obstacle.any()
+    for key in ("flow_source", "file", "window", "n", "m", "inflate", "near", "n_pier_cells",
+                "n_no_data_cells", "ndim", "interpolation"):
+        assert key in gm.provenance
+    gm.save(tmp_path / "g.npz")
+    back = load_gridmap(tmp_path / "g.npz")
+    assert back.provenance == gm.provenance
+    np.testing.assert_array_equal(back.u, gm.u)
+
+
+def test_rectangular_window_has_square_cells():
+    gm = flow_to_gridmap(uniform_flow(), (0, 0, 30, 15), 20)
+    assert gm.shape == (20, 10) and gm.cell_size == 1.5
+
+
+def layered_flow(mesh: bool):
+    """A 3D box 0..30 × 0..30 × 0..10 m with u = 0.5 + 0.1 z, w = 0.01 z, one pier column."""
+    spacing = 1.0
+    if mesh:
+        grid = pv.ImageData(dimensions=(31, 31, 11), spacing=(spacing,) * 3) \
+            .cast_to_unstructured_grid()
+        pts = np.asarray(grid.cell_centers().points)
+    else:
+        axes = [np.arange(0, 30.1, spacing)] * 2 + [np.arange(0, 10.1, spacing)]
+        pts = np.stack(np.meshgrid(*axes, indexing="ij"), -1).reshape(-1, 3)
+        grid = None
+    z = pts[:, 2]
+    vel = np.column_stack([0.5 + 0.1 * z, np.zeros(len(z)), 0.01 * z])
+    meta = {"ndim": 3, "piers": [{"x": 15.0, "y": 15.0, "d": 2.0}]}
+    return FlowField(pts, vel, meta, mesh=grid)
+
+
+@pytest.mark.parametrize("mesh", [False, True])
+def test_3d_layered_field_gives_per_layer_values(mesh):
+    flow = layered_flow(mesh)
+    gm = flow_to_gridmap(flow, (0, 0, 0, 30, 30, 10), 15, k=5, m=3)
+    assert gm.shape == (15, 15, 5) and gm.ndim == 3
+    zc = np.array(gm.provenance["z_centres"])
+    np.testing.assert_allclose(zc, [1, 3, 5, 7, 9])
+    free = ~gm.obstacle
+    for layer in range(5):
+        f = free[:, :, layer]
+        np.testing.assert_allclose(gm.u[:, :, layer][f], 0.5 + 0.1 * zc[layer], atol=1e-9)
+        np.testing.assert_allclose(gm.w[:, :, layer][f], 0.01 * zc[layer], atol=1e-9)
+    assert np.all(gm.obstacle == gm.obstacle[:, :, :1])
+    assert gm.obstacle[7, 7, :].all() and gm.obstacle.sum() == 5
+    assert gm.provenance["n_pier_cells"] == 5 and gm.provenance["ndim"] == 3
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"window": (150, 0, 200, 30)}, "x1 = 200 m lies beyond the field's extent (x 0..30 m)"),
+    ({"window": (-100, 0, -50, 30)}, "x0 = -100 m lies before the field's extent"),
+    ({"window": (0, 0, 50, 50)}, "cells of the window have no flow data"),
+    ({"window": (0, 0, 30, 30), "n": 0}, "n (cells along x) must be at least 1"),
+    ({"window": (0, 0, 30, 30), "m": 0}, "m (sub-points per cell side) must be at least 1"),
+    ({"window": (0, 0, 30, 30), "n": 2.5}, "must be an integer"),
+    ({"window": (10, 0, 10, 30)}, "window x1 = 10 m must exceed x0 = 10 m"),
+    ({"window": (0, 30, 30, 0)}, "window y1 = 0 m must exceed y0 = 30 m"),
+    ({"window": (0, 0, 30)}, "must be 4 numbers"),
+    ({"window": (0, 0, 0, 30, 30, 10)}, "needs a 3D flow field"),
+    ({"window": (0, 0, 30, 30), "k": 3}, "applies to a 3D window only"),
+    ({"window": (0, 0, 30, 30), "inflate": -1}, "inflate must be a non-negative"),
+    ({"window": (0, 0, 30, 30), "piers": [(10, 10, 0)]}, "diameter 0 m"),
+])
+def test_bad_input_raises_one_line_user_error(kwargs, message):
+    flow = uniform_flow(step=1.0)
+    args = {"n": 30} | kwargs
+    with pytest.raises(UserError) as err:
+        flow_to_gridmap(flow, file="field.csv", **args)
+    text = str(err.value)
+    assert message in text and "\n" not in text and text.startswith("field.csv: ")
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"k": 0}, "k (layers) must be at least 1"),
+    ({"window": (0, 0, 0, 30, 30, 0)}, "window z1 = 0 m must exceed z0 = 0 m"),
+    ({"window": (0, 0, 30, 30)}, "the flow field is 3D"),
+    ({"window": (0, 0, 20, 30, 30, 40)}, "z1 = 40 m lies beyond the field's extent (z 0..10 m)"),
+])
+def test_bad_3d_input_raises_user_error(kwargs, message):
+    args = {"window": (0, 0, 0, 30, 30, 10), "n": 15} | kwargs
+    with pytest.raises(UserError, match=None) as err:
+        flow_to_gridmap(layered_flow(False), **args)
+    assert message in str(err.value)
