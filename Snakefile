@@ -24,7 +24,7 @@ WORK = "results/_work"
 
 wildcard_constraints:
     scenario="|".join(SCENARIOS),
-    trial=r"\d+",
+    algorithm=r"[a-z+-]+",
 
 
 include: "workflow/rules/common.smk"

@@ -10,7 +10,7 @@ defaults:
     pm: 0.2                  # mutation probability
   weights:
     length: 1.0              # ω1 of Eq. 5 (per metre)
-    smoothness: 0.1          # ω2 of Eq. 5 (per unit of Eq. 7's cost)
+    smoothness: 0.05         # ω2 of Eq. 5 (per unit of Eq. 7's cost)
   threshold_deg: 90          # flow rule: a move at ≥ this angle to a current ≥ vmax is infeasible
 
 scenarios:

@@ -320,7 +320,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--pc", type=float, default=0.8, help="crossover probability (default 0.8)")
     p.add_argument("--pm", type=float, default=0.2, help="mutation probability (default 0.2)")
     p.add_argument("--w-length", type=float, default=1.0, help="ω1 of Eq. 5 (default 1.0)")
-    p.add_argument("--w-smoothness", type=float, default=0.1, help="ω2 of Eq. 5 (default 0.1)")
+    p.add_argument("--w-smoothness", type=float, default=0.05,
+                   help="ω2 of Eq. 5 (default 0.05)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
     return parser

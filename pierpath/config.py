@@ -20,7 +20,7 @@ SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
 BUILTIN_DEFAULTS = {
     "trials": 10,
     "ga": {"population": 50, "iterations": 50, "pc": 0.8, "pm": 0.2},
-    "weights": {"length": 1.0, "smoothness": 0.1},
+    "weights": {"length": 1.0, "smoothness": 0.05},
     "threshold_deg": 90.0,
 }
 MERGED_KEYS = ("ga", "weights")

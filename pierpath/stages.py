@@ -175,6 +175,25 @@ def plan_stage(settings: dict, gridmap_path, algorithm: str, trial: int, out_jso
     return record
 
 
+def plan_trials_stage(settings: dict, gridmap_path, algorithm: str, out_dir) -> list[dict]:
+    """All trials of one planner: ``out_dir/trial<k>.json`` for k = 0 … trials − 1."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    records = []
+    for trial in range(settings["trials"]):
+        log.info("%s: %s trial %d of %d", settings["name"], algorithm, trial + 1,
+                 settings["trials"])
+        records.append(plan_stage(settings, gridmap_path, algorithm, trial,
+                                  out_dir / f"trial{trial}.json"))
+    return records
+
+
+def run_paths(run_dirs) -> list[Path]:
+    """The run JSONs in the planners' folders, in a fixed order."""
+    return [p for d in run_dirs for p in sorted(Path(d).glob("trial*.json"),
+                                                 key=lambda p: int(p.stem[5:]))]
+
+
 def exact_algorithms(settings: dict) -> list[str]:
     """The exact references a scenario reports."""
     if "targets" in settings:
@@ -211,22 +230,23 @@ def read_runs(paths) -> list[dict]:
     return [json.loads(Path(p).read_text(encoding="utf-8")) for p in paths]
 
 
-def report_stage(settings: dict, gridmap_path, run_paths, exact_paths, out: dict) -> None:
+def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict) -> None:
     """The scenario's table (CSV + Markdown), path and convergence figures."""
     from planning import figures, report
 
-    runs = read_runs(run_paths)
+    runs = read_runs(run_paths(run_dirs))
     exact = read_runs(exact_paths)
     table = report.scenario_table(settings, runs, exact, report.load_paper_tables())
     write_text_atomic(out["csv"], table.to_csv())
     write_text_atomic(out["md"], table.to_markdown())
     gridmap = load_gridmap(gridmap_path)
     best = report.best_runs(runs)
-    paths = {alg: np.asarray(r["path"]) for alg, r in best.items() if r.get("path")}
-    infeasible = {alg: r.get("infeasible_segments", []) for alg, r in best.items()}
+    label = report.LABELS.get
+    paths = {label(alg, alg): np.asarray(r["path"]) for alg, r in best.items() if r.get("path")}
+    infeasible = {label(alg, alg): r.get("infeasible_segments", []) for alg, r in best.items()}
     if exact:
         ref = exact[0]
-        paths[ref["algorithm"]] = np.asarray(ref["path"])
+        paths[label(ref["algorithm"], ref["algorithm"])] = np.asarray(ref["path"])
     targets = settings.get("targets")
     figures.plot_paths(gridmap, paths, out["paths_png"], title=settings.get("title"),
                        infeasible=infeasible,
@@ -236,7 +256,7 @@ def report_stage(settings: dict, gridmap_path, run_paths, exact_paths, out: dict
                        vmax=settings.get("vmax"))
     histories = {}
     for r in runs:
-        histories.setdefault(r["algorithm"], []).append(r.get("history", []))
+        histories.setdefault(label(r["algorithm"], r["algorithm"]), []).append(r.get("history", []))
     figures.plot_convergence(histories, out["convergence_png"], title=settings.get("title"))
 
 
@@ -269,13 +289,13 @@ def assemble_stage(settings: dict, inputs: dict, out_dir) -> None:
             if key in ("runs", "exact"):
                 continue
             shutil.copyfile(src, tmp / Path(src).name)
-        for key in ("runs", "exact"):
-            for src in inputs.get(key, []):
-                src = Path(src)
-                rel = src.relative_to(src.parents[1 if key == "runs" else 0])
-                dest = tmp / key / rel
-                dest.parent.mkdir(parents=True, exist_ok=True)
-                shutil.copyfile(src, dest)
+        for src in run_paths(inputs.get("runs", [])):
+            dest = tmp / "runs" / src.parent.name / src.name
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, dest)
+        for src in inputs.get("exact", []):
+            (tmp / "exact").mkdir(exist_ok=True)
+            shutil.copyfile(src, tmp / "exact" / Path(src).name)
         flow = "flow" in settings
         text = FOLDER_README.format(
             title=settings.get("title", settings["name"]), name=settings["name"],

@@ -30,6 +30,7 @@ CMAP = "turbo"
 OBSTACLE_COLOUR = "black"
 STRONG_COLOUR = "magenta"
 INFEASIBLE_COLOUR = "red"
+PATH_SPREAD = 0.12
 PATH_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown", "tab:pink",
                 "tab:gray", "tab:olive", "tab:cyan")
 #: Layer slices drawn at most by `plot_gridmap` for a 3D map (evenly spread, first and last).
@@ -245,6 +246,8 @@ def _paths_2d(gridmap, coords, bad, marks, target_pts, vmax) -> Figure:
     stroke = [patheffects.withStroke(linewidth=4.0, foreground="white")]
     for i, (name, c) in enumerate(coords.items()):
         colour = PATH_COLOURS[i % len(PATH_COLOURS)]
+        # coinciding paths stay visible: each is drawn PATH_SPREAD cells apart along (1, -1)
+        c = c + (i - (len(coords) - 1) / 2) * PATH_SPREAD * np.array([1.0, -1.0])
         (line,) = ax.plot(c[:, 0], c[:, 1], color=colour, linewidth=2.0, marker=".",
                           markersize=4, label=name, path_effects=stroke, zorder=4)
         handles.append(line)

@@ -10,10 +10,9 @@ def has_flow(scenario):
     return "flow" in SETTINGS[scenario]
 
 
-def run_files(scenario):
-    s = SETTINGS[scenario]
-    return expand(f"{WORK}/{scenario}/runs/{{algorithm}}/trial{{trial}}.json",
-                  algorithm=s["algorithms"], trial=range(s["trials"]))
+def run_dirs(scenario):
+    return expand(f"{WORK}/{scenario}/runs/{{algorithm}}",
+                  algorithm=SETTINGS[scenario]["algorithms"])
 
 
 def exact_files(scenario):

@@ -1,18 +1,18 @@
-# Planning: one job per (planner, trial), one per exact reference.
+# Planning: one job per planner (its trials, one JSON each), one per exact reference.
 
 
 rule plan:
     input:
         gridmap=f"{WORK}/{{scenario}}/gridmap.npz",
     output:
-        json=f"{WORK}/{{scenario}}/runs/{{algorithm}}/trial{{trial}}.json",
+        runs=directory(f"{WORK}/{{scenario}}/runs/{{algorithm}}"),
     params:
         stage="plan",
         settings=settings,
     log:
-        f"{WORK}/{{scenario}}/logs/plan-{{algorithm}}-{{trial}}.log",
+        f"{WORK}/{{scenario}}/logs/plan-{{algorithm}}.log",
     benchmark:
-        f"{WORK}/{{scenario}}/benchmarks/plan-{{algorithm}}-{{trial}}.tsv"
+        f"{WORK}/{{scenario}}/benchmarks/plan-{{algorithm}}.tsv"
     resources:
         mem_mb=1000,
         runtime=10,

@@ -4,7 +4,7 @@
 rule report:
     input:
         gridmap=f"{WORK}/{{scenario}}/gridmap.npz",
-        runs=lambda wc: run_files(wc.scenario),
+        runs=lambda wc: run_dirs(wc.scenario),
         exact=lambda wc: exact_files(wc.scenario),
     output:
         csv=f"{WORK}/{{scenario}}/table.csv",
@@ -38,7 +38,7 @@ def folder_inputs(wildcards):
 rule scenario_folder:
     input:
         unpack(folder_inputs),
-        runs=lambda wc: run_files(wc.scenario),
+        runs=lambda wc: run_dirs(wc.scenario),
         exact=lambda wc: exact_files(wc.scenario),
     output:
         directory("results/{scenario}"),

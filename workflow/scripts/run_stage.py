@@ -22,8 +22,8 @@ try:
         stages.gridmap_stage(settings, smk.output.npz, smk.output.png,
                              flow_path=smk.input.get("flow"))
     elif stage == "plan":
-        stages.plan_stage(settings, smk.input.gridmap, smk.wildcards.algorithm,
-                          int(smk.wildcards.trial), smk.output.json)
+        stages.plan_trials_stage(settings, smk.input.gridmap, smk.wildcards.algorithm,
+                                 smk.output.runs)
     elif stage == "exact":
         stages.exact_stage(settings, smk.input.gridmap, smk.wildcards.algorithm, smk.output.json)
     elif stage == "report":

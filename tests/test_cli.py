@@ -1,0 +1,102 @@
+"""The command line: JSON output, human summary, and one clear line for every user mistake."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from pierpath.cli import main
+
+MAP20 = "config/maps/grid20.txt"
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "pierpath.cli", *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_plan_json_has_the_documented_fields(capsys):
+    assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20", "--algorithm", "gam",
+                 "--seed", "3", "--iterations", "10", "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    for key in ("algorithm", "seed", "feasible", "path", "length_m", "inflections",
+                "converged_iteration"):
+        assert key in record
+    assert record["algorithm"] == "gam" and record["seed"] == 3
+    assert record["path"][0] == [1, 1] and record["path"][-1] == [20, 20]
+
+
+def test_plan_is_reproducible(capsys):
+    args = ["plan", MAP20, "--start", "1,1", "--goal", "20,20", "--seed", "5",
+            "--iterations", "8", "--json"]
+    main(args)
+    first = capsys.readouterr().out
+    main(args)
+    assert capsys.readouterr().out == first
+
+
+def test_exact_summary(capsys):
+    assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20",
+                 "--algorithm", "exact"]) == 0
+    assert "29.80 m" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--start", "0,1", "--goal", "20,20"], "start (0, 1) is outside the 20×20 grid"),
+    (["--start", "1,1", "--goal", "12,1"], None),
+    (["--start", "1,1", "--goal", "20,20", "--vmax", "1.3"], "needs a map with flow data"),
+    (["--start", "1,1", "--goal", "20,20", "--vmax", "-1"], "--vmax must be positive"),
+])
+def test_plan_mistakes_are_one_line(args, message, capsys):
+    gm_text = open(MAP20).read().splitlines()
+    if message is None:   # the goal on an obstacle: find one in the map
+        row = next(i for i, line in enumerate(gm_text) if "#" in line)
+        x = gm_text[row].index("#") + 1
+        y = len(gm_text) - row
+        args = ["--start", "1,1", "--goal", f"{x},{y}"]
+        message = f"goal ({x}, {y}) is on an obstacle"
+    assert main(["plan", MAP20, *args]) == 1
+    err = capsys.readouterr().err
+    assert message in err
+    assert err.count("\n") == 1 and "Traceback" not in err
+
+
+def test_unreachable_goal_for_exact(tmp_path, capsys):
+    walled = tmp_path / "walled.txt"
+    walled.write_text("....#.\n....#.\n....#.\n....#.\n")
+    assert main(["plan", str(walled), "--start", "1,1", "--goal", "6,4",
+                 "--algorithm", "exact"]) == 1
+    assert "no path" in capsys.readouterr().err
+
+
+def test_ga_reports_infeasible_instead_of_crashing(tmp_path, capsys):
+    walled = tmp_path / "walled.txt"
+    walled.write_text("....#.\n....#.\n....#.\n....#.\n")
+    assert main(["plan", str(walled), "--start", "1,1", "--goal", "6,4", "--iterations", "3",
+                 "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["feasible"] is False
+
+
+@pytest.mark.parametrize("content, message", [
+    ("", "the map is empty"),
+    ("...\n..\n", "line 2 has 2 cells"),
+])
+def test_bad_map_files(tmp_path, content, message):
+    bad = tmp_path / "bad.txt"
+    bad.write_text(content)
+    proc = run_cli("plan", str(bad), "--start", "1,1", "--goal", "2,2")
+    assert proc.returncode == 1
+    assert message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_unknown_algorithm_is_refused():
+    proc = run_cli("plan", MAP20, "--start", "1,1", "--goal", "2,2", "--algorithm", "astar")
+    assert proc.returncode == 2
+    assert "invalid choice: 'astar'" in proc.stderr
+
+
+def test_help_explains_units():
+    proc = run_cli("plan", "--help")
+    assert proc.returncode == 0
+    assert "m/s" in proc.stdout and "1-based" in proc.stdout
