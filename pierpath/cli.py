@@ -127,9 +127,8 @@ def cmd_flow(args) -> int:
 
 
 def cmd_gridmap(args) -> int:
-    from cfd.exports import read_export
-
     from cfd.artifact import read_flow
+    from cfd.exports import read_export
     from cfd.resample import flow_to_gridmap
 
     if args.n < 1 or (args.m is not None and args.m < 1):
