@@ -12,7 +12,7 @@ configfile: "config/config.yaml"
 
 
 try:
-    validate_config(config, source="config")
+    validate_config(config, source=", ".join(map(str, workflow.configfiles)) or "config")
 except UserError as error:
     sys.stderr.write(f"pierpath: {error}\n")
     sys.exit(1)

@@ -1,0 +1,90 @@
+"""The Snakemake workflow end to end on small configs: outputs, byte-identical reruns, errors."""
+
+import hashlib
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+SNAKEFILE = ROOT / "Snakefile"
+TINY_MAP = """\
+........
+..##....
+..##..#.
+......#.
+.#....#.
+.#......
+....##..
+........
+"""
+TINY_CONFIG = """\
+defaults:
+  trials: 2
+  ga: {population: 12, iterations: 6}
+scenarios:
+  tiny_static:
+    title: "tiny static map"
+    map: maps/tiny.txt
+    start: [1, 1]
+    goal: [8, 8]
+"""
+
+pytestmark = pytest.mark.workflow
+
+
+def make_workdir(path: Path, config: str = TINY_CONFIG) -> Path:
+    (path / "config").mkdir(parents=True)
+    (path / "maps").mkdir()
+    (path / "maps" / "tiny.txt").write_text(TINY_MAP)
+    (path / "config" / "config.yaml").write_text(config)
+    return path
+
+
+def snakemake(workdir: Path, *targets, cores=2):
+    return subprocess.run(
+        [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir),
+         f"-c{cores}", *targets], capture_output=True, text=True, timeout=600)
+
+
+def digests(folder: Path) -> dict[str, str]:
+    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+            for p in sorted(folder.rglob("*")) if p.is_file()
+            and p.name != ".snakemake_timestamp"}
+
+
+def test_static_scenario_end_to_end_and_byte_identical(tmp_path):
+    first = make_workdir(tmp_path / "a")
+    proc = snakemake(first, "results/tiny_static")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = first / "results" / "tiny_static"
+    for name in ("table.md", "table.csv", "paths.png", "convergence.png", "gridmap.png",
+                 "README.md", "runs/gam/trial0.json", "runs/ga/trial1.json",
+                 "exact/exact.json", "exact/exact-fitness.json"):
+        assert (out / name).is_file(), name
+    table = (out / "table.md").read_text()
+    assert "| Optimal path length (m) |" in table and "exact shortest" in table
+    # a rerun from scratch with one core gives the same bytes
+    second = make_workdir(tmp_path / "b")
+    proc = snakemake(second, "results/tiny_static", cores=1)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert digests(out) == digests(second / "results" / "tiny_static")
+
+
+def test_bad_config_is_one_line(tmp_path):
+    workdir = make_workdir(tmp_path, TINY_CONFIG + "    colour: red\n")
+    proc = snakemake(workdir, "results/tiny_static")
+    assert proc.returncode != 0
+    assert ("scenarios.tiny_static: unknown key 'colour'" in proc.stderr)
+    assert "Traceback" not in proc.stderr
+    assert not (workdir / "results").exists()
+
+
+def test_start_on_an_obstacle_fails_cleanly(tmp_path):
+    workdir = make_workdir(tmp_path, TINY_CONFIG.replace("start: [1, 1]", "start: [3, 7]"))
+    proc = snakemake(workdir, "results/tiny_static")
+    assert proc.returncode != 0
+    assert "start (3, 7) is on an obstacle" in proc.stderr
+    assert not (workdir / "results" / "tiny_static").exists()
+    assert list((workdir / "results").rglob("*.json")) == []
