@@ -1,0 +1,323 @@
+"""The GA family as recipes over one loop: conventional GA, improved GA [31] and GAM.
+
+- ``ga``: the conventional GA: fitness D only (Eq. 5 with ω2 = 0); roulette selection,
+  crossover at a common node between pairs drawn from the whole population, Eq. 11 mutation.
+- ``improved-ga``: the improved GA of the paper's reference [31]: the same operators with the
+  smoothness factor added to the fitness (E = ω1·D + ω2·S, Eqs. 5-7).
+- ``gam``: Algorithm 1: E = ω1·D + ω2·S, migration (Eqs. 4, 8), roulette selection (Eq. 9),
+  segmented crossover (Eq. 10), adaptive mutation (Eq. 11), loop removal; with
+  ``problem.vmax`` set (and a map with flow) also the flow rule of section 3.2 (Algorithm 2):
+  a penalty ``params.flow_penalty`` per infeasible segment in the cost and a replanning step.
+
+All three keep the best path out of the operators (elitism, `planning.evolution.evolve`).
+The conventional and improved GA are flow-blind, as in the paper. `RunResult.fitness` is E of
+Eq. 5 with the problem's weights (no penalty), so it compares across algorithms; the history
+is each algorithm's own cost.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import ndimage, sparse
+
+from pierpath.errors import UserError
+from pierpath.gridmap import GridMap
+from planning import operators as op
+from planning.costs import inflections, moves, path_length, smoothness
+from planning.evolution import Recipe, evolve
+from planning.flowrule import (
+    DEFAULT_THRESHOLD_DEG,
+    infeasible_segments,
+    infeasible_steps,
+    travel_time,
+)
+from planning.paths import is_valid_path
+
+
+@dataclass(frozen=True)
+class GAParams:
+    """Parameters of the GA family (paper section 4.1.1: N = 50, 50 iterations, Pc 0.8, Pm 0.2).
+
+    ``flow_penalty``: cost added per flow-rule-infeasible segment (GAM with vmax): 1000, far
+    above any length/smoothness difference on the paper's maps, so feasibility comes first.
+    ``exact_repairs``: paths per iteration whose flow repair may fall back to the exact detour.
+    """
+
+    population: int = 50
+    iterations: int = 50
+    pc: float = 0.8
+    pm: float = 0.2
+    crossover_attempts: int = 100
+    migration_I: float = 1.0
+    migration_E: float = 1.0
+    bridge_attempts: int = 10
+    elite_fraction: float = 0.2
+    flow_penalty: float = 1000.0
+    exact_repairs: int = 2
+
+    def __post_init__(self):
+        checks = [("population", self.population >= 2, "an integer ≥ 2"),
+                  ("iterations", self.iterations >= 0, "an integer ≥ 0"),
+                  ("crossover_attempts", self.crossover_attempts >= 1, "an integer ≥ 1"),
+                  ("bridge_attempts", self.bridge_attempts >= 1, "an integer ≥ 1"),
+                  ("exact_repairs", self.exact_repairs >= 0, "an integer ≥ 0"),
+                  ("flow_penalty", self.flow_penalty >= 0, "≥ 0")]
+        for name in ("pc", "pm", "migration_I", "migration_E", "elite_fraction"):
+            checks.append((name, 0.0 <= getattr(self, name) <= 1.0, "in [0, 1]"))
+        for name, ok, what in checks:
+            if not ok:
+                raise UserError(f"GA parameters: {name} = {getattr(self, name)!r} must be {what}")
+
+    @classmethod
+    def from_mapping(cls, values: dict, source: str = "config") -> GAParams:
+        """Build from a config mapping; unknown keys or wrong types are a UserError."""
+        known = {f.name: f.type for f in dataclasses.fields(cls)}
+        unknown = sorted(set(values) - set(known))
+        if unknown:
+            raise UserError(f"{source}: unknown GA parameter(s) {', '.join(unknown)} "
+                            f"(known: {', '.join(known)})")
+        kwargs = {}
+        for name, value in values.items():
+            default = getattr(cls, name)
+            try:
+                kwargs[name] = int(value) if isinstance(default, int) else float(value)
+            except (TypeError, ValueError):
+                raise UserError(f"{source}: GA parameter {name} = {value!r} is not a number") \
+                    from None
+            if isinstance(default, int) and kwargs[name] != value:
+                raise UserError(f"{source}: GA parameter {name} = {value!r} must be an integer")
+        return cls(**kwargs)
+
+
+class PathProblem:
+    """One single-target planning task on a grid map (Eq. 5 weights, optional flow rule)."""
+
+    def __init__(self, gridmap: GridMap, start: tuple, goal: tuple,
+                 weights=(1.0, 1.0), vmax: float | None = None,
+                 threshold_deg: float = DEFAULT_THRESHOLD_DEG):
+        self.gridmap = gridmap
+        self.start = gridmap.check_cell(start, "start")
+        self.goal = gridmap.check_cell(goal, "goal")
+        if self.start == self.goal:
+            raise UserError(f"start and goal are the same cell {self.start}")
+        weights = tuple(float(w) for w in weights)
+        if len(weights) != 2 or min(weights) < 0 or max(weights) <= 0:
+            raise UserError(f"weights {weights} must be two non-negative numbers (ω1, ω2), "
+                            f"not both zero")
+        self.weights = weights
+        if vmax is not None and not float(vmax) > 0:
+            raise UserError(f"vmax = {vmax} must be a positive speed in m/s")
+        self.vmax = None if vmax is None else float(vmax)
+        self.threshold_deg = float(threshold_deg)
+        if not 0 < self.threshold_deg <= 180:
+            raise UserError(f"threshold_deg = {threshold_deg} must be in (0, 180]")
+
+    @property
+    def ndim(self) -> int:
+        return self.gridmap.ndim
+
+    @property
+    def flow_aware(self) -> bool:
+        """True when the flow rule applies: vmax is set and the map carries a current."""
+        return self.vmax is not None and self.gridmap.has_flow
+
+    @functools.cached_property
+    def _component(self) -> np.ndarray:
+        free = ~self.gridmap.obstacle
+        labels, _ = ndimage.label(free, structure=np.ones((3,) * self.ndim, dtype=bool))
+        return labels == labels[tuple(c - 1 for c in self.start)]
+
+    @functools.cached_property
+    def blocked(self) -> np.ndarray:
+        """Cells a path may not use: obstacles and free cells not connected to the start."""
+        return ~self._component
+
+    @property
+    def goal_reachable(self) -> bool:
+        return bool(self._component[tuple(c - 1 for c in self.goal)])
+
+    @functools.cached_property
+    def layer_axis(self) -> int:
+        """Initialization layers run along the axis with the largest |goal − start|; ties go to
+        y (the paper's rows), then x, then z."""
+        delta = np.abs(np.subtract(self.goal, self.start))
+        preference = [1, 0, 2][: self.ndim]
+        return max(preference, key=lambda a: (delta[a], -preference.index(a)))
+
+    @functools.cached_property
+    def layers(self) -> list[np.ndarray]:
+        """Reachable cells (1-based coordinates) of each layer strictly between the start's and
+        the goal's layer, in order from start to goal."""
+        axis = self.layer_axis
+        s, g = self.start[axis], self.goal[axis]
+        step = 1 if g > s else -1
+        cells = np.argwhere(self._component) + 1
+        out = []
+        for value in range(s + step, g, step):
+            layer = cells[cells[:, axis] == value]
+            if len(layer):
+                out.append(layer)
+        return out
+
+    @functools.cached_property
+    def strong(self) -> np.ndarray:
+        """Cells whose current is at least vmax (where moving against it is infeasible)."""
+        if not self.flow_aware:
+            return np.zeros(self.gridmap.shape, dtype=bool)
+        return self.gridmap.speed >= self.vmax
+
+    @functools.cached_property
+    def flow_graph(self) -> sparse.csr_matrix:
+        """Directed graph of the moves that obey the flow rule between reachable cells
+        (edge weight: the move's length in cells); the plain grid graph when flow-blind."""
+        return self._graph(self.flow_aware)
+
+    @functools.cached_property
+    def grid_graph(self) -> sparse.csr_matrix:
+        """The 8/26-connected graph of the reachable cells (edge weight: move length)."""
+        return self._graph(False)
+
+    def _graph(self, with_flow: bool) -> sparse.csr_matrix:
+        gm = self.gridmap
+        shape = np.array(gm.shape)
+        ok = self._component
+        velocity = gm.velocity if with_flow else None
+        cells = np.argwhere(ok)
+        rows, cols, weights = [], [], []
+        for m in moves(self.ndim):
+            dest = cells + m
+            inside = np.all((dest >= 0) & (dest < shape), axis=1)
+            src, dst = cells[inside], dest[inside]
+            keep = ok[tuple(dst.T)]
+            src, dst = src[keep], dst[keep]
+            direction = np.broadcast_to(m, src.shape)
+            if with_flow:
+                bad = (infeasible_steps(direction, velocity[tuple(src.T)], self.vmax,
+                                        self.threshold_deg)
+                       | infeasible_steps(direction, velocity[tuple(dst.T)], self.vmax,
+                                          self.threshold_deg))
+                src, dst = src[~bad], dst[~bad]
+            rows.append(gm.number(src + 1))
+            cols.append(gm.number(dst + 1))
+            weights.append(np.full(len(src), float(np.linalg.norm(m))))
+        n = gm.n_cells
+        return sparse.csr_matrix((np.concatenate(weights), (np.concatenate(rows),
+                                                            np.concatenate(cols))), shape=(n, n))
+
+
+# --- recipes ----------------------------------------------------------------------------------
+def _evaluate_length(paths, problem, params):
+    return op.path_costs(paths, problem, (problem.weights[0], 0.0))
+
+
+def _evaluate_smooth(paths, problem, params):
+    return op.path_costs(paths, problem, problem.weights)
+
+
+def _evaluate_gam(paths, problem, params):
+    return op.path_costs(paths, problem, problem.weights, params.flow_penalty)
+
+
+CONVENTIONAL_GA = Recipe(
+    name="ga", initialize=op.initialize_paths, evaluate=_evaluate_length,
+    steps=(op.select_roulette, op.crossover_common, op.mutate, op.remove_all_loops))
+
+IMPROVED_GA = Recipe(
+    name="improved-ga", initialize=op.initialize_paths, evaluate=_evaluate_smooth,
+    steps=(op.select_roulette, op.crossover_common, op.mutate, op.remove_all_loops))
+
+GAM = Recipe(
+    name="gam", initialize=op.initialize_paths, evaluate=_evaluate_gam,
+    steps=(op.migrate, op.select_roulette, op.crossover_segmented, op.mutate_adaptive,
+           op.remove_all_loops, op.replan_flow))
+
+#: algorithm name -> Recipe
+ALGORITHMS = {"ga": CONVENTIONAL_GA, "improved-ga": IMPROVED_GA, "gam": GAM}
+
+
+# --- results ----------------------------------------------------------------------------------
+def _round(value):
+    if value is None:
+        return None
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return None
+        return float(f"{value:.10g}")
+    return value
+
+
+@dataclass
+class RunResult:
+    """The outcome of one planner run (JSON through `to_dict`)."""
+
+    algorithm: str
+    path: np.ndarray | None
+    feasible: bool
+    length_m: float | None
+    inflections: int | None
+    smoothness: float | None
+    fitness: float | None
+    converged_iteration: int
+    history: list = field(default_factory=list)
+    infeasible_segments: list = field(default_factory=list)
+    travel_time_s: float | None = None
+
+    def to_dict(self) -> dict:
+        """JSON-ready dict; floats rounded to 10 significant digits (byte-stable output).
+        Non-finite numbers (an unreachable travel time) become null."""
+        return {
+            "algorithm": self.algorithm,
+            "feasible": bool(self.feasible),
+            "path": None if self.path is None else np.asarray(self.path).tolist(),
+            "length_m": _round(self.length_m),
+            "inflections": None if self.inflections is None else int(self.inflections),
+            "smoothness": _round(self.smoothness),
+            "fitness": _round(self.fitness),
+            "converged_iteration": int(self.converged_iteration),
+            "history": [_round(float(h)) if h is not None else None for h in self.history],
+            "infeasible_segments": [int(i) for i in self.infeasible_segments],
+            "travel_time_s": _round(self.travel_time_s),
+        }
+
+
+def get_recipe(algorithm: str) -> Recipe:
+    """The recipe of a GA name; UserError listing the known names otherwise."""
+    try:
+        return ALGORITHMS[algorithm]
+    except (KeyError, TypeError):
+        raise UserError(f"unknown algorithm {algorithm!r}; known: "
+                        f"{', '.join(sorted(ALGORITHMS))}") from None
+
+
+def run_planner(problem: PathProblem, algorithm: str, params: GAParams,
+                rng: np.random.Generator, on_iteration=None) -> RunResult:
+    """Run one GA of the family on a problem and measure its best path."""
+    recipe = get_recipe(algorithm)
+    evolution = evolve(recipe, problem, params, rng, on_iteration=on_iteration)
+    path = evolution.best
+    if path is None or not is_valid_path(path, problem.gridmap, problem.start, problem.goal):
+        return RunResult(algorithm=algorithm, path=None, feasible=False, length_m=None,
+                         inflections=None, smoothness=None, fitness=None,
+                         converged_iteration=0, history=[None] * int(params.iterations))
+    path = np.asarray(path, dtype=np.int64)
+    bad: list = []
+    time_s = None
+    if problem.vmax is not None and problem.gridmap.has_flow:
+        bad = infeasible_segments(problem.gridmap, path, problem.vmax,
+                                  problem.threshold_deg).tolist()
+        time_s = travel_time(problem.gridmap, path, problem.vmax)
+    length = path_length(path)
+    smooth = smoothness(path)
+    w1, w2 = problem.weights
+    return RunResult(algorithm=algorithm, path=path, feasible=not bad,
+                     length_m=length * problem.gridmap.cell_size,
+                     inflections=inflections(path), smoothness=smooth,
+                     fitness=w1 * length + w2 * smooth,
+                     converged_iteration=evolution.converged_iteration,
+                     history=list(evolution.history), infeasible_segments=bad,
+                     travel_time_s=time_s)

@@ -1,0 +1,189 @@
+"""Properties and hand-computed values of the GA operators (planning.operators, planning.paths)."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from pierpath.errors import UserError
+from pierpath.gridmap import GridMap
+from planning import operators as op
+from planning.algorithms import GAParams, PathProblem
+from planning.paths import as_path, connect, is_valid_path, remove_loops
+
+
+def random_problem(seed: int, shape, density: float) -> PathProblem:
+    rng = np.random.default_rng(seed)
+    obstacle = rng.random(shape) < density
+    start = (1,) * len(shape)
+    goal = tuple(shape)
+    obstacle[tuple(c - 1 for c in start)] = False
+    obstacle[tuple(c - 1 for c in goal)] = False
+    return PathProblem(GridMap(obstacle=obstacle), start, goal)
+
+
+def assert_valid(paths, problem):
+    for path in paths:
+        assert isinstance(path, np.ndarray) and path.dtype == np.int64
+        assert path.shape[1] == problem.ndim
+        assert is_valid_path(path, problem.gridmap, problem.start, problem.goal), path
+
+
+shapes = st.one_of(
+    st.tuples(st.integers(4, 12), st.integers(4, 12)),
+    st.tuples(st.integers(3, 6), st.integers(3, 6), st.integers(2, 4)),
+)
+
+
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(seed=st.integers(0, 2**31), shape=shapes, density=st.floats(0.0, 0.35))
+def test_every_operator_outputs_valid_paths(seed, shape, density):
+    problem = random_problem(seed, shape, density)
+    params = GAParams(population=12, iterations=1)
+    rng = np.random.default_rng(seed)
+    population = op.initialize_paths(problem, params, rng)
+    if not problem.goal_reachable:
+        assert population == []
+        return
+    assert len(population) > 0
+    assert_valid(population, problem)
+    costs = op.path_costs(population, problem, problem.weights)
+    steps = [op.migrate, op.select_roulette, op.crossover_common, op.crossover_segmented,
+             op.mutate, op.mutate_adaptive, op.remove_all_loops]
+    for step in steps:
+        population = step(population, costs, problem, params, rng)
+        assert len(population) > 0
+        assert_valid(population, problem)
+        costs = op.path_costs(population, problem, problem.weights)
+    for path in population[:4]:
+        child = op.replace_segment(path, problem, rng)
+        if child is not None:
+            assert_valid([child], problem)
+        other = population[-1]
+        child = op.change_path(path, other, problem, params, rng)
+        if child is not None:
+            assert_valid([child], problem)
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), ndim=st.sampled_from([2, 3]))
+def test_loop_removal_makes_cells_unique_and_keeps_continuity(seed, ndim):
+    rng = np.random.default_rng(seed)
+    shape = (6,) * ndim
+    gm = GridMap(obstacle=np.zeros(shape, dtype=bool))
+    from planning.costs import moves
+    steps = moves(ndim)
+    nodes = [np.ones(ndim, dtype=np.int64)]
+    for _ in range(40):
+        nxt = nodes[-1] + steps[rng.integers(len(steps))]
+        if np.all((nxt >= 1) & (nxt <= 6)):
+            nodes.append(nxt)
+    path = as_path(nodes)
+    clean = remove_loops(path, gm)
+    nums = gm.number(clean)
+    assert len(np.unique(nums)) == len(nums)
+    assert tuple(clean[0]) == tuple(path[0]) and tuple(clean[-1]) == tuple(path[-1])
+    assert np.all(np.abs(np.diff(clean, axis=0)).max(axis=1) == 1) if len(clean) > 1 else True
+
+
+def test_remove_loops_by_hand():
+    gm = GridMap(obstacle=np.zeros((5, 5), dtype=bool))
+    path = as_path([(1, 1), (2, 1), (3, 2), (2, 2), (2, 1), (3, 1), (4, 1)])
+    assert remove_loops(path, gm).tolist() == [[1, 1], [2, 1], [3, 1], [4, 1]]
+    unique = as_path([(1, 1), (2, 2)])
+    assert remove_loops(unique, gm) is unique
+
+
+def test_connect_mean_value_interpolation_free_and_around_obstacle():
+    blocked = np.zeros((9, 9), dtype=bool)
+    rng = np.random.default_rng(0)
+    # Eq. 3 on a free grid: floor midpoints; (1,1)->(5,5) is the diagonal
+    assert connect((1, 1), (5, 5), blocked, rng) == [(1, 1), (2, 2), (3, 3), (4, 4), (5, 5)]
+    assert connect((1, 1), (5, 1), blocked, rng) == [(i, 1) for i in range(1, 6)]
+    blocked[4, 2:7] = True  # a wall x = 5, y = 3..7
+    nodes = connect((1, 5), (9, 5), blocked, rng)
+    assert nodes is not None
+    path = np.array(nodes)
+    assert np.all(np.abs(np.diff(path, axis=0)).max(axis=1) == 1)
+    assert not np.any(blocked[tuple(path.T - 1)])
+
+
+def test_fitness_by_hand():
+    problem = PathProblem(GridMap(obstacle=np.zeros((5, 5), dtype=bool)), (1, 1), (5, 5))
+    cases = [
+        ([(1, 1), (2, 2), (3, 3)], 2 * math.sqrt(2), 0.0),           # straight on: 180°
+        ([(1, 1), (2, 2), (3, 2)], math.sqrt(2) + 1, 3.0),           # 135°: band (91, 136]
+        ([(1, 1), (2, 1), (2, 2)], 2.0, 15.0),                       # 90°: band (46, 91]
+        ([(1, 1), (2, 1), (1, 2)], 1 + math.sqrt(2), 200.0),         # 45°: band [0, 46]
+        ([(1, 1), (2, 1), (2, 2), (3, 3)], 2 + math.sqrt(2), 18.0),  # 90° then 135°
+    ]
+    paths = [as_path(p) for p, _, _ in cases]
+    length, smooth, bad = op.path_terms(paths, problem)
+    np.testing.assert_allclose(length, [d for _, d, _ in cases])
+    np.testing.assert_allclose(smooth, [s for _, _, s in cases])
+    assert bad.tolist() == [0] * len(cases)
+    e = op.path_costs(paths, problem, (1.0, 2.0))
+    np.testing.assert_allclose(e, [d + 2 * s for _, d, s in cases])
+    e_length = op.path_costs(paths, problem, (1.0, 0.0))
+    np.testing.assert_allclose(e_length, [d for _, d, _ in cases])
+
+
+def test_migration_rates_eq4():
+    costs = np.array([5.0, 1.0, 3.0, 2.0, 4.0])
+    lam, mu = op.migration_rates(costs, GAParams(migration_I=1.0, migration_E=0.5))
+    # ranks (best = 0): 4, 0, 2, 1, 3; species S = N - rank
+    species = np.array([1, 5, 3, 4, 2])
+    np.testing.assert_allclose(lam, 1.0 - species / 5)
+    np.testing.assert_allclose(mu, 0.5 * species / 5)
+
+
+def test_roulette_follows_weights():
+    rng = np.random.default_rng(3)
+    picks = op.roulette(np.array([1.0, 0.0, 3.0]), rng, size=20000)
+    counts = np.bincount(picks, minlength=3) / 20000
+    assert counts[1] == 0
+    assert abs(counts[2] - 0.75) < 0.02
+
+
+def test_mutation_exempts_top_fifth():
+    problem = random_problem(1, (10, 10), 0.1)
+    params = GAParams(population=10, pm=1.0)
+    rng = np.random.default_rng(0)
+    population = op.initialize_paths(problem, params, rng)
+    costs = op.path_costs(population, problem, problem.weights)
+    out = op.mutate(population, costs, problem, params, rng)
+    best_two = np.argsort(costs, kind="stable")[:2]
+    for k in best_two:
+        assert out[k] is population[k]
+
+
+def test_initialization_reports_walled_off_goal():
+    obstacle = np.zeros((8, 8), dtype=bool)
+    obstacle[5, 5:] = True
+    obstacle[5:, 5] = True
+    problem = PathProblem(GridMap(obstacle=obstacle), (1, 1), (8, 8))
+    assert not problem.goal_reachable
+    assert op.initialize_paths(problem, GAParams(), np.random.default_rng(0)) == []
+
+
+def test_problem_validates_points():
+    obstacle = np.zeros((5, 5), dtype=bool)
+    obstacle[2, 2] = True
+    gm = GridMap(obstacle=obstacle)
+    with pytest.raises(UserError, match="outside"):
+        PathProblem(gm, (0, 1), (5, 5))
+    with pytest.raises(UserError, match="obstacle"):
+        PathProblem(gm, (1, 1), (3, 3))
+    with pytest.raises(UserError, match="same cell"):
+        PathProblem(gm, (1, 1), (1, 1))
+
+
+def test_layer_axis_follows_the_main_direction():
+    gm = GridMap(obstacle=np.zeros((10, 6, 4), dtype=bool))
+    assert PathProblem(gm, (1, 1, 1), (10, 6, 4)).layer_axis == 0
+    assert PathProblem(gm, (1, 1, 1), (4, 6, 4)).layer_axis == 1
+    assert PathProblem(gm, (1, 1, 1), (2, 2, 4)).layer_axis == 2
+    layers = PathProblem(gm, (10, 1, 1), (1, 6, 4)).layers
+    assert [int(layer[0, 0]) for layer in layers] == list(range(9, 1, -1))
