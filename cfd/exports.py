@@ -1,0 +1,387 @@
+"""Readers for flow fields exported by other CFD tools, into the canonical FlowField.
+
+Formats (`FORMATS`, detected from the content when ``fmt="auto"``):
+
+- ``fluent``: Fluent's ASCII export, a header line starting ``nodenumber`` or ``cellnumber``
+  then comma- (or space-) separated columns ``x-coordinate, y-coordinate[, z-coordinate],
+  x-velocity, y-velocity[, z-velocity], …``; SI units.
+- ``cfdpost``: ANSYS CFD-Post CSV with ``[Name]``/``[Data]`` sections, headers with units in
+  brackets (``X [ m ]``, ``Velocity u [ m s^-1 ]``); lengths in m/cm/mm/km/in/ft, velocities
+  in m/cm/mm per second, km/h and knots are converted to SI; ``[Faces]`` sections are ignored.
+- ``paraview``: ParaView's CSV (``"Points:0","Points:1","Points:2","U:0","U:1","U:2"``) or a
+  plain ``x,y[,z],u,v[,w]`` CSV.
+- ``vtk``: .vtu/.vtk/.vtp/.vtm/.vts/.vtr (pyvista), a vector named U, Velocity or velocity as
+  point or cell data.
+- ``openfoam``: an OpenFOAM case folder (or its .foam / controlDict file): U at the cell
+  centres of the latest time.
+
+Every mistake in the file is a UserError naming the file, the field and the problem.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import re
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from cfd.artifact import FlowField
+from pierpath.errors import UserError
+
+FORMATS = ("auto", "fluent", "cfdpost", "paraview", "vtk", "openfoam")
+VTK_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vtm", ".vts", ".vtr", ".pvtu")
+VECTOR_NAMES = ("U", "Velocity", "velocity", "UMean", "U_mean", "vel")
+
+#: Length and speed units as CFD-Post writes them (spaces removed), in SI.
+LENGTH_UNITS = {"m": 1.0, "cm": 1e-2, "mm": 1e-3, "km": 1e3, "in": 0.0254, "ft": 0.3048}
+SPEED_UNITS = {"ms^-1": 1.0, "m/s": 1.0, "cms^-1": 1e-2, "cm/s": 1e-2, "mms^-1": 1e-3,
+               "mm/s": 1e-3, "kmh^-1": 1 / 3.6, "km/h": 1 / 3.6, "kn": 1852 / 3600,
+               "knot": 1852 / 3600, "fts^-1": 0.3048, "ft/s": 0.3048}
+
+ROLES = ("x", "y", "z", "u", "v", "w")
+_AXIS = {"x": 0, "y": 1, "z": 2, "u": 0, "v": 1, "w": 2}
+#: Normalized column names (lower case, single spaces, no units) for each role.
+ALIASES = {
+    "x": {"x", "x-coordinate", "x coordinate", "points:0", "points_0", "coordinates:0",
+          "cellcenters:0"},
+    "y": {"y", "y-coordinate", "y coordinate", "points:1", "points_1", "coordinates:1",
+          "cellcenters:1"},
+    "z": {"z", "z-coordinate", "z coordinate", "points:2", "points_2", "coordinates:2",
+          "cellcenters:2"},
+}
+_VEL_PREFIX = r"(?:u|umean|u_mean|velocity|vel|velocity in stn frame|mean velocity)"
+_VEL_PATTERNS = {
+    "u": (rf"^{_VEL_PREFIX}[:_ .]?(?:0|u|x)$", r"^x-velocity$", r"^(?:u|ux|vx|velocity-x)$"),
+    "v": (rf"^{_VEL_PREFIX}[:_ .]?(?:1|v|y)$", r"^y-velocity$", r"^(?:v|uy|vy|velocity-y)$"),
+    "w": (rf"^{_VEL_PREFIX}[:_ .]?(?:2|w|z)$", r"^z-velocity$", r"^(?:w|uz|vz|velocity-z)$"),
+}
+#: How each format names the required columns, for the error messages.
+DISPLAY = {
+    "fluent": {"x": "x-coordinate", "y": "y-coordinate", "u": "x-velocity", "v": "y-velocity"},
+    "cfdpost": {"x": "X", "y": "Y", "u": "Velocity u", "v": "Velocity v"},
+    "paraview": {"x": "Points:0 (or x)", "y": "Points:1 (or y)", "u": "U:0 (or u)",
+                 "v": "U:1 (or v)"},
+}
+
+
+def read_export(path, fmt: str = "auto") -> FlowField:
+    """Read a user's CFD export into a FlowField (metadata: source export, file, format, ndim)."""
+    path = Path(path)
+    if fmt not in FORMATS:
+        raise UserError(f"{path}: unknown export format '{fmt}' (choose from "
+                        f"{', '.join(FORMATS)})")
+    if not path.exists():
+        raise UserError(f"{path}: no such file or folder")
+    if fmt == "auto":
+        fmt = detect_format(path)
+    if fmt == "openfoam":
+        flow = _read_openfoam(path)
+    elif fmt == "vtk":
+        flow = _read_vtk(path)
+    else:
+        if path.is_dir():
+            raise UserError(f"{path}: is a folder, not a {fmt} export file")
+        text = _read_text(path)
+        reader = {"fluent": _parse_fluent, "cfdpost": _parse_cfdpost,
+                  "paraview": _parse_paraview}[fmt]
+        names, rows, first_line = reader(path, text)
+        flow = _table_to_flow(path, fmt, names, rows, first_line)
+    flow.metadata.update({"source": "export", "file": str(path), "format": fmt})
+    flow.metadata.setdefault("ndim", flow.ndim)
+    return flow
+
+
+def detect_format(path) -> str:
+    """Guess the export format from the content (and the suffix where content is binary)."""
+    path = Path(path)
+    if path.is_dir():
+        if (path / "system" / "controlDict").is_file():
+            return "openfoam"
+        raise UserError(f"{path}: a folder but not an OpenFOAM case (no system/controlDict)")
+    if path.suffix.lower() in (".foam", ".openfoam") or (
+            path.name == "controlDict" and path.parent.name == "system"):
+        return "openfoam"
+    try:
+        head = path.read_bytes()[:4096]
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read the file ({exc.strerror})") from None
+    if not head.strip():
+        raise UserError(f"{path}: the file is empty")
+    text_head = head.lstrip()
+    if text_head.startswith((b"# vtk DataFile", b"<?xml", b"<VTKFile")):
+        return "vtk"
+    if path.suffix.lower() in VTK_SUFFIXES:
+        return "vtk"
+    if b"\0" in head:
+        raise UserError(f"{path}: a binary file of unknown format (expected a Fluent, CFD-Post "
+                        f"or ParaView CSV, a VTK file or an OpenFOAM case)")
+    try:
+        lines = head.decode("utf-8-sig").splitlines()
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not a text file (not UTF-8) and not a VTK file") from None
+    nonblank = [ln.strip() for ln in lines if ln.strip()]
+    if any(ln.startswith(("[Name]", "[Data]")) for ln in nonblank[:20]):
+        return "cfdpost"
+    first = nonblank[0].lower()
+    if first.startswith(("nodenumber", "cellnumber")):
+        return "fluent"
+    header = [_normalize(c) for c in _split(nonblank[0])]
+    if "x" in _roles(header) and "u" in _roles(header):
+        return "paraview"
+    raise UserError(f"{path}: unknown export format (first line '{nonblank[0][:60]}'); "
+                    f"give the format explicitly, one of {', '.join(FORMATS[1:])}")
+
+
+# ------------------------------------------------------------------------------ text formats
+
+def _read_text(path: Path) -> str:
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read the file ({exc.strerror})") from None
+    if b"\0" in data[:65536]:
+        raise UserError(f"{path}: a binary file, not a text export")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        try:
+            return data.decode("latin-1")
+        except UnicodeDecodeError:
+            raise UserError(f"{path}: not a readable text file") from None
+
+
+def _split(line: str) -> list[str]:
+    """Split one line on commas (CSV rules, quotes allowed) or, without commas, on blanks."""
+    if "," in line or '"' in line:
+        return [c.strip() for c in next(csv.reader(io.StringIO(line), skipinitialspace=True))]
+    return line.split()
+
+
+def _normalize(name: str) -> str:
+    return " ".join(name.strip().strip('"').strip().lower().split())
+
+
+def _strip_unit(name: str) -> tuple[str, str | None]:
+    m = re.match(r"^(.*?)\s*\[(.*)\]\s*$", name)
+    if not m:
+        return name.strip(), None
+    return m.group(1).strip(), "".join(m.group(2).split())
+
+
+def _roles(names: list[str]) -> dict[str, int]:
+    """Map roles x, y, z, u, v, w to column indices from normalized names (first match wins)."""
+    found: dict[str, int] = {}
+    for i, raw in enumerate(names):
+        name, _ = _strip_unit(raw)
+        for role in ("x", "y", "z"):
+            if name in ALIASES[role] and role not in found:
+                found[role] = i
+        for role, pats in _VEL_PATTERNS.items():
+            if role not in found and any(re.match(p, name) for p in pats):
+                found[role] = i
+    return found
+
+
+def _data_lines(text: str, start: int, stop_at_section: bool):
+    """(line number, line) of the non-blank data lines from line index `start` on."""
+    lines = text.splitlines()
+    for i in range(start, len(lines)):
+        line = lines[i].strip()
+        if not line:
+            if stop_at_section:
+                rest = [ln.strip() for ln in lines[i + 1:] if ln.strip()]
+                if not rest or rest[0].startswith("["):
+                    return
+            continue
+        if stop_at_section and line.startswith("["):
+            return
+        yield i + 1, line
+
+
+def _parse_fluent(path: Path, text: str):
+    lines = text.splitlines()
+    idx = next((i for i, ln in enumerate(lines) if ln.strip()), None)
+    if idx is None:
+        raise UserError(f"{path}: the file is empty")
+    if not lines[idx].strip().lower().startswith(("nodenumber", "cellnumber")):
+        raise UserError(f"{path}: not a Fluent ASCII export (the header should start with "
+                        f"'nodenumber' or 'cellnumber', found '{lines[idx].strip()[:40]}')")
+    names = _split(lines[idx])
+    return names, list(_data_lines(text, idx + 1, False)), idx + 2
+
+
+def _parse_cfdpost(path: Path, text: str):
+    lines = text.splitlines()
+    data_idx = next((i for i, ln in enumerate(lines) if ln.strip() == "[Data]"), None)
+    if data_idx is None:
+        raise UserError(f"{path}: CFD-Post export without a [Data] section")
+    hdr = next((i for i in range(data_idx + 1, len(lines)) if lines[i].strip()), None)
+    if hdr is None or lines[hdr].strip().startswith("["):
+        raise UserError(f"{path}: CFD-Post [Data] section has no header line (truncated file?)")
+    names = _split(lines[hdr])
+    return names, list(_data_lines(text, hdr + 1, True)), hdr + 2
+
+
+def _parse_paraview(path: Path, text: str):
+    lines = text.splitlines()
+    idx = next((i for i, ln in enumerate(lines) if ln.strip()), None)
+    if idx is None:
+        raise UserError(f"{path}: the file is empty")
+    names = _split(lines[idx])
+    return names, list(_data_lines(text, idx + 1, False)), idx + 2
+
+
+def _unit_scale(path: Path, raw: str, role: str) -> float:
+    _, unit = _strip_unit(raw)
+    if unit is None:
+        return 1.0
+    table = LENGTH_UNITS if role in ("x", "y", "z") else SPEED_UNITS
+    if unit not in table:
+        raise UserError(f"{path}: column '{raw.strip()}': unknown unit '[{unit}]' (known: "
+                        f"{', '.join(table)})")
+    return table[unit]
+
+
+def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int) -> FlowField:
+    """Check and convert a parsed table (header names, numbered data lines) into a FlowField."""
+    normalized = [_normalize(n) for n in names]
+    roles = _roles(normalized)
+    missing = [r for r in ("x", "y", "u", "v") if r not in roles]
+    if missing:
+        shown = ", ".join(f"'{DISPLAY[fmt][r]}'" for r in missing)
+        raise UserError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {shown} "
+                        f"(columns found: {', '.join(n.strip() for n in names) or 'none'})")
+    if not rows:
+        raise UserError(f"{path}: no data rows after the header (empty or truncated file)")
+    ncol = len(names)
+    lines = [line for _, line in rows]
+    if any("," in line for line in lines[:1]):
+        table = list(csv.reader(lines, skipinitialspace=True))
+    else:
+        table = [line.split() for line in lines]
+    for (lineno, _), fields in zip(rows, table):
+        if len(fields) != ncol:
+            raise UserError(f"{path}: line {lineno} has {len(fields)} values, expected {ncol} "
+                            f"(truncated file?)")
+    used = [r for r in ROLES if r in roles]
+    cols = [roles[r] for r in used]
+    raw = np.asarray(table, dtype=object)[:, cols].astype(str)
+    try:
+        values = raw.astype(float)
+    except ValueError:
+        for i, row in enumerate(raw):
+            for j, cell in enumerate(row):
+                try:
+                    float(cell)
+                except ValueError:
+                    raise UserError(f"{path}: line {rows[i][0]}, column "
+                                    f"'{names[cols[j]].strip()}': not a number '{cell}'") from None
+        raise
+    bad = ~np.isfinite(values).all(axis=1)
+    if bad.any():
+        first = rows[int(np.argmax(bad))][0]
+        raise UserError(f"{path}: {int(bad.sum())} row(s) with NaN or infinite values, the "
+                        f"first at line {first}")
+    for k, r in enumerate(used):
+        values[:, k] *= _unit_scale(path, normalized[roles[r]], r)
+    points = np.zeros((len(values), 3))
+    vel = np.zeros((len(values), 3))
+    for k, r in enumerate(used):
+        (points if r in "xyz" else vel)[:, _AXIS[r]] = values[:, k]
+    _check_duplicates(path, points, [ln for ln, _ in rows])
+    ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
+    if ndim == 2:
+        points[:, 2] = 0.0
+    return FlowField(points, vel, {"ndim": ndim, "columns": [n.strip() for n in names],
+                                   "rows": len(values)})
+
+
+def _check_duplicates(path: Path, points: np.ndarray, where) -> None:
+    """UserError if two samples share a location (how many, and the first line/index)."""
+    _, first_idx = np.unique(points, axis=0, return_index=True)
+    ndup = int(len(points) - len(first_idx))
+    if ndup:
+        keep = np.zeros(len(points), dtype=bool)
+        keep[first_idx] = True
+        at = where[int(np.argmin(keep))]
+        raise UserError(f"{path}: {ndup} duplicate point(s) (same coordinates as an earlier "
+                        f"row), the first at {at if isinstance(at, str) else f'line {at}'}")
+
+
+# ---------------------------------------------------------------------------- VTK, OpenFOAM
+
+def _read_vtk(path: Path) -> FlowField:
+    import pyvista as pv
+
+    if path.is_dir():
+        raise UserError(f"{path}: is a folder, not a VTK file")
+    ext = path.suffix.lower() if path.suffix.lower() in VTK_SUFFIXES else _vtk_ext(path)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            data = pv.read(path, force_ext=ext)
+    except Exception as exc:  # noqa: BLE001 - VTK raises many types for a bad file
+        raise UserError(f"{path}: not a readable VTK file ({exc})") from None
+    if isinstance(data, pv.MultiBlock):
+        data = data.combine(merge_points=True)
+    if data is None or data.n_points == 0:
+        raise UserError(f"{path}: the VTK file holds no points (empty or truncated file)")
+    for name in VECTOR_NAMES:
+        for loc, arrays in (("point", data.point_data), ("cell", data.cell_data)):
+            if name in arrays:
+                return _vtk_flow(path, data, name, loc, np.asarray(arrays[name], dtype=float))
+    names = list(data.point_data) + list(data.cell_data)
+    raise UserError(f"{path}: missing velocity vector (one of {', '.join(VECTOR_NAMES)}) "
+                    f"(arrays: {', '.join(names) or 'none'})")
+
+
+_XML_TYPES = {"UnstructuredGrid": ".vtu", "PUnstructuredGrid": ".pvtu", "PolyData": ".vtp",
+              "vtkMultiBlockDataSet": ".vtm", "StructuredGrid": ".vts",
+              "RectilinearGrid": ".vtr", "ImageData": ".vti"}
+
+
+def _vtk_ext(path: Path) -> str:
+    """The VTK suffix matching the file's content (legacy or the XML type attribute)."""
+    head = path.read_bytes()[:4096].lstrip()
+    if head.startswith(b"# vtk DataFile"):
+        return ".vtk"
+    m = re.search(rb'<VTKFile[^>]*type="(\w+)"', head)
+    if m and m.group(1).decode() in _XML_TYPES:
+        return _XML_TYPES[m.group(1).decode()]
+    raise UserError(f"{path}: a VTK XML file of unknown type")
+
+
+def _vtk_flow(path: Path, data, name: str, loc: str, vel: np.ndarray) -> FlowField:
+    if vel.ndim != 2 or vel.shape[1] not in (2, 3):
+        raise UserError(f"{path}: array '{name}' is not a 2- or 3-component vector")
+    bad = ~np.isfinite(vel).all(axis=1)
+    if bad.any():
+        raise UserError(f"{path}: {int(bad.sum())} {loc}(s) with NaN or infinite '{name}', the "
+                        f"first at {loc} {int(np.argmax(bad))}")
+    if loc == "cell":
+        points = np.asarray(data.cell_centers().points, dtype=float)
+        mesh = data.cast_to_unstructured_grid() if hasattr(
+            data, "cast_to_unstructured_grid") else data
+    else:
+        points = np.asarray(data.points, dtype=float)
+        mesh = None
+        _check_duplicates(path, points, [f"point {i}" for i in range(len(points))])
+    ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
+    return FlowField(points, vel, {"ndim": ndim, "array": name, "location": loc}, mesh=mesh)
+
+
+def _read_openfoam(path: Path) -> FlowField:
+    from cfd.openfoam import read_foam_case
+
+    case = path
+    if path.is_file():
+        case = path.parent.parent if path.name == "controlDict" else path.parent
+    points, vel, mesh, ndim, t = read_foam_case(case, "U")
+    bad = ~np.isfinite(vel).all(axis=1)
+    if bad.any():
+        raise UserError(f"{case}: {int(bad.sum())} cell(s) with NaN or infinite U at time "
+                        f"{t:g}, the first at cell {int(np.argmax(bad))}")
+    return FlowField(points, vel, {"ndim": ndim, "time": t, "case": str(case)}, mesh=mesh)

@@ -1,0 +1,225 @@
+"""Readers of users' CFD exports (cfd.exports): formats, detection, units, bad input."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from cfd.artifact import read_flow, write_flow
+from cfd.exports import FORMATS, detect_format, read_export
+from pierpath.errors import UserError
+
+DATA = Path(__file__).parent / "data"
+
+
+def potential(x, y, u0=1.2, a=1.0, xc=30.0, yc=30.0):
+    """The potential flow past a cylinder the sample files were written from."""
+    dx, dy = x - xc, y - yc
+    r2 = dx * dx + dy * dy
+    return u0 * (1 - a * a * (dx * dx - dy * dy) / r2**2), -u0 * 2 * a * a * dx * dy / r2**2
+
+
+@pytest.mark.parametrize(("name", "fmt"), [
+    ("fluent_ascii.csv", "fluent"), ("cfdpost_plane.csv", "cfdpost"),
+    ("paraview_points.csv", "paraview"), ("plain_xyuv.csv", "paraview")])
+def test_text_formats_read_the_same_2d_field(name, fmt):
+    flow = read_export(DATA / name)
+    assert flow.metadata["format"] == fmt
+    assert flow.metadata["source"] == "export"
+    assert flow.metadata["file"] == str(DATA / name)
+    assert flow.metadata["ndim"] == 2
+    assert flow.points.shape == (24, 3)
+    assert np.all(flow.points[:, 2] == 0)
+    u, v = potential(flow.points[:, 0], flow.points[:, 1])
+    np.testing.assert_allclose(flow.velocity[:, 0], u, atol=1e-5)
+    np.testing.assert_allclose(flow.velocity[:, 1], v, atol=1e-5)
+    assert np.all(flow.velocity[:, 2] == 0)
+
+
+def test_cfdpost_converts_mm_and_cm_per_s():
+    flow = read_export(DATA / "cfdpost_plane.csv")
+    assert flow.points[0, :2].tolist() == [26.0, 26.0]          # 2.6e4 mm
+    assert flow.velocity[0, 0] == pytest.approx(1.2)             # 120 cm/s
+
+
+def test_fluent_3d_cellnumber_export():
+    flow = read_export(DATA / "fluent_3d.csv")
+    assert flow.metadata["ndim"] == 3
+    assert sorted(set(flow.points[:, 2])) == [1.0, 3.0]
+    np.testing.assert_allclose(flow.velocity[:, 2], 0.01 * flow.points[:, 2])
+
+
+def test_vtk_cell_data_named_velocity():
+    flow = read_export(DATA / "quads_cells.vtk")
+    assert flow.metadata["format"] == "vtk"
+    np.testing.assert_allclose(flow.points[:, :2], [[0.5, 0.5], [1.5, 0.5]])
+    np.testing.assert_allclose(flow.velocity, [[1.2, 0, 0], [1.5, 0.1, 0]], rtol=1e-6)
+    assert flow.mesh is not None and flow.mesh.n_cells == 2
+
+
+def test_vtu_point_data_u():
+    flow = read_export(DATA / "cloud_points.vtu")
+    assert flow.mesh is None
+    np.testing.assert_allclose(flow.points[3], [33, 30, 0])
+    np.testing.assert_allclose(flow.velocity[1], [1.3, 0.05, 0])
+
+
+def test_openfoam_case_folder_and_controldict():
+    flow = read_export(DATA / "openfoam_case")
+    assert flow.metadata["format"] == "openfoam" and flow.metadata["ndim"] == 2
+    order = np.lexsort((flow.points[:, 0], flow.points[:, 1]))
+    np.testing.assert_allclose(flow.points[order, :2],
+                               [[0.5, 0.5], [1.5, 0.5], [2.5, 0.5], [0.5, 1.5], [1.5, 1.5],
+                                [2.5, 1.5]])
+    np.testing.assert_allclose(flow.velocity[order, 0], [1.0, 1.1, 1.2, 1.3, 1.4, 1.5],
+                               rtol=1e-6)
+    again = read_export(DATA / "openfoam_case" / "system" / "controlDict")
+    np.testing.assert_allclose(again.velocity, flow.velocity)
+
+
+def test_detection_uses_content_not_suffix(tmp_path):
+    for name, fmt in [("fluent_ascii.csv", "fluent"), ("cfdpost_plane.csv", "cfdpost"),
+                      ("paraview_points.csv", "paraview"), ("cloud_points.vtu", "vtk"),
+                      ("quads_cells.vtk", "vtk")]:
+        copy = tmp_path / (name + ".txt")
+        shutil.copy(DATA / name, copy)
+        assert detect_format(copy) == fmt
+        assert read_export(copy).metadata["format"] == fmt
+
+
+def test_round_trip_through_the_canonical_artifact(tmp_path):
+    for name in ("cfdpost_plane.csv", "quads_cells.vtk"):
+        flow = read_export(DATA / name)
+        write_flow(tmp_path / "flow.vtu", flow)
+        back = read_flow(tmp_path / "flow.vtu")
+        np.testing.assert_allclose(back.velocity, flow.velocity)
+        assert back.metadata["format"] == flow.metadata["format"]
+
+
+def test_formats_tuple():
+    assert FORMATS == ("auto", "fluent", "cfdpost", "paraview", "vtk", "openfoam")
+
+
+# ------------------------------------------------------------------------------- bad input
+
+def write(tmp_path, text, name="f.csv"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_missing_columns_are_named(tmp_path):
+    path = write(tmp_path, "nodenumber, x-coordinate, y-coordinate, x-velocity\n1, 0, 0, 1\n")
+    with pytest.raises(UserError, match=r"f\.csv: missing column 'y-velocity'"):
+        read_export(path)
+    path = write(tmp_path, "[Data]\nX [ m ], Velocity u [ m s^-1 ]\n0, 1\n", "p.csv")
+    with pytest.raises(UserError, match=r"p\.csv: missing columns 'Y', 'Velocity v'"):
+        read_export(path)
+
+
+def test_nan_and_inf_are_counted_with_the_first_line(tmp_path):
+    path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,nan,0\n2,0,1,0\n3,0,1,inf\n")
+    with pytest.raises(UserError, match=r"2 row\(s\) with NaN or infinite values, the first at "
+                                        r"line 3"):
+        read_export(path)
+
+
+def test_empty_file(tmp_path):
+    with pytest.raises(UserError, match="empty"):
+        read_export(write(tmp_path, ""))
+    with pytest.raises(UserError, match="empty"):
+        read_export(write(tmp_path, "  \n\n"))
+
+
+def test_header_without_rows(tmp_path):
+    with pytest.raises(UserError, match="no data rows"):
+        read_export(write(tmp_path, '"Points:0","Points:1","U:0","U:1"\n'))
+
+
+def test_truncated_file(tmp_path):
+    text = (DATA / "fluent_ascii.csv").read_text()
+    path = write(tmp_path, text[: text.index("\n", 300) - 20])
+    with pytest.raises(UserError, match=r"line \d+ has \d values, expected 7 \(truncated"):
+        read_export(path)
+    with pytest.raises(UserError, match="no header line"):
+        read_export(write(tmp_path, "[Name]\nPlane 1\n\n[Data]\n"), "cfdpost")
+
+
+def test_duplicate_points_are_counted(tmp_path):
+    path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,1,0\n0,0,1,0\n1,0,2,0\n2,0,1,0\n")
+    with pytest.raises(UserError, match=r"2 duplicate point\(s\).*line 4"):
+        read_export(path)
+
+
+def test_not_a_number(tmp_path):
+    with pytest.raises(UserError, match=r"line 3, column 'u': not a number 'fast'"):
+        read_export(write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,fast,0\n"))
+
+
+def test_unknown_format(tmp_path):
+    with pytest.raises(UserError, match="unknown export format"):
+        read_export(write(tmp_path, "temperature,pressure\n1,2\n"))
+    with pytest.raises(UserError, match="unknown export format 'tecplot'"):
+        read_export(DATA / "plain_xyuv.csv", fmt="tecplot")
+
+
+def test_binary_file(tmp_path):
+    path = tmp_path / "flow.dat"
+    path.write_bytes(bytes(range(256)) * 8)
+    with pytest.raises(UserError, match="binary file"):
+        read_export(path)
+
+
+def test_broken_vtk_file(tmp_path):
+    path = tmp_path / "broken.vtu"
+    path.write_text('<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid">\n<Unstr')
+    with pytest.raises(UserError, match=r"broken\.vtu"):
+        read_export(path)
+
+
+def test_vtk_without_velocity(tmp_path):
+    text = (DATA / "quads_cells.vtk").read_text().replace("VECTORS Velocity", "VECTORS force")
+    with pytest.raises(UserError, match="missing velocity vector.*force"):
+        read_export(write(tmp_path, text, "f.vtk"))
+
+
+def test_vtk_nan(tmp_path):
+    text = (DATA / "quads_cells.vtk").read_text().replace("1.5 0.1 0.0", "nan 0.1 0.0")
+    with pytest.raises(UserError, match=r"1 cell\(s\) with NaN or infinite 'Velocity', the first "
+                                        r"at cell 1"):
+        read_export(write(tmp_path, text, "f.vtk"))
+
+
+def test_missing_file_and_bad_folder(tmp_path):
+    with pytest.raises(UserError, match="no such file"):
+        read_export(tmp_path / "nothing.csv")
+    with pytest.raises(UserError, match="not an OpenFOAM case"):
+        read_export(tmp_path)
+    case = tmp_path / "case"
+    shutil.copytree(DATA / "openfoam_case", case)
+    shutil.rmtree(case / "constant")
+    with pytest.raises(UserError, match="without a mesh"):
+        read_export(case)
+    shutil.copytree(DATA / "openfoam_case" / "constant", case / "constant")
+    shutil.rmtree(case / "1")
+    with pytest.raises(UserError, match="no results"):
+        read_export(case)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.integers(-500, 500), st.integers(-500, 500),
+                          st.floats(-5, 5, allow_nan=False), st.floats(-5, 5, allow_nan=False)),
+                min_size=1, max_size=30, unique_by=lambda t: (t[0], t[1])))
+def test_plain_csv_round_trip(tmp_path_factory, rows):
+    path = tmp_path_factory.mktemp("csv") / "field.csv"
+    path.write_text("x,y,u,v\n" + "".join(f"{x * 0.1!r},{y * 0.1!r},{u!r},{v!r}\n"
+                                          for x, y, u, v in rows))
+    flow = read_export(path)
+    expect = np.array(rows, dtype=float)
+    np.testing.assert_allclose(flow.points[:, :2], expect[:, :2] * 0.1)
+    np.testing.assert_allclose(flow.velocity[:, :2], expect[:, 2:])
