@@ -20,10 +20,19 @@ except UserError as error:
 SCENARIOS = list(config["scenarios"])
 SETTINGS = {name: scenario_settings(config, name) for name in SCENARIOS}
 WORK = "results/_work"
+# Scenarios with the same `flow` block share one mesh and flow field (a "flow case", named
+# after the first scenario that uses it): results/_work/flows/<case>/.
+FLOW_CASE = {}
+for _name, _s in SETTINGS.items():
+    if "flow" in _s:
+        FLOW_CASE[_name] = next(other for other in SCENARIOS
+                                if SETTINGS[other].get("flow") == _s["flow"])
+FLOW_CASES = sorted(set(FLOW_CASE.values()))
 
 
 wildcard_constraints:
     scenario="|".join(SCENARIOS),
+    case="|".join(FLOW_CASES) or "(?!)",
     algorithm=r"[a-z+-]+",
 
 

@@ -3,15 +3,15 @@
 
 rule mesh:
     output:
-        msh=f"{WORK}/{{scenario}}/mesh.msh",
-        vtu=f"{WORK}/{{scenario}}/mesh.vtu",
+        msh=f"{FLOWS}/{{case}}/mesh.msh",
+        vtu=f"{FLOWS}/{{case}}/mesh.vtu",
     params:
         stage="mesh",
-        settings=settings,
+        settings=case_settings,
     log:
-        f"{WORK}/{{scenario}}/logs/mesh.log",
+        f"{FLOWS}/{{case}}/logs/mesh.log",
     benchmark:
-        f"{WORK}/{{scenario}}/benchmarks/mesh.tsv"
+        f"{FLOWS}/{{case}}/benchmarks/mesh.tsv"
     resources:
         mem_mb=2000,
         runtime=10,
@@ -20,29 +20,29 @@ rule mesh:
 
 
 def flow_inputs(wildcards):
-    source = SETTINGS[wildcards.scenario]["flow"]["source"]
-    return {"msh": f"{WORK}/{wildcards.scenario}/mesh.msh"} if source == "builtin" else {}
+    source = SETTINGS[wildcards.case]["flow"]["source"]
+    return {"msh": f"{FLOWS}/{wildcards.case}/mesh.msh"} if source == "builtin" else {}
 
 
 def flow_threads(wildcards):
-    return SETTINGS[wildcards.scenario]["flow"].get("threads", 1)
+    return SETTINGS[wildcards.case]["flow"].get("threads", 1)
 
 
 rule flow:
     input:
         unpack(flow_inputs),
     output:
-        vtu=f"{WORK}/{{scenario}}/flow.vtu",
-        png=f"{WORK}/{{scenario}}/flow.png",
+        vtu=f"{FLOWS}/{{case}}/flow.vtu",
+        png=f"{FLOWS}/{{case}}/flow.png",
     params:
         stage="flow",
-        settings=settings,
-        case=lambda wc: f"{WORK}/{wc.scenario}/openfoam",
+        settings=case_settings,
+        case=lambda wc: f"{FLOWS}/{wc.case}/openfoam",
     threads: flow_threads
     log:
-        f"{WORK}/{{scenario}}/logs/flow.log",
+        f"{FLOWS}/{{case}}/logs/flow.log",
     benchmark:
-        f"{WORK}/{{scenario}}/benchmarks/flow.tsv"
+        f"{FLOWS}/{{case}}/benchmarks/flow.tsv"
     resources:
         mem_mb=4000,
         runtime=60,
@@ -54,7 +54,7 @@ def gridmap_inputs(wildcards):
     s = SETTINGS[wildcards.scenario]
     if "map" in s:
         return {"map": s["map"]}
-    return {"flow": f"{WORK}/{wildcards.scenario}/flow.vtu"}
+    return {"flow": f"{FLOWS}/{FLOW_CASE[wildcards.scenario]}/flow.vtu"}
 
 
 rule gridmap:

@@ -2,8 +2,15 @@
 from pierpath.stages import exact_algorithms
 
 
+FLOWS = f"{WORK}/flows"
+
+
 def settings(wildcards):
     return SETTINGS[wildcards.scenario]
+
+
+def case_settings(wildcards):
+    return SETTINGS[wildcards.case]
 
 
 def has_flow(scenario):

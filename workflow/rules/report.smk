@@ -31,7 +31,7 @@ def folder_inputs(wildcards):
              ("table.csv", "table.md", "paths.png", "convergence.png", "gridmap.npz",
               "gridmap.png")}
     if has_flow(wildcards.scenario):
-        files["flow.png"] = f"{base}/flow.png"
+        files["flow.png"] = f"{FLOWS}/{FLOW_CASE[wildcards.scenario]}/flow.png"
     return files
 
 
