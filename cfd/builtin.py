@@ -1,0 +1,543 @@
+"""The built-in flow source: finite-volume potential flow on the gmsh mesh plus turbulent wakes.
+
+Model (what it is and what it is not). The paper (section 2.3, 4.1.1) uses RANS k-ω; this is
+a cheap, deterministic stand-in that keeps the two features path planning cares about: the
+fast zones beside the piers and the slow wake behind them.
+
+1. Potential flow. The velocity is u = ∇φ − u_d·e_x, with u_d the empirical wake deficit of
+   step 2, and ∇·u = 0, so φ solves the Poisson problem ∇²φ = ∂u_d/∂x. Boundary conditions:
+   total inflow U∞ through the inlet (Neumann), φ = 0 on the outlet (Dirichlet), no total
+   flux through the sides and the pier walls. Discretization: cell-centred finite volumes,
+   two-point flux with an over-relaxed non-orthogonal correction (Jasak 1996) whose face
+   gradients come from a least-squares cell gradient; the correction is implicit (one sparse
+   matrix), so the discrete fluxes balance exactly in every cell and the inflow equals the
+   outflow to solver precision. Two-point flux alone is inconsistent on non-orthogonal
+   triangles; the correction makes it converge. The cell velocity is the least-squares
+   gradient (boundary rows: the known normal gradient, the outlet value) minus u_d.
+   Linear solver: GMRES on the full matrix, preconditioned by a sparse LU (SuperLU, after a
+   reverse Cuthill-McKee renumbering, MMD ordering) of the symmetric two-point part; about
+   ten iterations. Measured at 335k cells: LU 2.5 s; pyamg's smoothed aggregation as the
+   alternative costs about the same (setup 1.1 s + 2 s), so scipy alone is used.
+
+2. Wake (`WakeParams`). Each pier sheds the turbulent plane wake of Schlichting's similarity
+   law (Boundary-Layer Theory, 8th ed., ch. 22 "free turbulent flows", plane wake behind a
+   cylinder; Pope, Turbulent Flows, §5.5): with ξ = x − x_pier + x_origin·D,
+   half-width b = k·sqrt(C_D·D·ξ) and a Gaussian profile u_d = u_s·exp(−ln2·(y − y_pier)²/b²)
+   whose momentum deficit is the drag, ∫u_d dy = U∞·C_D·D/2, hence the centreline deficit
+   u_s/U∞ = sqrt(C_D·D/ξ) / (2·k·sqrt(π/ln2)) ≈ 0.94·sqrt(C_D·D/ξ) for k = 0.25
+   (Schlichting: 0.98). It fades in over the pier's rear half (x_pier … x_pier + D/2) and is
+   capped at `max_deficit`·U∞. A pier in the wake of another sees the slower approach speed
+   a·U∞ and sheds a wake of C_D·a² (drag ∝ approach speed²), `shelter`.
+   Mass conservation: because u_d enters the continuity equation, the wake's volume deficit
+   (C_D·D·U∞/2 per pier) reappears as a distributed source in ∇²φ = ∂u_d/∂x: the classic
+   result that a body with drag F is seen by the outer flow as a source of strength
+   F/(ρU∞) (Batchelor 1967, §5.12). The wake pushes the outer stream aside and speeds it up
+   beside the wake and the rear pier, as RANS does; the upstream field changes by about
+   Q/(2πr) only (≈1 % at 3D ahead of the pier). `near_factor` adds the larger displacement
+   of the separated near wake (a calibration knob, off by default; see WakeParams).
+
+3. 3D (`domain.height` set) is layered 2D: the plane solution scaled per layer by the
+   paper's inverse-C profile (section 4.2: largest at mid-depth, symmetric about it),
+   f(z) = (1 − a·s²)/(1 − a/3), s = 2z/H − 1, normalized so that the depth-mean speed is
+   the inlet speed (the discharge of the uniform inlet is kept); a = `profile_a` (0.3: bed and
+   surface at 0.7× mid-depth). w = 0. Not 3D: no vertical velocity, no horseshoe vortex,
+   no bed boundary layer beyond the profile, the wake does not vary with depth except by the
+   scaling.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import logging
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import reverse_cuthill_mckee
+
+from cfd.artifact import FlowField
+from cfd.geometry import Domain
+from pierpath.errors import UserError
+
+log = logging.getLogger(__name__)
+
+PROFILES = ("uniform", "inverse-c")
+_GAUSS = math.sqrt(math.pi / math.log(2.0))  # ∫exp(−ln2·η²)dη
+INLET, OUTLET, SIDE, PIER, INTERIOR = 1, 2, 3, 4, 0
+
+
+@dataclass(frozen=True)
+class WakeParams:
+    """Constants of the plane-wake similarity law (see the module docstring).
+
+    cd: drag coefficient of one pier (0.7: round bridge piers; a smooth cylinder at the
+        paper's Re = 2.4e6 is supercritical, 0.4–0.7, Roshko 1961 / Achenbach 1968).
+    k_width: half-width growth, b = k·sqrt(C_D·D·ξ) (0.25 from Schlichting's plane wake).
+    x_origin: virtual origin, in D, upstream of the pier centre (ξ = x − x_pier + x_origin·D).
+    max_deficit: cap of the summed deficit as a fraction of U∞ (1: the wake may stagnate).
+    shelter: a pier in another's wake sheds a weaker wake (C_D·a², a its approach speed/U∞).
+    conserve_mass: carry the wake's displacement into the potential (the source); False only
+        to compare with plain superposition, which violates continuity.
+    near_factor, near_length: near-wake displacement. Behind the pier the separated region
+        displaces more fluid than the far-wake momentum relation says (shape factor
+        δ*/θ > 1, low base pressure); the deficit is multiplied by
+        1 + (near_factor − 1)·exp(−(x − x_pier)/(near_length·D)). 1.0 (default) keeps the
+        pure similarity law; about 4 (with x_origin 4) widens the fast band beside the
+        piers at the cost of a ~2 % slow-down 3D upstream. A calibration knob, not a law.
+    """
+
+    cd: float = 0.7
+    k_width: float = 0.25
+    x_origin: float = 1.0
+    max_deficit: float = 1.0
+    shelter: bool = True
+    conserve_mass: bool = True
+    near_factor: float = 1.0
+    near_length: float = 3.0
+
+    def __post_init__(self):
+        for name in ("cd", "k_width", "max_deficit"):
+            if not getattr(self, name) > 0:
+                raise UserError(f"wake: {name} must be positive, got {getattr(self, name)}")
+        if not self.near_factor > 0 or not self.near_length > 0:
+            raise UserError(f"wake: near_factor and near_length must be positive, got "
+                            f"{self.near_factor}, {self.near_length}")
+        if not self.x_origin > 0:
+            raise UserError(f"wake: x_origin must be positive (in D), got {self.x_origin}")
+
+
+# ------------------------------------------------------------------------------------- wake
+def pier_drag_coefficients(domain: Domain, wake: WakeParams) -> np.ndarray:
+    """Effective C_D of every pier: C_D·a² with a the approach speed left by upstream wakes."""
+    piers = domain.piers
+    cd = np.full(len(piers), wake.cd)
+    if not wake.shelter:
+        return cd
+    for i in sorted(range(len(piers)), key=lambda k: (piers[k].x, piers[k].y)):
+        p = piers[i]
+        front = np.array([[p.x - p.r, p.y]])
+        upstream = [j for j in range(len(piers)) if piers[j].x < p.x - 1e-9]
+        deficit = sum(_single_wake(front, piers[j], cd[j], wake, domain.inlet_speed)[0]
+                      for j in upstream) if upstream else 0.0
+        a = float(np.clip(1.0 - deficit / domain.inlet_speed, 0.0, 1.0))
+        cd[i] = wake.cd * a * a
+    return cd
+
+
+def _single_wake(xy: np.ndarray, p, cd: float, wake: WakeParams, u_inf: float) -> np.ndarray:
+    xi = xy[:, 0] - p.x + wake.x_origin * p.d
+    xi = np.maximum(xi, 1e-12)
+    b = wake.k_width * np.sqrt(cd * p.d * xi)
+    us = u_inf * cd * p.d / (2.0 * b * _GAUSS)
+    t = np.clip((xy[:, 0] - p.x) / p.r, 0.0, 1.0)
+    ramp = t * t * (3.0 - 2.0 * t)
+    if wake.near_factor != 1.0:
+        ramp = ramp * (1.0 + (wake.near_factor - 1.0)
+                       * np.exp(-np.maximum(xy[:, 0] - p.x, 0.0) / (wake.near_length * p.d)))
+    return ramp * us * np.exp(-math.log(2.0) * ((xy[:, 1] - p.y) / b) ** 2)
+
+
+def wake_deficit(xy, domain: Domain, wake: WakeParams) -> np.ndarray:
+    """Streamwise velocity deficit u_d (m/s) of all pier wakes at the points `xy` (N, 2)."""
+    xy = np.asarray(xy, dtype=float)[:, :2]
+    cds = pier_drag_coefficients(domain, wake)
+    total = np.zeros(len(xy))
+    for p, cd in zip(domain.piers, cds):
+        if cd > 0:
+            total += _single_wake(xy, p, cd, wake, domain.inlet_speed)
+    return np.minimum(total, wake.max_deficit * domain.inlet_speed)
+
+
+def inverse_c_factor(z, height: float, a: float = 0.3) -> np.ndarray:
+    """The inverse-C profile factor f(z) (depth-mean 1, largest at mid-depth; section 4.2)."""
+    s = 2.0 * np.asarray(z, dtype=float) / height - 1.0
+    return (1.0 - a * s * s) / (1.0 - a / 3.0)
+
+
+# ------------------------------------------------------------------------------ FV geometry
+@dataclass
+class _FVMesh:
+    nodes: np.ndarray          # (Np, 2)
+    centroid: np.ndarray       # (N, 2)
+    area: np.ndarray           # (N,)
+    owner: np.ndarray          # (F,)
+    neigh: np.ndarray          # (F,), -1 on the boundary
+    mid: np.ndarray            # (F, 2)
+    S: np.ndarray              # (F, 2), outward from the owner, |S| = face length
+    kind: np.ndarray           # (F,) INTERIOR, INLET, OUTLET, SIDE, PIER
+
+
+def _fv_mesh(nodes: np.ndarray, blocks: list[np.ndarray], domain: Domain, where: str) -> _FVMesh:
+    """Faces, normals, centroids and boundary kinds of a plane polygon mesh (CCW fixed here)."""
+    cents, areas, edges_a, edges_b, edge_cell = [], [], [], [], []
+    offset = 0
+    fixed = []
+    for conn in blocks:
+        p = nodes[conn]
+        x, y = p[..., 0], p[..., 1]
+        xn, yn = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
+        cross = x * yn - xn * y
+        a2 = cross.sum(axis=1)
+        conn = np.where((a2 < 0)[:, None], conn[:, ::-1], conn)
+        fixed.append(conn)
+        p = nodes[conn]
+        x, y = p[..., 0], p[..., 1]
+        xn, yn = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
+        cross = x * yn - xn * y
+        a2 = cross.sum(axis=1)
+        cx = ((x + xn) * cross).sum(axis=1) / (3.0 * a2)
+        cy = ((y + yn) * cross).sum(axis=1) / (3.0 * a2)
+        cents.append(np.column_stack([cx, cy]))
+        areas.append(0.5 * a2)
+        k = conn.shape[1]
+        edges_a.append(conn.ravel())
+        edges_b.append(np.roll(conn, -1, axis=1).ravel())
+        edge_cell.append(np.repeat(np.arange(len(conn)) + offset, k))
+        offset += len(conn)
+    centroid = np.concatenate(cents)
+    area = np.concatenate(areas)
+    if np.any(area <= 0):
+        raise UserError(f"{where}: the mesh has degenerate (zero-area) cells")
+    ea, eb, ec = map(np.concatenate, (edges_a, edges_b, edge_cell))
+    key = np.minimum(ea, eb) * len(nodes) + np.maximum(ea, eb)
+    order = np.argsort(key, kind="stable")
+    key_s = key[order]
+    start = np.flatnonzero(np.r_[True, key_s[1:] != key_s[:-1]])
+    counts = np.diff(np.r_[start, len(key_s)])
+    if np.any(counts > 2):
+        raise UserError(f"{where}: the mesh is not manifold (an edge shared by 3+ cells)")
+    first = order[start]
+    owner = ec[first]
+    neigh = np.where(counts == 2, ec[order[np.minimum(start + 1, len(order) - 1)]], -1)
+    pa, pb = nodes[ea[first]], nodes[eb[first]]
+    S = np.column_stack([pb[:, 1] - pa[:, 1], -(pb[:, 0] - pa[:, 0])])
+    mid = 0.5 * (pa + pb)
+    kind = np.zeros(len(first), dtype=np.int8)
+    bnd = neigh < 0
+    tol = 1e-6 * max(domain.length, domain.width)
+    mx, my = mid[:, 0], mid[:, 1]
+    kind[bnd & (mx < tol)] = INLET
+    kind[bnd & (mx > domain.length - tol)] = OUTLET
+    kind[bnd & (kind == 0) & ((my < tol) | (my > domain.width - tol))] = SIDE
+    rest = bnd & (kind == 0)
+    kind[rest] = PIER
+    if rest.any():
+        near = np.zeros(rest.sum(), dtype=bool)
+        for p in domain.piers:
+            r = np.hypot(mx[rest] - p.x, my[rest] - p.y)
+            near |= (r > 0.9 * p.r) & (r < p.r * (1 + 1e-6) + tol)
+        if not near.all():
+            bad = mid[rest][~near][0]
+            raise UserError(f"{where}: the mesh does not match the domain (boundary at "
+                            f"({bad[0]:.3g}, {bad[1]:.3g}) m is no pier wall, inlet, outlet "
+                            f"or side)")
+    for name, k in (("inlet", INLET), ("outlet", OUTLET)):
+        if not np.any(kind == k):
+            raise UserError(f"{where}: the mesh has no {name} boundary matching the domain")
+    return _FVMesh(nodes, centroid, area, owner, neigh, mid, S, kind)
+
+
+# ------------------------------------------------------------------------------ FV operators
+def _lsq_gradient(m: _FVMesh):
+    """Least-squares cell gradient g = G·φ + g0 as sparse (Gx, Gy) and the boundary rows.
+
+    Rows per cell: each neighbour (unit direction, difference quotient), the outlet face
+    centre (φ = 0) and, on Neumann faces, the known normal gradient. Returns (Gx, Gy,
+    Nx, Ny) where (Nx, Ny)·q adds the Neumann normal gradients q (per face) to g.
+    """
+    n = len(m.area)
+    inner = m.neigh >= 0
+    P = m.owner
+    other = np.where(inner, m.neigh, -1)
+    xo = np.where(inner[:, None], m.centroid[np.maximum(other, 0)], m.mid)
+    d = xo - m.centroid[P]
+    dist2 = (d * d).sum(axis=1)
+    neu = (~inner) & (m.kind != OUTLET)
+    unit_n = m.S / np.linalg.norm(m.S, axis=1)[:, None]
+    # normal matrices
+    rows = np.where(neu[:, None], unit_n, d / np.sqrt(dist2)[:, None])
+    M = np.zeros((n, 2, 2))
+    outer = rows[:, :, None] * rows[:, None, :]
+    np.add.at(M, P, outer)
+    np.add.at(M, m.neigh[inner], outer[inner])
+    Minv = np.linalg.inv(M)
+    kP = np.einsum("nij,nj->ni", Minv[P], d / dist2[:, None])
+    fi = np.flatnonzero(inner)
+    kN = np.einsum("nij,nj->ni", Minv[m.neigh[fi]], d[fi] / dist2[fi, None])
+    dirich = np.flatnonzero(m.kind == OUTLET)
+    r = np.concatenate([P[fi], P[fi], m.neigh[fi], m.neigh[fi], P[dirich]])
+    c = np.concatenate([m.neigh[fi], P[fi], m.neigh[fi], P[fi], P[dirich]])
+    G = []
+    for ax in (0, 1):
+        v = np.concatenate([kP[fi, ax], -kP[fi, ax], kN[:, ax], -kN[:, ax], -kP[dirich, ax]])
+        G.append(sp.csr_matrix((v, (r, c)), shape=(n, n)))
+    fn = np.flatnonzero(neu)
+    kq = np.einsum("nij,nj->ni", Minv[P[fn]], unit_n[fn])
+    Nq = [sp.csr_matrix((kq[:, ax], (P[fn], fn)), shape=(n, len(m.owner))) for ax in (0, 1)]
+    return G[0], G[1], Nq[0], Nq[1]
+
+
+def _solve_potential(m: _FVMesh, u_inf: float, ud_face: np.ndarray):
+    """Solve for φ; return (φ, gradient function pieces, solver info, face total flux)."""
+    n, nf = len(m.area), len(m.owner)
+    inner = m.neigh >= 0
+    P, N = m.owner, m.neigh
+    fi = np.flatnonzero(inner)
+    fd = np.flatnonzero(m.kind == OUTLET)
+    fid = np.concatenate([fi, fd])
+    xo = np.where(inner[:, None], m.centroid[np.maximum(N, 0)], m.mid)
+    d = xo - m.centroid[P]
+    dS = (d * m.S).sum(axis=1)
+    if np.any(dS[fid] <= 0):
+        raise UserError("builtin: the mesh has inverted or badly skewed cells (centroid "
+                        "line crosses a face backwards)")
+    S2 = (m.S * m.S).sum(axis=1)
+    coef = S2 / dS                          # over-relaxed orthogonal part |S|²/(d·S)
+    T = m.S - coef[:, None] * d             # non-orthogonal remainder
+    lam = np.where(inner, ((xo - m.mid) * d).sum(axis=1) / (d * d).sum(axis=1), 1.0)
+    Sx = m.S[:, 0]
+    # Neumann data: ∇φ·n on inlet (total inflow U∞), sides and walls (no total flux)
+    neu = (~inner) & (m.kind != OUTLET)
+    Slen = np.sqrt(S2)
+    f_neu = np.where(m.kind == INLET, -u_inf * Slen, 0.0)   # prescribed total flux u·S
+    q = np.where(neu, f_neu / Slen + ud_face * Sx / Slen, 0.0)  # ∇φ·n = u·n + u_d n_x
+    Gx, Gy, Nx, Ny = _lsq_gradient(m)
+    g0x, g0y = Nx @ q, Ny @ q
+    nid = len(fid)
+    ri = np.arange(nid)
+    # face flux operator F = C·φ + Tcorr·(interp of G·φ + g0)  on interior + outlet faces
+    C = sp.csr_matrix((np.concatenate([-coef[fid], coef[fi]]),
+                       (np.concatenate([ri, ri[:len(fi)]]), np.concatenate([P[fid], N[fi]]))),
+                      shape=(nid, n))
+    Ix = sp.csr_matrix((np.concatenate([lam[fid], 1.0 - lam[fi]]),
+                        (np.concatenate([ri, ri[:len(fi)]]), np.concatenate([P[fid], N[fi]]))),
+                       shape=(nid, n))
+    Tx, Ty = sp.diags(T[fid, 0]), sp.diags(T[fid, 1])
+    K = Tx @ Ix @ Gx + Ty @ Ix @ Gy
+    k0 = T[fid, 0] * (Ix @ g0x) + T[fid, 1] * (Ix @ g0y)
+    Dv = sp.csr_matrix((np.concatenate([np.ones(nid), -np.ones(len(fi))]),
+                        (np.concatenate([P[fid], N[fi]]), np.concatenate([ri, ri[:len(fi)]]))),
+                       shape=(n, nid))
+    A0 = (Dv @ C).tocsc()
+    A = (A0 + Dv @ K).tocsr()
+    neu_flux = np.zeros(n)
+    np.add.at(neu_flux, P[neu], f_neu[neu])
+    wake_src = Dv @ (ud_face[fid] * Sx[fid])
+    b = wake_src - neu_flux - Dv @ k0
+    t0 = time.perf_counter()
+    perm = reverse_cuthill_mckee(A0.tocsr(), symmetric_mode=True)
+    lu = spla.splu(A0[perm][:, perm].tocsc(), permc_spec="MMD_AT_PLUS_A",
+                   options={"SymmetricMode": True})
+
+    def precondition(r):
+        out = np.empty_like(r)
+        out[perm] = lu.solve(r[perm])
+        return out
+
+    M = spla.LinearOperator(A.shape, precondition)
+    iters = [0]
+
+    def count(_):
+        iters[0] += 1
+
+    phi, status = spla.gmres(A, b, M=M, rtol=1e-8, atol=0.0, restart=50, maxiter=20,
+                             callback=count, callback_type="pr_norm")
+    if status != 0:
+        raise RuntimeError(f"builtin: GMRES did not converge (status {status})")
+    res = float(np.linalg.norm(A @ phi - b) / max(np.linalg.norm(b), 1e-300))
+    solve_s = time.perf_counter() - t0
+    gx = Gx @ phi + g0x
+    gy = Gy @ phi + g0y
+    flux = np.zeros(nf)
+    flux[fid] = C @ phi + K @ phi + k0 - ud_face[fid] * Sx[fid]
+    flux[neu] = f_neu[neu]
+    info = {"linear_solver": "gmres (rtol 1e-8) preconditioned by SuperLU (RCM + MMD) of the "
+                                      "two-point part",
+            "gmres_iterations": iters[0], "relative_residual": res,
+            "solve_seconds": round(solve_s, 3)}
+    return phi, np.column_stack([gx, gy]), flux, info
+
+
+def solve_plane(m: _FVMesh, domain: Domain, wake: WakeParams | None):
+    """The 2D field at the cell centroids: velocity (N, 2), face fluxes and solver info."""
+    u_inf = domain.inlet_speed
+    if wake is None:
+        ud_face = np.zeros(len(m.owner))
+        ud_cell = np.zeros(len(m.area))
+    else:
+        ud_face = wake_deficit(m.mid, domain, wake)
+        ud_cell = wake_deficit(m.centroid, domain, wake)
+    src = ud_face if (wake is not None and wake.conserve_mass) else np.zeros_like(ud_face)
+    _, grad, flux, info = _solve_potential(m, u_inf, src)
+    vel = grad.copy()
+    vel[:, 0] -= ud_cell
+    inflow = -flux[m.kind == INLET].sum()
+    outflow = flux[m.kind == OUTLET].sum()
+    info["inflow"] = float(inflow)
+    info["outflow"] = float(outflow)
+    info["mass_balance_error"] = float(abs(outflow - inflow) / inflow)
+    walls = np.flatnonzero(m.kind == PIER)
+    if len(walls):
+        n_hat = m.S[walls] / np.linalg.norm(m.S[walls], axis=1)[:, None]
+        un = np.abs((vel[m.owner[walls]] * n_hat).sum(axis=1))
+        info["wall_normal_velocity_max"] = float(un.max() / u_inf)
+    return vel, flux, info
+
+
+# ------------------------------------------------------------------------------- mesh input
+def _read_cells(domain: Domain, msh_path, mesh_size, near_size):
+    """(points (Np, 3), [(meshio type, conn)]) of the top-dimension cells."""
+    import meshio
+
+    if msh_path is None:
+        if mesh_size is None:
+            raise UserError("builtin: give msh_path or mesh_size")
+        from cfd.mesh import mesh_domain
+
+        mesh = mesh_domain(domain, mesh_size, near_size=near_size).mesh
+        where = "builtin mesh"
+    else:
+        path = Path(msh_path)
+        where = str(path)
+        if not path.is_file():
+            raise UserError(f"{path}: no such mesh file")
+        try:
+            with contextlib.redirect_stdout(io.StringIO()):  # meshio prints a blank line
+                mesh = meshio.read(path)
+        except Exception as exc:  # noqa: BLE001 - meshio raises many types for a bad file
+            raise UserError(f"{path}: not a readable gmsh mesh ({exc})") from None
+    blocks = [(b.type, b.data) for b in mesh.cells
+              if b.type in ("wedge", "hexahedron")]
+    if not blocks:
+        blocks = [(b.type, b.data) for b in mesh.cells if b.type in ("triangle", "quad")]
+    if not blocks:
+        raise UserError(f"{where}: no triangle, quad, wedge or hexahedron cells")
+    pts = np.asarray(mesh.points, dtype=float)
+    if pts.shape[1] == 2:
+        pts = np.column_stack([pts, np.zeros(len(pts))])
+    tol = 1e-6 * max(domain.length, domain.width)
+    lo, hi = pts.min(axis=0), pts.max(axis=0)
+    if (abs(lo[0]) > tol or abs(lo[1]) > tol or abs(hi[0] - domain.length) > tol
+            or abs(hi[1] - domain.width) > tol):
+        raise UserError(f"{where}: the mesh spans {hi[0] - lo[0]:g} × {hi[1] - lo[1]:g} m "
+                        f"but the domain is {domain.length:g} × {domain.width:g} m")
+    three_d = blocks[0][0] in ("wedge", "hexahedron")
+    if domain.height is not None and not three_d:
+        raise UserError(f"{where}: the mesh is 2D but the domain has a height "
+                        f"({domain.height:g} m); mesh it with the height")
+    if domain.height is not None and abs(hi[2] - lo[2] - domain.height) > tol:
+        raise UserError(f"{where}: the mesh is {hi[2] - lo[2]:g} m high but the domain "
+                        f"height is {domain.height:g} m")
+    return pts, blocks, where
+
+
+def _plane_blocks(pts, blocks):
+    """Plane cells for the FV solve, and for 3D cells the plane cell of each 3D cell."""
+    if blocks[0][0] in ("triangle", "quad"):
+        return pts[:, :2], [c for _, c in blocks], None
+    from scipy.spatial import cKDTree
+
+    zmin = pts[:, 2].min()
+    ztol = 1e-9 * max(1.0, np.ptp(pts[:, 2]))
+    base, cent3 = [], []
+    for t, c in blocks:
+        k = 3 if t == "wedge" else 4
+        bottom = c[:, :k]
+        on_bed = np.all(np.abs(pts[bottom, 2] - zmin) < ztol, axis=1)
+        base.append(bottom[on_bed])
+        cent3.append(pts[c][:, :, :2].mean(axis=1))
+    plane = [b for b in base if len(b)]
+    base_cent = np.concatenate([pts[b][:, :, :2].mean(axis=1) for b in plane])
+    dist, col = cKDTree(base_cent).query(np.concatenate(cent3))
+    if np.any(dist > 1e-6 * max(1.0, np.ptp(pts[:, 0]))):
+        raise UserError("builtin: the 3D mesh is not a layered extrusion of a plane mesh")
+    return pts[:, :2], plane, col
+
+
+def _grid(pts, blocks):
+    import pyvista as pv
+
+    vtk = {"triangle": pv.CellType.TRIANGLE, "quad": pv.CellType.QUAD,
+           "wedge": pv.CellType.WEDGE, "hexahedron": pv.CellType.HEXAHEDRON}
+    cells, types = [], []
+    for t, c in blocks:
+        cells.append(np.column_stack([np.full(len(c), c.shape[1]), c]).ravel())
+        types.append(np.full(len(c), vtk[t], dtype=np.uint8))
+    return pv.UnstructuredGrid(np.concatenate(cells), np.concatenate(types), pts)
+
+
+def _centroids_of(grid) -> np.ndarray:
+    return np.asarray(grid.cell_centers().points, dtype=float)
+
+
+# ------------------------------------------------------------------------------------- API
+def solve_builtin(domain: Domain, msh_path=None, mesh_size: float | None = None,
+                  near_size: float | None = None, wake: WakeParams | None = WakeParams(),
+                  profile: str = "uniform", progress=None, profile_a: float = 0.3) -> FlowField:
+    """The built-in flow field (potential flow + mass-conserving wakes) on the gmsh mesh.
+
+    Reads `msh_path` (from `cfd.mesh.mesh_domain`) or meshes in memory with `mesh_size`
+    (and `near_size`). `wake=None` gives pure potential flow. `profile` "inverse-c" scales
+    the layers of a 3D domain by `inverse_c_factor` (a = `profile_a`). `progress`, if
+    given, is called with a short message per stage. Returns the canonical FlowField:
+    velocity as cell data on the mesh cells (w = 0).
+    """
+    t0 = time.perf_counter()
+    say = progress or (lambda _msg: None)
+    domain.validate()
+    if profile not in PROFILES:
+        raise UserError(f"builtin: profile must be one of {', '.join(PROFILES)}, got "
+                        f"{profile!r}")
+    if profile == "inverse-c" and domain.height is None:
+        raise UserError("builtin: profile 'inverse-c' needs a 3D domain (a height)")
+    if profile == "inverse-c" and not 0 <= profile_a < 1:
+        raise UserError(f"builtin: profile_a must be in [0, 1), got {profile_a}")
+    if wake is not None and not isinstance(wake, WakeParams):
+        raise UserError(f"builtin: wake must be WakeParams or None, got {type(wake).__name__}")
+    say("mesh")
+    pts, blocks, where = _read_cells(domain, msh_path, mesh_size, near_size)
+    xy, plane, column = _plane_blocks(pts, blocks)
+    say("geometry")
+    m = _fv_mesh(xy, plane, domain, where)
+    say("solve")
+    vel2, _, info = solve_plane(m, domain, wake)
+    if column is not None and domain.height is None:  # a one-cell slab read for a 2D domain
+        column = None
+        plane_pts = np.column_stack([xy, np.zeros(len(xy))])
+        blocks = [("triangle" if c.shape[1] == 3 else "quad", c) for c in plane]
+        pts = plane_pts
+    grid = _grid(pts, blocks)
+    if column is None:
+        vel = np.column_stack([vel2, np.zeros(len(vel2))])
+    else:
+        z = _centroids_of(grid)[:, 2]
+        f = (inverse_c_factor(z, domain.height, profile_a) if profile == "inverse-c"
+             else np.ones(len(z)))
+        vel = np.column_stack([vel2[column] * f[:, None], np.zeros(len(z))])
+    points = _centroids_of(grid)
+    if column is None:
+        points[:, :2] = m.centroid
+    dom = {"length": domain.length, "width": domain.width}
+    if domain.height is not None:
+        dom["height"] = domain.height
+    meta = {
+        "source": "builtin", "ndim": domain.ndim, "inlet_speed": domain.inlet_speed,
+        "piers": [{"x": p.x, "y": p.y, "d": p.d} for p in domain.piers], "domain": dom,
+        "layout": domain.layout, "wake": None if wake is None else asdict(wake),
+        "wake_cd_effective": None if wake is None else
+        [round(float(c), 6) for c in pier_drag_coefficients(domain, wake)],
+        "profile": profile, "profile_a": profile_a if profile == "inverse-c" else None,
+        "n_cells": int(grid.n_cells), "n_plane_cells": len(m.area),
+        "mesh": None if msh_path is None else str(msh_path),
+        "mesh_size": mesh_size, "near_size": near_size,
+        **info, "seconds": round(time.perf_counter() - t0, 3),
+    }
+    say("done")
+    log.info("builtin: %d cells, mass balance %.2e, %.2f s", grid.n_cells,
+             info["mass_balance_error"], meta["seconds"])
+    return FlowField(points, vel, meta, mesh=grid)

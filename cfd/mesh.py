@@ -1,0 +1,327 @@
+"""gmsh meshes of the pier domain (the paper's Fig. 7/8 in 2D, Fig. 16/17 in 3D).
+
+`build_geometry` puts the fluid surface (channel rectangle minus the pier discs, OCC kernel),
+the wall-refinement size fields and the named physical groups into the *current* gmsh model;
+it neither meshes nor writes, so other backends (OpenFOAM) can extrude it their own way.
+`mesh_domain` owns a whole gmsh session: geometry, optional extrusion, meshing, and the
+``.msh`` / ``.vtu`` files (both written atomically).
+
+Physical groups. 2D: curves ``inlet`` (x = 0), ``outlet`` (x = length), ``sides`` (y = 0 and
+y = width), ``piers`` (all pier walls); surface ``fluid``. Extruded (3D domain, or a 2D domain
+with ``thickness``): the same names on the extruded surfaces, ``bottom``/``top`` (3D) or
+``back``/``front`` (one-cell-thick 2D slab, z = 0 / z = thickness), volume ``fluid``.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from cfd.geometry import Domain
+from pierpath.errors import UserError
+from pierpath.files import atomic_path
+
+log = logging.getLogger(__name__)
+
+#: Default wall refinement, as multiples of each pier's diameter D.
+NEAR_SIZE_PER_D = 1.0 / 20.0
+NEAR_RADIUS_PER_D = 3.0
+#: Coarsest element size allowed on a pier wall, as a fraction of D.
+MAX_WALL_SIZE_PER_D = 0.25
+#: `mesh_domain` splits (see there) a plane mesh expected to have more cells than this.
+SPLIT_ABOVE = 50_000
+#: Default number of layers of a 3D extrusion.
+DEFAULT_LAYERS = 10
+
+_GMSH_TYPES = {2: ("triangle", 3), 3: ("quad", 4), 6: ("wedge", 6), 5: ("hexahedron", 8)}
+
+
+@dataclass
+class MeshInfo:
+    """What `mesh_domain` produced: counts, in-plane cell sizes (longest edge, m), files."""
+
+    n_cells: int
+    n_nodes: int
+    min_size: float
+    max_size: float
+    ndim: int
+    msh_path: str | None
+    vtu_path: str | None
+    seconds: float
+    mesh: object = field(default=None, repr=False)  # meshio.Mesh of the top-dimension cells
+
+    def to_dict(self) -> dict:
+        return {k: getattr(self, k) for k in ("n_cells", "n_nodes", "min_size", "max_size",
+                                              "ndim", "msh_path", "vtu_path", "seconds")}
+
+
+def _per_pier(value, n: int, name: str) -> list:
+    values = list(value) if isinstance(value, (list, tuple)) else [value] * n
+    if len(values) != n:
+        raise UserError(f"mesh: {name} has {len(values)} values for {n} piers")
+    for v in values:
+        if v is not None and not float(v) > 0:
+            raise UserError(f"mesh: {name} must be positive, got {v}")
+    return values
+
+
+def _check_sizes(domain: Domain, mesh_size, near_size, near_radius) -> list[tuple[float, float]]:
+    """Validate the sizes; return (near_size, near_radius) per pier.
+
+    `near_size` and `near_radius` are one value for all piers or one per pier (None: default).
+    """
+    domain.validate()
+    if mesh_size is None or not float(mesh_size) > 0:
+        raise UserError(f"mesh: mesh_size must be positive, got {mesh_size}")
+    n = len(domain.piers)
+    out = []
+    for i, (p, ns, nr) in enumerate(zip(domain.piers, _per_pier(near_size, n, "near_size"),
+                                        _per_pier(near_radius, n, "near_radius")), start=1):
+        ns = p.d * NEAR_SIZE_PER_D if ns is None else float(ns)
+        nr = p.d * NEAR_RADIUS_PER_D if nr is None else float(nr)
+        wall = min(ns, float(mesh_size))
+        if wall > MAX_WALL_SIZE_PER_D * p.d:
+            which = "near_size" if ns <= float(mesh_size) else "mesh_size"
+            raise UserError(f"mesh: {which} {wall:g} m is too coarse to resolve pier {i} at "
+                            f"({p.x:g}, {p.y:g}) with D = {p.d:g} m (at most D/4 = "
+                            f"{MAX_WALL_SIZE_PER_D * p.d:g} m on the wall)")
+        out.append((ns, nr))
+    return out
+
+
+def _classify(dim: int, tags, domain: Domain, height: float | None = None) -> dict:
+    """Sort boundary entities of dimension `dim` into named groups by their bounding boxes."""
+    import gmsh
+
+    tol = 1e-6 * max(domain.length, domain.width)
+    names = ["inlet", "outlet", "sides", "piers"] + ([] if height is None else ["bottom", "top"])
+    groups = {n: [] for n in names}
+    for tag in sorted(tags):
+        x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(dim, tag)
+        if height is not None and z1 - z0 < tol:
+            groups["bottom" if z0 < tol else "top"].append(tag)
+        elif x1 - x0 < tol and abs(x0) < tol:
+            groups["inlet"].append(tag)
+        elif x1 - x0 < tol and abs(x0 - domain.length) < tol:
+            groups["outlet"].append(tag)
+        elif y1 - y0 < tol and (abs(y0) < tol or abs(y0 - domain.width) < tol):
+            groups["sides"].append(tag)
+        else:
+            groups["piers"].append(tag)
+    return groups
+
+
+def build_geometry(domain: Domain, mesh_size: float, near_size: float | None = None,
+                   near_radius: float | None = None) -> dict:
+    """Build the 2D fluid surface, size fields and physical groups in the current gmsh model.
+
+    Needs an initialized gmsh session with a current model; generates and writes nothing.
+    The element size is `near_size` on the pier walls (default D/20 per pier), growing
+    linearly to `mesh_size` at `near_radius` from the wall (default 3D). Returns
+    ``{"surface": tag, "inlet": [...], "outlet": [...], "sides": [...], "piers": [...],
+    "fields": [...], "groups": {name: physical tag}}``.
+    """
+    import gmsh
+
+    per_pier = _check_sizes(domain, mesh_size, near_size, near_radius)
+    occ = gmsh.model.occ
+    rect = occ.addRectangle(0.0, 0.0, 0.0, domain.length, domain.width)
+    discs = [(2, occ.addDisk(p.x, p.y, 0.0, p.r, p.r)) for p in domain.piers]
+    out, _ = occ.cut([(2, rect)], discs)
+    occ.synchronize()
+    surfaces = [t for d, t in out if d == 2]
+    if len(surfaces) != 1:
+        raise UserError(f"mesh: the fluid region splits into {len(surfaces)} parts; "
+                        f"check the pier positions")
+    surface = surfaces[0]
+    curves = [t for _, t in gmsh.model.getBoundary([(2, surface)], oriented=False)]
+    groups = _classify(1, curves, domain)
+
+    gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
+    gmsh.option.setNumber("Mesh.MeshSizeFromCurvature", 0)
+    gmsh.option.setNumber("General.NumThreads", 1)
+    fields = []
+    field_api = gmsh.model.mesh.field
+    by_size: dict[tuple[float, float], list[int]] = {}
+    for p, (ns, nr) in zip(domain.piers, per_pier):
+        by_size.setdefault((min(ns, float(mesh_size)), nr), []).extend(
+            t for t in groups["piers"] if _near_pier(gmsh.model.getBoundingBox(1, t), p))
+    for (ns, nr), pier_curves in by_size.items():
+        dist = field_api.add("Distance")
+        field_api.setNumbers(dist, "CurvesList", pier_curves)
+        d_max = max(p.d for p in domain.piers)
+        field_api.setNumber(dist, "Sampling", max(100, int(2 * math.pi * d_max / ns)))
+        thr = field_api.add("Threshold")
+        field_api.setNumber(thr, "InField", dist)
+        field_api.setNumber(thr, "SizeMin", ns)
+        field_api.setNumber(thr, "SizeMax", float(mesh_size))
+        field_api.setNumber(thr, "DistMin", 0.0)
+        field_api.setNumber(thr, "DistMax", nr)
+        fields += [dist, thr]
+    if len(fields) > 2:
+        fmin = field_api.add("Min")
+        field_api.setNumbers(fmin, "FieldsList", fields[1::2])
+        fields.append(fmin)
+    field_api.setAsBackgroundMesh(fields[-1])
+    gmsh.option.setNumber("Mesh.Algorithm", 5)
+
+    phys = {}
+    for name in ("inlet", "outlet", "sides", "piers"):
+        phys[name] = gmsh.model.addPhysicalGroup(1, groups[name], name=name)
+    phys["fluid"] = gmsh.model.addPhysicalGroup(2, [surface], name="fluid")
+    return {"surface": surface, **groups, "fields": fields, "groups": phys}
+
+
+def _near_pier(bbox, pier) -> bool:
+    x0, y0, _, x1, y1, _ = bbox
+    tol = 1e-6 * pier.d + 1e-9
+    return (x0 >= pier.x - pier.r - tol and x1 <= pier.x + pier.r + tol
+            and y0 >= pier.y - pier.r - tol and y1 <= pier.y + pier.r + tol)
+
+
+def _extrude(domain: Domain, surface: int, height: float, layers: int, slab: bool) -> None:
+    """Extrude the fluid surface by `height` in `layers` recombined layers; regroup."""
+    import gmsh
+
+    gmsh.model.removePhysicalGroups()
+    out = gmsh.model.occ.extrude([(2, surface)], 0, 0, height, numElements=[layers],
+                                 recombine=True)
+    gmsh.model.occ.synchronize()
+    volumes = [t for d, t in out if d == 3]
+    bnd = gmsh.model.getBoundary([(3, v) for v in volumes], combined=True, oriented=False)
+    groups = _classify(2, [t for _, t in bnd], domain, height)
+    if slab:
+        groups["back"] = groups.pop("bottom")
+        groups["front"] = groups.pop("top")
+    for name, tags in groups.items():
+        gmsh.model.addPhysicalGroup(2, tags, name=name)
+    gmsh.model.addPhysicalGroup(3, volumes, name="fluid")
+
+
+def _collect(dim: int):
+    """The current gmsh mesh as a meshio.Mesh of its `dim`-dimensional cells."""
+    import gmsh
+    import meshio
+
+    tags, coords, _ = gmsh.model.mesh.getNodes()
+    order = np.argsort(tags)
+    tags = tags[order]
+    points = coords.reshape(-1, 3)[order]
+    etypes, _, enodes = gmsh.model.mesh.getElements(dim)
+    cells = []
+    for et, nodes in sorted(zip(etypes, enodes), key=lambda t: int(t[0])):
+        name, nn = _GMSH_TYPES[int(et)]
+        conn = np.searchsorted(tags, nodes).reshape(-1, nn)
+        cells.append((name, conn.astype(np.int64)))
+    used = np.unique(np.concatenate([c.ravel() for _, c in cells]))
+    remap = np.full(len(points), -1, dtype=np.int64)
+    remap[used] = np.arange(len(used))
+    cells = [(n, remap[c]) for n, c in cells]
+    return meshio.Mesh(points[used], cells)
+
+
+def cell_sizes(mesh) -> np.ndarray:
+    """Longest in-plane edge of every cell of a meshio mesh (triangles, quads, wedges, hexes)."""
+    out = []
+    for block in mesh.cells:
+        conn = block.data
+        base = conn[:, :3] if block.type in ("triangle", "wedge") else conn[:, :4]
+        p = mesh.points[base][:, :, :2]
+        e = np.linalg.norm(p - np.roll(p, -1, axis=1), axis=2)
+        out.append(e.max(axis=1))
+    return np.concatenate(out)
+
+
+def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None,
+                near_radius: float | None = None, msh_path=None, vtu_path=None,
+                layers: int | None = None, msh_version: float = 4.1, recombine: bool = False,
+                thickness: float | None = None, split: bool | None = None) -> MeshInfo:
+    """Mesh `domain` with gmsh; write `msh_path` (format `msh_version`) and `vtu_path`.
+
+    2D domain: triangles (quads with `recombine`). A 2D domain with `thickness` gives the
+    one-cell-thick slab OpenFOAM wants (`layers` layers, default 1, groups back/front).
+    3D domain (``domain.height``): the plane mesh extruded to the height in `layers` layers
+    (default 10) of prisms, groups bottom/top. Returns a MeshInfo (its `mesh` is the
+    meshio.Mesh of the cells, for in-memory use).
+
+    `split`: generate at twice the sizes and let gmsh split every element in four
+    (``gmsh.model.mesh.refine``, new wall nodes on the true circle). Same size distribution,
+    several times faster for big meshes; default (None) splits a non-extruded mesh expected
+    to exceed SPLIT_ABOVE cells.
+    """
+    import gmsh
+
+    t0 = time.perf_counter()
+    _check_sizes(domain, mesh_size, near_size, near_radius)
+    extrude_h = domain.height if domain.height is not None else thickness
+    if thickness is not None and not float(thickness) > 0:
+        raise UserError(f"mesh: thickness must be positive, got {thickness}")
+    if layers is not None and (int(layers) != layers or layers < 1):
+        raise UserError(f"mesh: layers must be a positive integer, got {layers}")
+    if msh_version not in (2.2, 4.1):
+        raise UserError(f"mesh: msh_version must be 2.2 or 4.1, got {msh_version}")
+    nlayers = int(layers) if layers else (DEFAULT_LAYERS if domain.height is not None else 1)
+    if split is None:
+        walls = [min(ns, float(mesh_size)) / p.d for p, (ns, _) in
+                 zip(domain.piers, _check_sizes(domain, mesh_size, near_size, near_radius))]
+        split = (extrude_h is None and max(walls) * 2 <= MAX_WALL_SIZE_PER_D
+                 and domain.length * domain.width / (0.433 * float(mesh_size) ** 2)
+                 > SPLIT_ABOVE)
+    factor = 2.0 if split else 1.0
+
+    initialized_here = not gmsh.isInitialized()
+    if initialized_here:
+        gmsh.initialize(readConfigFiles=False, interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("pierpath_mesh")
+        per_pier = _check_sizes(domain, mesh_size, near_size, near_radius)
+        if split:
+            near_size = [2 * ns for ns, _ in per_pier]
+            near_radius = [nr for _, nr in per_pier]
+        info = build_geometry(domain, factor * float(mesh_size), near_size, near_radius)
+        if recombine:
+            gmsh.model.mesh.setRecombine(2, info["surface"])
+        dim = 2
+        if extrude_h is not None:
+            _extrude(domain, info["surface"], float(extrude_h), nlayers,
+                     slab=domain.height is None)
+            dim = 3
+        try:
+            gmsh.model.mesh.generate(dim)
+        except Exception as exc:  # noqa: BLE001 - gmsh raises a bare Exception
+            raise UserError(f"mesh: gmsh failed to mesh the domain ({exc})") from None
+        if split:
+            gmsh.model.mesh.refine()
+        mesh = _collect(dim)
+        if msh_path is not None:
+            gmsh.option.setNumber("Mesh.MshFileVersion", float(msh_version))
+            gmsh.option.setNumber("Mesh.SaveAll", 0)
+            gmsh.option.setNumber("Mesh.Binary", 0)
+            with atomic_path(msh_path) as tmp:
+                gmsh.write(str(tmp))
+    finally:
+        if initialized_here:
+            gmsh.finalize()
+        else:
+            gmsh.model.remove()
+    if vtu_path is not None:
+        import meshio
+
+        with atomic_path(vtu_path) as tmp:
+            meshio.write(tmp, mesh, file_format="vtu")
+    sizes = cell_sizes(mesh)
+    out = MeshInfo(n_cells=int(sum(len(b.data) for b in mesh.cells)), n_nodes=len(mesh.points),
+                   min_size=float(sizes.min()), max_size=float(sizes.max()), ndim=dim,
+                   msh_path=None if msh_path is None else str(Path(msh_path)),
+                   vtu_path=None if vtu_path is None else str(Path(vtu_path)),
+                   seconds=time.perf_counter() - t0, mesh=mesh)
+    log.info("mesh: %d cells, %d nodes, sizes %.3g..%.3g m, %.2f s", out.n_cells, out.n_nodes,
+             out.min_size, out.max_size, out.seconds)
+    return out

@@ -1,0 +1,223 @@
+"""cfd.builtin: exact potential flow past a cylinder, mass balance, the wake law, 3D layers."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from cfd.artifact import read_flow, write_flow
+from cfd.builtin import WakeParams, inverse_c_factor, solve_builtin, wake_deficit
+from cfd.geometry import Domain, Pier, custom_piers
+from cfd.mesh import mesh_domain
+from pierpath.errors import UserError
+
+D, R, U = 1.0, 0.5, 1.0
+XC, YC = 8.0, 15.0
+# W = 30 D wide channel (blockage negligible); three meshes, each halving the sizes
+CYL = custom_piers(20.0, 30.0, [(XC, YC, D)], inlet_speed=U)
+LEVELS = [(0.6, 0.1), (0.3, 0.05), (0.15, 0.025)]
+
+
+def _exact(points):
+    x, y = points[:, 0] - XC, points[:, 1] - YC
+    r2 = x * x + y * y
+    th = np.arctan2(y, x)
+    return np.column_stack([U * (1 - R * R / r2 * np.cos(2 * th)),
+                            -U * R * R / r2 * np.sin(2 * th)]), np.sqrt(r2)
+
+
+@pytest.fixture(scope="module")
+def cylinder_runs(tmp_path_factory):
+    out = []
+    for ms, ns in LEVELS:
+        msh = tmp_path_factory.mktemp("cyl") / "c.msh"
+        mesh_domain(CYL, ms, near_size=ns, near_radius=4.0, msh_path=msh)
+        out.append(solve_builtin(CYL, msh_path=msh, wake=None))
+    return out
+
+
+def test_cylinder_matches_analytic_potential_flow(cylinder_runs):
+    errors = []
+    for flow in cylinder_runs:
+        exact, r = _exact(flow.points)
+        ring = (r >= 1.5 * R) & (r <= 5 * R)
+        area = flow.mesh.compute_cell_sizes(length=False, volume=False)["Area"][ring]
+        err = np.linalg.norm(flow.velocity[ring, :2] - exact[ring], axis=1) / U
+        errors.append(math.sqrt(np.sum(err ** 2 * area) / area.sum()))
+    orders = [math.log(errors[i] / errors[i + 1]) / math.log(2) for i in range(len(errors) - 1)]
+    print(f"\nring L2 velocity error {[f'{e:.4f}' for e in errors]}, observed order "
+          f"{[f'{o:.2f}' for o in orders]}")
+    assert errors[-1] <= 0.02
+    assert all(a > b for a, b in itertools.pairwise(errors))
+    assert min(orders) > 0.5
+    peak = cylinder_runs[-1].speed.max()
+    assert abs(peak - 2 * U) <= 0.03 * 2 * U
+    # the peak sits at the shoulders (θ = ±90°)
+    p = cylinder_runs[-1].points[np.argmax(cylinder_runs[-1].speed)]
+    assert abs(p[0] - XC) < 0.1 and abs(abs(p[1] - YC) - R) < 0.1
+
+
+def test_mass_balance_and_no_flux_through_walls(cylinder_runs):
+    for flow in cylinder_runs:
+        meta = flow.metadata
+        assert meta["inflow"] == pytest.approx(U * CYL.width)
+        assert meta["mass_balance_error"] < 0.005
+        assert meta["wall_normal_velocity_max"] < 0.05
+    assert cylinder_runs[-1].metadata["wall_normal_velocity_max"] < 0.02
+
+
+def test_metadata_and_artifact_roundtrip(cylinder_runs, tmp_path):
+    flow = cylinder_runs[0]
+    meta = flow.metadata
+    assert meta["source"] == "builtin" and meta["ndim"] == 2 and meta["wake"] is None
+    assert meta["piers"] == [{"x": XC, "y": YC, "d": D}]
+    assert meta["domain"] == {"length": 20.0, "width": 30.0}
+    assert meta["n_cells"] == flow.mesh.n_cells == len(flow.velocity)
+    assert np.all(flow.velocity[:, 2] == 0)
+    write_flow(tmp_path / "f.vtu", flow)
+    back = read_flow(tmp_path / "f.vtu")
+    assert np.allclose(back.velocity, flow.velocity)
+    assert back.metadata["source"] == "builtin"
+
+
+# --------------------------------------------------------------------------------- wake
+WAKE_DOM = custom_piers(40.0, 30.0, [(8.0, 15.0, D)], inlet_speed=U)
+
+
+@pytest.fixture(scope="module")
+def wake_runs(tmp_path_factory):
+    msh = tmp_path_factory.mktemp("wake") / "w.msh"
+    mesh_domain(WAKE_DOM, 0.4, near_size=0.1, msh_path=msh)
+    return {name: solve_builtin(WAKE_DOM, msh_path=msh, wake=w) for name, w in
+            (("off", None), ("on", WakeParams()), ("plain", WakeParams(conserve_mass=False)),
+             ("near", WakeParams(near_factor=4.0, x_origin=4.0)))}
+
+
+def test_wake_function_follows_plane_wake_law():
+    wp = WakeParams(cd=1.0, k_width=0.25, x_origin=1.0)
+    x = np.linspace(5.0, 30.0, 30) + 8.0
+    us = wake_deficit(np.column_stack([x, np.full_like(x, 15.0)]), WAKE_DOM, wp)
+    xi = x - 8.0 + wp.x_origin * D
+    slope = np.polyfit(np.log(xi), np.log(us), 1)[0]
+    assert slope == pytest.approx(-0.5, abs=1e-9)
+    # the deficit integrates to the drag: ∫u_d dy = U·C_D·D/2
+    y = np.linspace(0.0, 30.0, 20001)
+    prof = wake_deficit(np.column_stack([np.full_like(y, 20.0), y]), WAKE_DOM, wp)
+    assert np.trapezoid(prof, y) == pytest.approx(U * wp.cd * D / 2, rel=1e-6)
+
+
+def test_wake_deficit_decays_as_the_law_in_the_solved_field(wake_runs):
+    off, on = wake_runs["off"], wake_runs["on"]
+    p = on.points
+    band = (np.abs(p[:, 1] - 15.0) < 0.15) & (p[:, 0] > 8.0 + 8 * D) & (p[:, 0] < 8.0 + 28 * D)
+    deficit = off.velocity[band, 0] - on.velocity[band, 0]
+    xi = p[band, 0] - 8.0 + WakeParams().x_origin * D
+    slope = np.polyfit(np.log(xi), np.log(deficit), 1)[0]
+    print(f"\nsolved centreline deficit ∝ ξ^{slope:.3f}")
+    assert slope == pytest.approx(-0.5, abs=0.1)
+
+
+def test_wake_leaves_upstream_unchanged_and_speeds_up_beside(wake_runs):
+    off, on, plain = wake_runs["off"], wake_runs["on"], wake_runs["plain"]
+    p = on.points
+    upstream = p[:, 0] < 8.0 - 3 * D
+    change = np.abs(on.speed[upstream] - off.speed[upstream]) / U
+    print(f"\nupstream change max {change.max():.4f}")
+    assert change.max() < 0.015
+    assert np.median(change) < 0.005
+    beside = ((p[:, 0] > 8.0 + 2 * D) & (p[:, 0] < 8.0 + 10 * D)
+              & (np.abs(p[:, 1] - 15.0) > 2 * D) & (np.abs(p[:, 1] - 15.0) < 4 * D))
+    assert on.speed[beside].mean() > off.speed[beside].mean()
+    assert on.speed[beside].mean() > plain.speed[beside].mean()
+    # a stronger near-wake displacement pushes the outer flow aside harder
+    near = wake_runs["near"]
+    assert near.speed[beside].mean() > on.speed[beside].mean()
+    assert near.metadata["mass_balance_error"] < 0.005
+    # and the wake is slow
+    centre = (p[:, 0] > 8.0 + 2 * D) & (np.abs(p[:, 1] - 15.0) < 0.2)
+    assert on.speed[centre].mean() < off.speed[centre].mean() - 0.1
+    # mass still balances with the wake source
+    assert on.metadata["mass_balance_error"] < 0.005
+    assert on.metadata["wake"]["cd"] == WakeParams().cd
+
+
+def test_shelter_weakens_the_rear_wake():
+    dom = custom_piers(40.0, 30.0, [(8.0, 15.0, D), (11.0, 15.0, D)])
+    from cfd.builtin import pier_drag_coefficients
+    cd = pier_drag_coefficients(dom, WakeParams())
+    assert cd[0] == WakeParams().cd and 0 < cd[1] < cd[0]
+    assert np.all(pier_drag_coefficients(dom, WakeParams(shelter=False)) == WakeParams().cd)
+
+
+def test_deterministic(tmp_path):
+    dom = custom_piers(20.0, 12.0, [(6.0, 6.0, 1.0)])
+    a = solve_builtin(dom, mesh_size=0.8, near_size=0.1)
+    b = solve_builtin(dom, mesh_size=0.8, near_size=0.1)
+    assert a.velocity.tobytes() == b.velocity.tobytes()
+    assert ({k: v for k, v in a.metadata.items() if "seconds" not in k}
+            == {k: v for k, v in b.metadata.items() if "seconds" not in k})
+
+
+# ----------------------------------------------------------------------------------- 3D
+def test_inverse_c_profile_layers(tmp_path):
+    dom = custom_piers(20.0, 12.0, [(6.0, 6.0, 1.0)], height=4.0)
+    flat = custom_piers(20.0, 12.0, [(6.0, 6.0, 1.0)])
+    msh = tmp_path / "m3.msh"
+    info = mesh_domain(dom, 1.0, near_size=0.15, layers=6, msh_path=msh)
+    f3 = solve_builtin(dom, msh_path=msh, profile="inverse-c")
+    f2 = solve_builtin(flat, mesh_size=1.0, near_size=0.15)
+    assert f3.metadata["ndim"] == 3 and f3.metadata["n_cells"] == info.n_cells
+    assert np.all(f3.velocity[:, 2] == 0)
+    z = np.round(f3.points[:, 2], 6)
+    layers = np.unique(z)
+    means = np.array([f3.speed[z == lz].mean() for lz in layers])
+    assert np.argmax(means) in (2, 3)                       # mid-depth
+    assert np.allclose(means, means[::-1], rtol=1e-9)       # symmetric about it
+    assert np.mean(means) == pytest.approx(f2.speed.mean(), rel=0.01)  # depth mean = 2D
+    s = np.linspace(0, 4.0, 100001)
+    assert np.trapezoid(inverse_c_factor(s, 4.0), s) / 4.0 == pytest.approx(1.0, rel=1e-6)
+    uni = solve_builtin(dom, msh_path=msh, profile="uniform")
+    assert np.allclose([uni.speed[z == lz].mean() for lz in layers], f2.speed.mean(), rtol=0.01)
+
+
+# ------------------------------------------------------------------------------ errors
+@pytest.mark.parametrize("domain, match", [
+    (Domain(20.0, 12.0, (Pier(6.0, 6.0, 1.0), Pier(6.5, 6.0, 1.0))), "overlap"),
+    (Domain(20.0, 12.0, (Pier(6.0, 11.8, 1.0),)), "crosses the domain boundary"),
+    (Domain(20.0, 12.0, (Pier(6.0, 6.0, 0.0),)), "diameter must be positive"),
+    (Domain(20.0, 12.0, (Pier(6.0, 6.0, -1.0),)), "diameter must be positive"),
+    (Domain(20.0, 12.0, (Pier(6.0, 6.0, 1.0),), inlet_speed=0.0), "inlet speed"),
+    (Domain(20.0, 12.0, (Pier(6.0, 6.0, 1.0),), inlet_speed=-1.0), "inlet speed"),
+])
+def test_bad_domains_raise_and_write_nothing(domain, match, tmp_path):
+    with pytest.raises(UserError, match=match):
+        mesh_domain(domain, 1.0, msh_path=tmp_path / "m.msh", vtu_path=tmp_path / "m.vtu")
+    with pytest.raises(UserError, match=match):
+        solve_builtin(domain, mesh_size=1.0)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_bad_solver_input(tmp_path):
+    dom = custom_piers(20.0, 12.0, [(6.0, 6.0, 1.0)])
+    with pytest.raises(UserError, match="too coarse"):
+        solve_builtin(dom, mesh_size=2.0, near_size=0.5)
+    with pytest.raises(UserError, match="give msh_path or mesh_size"):
+        solve_builtin(dom)
+    with pytest.raises(UserError, match="no such mesh file"):
+        solve_builtin(dom, msh_path=tmp_path / "missing.msh")
+    with pytest.raises(UserError, match="profile"):
+        solve_builtin(dom, mesh_size=1.0, profile="parabolic")
+    with pytest.raises(UserError, match="cd must be positive"):
+        WakeParams(cd=0.0)
+    # a mesh of another domain
+    msh = tmp_path / "other.msh"
+    mesh_domain(custom_piers(30.0, 12.0, [(6.0, 6.0, 1.0)]), 1.0, msh_path=msh)
+    with pytest.raises(UserError, match="spans"):
+        solve_builtin(dom, msh_path=msh)
+    moved = custom_piers(30.0, 12.0, [(9.0, 6.0, 1.0)])
+    with pytest.raises(UserError, match="does not match the domain"):
+        solve_builtin(moved, msh_path=msh)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other.msh"]
