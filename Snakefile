@@ -46,3 +46,5 @@ rule all:
     default_target: True
     input:
         expand("results/{scenario}", scenario=SCENARIOS),
+        "results/tables",
+        "results/report.md",

@@ -159,6 +159,15 @@ class ScenarioTable:
                                  _order_label(rec["order"])])
         return buf.getvalue()
 
+    def summary(self) -> dict:
+        """Machine-readable summary: our metrics per planner, the exact references, the text."""
+        exact = {alg: {k: rec.get(k) for k in ("length_m", "fitness", "inflections",
+                                                  "travel_time_s", "order")}
+                 for alg, rec in self.exact.items()}
+        return {"scenario": self.scenario, "title": self.title, "table": self.table_number,
+                "algorithms": self.algorithms, "ours": self.ours, "exact": exact,
+                "markdown": self.to_markdown(), "csv": self.to_csv()}
+
     def to_markdown(self) -> str:
         head = f"Table {self.table_number}" if self.table_number else "Table"
         counts = ", ".join(f"{LABELS.get(a, a)}: {self.ours[a]['trials']} trials"

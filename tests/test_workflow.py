@@ -25,6 +25,7 @@ defaults:
   ga: {population: 12, iterations: 6}
 scenarios:
   tiny_static:
+    table: 1
     title: "tiny static map"
     map: maps/tiny.txt
     start: [1, 1]
@@ -56,9 +57,11 @@ def digests(folder: Path) -> dict[str, str]:
 
 def test_static_scenario_end_to_end_and_byte_identical(tmp_path):
     first = make_workdir(tmp_path / "a")
-    proc = snakemake(first, "results/tiny_static")
+    proc = snakemake(first, "all")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = first / "results" / "tiny_static"
+    assert "tiny static map" in (first / "results" / "tables" / "table1.md").read_text()
+    assert "## Claims" in (first / "results" / "report.md").read_text()
     for name in ("table.md", "table.csv", "paths.png", "convergence.png", "gridmap.png",
                  "README.md", "runs/gam/trial0.json", "runs/ga/trial1.json",
                  "exact/exact.json", "exact/exact-fitness.json"):

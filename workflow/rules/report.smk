@@ -9,6 +9,7 @@ rule report:
     output:
         csv=f"{WORK}/{{scenario}}/table.csv",
         md=f"{WORK}/{{scenario}}/table.md",
+        summary=f"{WORK}/{{scenario}}/summary.json",
         paths_png=f"{WORK}/{{scenario}}/paths.png",
         convergence_png=f"{WORK}/{{scenario}}/convergence.png",
     params:
@@ -28,7 +29,7 @@ rule report:
 def folder_inputs(wildcards):
     base = f"{WORK}/{wildcards.scenario}"
     files = {name: f"{base}/{name}" for name in
-             ("table.csv", "table.md", "paths.png", "convergence.png", "gridmap.npz",
+             ("table.csv", "table.md", "summary.json", "paths.png", "convergence.png", "gridmap.npz",
               "gridmap.png")}
     if has_flow(wildcards.scenario):
         files["flow.png"] = f"{FLOWS}/{FLOW_CASE[wildcards.scenario]}/flow.png"
@@ -47,6 +48,25 @@ rule scenario_folder:
         settings=settings,
     log:
         f"{WORK}/{{scenario}}/logs/assemble.log",
+    resources:
+        mem_mb=500,
+        runtime=5,
+    script:
+        "../scripts/run_stage.py"
+
+
+rule tables:
+    input:
+        summaries=expand(f"{WORK}/{{scenario}}/summary.json", scenario=SCENARIOS),
+        folders=expand("results/{scenario}", scenario=SCENARIOS),
+    output:
+        tables=directory("results/tables"),
+        report="results/report.md",
+    params:
+        stage="tables",
+        settings={"name": "all"},
+    log:
+        f"{WORK}/logs/tables.log",
     resources:
         mem_mb=500,
         runtime=5,

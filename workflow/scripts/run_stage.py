@@ -29,6 +29,8 @@ try:
     elif stage == "report":
         stages.report_stage(settings, smk.input.gridmap, smk.input.runs, smk.input.exact,
                             dict(smk.output.items()))
+    elif stage == "tables":
+        stages.tables_stage(smk.input.summaries, smk.output.tables, smk.output.report)
     elif stage == "assemble":
         stages.assemble_stage(settings, dict(smk.input.items()), smk.output[0])
     else:
