@@ -1,10 +1,11 @@
 # pierpath workflow: flow field around bridge piers -> planning grid -> GA path plans -> tables.
 #   snakemake -c2 results/piers4     one scenario (its folder under results/)
 #   snakemake -c2 all                every scenario (the default target)
+#   snakemake -c2 sweeps             every parameter sweep of the config's `sweeps`
 # The config is config/config.yaml (documented in config/README.md); it is validated on start.
 import sys
 
-from pierpath.config import scenario_settings, validate_config
+from pierpath.config import expand_sweeps, scenario_settings, sweep_scenarios, validate_config
 from pierpath.errors import UserError
 
 
@@ -17,8 +18,11 @@ except UserError as error:
     sys.stderr.write(f"pierpath: {error}\n")
     sys.exit(1)
 
-SCENARIOS = list(config["scenarios"])
-SETTINGS = {name: scenario_settings(config, name) for name in SCENARIOS}
+PAPER_SCENARIOS = list(config["scenarios"])
+SWEEPS = sweep_scenarios(config)
+EXPANDED = expand_sweeps(config)
+SCENARIOS = list(EXPANDED["scenarios"])
+SETTINGS = {name: scenario_settings(EXPANDED, name) for name in SCENARIOS}
 WORK = "results/_work"
 # Scenarios with the same `flow` block share one mesh and flow field (a "flow case", named
 # after the first scenario that uses it): results/_work/flows/<case>/.
@@ -33,6 +37,7 @@ FLOW_CASES = sorted(set(FLOW_CASE.values()))
 wildcard_constraints:
     scenario="|".join(SCENARIOS),
     case="|".join(FLOW_CASES) or "(?!)",
+    sweep="|".join(SWEEPS) or "(?!)",
     algorithm=r"[a-z+-]+",
 
 
@@ -40,11 +45,12 @@ include: "workflow/rules/common.smk"
 include: "workflow/rules/cfd.smk"
 include: "workflow/rules/plan.smk"
 include: "workflow/rules/report.smk"
+include: "workflow/rules/sweep.smk"
 
 
 rule all:
     default_target: True
     input:
-        expand("results/{scenario}", scenario=SCENARIOS),
+        expand("results/{scenario}", scenario=PAPER_SCENARIOS),
         "results/tables",
         "results/report.md",

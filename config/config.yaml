@@ -102,3 +102,10 @@ scenarios:
     vmax: 1.4
     start: [29, 21, 5]
     goal: [2, 10, 5]
+
+# Parameter sweeps (`snakemake -c2 sweeps`): one scenario per value, a summary per sweep.
+sweeps:
+  vmax_upstream:
+    scenario: pier2_upstream
+    parameter: vmax           # vmax | trials | flow.inlet_speed | flow.mesh_size | gridmap.n
+    values: [1.25, 1.3, 1.4, 1.6, 2.0]

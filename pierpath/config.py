@@ -74,9 +74,15 @@ def validate_config(config: dict, source: str = "config") -> dict:
     if errors:
         best = jsonschema.exceptions.best_match(errors)
         raise UserError(f"{source}: {_schema_message(best)}")
-    for name in config["scenarios"]:
-        settings = scenario_settings(config, name)
+    expanded = expand_sweeps(config, source)
+    for name in expanded["scenarios"]:
+        settings = scenario_settings(expanded, name)
         _check_scenario(name, settings, source)
+    if config.get("sweeps"):
+        errors = list(validator.iter_errors(expanded))
+        if errors:
+            best = jsonschema.exceptions.best_match(errors)
+            raise UserError(f"{source}: {_schema_message(best)}")
     return config
 
 
@@ -107,6 +113,49 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
         if algorithm not in known:
             raise UserError(f"{where}.algorithms: unknown planner {algorithm!r} "
                             f"(known: {', '.join(known)})")
+
+
+INTEGER_PARAMETERS = ("trials", "gridmap.n")
+
+
+def sweep_scenarios(config: dict, source: str = "config") -> dict[str, list[tuple[float, str]]]:
+    """Each sweep's points: [(value, derived scenario name), …], names '<sweep>-<k>'."""
+    out = {}
+    for sweep, spec in (config.get("sweeps") or {}).items():
+        where = f"{source}: sweeps.{sweep}"
+        if spec["scenario"] not in config["scenarios"]:
+            raise UserError(f"{where}.scenario: unknown scenario {spec['scenario']!r} "
+                            f"(configured: {', '.join(config['scenarios'])})")
+        if spec["parameter"] in INTEGER_PARAMETERS and any(
+                v != int(v) for v in spec["values"]):
+            raise UserError(f"{where}.values: {spec['parameter']} takes whole numbers")
+        out[sweep] = [(value, f"{sweep}-{k}") for k, value in enumerate(spec["values"])]
+    return out
+
+
+def expand_sweeps(config: dict, source: str = "config") -> dict:
+    """A copy of `config` with one scenario per sweep point (the swept key set, no table)."""
+    config = copy.deepcopy(config)
+    for sweep, points in sweep_scenarios(config, source).items():
+        spec = config["sweeps"][sweep]
+        for value, name in points:
+            if name in config["scenarios"]:
+                raise UserError(f"{source}: sweeps.{sweep}: its scenario name {name!r} is "
+                                f"taken; rename the sweep")
+            derived = copy.deepcopy(config["scenarios"][spec["scenario"]])
+            derived.pop("table", None)
+            derived["title"] = f"{derived.get('title', spec['scenario'])}, " \
+                               f"{spec['parameter']} = {value:g}"
+            *parents, key = spec["parameter"].split(".")
+            target = derived
+            for parent in parents:
+                if parent not in target:
+                    raise UserError(f"{source}: sweeps.{sweep}.parameter: scenario "
+                                    f"{spec['scenario']!r} has no '{parent}' block")
+                target = target[parent]
+            target[key] = int(value) if spec["parameter"] in INTEGER_PARAMETERS else value
+            config["scenarios"][name] = derived
+    return config
 
 
 def scenario_settings(config: dict, name: str) -> dict:

@@ -353,3 +353,50 @@ def tables_stage(summary_paths, table_dir, report_md) -> None:
               "bytes. The flow fields' own metadata (results/_work/flows/) records solver "
               "timings and is not part of the tables.", ""]
     write_text_atomic(report_md, "\n".join(lines))
+
+
+SWEEP_METRICS = ("success_rate", "average_path_length_m", "travel_time_s", "inflection_points")
+
+
+def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
+    """A sweep's summary table (Markdown + CSV) and figure, from its scenarios' summaries."""
+    import csv
+    import io
+    import shutil
+    import tempfile
+
+    from planning import figures, report
+
+    summaries = [json.loads(Path(p).read_text(encoding="utf-8")) for p in summary_paths]
+    values = [value for value, _ in settings["points"]]
+    algorithms = summaries[0]["algorithms"]
+    series = {report.LABELS.get(a, a): {m: [s["ours"][a].get(m) for s in summaries]
+                                        for m in SWEEP_METRICS} for a in algorithms}
+    parameter = settings["parameter"]
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow([parameter, "algorithm", *SWEEP_METRICS])
+    md = [f"# Sweep `{settings['name']}`: {parameter} on scenario `{settings['scenario']}`", "",
+          f"| {parameter} | planner | " + " | ".join(report.METRIC_LABELS[m]
+                                                      for m in SWEEP_METRICS) + " |",
+          "|---|---|" + "---|" * len(SWEEP_METRICS)]
+    for i, value in enumerate(values):
+        for alg in algorithms:
+            ours = summaries[i]["ours"][alg]
+            cells = [report.format_metric(m, ours.get(m)) for m in SWEEP_METRICS]
+            writer.writerow([f"{value:g}", alg, *cells])
+            md.append(f"| {value:g} | {report.LABELS.get(alg, alg)} | " + " | ".join(cells) + " |")
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        (tmp / "summary.csv").write_text(buf.getvalue(), encoding="utf-8")
+        (tmp / "summary.md").write_text("\n".join(md) + "\n", encoding="utf-8")
+        figures.plot_sweep(parameter, values, series, tmp / "sweep.png",
+                           title=f"{settings['scenario']}: {parameter} sweep")
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)

@@ -357,3 +357,28 @@ def plot_convergence(histories: dict, out_png, title: str | None = None,
         if title:
             ax.set_title(title)
         return _save(fig, out_png)
+
+
+def plot_sweep(parameter: str, values, series: dict, out_png, title: str | None = None) -> Path:
+    """A parameter sweep: each planner's success rate and mean travel time against the swept
+    value. `series` maps a planner to {"success_rate": [...], "travel_time_s": [...]}, one
+    entry per value (None where a metric is missing)."""
+    values = np.asarray(values, dtype=float)
+    panels = (("success_rate", "success rate (%)", 100.0),
+              ("travel_time_s", "mean travel time (s)", 1.0))
+    with _Style():
+        fig = _figure(10.0, 4.0)
+        for k, (metric, ylabel, scale) in enumerate(panels):
+            ax = fig.add_subplot(1, 2, k + 1)
+            for i, (name, metrics) in enumerate(series.items()):
+                y = np.array([np.nan if v is None else v * scale for v in metrics[metric]],
+                             dtype=float)
+                ax.plot(values, y, marker="o", color=PATH_COLOURS[i % len(PATH_COLOURS)],
+                        label=name)
+            ax.set_xlabel(parameter)
+            ax.set_ylabel(ylabel)
+            ax.grid(True, color="0.9")
+        fig.axes[0].legend(frameon=False)
+        if title:
+            fig.suptitle(title)
+        return _save(fig, out_png)

@@ -112,7 +112,8 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights) -> dict:
     return out
 
 
-def _fmt(metric: str, value) -> str:
+def format_metric(metric: str, value) -> str:
+    """A metric's value as the tables print it."""
     if value is None:
         return "–"
     if isinstance(value, str):
@@ -147,7 +148,7 @@ class ScenarioTable:
             for alg in self.algorithms:
                 paper = self.paper.get(metric, {}).get(PAPER_COLUMN.get(alg, ""), "")
                 writer.writerow([self.scenario, metric, alg, paper,
-                                 _fmt(metric, self.ours[alg].get(metric))])
+                                 format_metric(metric, self.ours[alg].get(metric))])
         for alg, rec in self.exact.items():
             writer.writerow([self.scenario, "exact_length_m", alg, "", f"{rec['length_m']:.2f}"])
             writer.writerow([self.scenario, "exact_fitness", alg, "", f"{rec['fitness']:.4f}"])
@@ -183,7 +184,7 @@ class ScenarioTable:
             row = [METRIC_LABELS[metric]]
             for alg in self.algorithms:
                 paper = self.paper.get(metric, {}).get(PAPER_COLUMN.get(alg, ""), "")
-                row += [paper or "–", _fmt(metric, self.ours[alg].get(metric))]
+                row += [paper or "–", format_metric(metric, self.ours[alg].get(metric))]
             lines.append("| " + " | ".join(row) + " |")
         if self.exact:
             lines += ["", "Exact references (beyond the paper):", "",

@@ -47,3 +47,32 @@ def test_bad_yaml(tmp_path):
     bad.write_text("scenarios: [unclosed\n")
     with pytest.raises(UserError, match="not valid YAML"):
         load_config(bad)
+
+
+def test_sweeps_expand_into_scenarios():
+    from pierpath.config import expand_sweeps, sweep_scenarios
+
+    config = copy.deepcopy(CONFIG)
+    config["sweeps"] = {"n_sweep": {"scenario": "pier2_upstream", "parameter": "gridmap.n",
+                                    "values": [20, 30]}}
+    validate_config(config)
+    points = sweep_scenarios(config)["n_sweep"]
+    assert [v for v, _ in points] == [20, 30]
+    expanded = expand_sweeps(config)
+    for value, name in points:
+        derived = scenario_settings(expanded, name)
+        assert derived["gridmap"]["n"] == value and "table" not in derived
+    assert scenario_settings(expanded, "pier2_upstream")["gridmap"]["n"] == 30
+
+
+@pytest.mark.parametrize("sweep, message", [
+    ({"scenario": "nope", "parameter": "vmax", "values": [1]}, "unknown scenario 'nope'"),
+    ({"scenario": "grid20", "parameter": "gridmap.n", "values": [20]}, "has no 'gridmap' block"),
+    ({"scenario": "pier2_upstream", "parameter": "gridmap.n", "values": [2.5]}, "whole numbers"),
+    ({"scenario": "pier2_upstream", "parameter": "vmax", "values": [-1]}, "vmax: -1 is less than"),
+])
+def test_bad_sweeps(sweep, message):
+    config = copy.deepcopy(CONFIG)
+    config["sweeps"] = {"s": sweep}
+    with pytest.raises(UserError, match=message):
+        validate_config(config)

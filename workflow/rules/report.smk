@@ -57,8 +57,8 @@ rule scenario_folder:
 
 rule tables:
     input:
-        summaries=expand(f"{WORK}/{{scenario}}/summary.json", scenario=SCENARIOS),
-        folders=expand("results/{scenario}", scenario=SCENARIOS),
+        summaries=expand(f"{WORK}/{{scenario}}/summary.json", scenario=PAPER_SCENARIOS),
+        folders=expand("results/{scenario}", scenario=PAPER_SCENARIOS),
     output:
         tables=directory("results/tables"),
         report="results/report.md",

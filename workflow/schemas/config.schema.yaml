@@ -82,6 +82,17 @@ $defs:
       near: {type: number, minimum: 0}
 properties:
   defaults: {$ref: "#/$defs/defaults"}
+  sweeps:
+    type: object
+    propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]*$"}
+    additionalProperties:
+      type: object
+      additionalProperties: false
+      required: [scenario, parameter, values]
+      properties:
+        scenario: {type: string}
+        parameter: {enum: [vmax, trials, flow.inlet_speed, flow.mesh_size, gridmap.n]}
+        values: {type: array, items: {type: number}, minItems: 1}
   scenarios:
     type: object
     minProperties: 1

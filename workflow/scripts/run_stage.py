@@ -31,6 +31,8 @@ try:
                             dict(smk.output.items()))
     elif stage == "tables":
         stages.tables_stage(smk.input.summaries, smk.output.tables, smk.output.report)
+    elif stage == "sweep":
+        stages.sweep_stage(settings, smk.input.summaries, smk.output[0])
     elif stage == "assemble":
         stages.assemble_stage(settings, dict(smk.input.items()), smk.output[0])
     else:
