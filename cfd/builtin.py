@@ -111,6 +111,15 @@ class WakeParams:
             raise UserError(f"wake: x_origin must be positive (in D), got {self.x_origin}")
 
 
+#: The wake constants fitted to OpenFOAM (k-omega SST, 2000 iterations, averaged over the last
+#: 500) on the paper's tandem layout only, by `benchmarks/crosscheck.py`: strong-cell IoU 0.97
+#: on the scenarios' grid (30 × 30 unit cells, 5 × 5 sub-samples within 2 m of a pier, vmax
+#: 1.3 m/s) against 0.47 with the pure law; out of sample on four piers 0.91 (vmax 1.4 m/s).
+#: The workflow's and the CLI's default; `WakeParams()` is the textbook law.
+CALIBRATED_WAKE = WakeParams(cd=0.3, k_width=0.275, x_origin=4.0, max_deficit=1.0,
+                             near_factor=2.0, near_length=3.0)
+
+
 # ------------------------------------------------------------------------------------- wake
 def pier_drag_coefficients(domain: Domain, wake: WakeParams) -> np.ndarray:
     """Effective C_D of every pier: C_D·a² with a the approach speed left by upstream wakes."""

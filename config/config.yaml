@@ -43,8 +43,8 @@ scenarios:
       near: 2.0                # m from a pier wall
       inflate: 0.0             # m added to each pier radius
     vmax: 1.3
-    start: [2, 10]
-    goal: [29, 21]
+    start: [2, 15]             # before the front pier, just below the piers' axis
+    goal: [29, 16]             # behind the rear pier: moving with the current
 
   pier2_upstream:
     table: 4
@@ -52,8 +52,8 @@ scenarios:
     flow: *tandem_flow
     gridmap: *tandem_window
     vmax: 1.3
-    start: [29, 21]
-    goal: [2, 10]
+    start: [29, 16]            # the reverse task: against the current, the straight route
+    goal: [2, 15]              # runs through the fast zones beside both piers
 
   piers4:
     table: 5
@@ -91,8 +91,8 @@ scenarios:
       near: 2.0
       inflate: 0.0
     vmax: 1.4
-    start: [2, 10, 5]
-    goal: [29, 21, 5]
+    start: [2, 15, 5]
+    goal: [29, 16, 5]
 
   pier3d_upstream:
     table: 6
@@ -100,8 +100,15 @@ scenarios:
     flow: *flow3d
     gridmap: *window3d
     vmax: 1.4
-    start: [29, 21, 5]
-    goal: [2, 10, 5]
+    start: [29, 16, 5]
+    goal: [2, 15, 5]
+
+# The CFD cross-check (`snakemake -c2 crosscheck`, needs OpenFOAM): builtin solver against
+# simpleFoam k-omega SST on the same mesh size, compared on each scenario's planning grid.
+crosscheck:
+  scenarios: [pier2_upstream, piers4]
+  iterations: 2000
+  average_last: 500
 
 # Parameter sweeps (`snakemake -c2 sweeps`): one scenario per value, a summary per sweep.
 sweeps:

@@ -106,10 +106,11 @@ def cmd_flow(args) -> int:
         raise UserError(f"{args.output}: the flow field is written as .vtu")
     domain = _domain_from(args)
     if args.solver == "builtin":
-        from cfd.builtin import WakeParams, solve_builtin
+        from cfd.builtin import CALIBRATED_WAKE, WakeParams, solve_builtin
 
+        wake = {"calibrated": CALIBRATED_WAKE, "law": WakeParams(), "none": None}[args.wake]
         flow = solve_builtin(domain, mesh_size=args.mesh_size, near_size=args.near_size,
-                             wake=None if args.no_wake else WakeParams(), profile=args.profile)
+                             wake=wake, profile=args.profile)
     else:
         import tempfile
 
@@ -263,7 +264,9 @@ def build_parser() -> argparse.ArgumentParser:
     _add_domain_options(p)
     p.add_argument("--profile", choices=("uniform", "inverse-c"), default="uniform",
                    help="vertical inlet profile in 3D (inverse-c: fastest at mid-depth)")
-    p.add_argument("--no-wake", action="store_true", help="builtin: potential flow only")
+    p.add_argument("--wake", choices=("calibrated", "law", "none"), default="calibrated",
+                   help="builtin: wake constants fitted to OpenFOAM on tandem piers (default), "
+                        "the textbook plane-wake law, or none (potential flow only)")
     p.add_argument("--turbulence", choices=("kOmegaSST", "kOmega"), default="kOmegaSST",
                    help="openfoam: turbulence model")
     p.add_argument("--iterations", type=int, default=2000, help="openfoam: SIMPLE iterations")

@@ -78,6 +78,10 @@ def validate_config(config: dict, source: str = "config") -> dict:
     for name in expanded["scenarios"]:
         settings = scenario_settings(expanded, name)
         _check_scenario(name, settings, source)
+    for name in (config.get("crosscheck") or {}).get("scenarios", []):
+        if "flow" not in config["scenarios"].get(name, {}):
+            raise UserError(f"{source}: crosscheck.scenarios: {name!r} is not a flow scenario "
+                            f"of this config")
     if config.get("sweeps"):
         errors = list(validator.iter_errors(expanded))
         if errors:

@@ -73,10 +73,12 @@ def flow_stage(settings: dict, out_vtu, out_png=None, msh_path=None, work_dir=No
     flow_cfg = settings["flow"]
     source = flow_cfg["source"]
     if source == "builtin":
-        from cfd.builtin import WakeParams, solve_builtin
+        import dataclasses
+
+        from cfd.builtin import CALIBRATED_WAKE, solve_builtin
 
         wake_cfg = flow_cfg.get("wake", {})
-        wake = None if wake_cfg is None else WakeParams(**wake_cfg)
+        wake = None if wake_cfg is None else dataclasses.replace(CALIBRATED_WAKE, **wake_cfg)
         flow = solve_builtin(domain_of(settings), msh_path=msh_path,
                              mesh_size=flow_cfg.get("mesh_size", 1.0),
                              near_size=flow_cfg.get("near_size"), wake=wake,
@@ -394,6 +396,83 @@ def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
         (tmp / "summary.md").write_text("\n".join(md) + "\n", encoding="utf-8")
         figures.plot_sweep(parameter, values, series, tmp / "sweep.png",
                            title=f"{settings['scenario']}: {parameter} sweep")
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    finally:
+        if tmp.exists():
+            shutil.rmtree(tmp)
+
+
+def crosscheck_case_stage(settings: dict, options: dict, case_dir, out_json, out_png) -> dict:
+    """Builtin against OpenFOAM on the scenario's domain, mesh size and planning grid."""
+    import dataclasses
+
+    from cfd.builtin import CALIBRATED_WAKE
+    from cfd.crosscheck import crosscheck
+
+    flow, grid = settings["flow"], settings["gridmap"]
+    wake_cfg = flow.get("wake", {})
+    wake = None if wake_cfg is None else dataclasses.replace(CALIBRATED_WAKE, **wake_cfg)
+    result = crosscheck(domain_of(settings), flow.get("mesh_size", 1.0), tuple(grid["window"]),
+                        grid["n"], settings["vmax"], case_dir, wake,
+                        iterations=options.get("iterations", 2000),
+                        average_last=options.get("average_last", 500),
+                        near_size=flow.get("near_size"), m=grid.get("m", 1),
+                        near=grid.get("near"), out_png=out_png)
+    result["scenario"] = settings["name"]
+    result.pop("figure", None)
+    write_json(out_json, _finite(result))
+    return result
+
+
+def _finite(value):
+    """JSON-safe: non-finite floats become None, numpy scalars plain numbers."""
+    if isinstance(value, dict):
+        return {str(k): _finite(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def crosscheck_report_stage(json_paths, out_dir) -> None:
+    """results/crosscheck/: report.md (one row per scenario), the JSON and the figures."""
+    import shutil
+    import tempfile
+
+    rows = [json.loads(Path(p).read_text(encoding="utf-8")) for p in json_paths]
+    lines = ["# CFD cross-check: builtin solver against OpenFOAM", "",
+             "Both solvers on the same gmsh mesh size, compared on each scenario's planning "
+             "grid (its window, n, m×m sub-samples near the piers): velocity RMSE over the free "
+             "cells, peak speed, and the intersection-over-union of the strong cells "
+             "(speed ≥ vmax). Wall times include meshing; they are this machine's and differ "
+             "from run to run. The wake constants were fitted on the tandem layout only.", "",
+             "| scenario | vmax (m/s) | cells OpenFOAM / builtin | RMSE (m/s) | peak OpenFOAM "
+             "/ builtin (m/s) | strong cells OpenFOAM / builtin / both | IoU | OpenFOAM s | "
+             "builtin s | ratio |", "|---|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(
+            f"| {r['scenario']} | {r['vmax']:.2f} | {r['openfoam_cells']} / "
+            f"{r['builtin_cells']} | {r['rmse']:.3f} | {r['peak_grid_reference']:.2f} / "
+            f"{r['peak_grid_candidate']:.2f} | {r['strong_reference']} / "
+            f"{r['strong_candidate']} / {r['strong_both']} | {r['iou']:.2f} | "
+            f"{r['openfoam_seconds']:.1f} | {r['builtin_seconds']:.2f} | "
+            f"{r['speed_ratio']:.0f}× |")
+    out_dir = Path(out_dir)
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}.", dir=out_dir.parent))
+    try:
+        (tmp / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
+        for path in json_paths:
+            path = Path(path)
+            shutil.copyfile(path, tmp / path.name)
+            shutil.copyfile(path.with_suffix(".png"), tmp / path.with_suffix(".png").name)
         if out_dir.exists():
             shutil.rmtree(out_dir)
         tmp.rename(out_dir)

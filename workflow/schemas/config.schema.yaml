@@ -82,6 +82,13 @@ $defs:
       near: {type: number, minimum: 0}
 properties:
   defaults: {$ref: "#/$defs/defaults"}
+  crosscheck:
+    type: object
+    additionalProperties: false
+    properties:
+      scenarios: {type: array, items: {type: string}, minItems: 1}
+      iterations: {type: integer, minimum: 1}
+      average_last: {type: integer, minimum: 0}
   sweeps:
     type: object
     propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]*$"}

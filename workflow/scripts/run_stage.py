@@ -33,6 +33,11 @@ try:
         stages.tables_stage(smk.input.summaries, smk.output.tables, smk.output.report)
     elif stage == "sweep":
         stages.sweep_stage(settings, smk.input.summaries, smk.output[0])
+    elif stage == "crosscheck_case":
+        stages.crosscheck_case_stage(settings, smk.params.crosscheck, smk.params.case,
+                                     smk.output.json, smk.output.png)
+    elif stage == "crosscheck":
+        stages.crosscheck_report_stage(smk.input, smk.output[0])
     elif stage == "assemble":
         stages.assemble_stage(settings, dict(smk.input.items()), smk.output[0])
     else:

@@ -1,0 +1,36 @@
+# CFD cross-check: the builtin solver against OpenFOAM on each listed scenario's grid.
+CROSSCHECK = config.get("crosscheck", {})
+
+
+rule crosscheck_case:
+    output:
+        json=f"{WORK}/crosscheck/{{scenario}}.json",
+        png=f"{WORK}/crosscheck/{{scenario}}.png",
+    params:
+        stage="crosscheck_case",
+        settings=settings,
+        crosscheck=CROSSCHECK,
+        case=lambda wc: f"{WORK}/crosscheck/{wc.scenario}.openfoam",
+    log:
+        f"{WORK}/crosscheck/logs/{{scenario}}.log",
+    benchmark:
+        f"{WORK}/crosscheck/benchmarks/{{scenario}}.tsv"
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    script:
+        "../scripts/run_stage.py"
+
+
+rule crosscheck:
+    input:
+        expand(f"{WORK}/crosscheck/{{scenario}}.json", scenario=CROSSCHECK.get("scenarios", [])),
+    output:
+        directory("results/crosscheck"),
+    params:
+        stage="crosscheck",
+        settings={"name": "crosscheck"},
+    log:
+        f"{WORK}/crosscheck/logs/report.log",
+    script:
+        "../scripts/run_stage.py"
