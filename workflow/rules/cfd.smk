@@ -33,7 +33,8 @@ rule flow:
         unpack(flow_inputs),
     output:
         vtu=f"{FLOWS}/{{case}}/flow.vtu",
-        png=f"{FLOWS}/{{case}}/flow.png",
+        png=report(f"{FLOWS}/{{case}}/flow.png", category="Flow fields",
+                   caption="../report/flow.rst"),
     params:
         stage="flow",
         settings=case_settings,
@@ -62,7 +63,8 @@ rule gridmap:
         unpack(gridmap_inputs),
     output:
         npz=f"{WORK}/{{scenario}}/gridmap.npz",
-        png=f"{WORK}/{{scenario}}/gridmap.png",
+        png=report(f"{WORK}/{{scenario}}/gridmap.png", category="Grid maps",
+                   subcategory="{scenario}", caption="../report/gridmap.rst"),
     params:
         stage="gridmap",
         settings=settings,

@@ -10,8 +10,10 @@ rule report:
         csv=f"{WORK}/{{scenario}}/table.csv",
         md=f"{WORK}/{{scenario}}/table.md",
         summary=f"{WORK}/{{scenario}}/summary.json",
-        paths_png=f"{WORK}/{{scenario}}/paths.png",
-        convergence_png=f"{WORK}/{{scenario}}/convergence.png",
+        paths_png=report(f"{WORK}/{{scenario}}/paths.png", category="Paths",
+                         subcategory="{scenario}", caption="../report/paths.rst"),
+        convergence_png=report(f"{WORK}/{{scenario}}/convergence.png", category="Convergence",
+                               subcategory="{scenario}", caption="../report/convergence.rst"),
     params:
         stage="report",
         settings=settings,
