@@ -112,6 +112,42 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights) -> dict:
     return out
 
 
+#: With at least this many trials per planner the tables add 95% intervals and rank tests.
+STATS_MIN_TRIALS = 30
+STATS_METRICS = (("converged_iteration", "Average iteration"),
+                 ("inflections", "Inflection points"), ("length_m", "Path length (m)"))
+PROPOSED = ("gam", "tsp-gam+gam")
+
+
+def statistics(runs_by_algorithm: dict[str, list[dict]]) -> list[dict]:
+    """Mean ± 95% t-interval per planner and metric, and the two-sided Mann-Whitney U test
+    (scipy.stats.mannwhitneyu) of the proposed planner (GAM / TSP-GAM+GAM) against each
+    baseline; empty unless every planner has at least STATS_MIN_TRIALS trials."""
+    from scipy import stats
+
+    if not runs_by_algorithm or min(len(r) for r in runs_by_algorithm.values()) < STATS_MIN_TRIALS:
+        return []
+    proposed = next((a for a in PROPOSED if a in runs_by_algorithm), None)
+    rows = []
+    for metric, label in STATS_METRICS:
+        values = {alg: np.array([r[metric] for r in runs if r.get(metric) is not None], float)
+                  for alg, runs in runs_by_algorithm.items()}
+        for alg, x in values.items():
+            if len(x) < 2:
+                continue
+            half = stats.t.ppf(0.975, len(x) - 1) * x.std(ddof=1) / np.sqrt(len(x))
+            row = {"metric": metric, "label": label, "algorithm": alg, "n": len(x),
+                   "mean": float(x.mean()), "ci95": float(half), "p_vs_proposed": None}
+            if proposed and alg != proposed and len(values[proposed]) >= 2:
+                if np.ptp(np.concatenate([x, values[proposed]])) == 0:
+                    row["p_vs_proposed"] = 1.0
+                else:
+                    row["p_vs_proposed"] = float(stats.mannwhitneyu(
+                        values[proposed], x, alternative="two-sided").pvalue)
+            rows.append(row)
+    return rows
+
+
 def format_metric(metric: str, value) -> str:
     """A metric's value as the tables print it."""
     if value is None:
@@ -134,6 +170,7 @@ class ScenarioTable:
     ours: dict
     paper: dict
     exact: dict
+    stats: list
 
     def metrics(self) -> list[str]:
         """The rows to show: the paper's metrics first, then ours, each if any planner has it."""
@@ -158,6 +195,12 @@ class ScenarioTable:
             if rec.get("order") is not None:
                 writer.writerow([self.scenario, "exact_traversal_order", alg, "",
                                  _order_label(rec["order"])])
+        for row in self.stats:
+            writer.writerow([self.scenario, f"{row['metric']}_mean_ci95", row["algorithm"], "",
+                             f"{row['mean']:.3f} ± {row['ci95']:.3f}"])
+            if row["p_vs_proposed"] is not None:
+                writer.writerow([self.scenario, f"{row['metric']}_mannwhitney_p",
+                                 row["algorithm"], "", f"{row['p_vs_proposed']:.3g}"])
         return buf.getvalue()
 
     def summary(self) -> dict:
@@ -198,6 +241,17 @@ class ScenarioTable:
                 lines.append(f"| {LABELS.get(alg, alg)} | {rec['length_m']:.2f} | "
                              f"{rec['fitness']:.3f} | {rec['inflections']} | {tt_text} | "
                              f"{order_text} |")
+        if self.stats:
+            proposed = next(a for a in PROPOSED if a in self.algorithms)
+            lines += ["", f"Statistics over the trials: mean ± 95% interval (t), and the "
+                      f"two-sided Mann-Whitney U test of {LABELS[proposed]} against each "
+                      f"baseline (p < 0.05: the difference is unlikely to be chance).", "",
+                      "| Metric | Planner | n | Mean ± 95% | p vs "
+                      f"{LABELS[proposed]} |", "|---|---|---|---|---|"]
+            for row in self.stats:
+                p = "–" if row["p_vs_proposed"] is None else f"{row['p_vs_proposed']:.3g}"
+                lines.append(f"| {row['label']} | {LABELS.get(row['algorithm'])} | {row['n']} | "
+                             f"{row['mean']:.2f} ± {row['ci95']:.2f} | {p} |")
         return "\n".join(lines) + "\n"
 
 
@@ -214,9 +268,9 @@ def scenario_table(settings: dict, runs: list[dict], exact_runs: list[dict],
         if alg in exact:
             exact[alg] = {**exact[alg], "fitness": cost_of(exact[alg], weights)}
     algorithms = list(settings["algorithms"])
-    ours = {alg: summarize([r for r in runs if r["algorithm"] == alg], exact, weights)
-            for alg in algorithms}
+    by_algorithm = {alg: [r for r in runs if r["algorithm"] == alg] for alg in algorithms}
+    ours = {alg: summarize(by_algorithm[alg], exact, weights) for alg in algorithms}
     paper = {metric: row for (scenario, metric), row in paper_tables.items() if scenario == name}
     return ScenarioTable(scenario=name, title=settings.get("title", name),
                          table_number=settings.get("table"), algorithms=algorithms, ours=ours,
-                         paper=paper, exact=exact)
+                         paper=paper, exact=exact, stats=statistics(by_algorithm))
