@@ -1,13 +1,18 @@
 """Speed, memory and quality of the GA family on random block-obstacle maps.
 
-Speed: median seconds and tracemalloc peak of one GAM run (population 50, 50 iterations) on
-2D maps 20², 30², 60², 120² and 3D maps 20×20×5, 30×30×10, 60×60×20.
-Quality: on random 30×30 maps (start (1,1), goal (30,30), ~20-30 % obstacles as rectangles)
-the mean gap of each GA's length to the exact shortest 8-connected length (scipy csgraph
-Dijkstra), the gap of E = D + S to the exact E optimum (`planning.exact`), the mean number of
-inflection points and the mean convergence iteration.
+Speed: median seconds and tracemalloc peak of one GAM run (population 50, 50 iterations,
+weights (1, 0.05)) on 2D maps 20², 30², 60², 120² and 3D maps 20×20×5, 30×30×10, 60×60×20,
+and of one flow-aware GAM run on a 30×30 map with a strong current band.
+Quality: on 20 random 30×30 maps (start (1,1), goal (30,30), 20-30 % obstacles as
+rectangles), per algorithm: the mean and max gap of its length to the exact shortest path
+(`planning.exact.shortest_path`), the mean gap of its E to the exact optimum of E with the same
+weights (`planning.exact.fitness_optimal_path`), the mean gap of its E(1, 0.05) to the
+E(1, 0.05) optimum (comparable across algorithms), the mean number of inflection points and the
+mean convergence iteration. Weights: the project's (1, 0.05) for improved-ga and gam, length
+only (1, 0) for ga.
 
-Run: ``python benchmarks/bench_planning.py`` (``--quick`` for fewer maps and repeats).
+Run: ``python benchmarks/bench_planning.py`` (``--quick``: one repeat per size and one trial
+per map; ``--only speed`` or ``--only quality`` for one part).
 """
 
 from __future__ import annotations
@@ -23,6 +28,9 @@ from scipy.sparse.csgraph import dijkstra
 from pierpath.gridmap import GridMap
 from planning.algorithms import GAParams, PathProblem, run_planner
 from planning.costs import moves
+
+#: the project's default fitness weights (config/config.yaml: weights)
+PROJECT_WEIGHTS = (1.0, 0.05)
 
 
 def block_map(shape, rng, fraction=0.25, keep=()) -> GridMap:
@@ -68,83 +76,121 @@ def grid_graph(gm: GridMap) -> sparse.csr_matrix:
                              shape=(gm.n_cells, gm.n_cells))
 
 
-def exact_length(gm: GridMap, start, goal) -> float:
-    dist = dijkstra(grid_graph(gm), indices=int(gm.number(start)))
-    return float(dist[int(gm.number(goal))])
+def flow_map(n=30) -> GridMap:
+    """n×n map, current +x 0.4 m/s, a strong band (2.0 m/s) in columns 13-17 except a weak gap
+    in rows 20-23, a few blocks; crossing it from (n, 1) to (1, n) goes against the current."""
+    rng = np.random.default_rng(7)
+    obstacle = block_map((n, n), rng, fraction=0.12, keep=((1, 1), (n, n), (n, 1), (1, n))
+                         ).obstacle
+    u = np.full((n, n), 0.4)
+    u[12:17, :] = 2.0
+    u[12:17, 19:23] = 0.2
+    obstacle[12:17, 17:25] = False
+    return GridMap(obstacle=obstacle, u=u, v=np.zeros((n, n)))
+
+
+def _timed(problem, params, repeats):
+    """Wall and CPU seconds (the CPU time is steadier on a shared machine) and peak memory."""
+    seconds, peaks = [], []
+    for r in range(repeats):
+        t0, c0 = time.perf_counter(), time.process_time()
+        result = run_planner(problem, "gam", params, np.random.default_rng(r))
+        seconds.append((time.perf_counter() - t0, time.process_time() - c0))
+        assert result.path is not None
+        tracemalloc.start()
+        run_planner(problem, "gam", params, np.random.default_rng(r))
+        peaks.append(tracemalloc.get_traced_memory()[1])
+        tracemalloc.stop()
+    return seconds, peaks, result
 
 
 def time_gam(shape, repeats, rng):
     corner = tuple(shape)
     start = (1,) * len(shape)
     seconds, peaks = [], []
-    params = GAParams()
     for r in range(repeats):
         gm = block_map(shape, rng, keep=(start, corner))
-        problem = PathProblem(gm, start, corner)
-        run_rng = np.random.default_rng(r)
-        t0 = time.perf_counter()
-        result = run_planner(problem, "gam", params, run_rng)
-        seconds.append(time.perf_counter() - t0)
-        assert result.feasible
-        tracemalloc.start()
-        run_planner(problem, "gam", params, np.random.default_rng(r))
-        peaks.append(tracemalloc.get_traced_memory()[1])
-        tracemalloc.stop()
-    return float(np.median(seconds)), float(np.median(peaks)) / 2**20
+        problem = PathProblem(gm, start, corner, weights=PROJECT_WEIGHTS)
+        s, p, _ = _timed(problem, GAParams(), 1)
+        seconds += s
+        peaks += p
+    wall, cpu = np.median(np.array(seconds), axis=0)
+    return float(wall), float(cpu), float(np.median(peaks)) / 2**20
 
 
-def quality(n_maps, rng):
-    """Length gap to the exact shortest path, E gap to the exact E optimum (planning.exact),
-    inflections and convergence of each GA, with the paper's weights (1, 1) and with the
-    length-only fitness (1, 0)."""
-    from planning.exact import fitness_optimal_path
+def speed(repeats, rng):
+    sizes = [(20, 20), (30, 30), (60, 60), (120, 120), (20, 20, 5), (30, 30, 10), (60, 60, 20)]
+    print("one GAM run, population 50, 50 iterations, weights (1, 0.05), random block maps "
+          "(~25 % obstacles):")
+    print(f"{'grid':<12} {'cells':>7} {'median s':>9} {'cpu s':>7} {'peak MiB':>9}")
+    for shape in sizes:
+        wall, cpu, peak = time_gam(shape, repeats, rng)
+        print(f"{'x'.join(map(str, shape)):<12} {int(np.prod(shape)):>7} {wall:>9.3f} "
+              f"{cpu:>7.3f} {peak:>9.2f}", flush=True)
+    problem = PathProblem(flow_map(), (30, 1), (1, 30), weights=PROJECT_WEIGHTS, vmax=1.3)
+    seconds, peaks, result = _timed(problem, GAParams(), max(repeats, 3))
+    wall, cpu = np.median(np.array(seconds), axis=0)
+    print(f"{'30x30 flow':<12} {900:>7} {wall:>9.3f} {cpu:>7.3f} "
+          f"{np.median(peaks) / 2**20:>9.2f}   (flow-aware GAM, vmax 1.3 m/s; "
+          f"feasible: {result.feasible})", flush=True)
+
+
+def quality(n_maps, trials, rng):
+    """Gaps to the exact optima, inflections and convergence of each GA (see module doc)."""
+    from planning.exact import fitness_optimal_path, shortest_path
 
     params = GAParams()
-    variants = [("ga", (1.0, 1.0)), ("improved-ga", (1.0, 1.0)), ("gam", (1.0, 1.0)),
-                ("gam", (1.0, 0.0))]
-    rows = {v: ([], [], [], []) for v in variants}
-    e_opt_gap, e_opt_turns = [], []
+    variants = [("ga", (1.0, 0.0)), ("improved-ga", PROJECT_WEIGHTS), ("gam", PROJECT_WEIGHTS)]
+    keys = ("len", "e_own", "e_proj", "turns", "conv", "seconds")
+    rows = {v: {k: [] for k in keys} for v in variants}
+    exact_turns, exact_proj_gap = [], []
     for k in range(n_maps):
         gm = block_map((30, 30), rng, fraction=float(rng.uniform(0.2, 0.3)),
                        keep=((1, 1), (30, 30)))
-        best = exact_length(gm, (1, 1), (30, 30))
-        e_best = fitness_optimal_path(gm, (1, 1), (30, 30), weights=(1.0, 1.0))
-        e_opt_gap.append(e_best.length_m / best - 1.0)
-        e_opt_turns.append(e_best.inflections)
-        for (name, weights), (gaps, turns, conv, eratio) in rows.items():
+        shortest = shortest_path(gm, (1, 1), (30, 30)).length_m
+        optimum = {w: fitness_optimal_path(gm, (1, 1), (30, 30), weights=w).fitness
+                   for w in {w for _, w in variants} | {PROJECT_WEIGHTS}}
+        e_proj = fitness_optimal_path(gm, (1, 1), (30, 30), weights=PROJECT_WEIGHTS)
+        exact_turns.append(e_proj.inflections)
+        exact_proj_gap.append(e_proj.length_m / shortest - 1.0)
+        for (name, weights), row in rows.items():
             problem = PathProblem(gm, (1, 1), (30, 30), weights=weights)
-            result = run_planner(problem, name, params, np.random.default_rng(1000 + k))
-            gaps.append(result.length_m / best - 1.0)
-            turns.append(result.inflections)
-            conv.append(result.converged_iteration)
-            eratio.append((result.length_m + result.smoothness) / e_best.fitness - 1.0)
-    print(f"\nquality on {n_maps} random 30x30 block maps (20-30 % obstacles), "
-          f"pop 50, 50 iterations, start (1,1), goal (30,30):")
-    print(f"exact E optimum (w = 1, 1): its length is {100 * np.mean(e_opt_gap):.2f} % above "
-          f"the shortest on average, {np.mean(e_opt_turns):.2f} inflections")
-    print(f"{'algorithm':<12} {'weights':<8} {'len gap %':>9} {'max %':>7} {'E(1,1) gap %':>12} "
-          f"{'inflections':>11} {'conv. iter':>10}")
-    for (name, weights), (gaps, turns, conv, eratio) in rows.items():
-        gaps = np.array(gaps)
-        print(f"{name:<12} {f'{weights[0]:g},{weights[1]:g}':<8} {100 * gaps.mean():>9.2f} "
-              f"{100 * gaps.max():>7.2f} {100 * np.mean(eratio):>12.2f} "
-              f"{np.mean(turns):>11.2f} {np.mean(conv):>10.1f}")
+            for t in range(trials):
+                t0 = time.perf_counter()
+                result = run_planner(problem, name, params,
+                                     np.random.default_rng(1000 * t + k))
+                row["seconds"].append(time.perf_counter() - t0)
+                row["len"].append(result.length_m / shortest - 1.0)
+                row["e_own"].append(result.fitness / optimum[weights] - 1.0)
+                e = PROJECT_WEIGHTS[0] * result.length_m + PROJECT_WEIGHTS[1] * result.smoothness
+                row["e_proj"].append(e / optimum[PROJECT_WEIGHTS] - 1.0)
+                row["turns"].append(result.inflections)
+                row["conv"].append(result.converged_iteration)
+    print(f"\nquality on {n_maps} random 30x30 block maps (20-30 % obstacles), {trials} "
+          f"trial(s) each, pop 50, 50 iterations, start (1,1), goal (30,30):")
+    print(f"exact E(1,0.05) optimum: {np.mean(exact_turns):.2f} inflections, length "
+          f"{100 * np.mean(exact_proj_gap):.2f} % above the shortest")
+    print(f"{'algorithm':<12} {'weights':<8} {'len gap %':>9} {'max %':>7} {'E gap %':>8} "
+          f"{'E(1,.05) %':>10} {'inflections':>11} {'conv. iter':>10} {'s/run':>6}")
+    for (name, weights), row in rows.items():
+        gaps = 100 * np.array(row["len"])
+        print(f"{name:<12} {f'{weights[0]:g},{weights[1]:g}':<8} {gaps.mean():>9.2f} "
+              f"{gaps.max():>7.2f} {100 * np.mean(row['e_own']):>8.2f} "
+              f"{100 * np.mean(row['e_proj']):>10.2f} {np.mean(row['turns']):>11.2f} "
+              f"{np.mean(row['conv']):>10.1f} {np.median(row['seconds']):>6.3f}", flush=True)
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer maps and repeats")
+    parser.add_argument("--quick", action="store_true",
+                        help="one repeat per size, one trial per map")
+    parser.add_argument("--only", choices=("speed", "quality"), help="run one part only")
     args = parser.parse_args()
     rng = np.random.default_rng(20240601)
-    repeats = 1 if args.quick else 5
-    sizes = [(20, 20), (30, 30), (60, 60), (120, 120), (20, 20, 5), (30, 30, 10), (60, 60, 20)]
-    print("one GAM run, population 50, 50 iterations, random block maps (~25 % obstacles):")
-    print(f"{'grid':<12} {'cells':>7} {'median s':>9} {'peak MiB':>9}")
-    for shape in sizes:
-        seconds, peak = time_gam(shape, repeats, rng)
-        print(f"{'x'.join(map(str, shape)):<12} {int(np.prod(shape)):>7} {seconds:>9.3f} "
-              f"{peak:>9.2f}", flush=True)
-    quality(5 if args.quick else 20, rng)
+    if args.only != "quality":
+        speed(1 if args.quick else 5, rng)
+    if args.only != "speed":
+        quality(20, 1 if args.quick else 3, np.random.default_rng(20240602))
 
 
 if __name__ == "__main__":

@@ -36,7 +36,7 @@ from planning.flowrule import (
     infeasible_steps,
     travel_time,
 )
-from planning.paths import is_valid_path
+from planning.paths import Grid, is_valid_path
 
 
 @dataclass(frozen=True)
@@ -163,6 +163,54 @@ class PathProblem:
             if len(layer):
                 out.append(layer)
         return out
+
+    @functools.cached_property
+    def grid(self) -> Grid:
+        """Lookup tables of the grid and `blocked` for cell-number paths (`planning.paths`)."""
+        return Grid(self.blocked)
+
+    @functools.cached_property
+    def start_cell(self) -> int:
+        return int(self.gridmap.number(self.start))
+
+    @functools.cached_property
+    def goal_cell(self) -> int:
+        return int(self.gridmap.number(self.goal))
+
+    @functools.cached_property
+    def layer_cells(self) -> list[np.ndarray]:
+        """`layers` as cell numbers."""
+        return [self.gridmap.number(layer) for layer in self.layers]
+
+    @functools.cached_property
+    def strong_cells(self) -> np.ndarray:
+        """`strong` by cell number."""
+        return self.strong.ravel(order="F")
+
+    @functools.cached_property
+    def flow_grid(self) -> Grid:
+        """Tables of the mask `blocked | strong` (the flow repair's free cells)."""
+        return Grid(self.blocked | self.strong)
+
+    @functools.cached_property
+    def flow_bad(self) -> np.ndarray:
+        """(n_cells, 3**ndim) bool: the move of that code from that cell breaks the flow rule
+        (Eqs. 12-13, judged in both end cells as `infeasible_segments` does)."""
+        grid = self.grid
+        table = np.zeros((grid.size, 3 ** self.ndim), dtype=bool)
+        if not self.flow_aware:
+            return table
+        velocity = self.gridmap.velocity[tuple(grid.coords.T - 1)]
+        for m, code in zip(grid.moves, grid.code(grid.moves).tolist()):
+            dest = grid.coords + m
+            inside = np.all((dest >= 1) & (dest <= grid.hi), axis=1)
+            src = np.flatnonzero(inside)
+            dst = grid.number(dest[inside])
+            direction = np.broadcast_to(m, (len(src), self.ndim))
+            table[src, code] = (
+                infeasible_steps(direction, velocity[src], self.vmax, self.threshold_deg)
+                | infeasible_steps(direction, velocity[dst], self.vmax, self.threshold_deg))
+        return table
 
     @functools.cached_property
     def strong(self) -> np.ndarray:
@@ -298,8 +346,12 @@ def run_planner(problem: PathProblem, algorithm: str, params: GAParams,
                 rng: np.random.Generator, on_iteration=None) -> RunResult:
     """Run one GA of the family on a problem and measure its best path."""
     recipe = get_recipe(algorithm)
-    evolution = evolve(recipe, problem, params, rng, on_iteration=on_iteration)
-    path = evolution.best
+    report = None
+    if on_iteration is not None:
+        def report(iteration, cost, best):
+            on_iteration(iteration, cost, problem.grid.to_coords(best))
+    evolution = evolve(recipe, problem, params, rng, on_iteration=report)
+    path = None if evolution.best is None else problem.grid.to_coords(evolution.best)
     if path is None or not is_valid_path(path, problem.gridmap, problem.start, problem.goal):
         return RunResult(algorithm=algorithm, path=None, feasible=False, length_m=None,
                          inflections=None, smoothness=None, fitness=None,

@@ -1,14 +1,18 @@
 """The GA operators of the paper (section 3.1, Algorithm 1; section 3.2, Algorithm 2).
 
 Every operator is a plain function ``(population, costs, problem, params, rng) -> population``
-(see `planning.evolution` for the loop's contract) and returns valid paths only: continuous
-(Eq. 2), in bounds, obstacle-free, loop-free, from ``problem.start`` to ``problem.goal``. A
-candidate that fails any of these is dropped and its parent kept.
+(see `planning.evolution` for the loop's contract). A path is a read-only int64 array of cell
+numbers (Eq. 1; `planning.paths`). Operators return valid paths only: continuous (Eq. 2), in
+bounds, unblocked, loop-free, from ``problem.start`` to ``problem.goal``; a candidate that
+fails is dropped and its parent kept. Each operator builds the candidates of the whole
+population first and then interpolates (Eq. 3), removes loops and validates them in one
+vectorized pass (`planning.paths.interpolate`, `cut_loops_many`, `Grid.valid_mask`).
 
-``problem`` is a `planning.algorithms.PathProblem`; the operators use its ``gridmap``,
-``start``, ``goal``, ``blocked`` (obstacles and cells unreachable from the start),
-``layers`` (candidate cells per initialization layer) and, for the flow rule, ``vmax``,
-``threshold_deg``, ``flow_aware``, ``strong`` and ``flow_graph``.
+``problem`` is a `planning.algorithms.PathProblem`; the operators use its ``grid`` (the
+`planning.paths.Grid` of ``blocked``: obstacles and cells unreachable from the start),
+``start_cell``, ``goal_cell``, ``layer_cells`` (candidate cells per initialization layer),
+``grid_graph`` and, for the flow rule, ``flow_aware``, ``flow_bad``, ``strong_cells``,
+``flow_grid`` and ``flow_graph``.
 """
 
 from __future__ import annotations
@@ -18,49 +22,26 @@ import math
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
-from planning.costs import node_angles, segment_lengths, smoothness_cost_of_angles
-from planning.flowrule import infeasible_segments
-from planning.paths import as_path, connect, is_continuous, nearest_free, remove_loops, splice
+from planning.paths import as_path, cut_loops_many, free_around, interpolate
 
-#: attempts to build one initial individual before giving up on it
-INIT_ATTEMPTS = 20
-#: draws of a layer's random cell before the individual is restarted
+#: rounds of interpolation (the failed connections' layer cells redrawn) before an initial
+#: connection falls back to a grid-graph connection (`_graph_pieces`)
 LAYER_ATTEMPTS = 3
+#: the initialization's graph fallback first searches up to this many times the gap
+GRAPH_LIMIT = 1.5
+#: cells of Dijkstra search the fallback may spend on exact connections (then tree paths)
+GRAPH_WORK = 2**21
 #: the mutation's intermediate cell is drawn from the two nodes' bounding box grown by this
-MUTATION_MARGIN = 2
-#: share of mutations that join the two chosen nodes directly (no intermediate cell)
-DIRECT_SHARE = 0.4
-#: share of the other mutations whose intermediate cell is a two-run turn (`_octile_corner`)
+MUTATION_MARGIN = 4
+#: share of mutations that join the two chosen nodes directly by Eq. 3 (no intermediate cell)
+DIRECT_SHARE = 0.3
+#: share of mutations whose intermediate cell is the turn of a two-run path (`_octile_corners`)
 CORNER_SHARE = 0.5
+#: rounds of the flow repair's random re-routing before the exact detour
+REPAIR_ROUNDS = 3
 
 
 # --- helpers ----------------------------------------------------------------------------------
-def _tuple(node) -> tuple:
-    return tuple(int(c) for c in node)
-
-
-def _ok(path: np.ndarray, problem) -> bool:
-    """Cheap validity check of a path built from valid pieces (continuity and blocked cells)."""
-    if len(path) < 2 or not is_continuous(path):
-        return False
-    return not bool(np.any(problem.blocked[tuple(path[:, a] - 1 for a in range(path.shape[1]))]))
-
-
-def _finish(nodes, problem) -> np.ndarray | None:
-    """Loop removal and validation of a candidate path; None when it is not valid."""
-    path = remove_loops(as_path(nodes) if not isinstance(nodes, np.ndarray) else nodes,
-                        problem.gridmap)
-    return path if _ok(path, problem) else None
-
-
-def _common_nodes(a: np.ndarray, b: np.ndarray, problem):
-    """Indices (ia, ib) of the cells two loop-free paths share, start and goal excluded."""
-    na = problem.gridmap.number(a[1:-1])
-    nb = problem.gridmap.number(b[1:-1])
-    _, ia, ib = np.intersect1d(na, nb, assume_unique=True, return_indices=True)
-    return ia + 1, ib + 1
-
-
 def roulette(weights: np.ndarray, rng: np.random.Generator, size=None):
     """Roulette wheel (Eq. 9): indices drawn with probability proportional to `weights`."""
     weights = np.asarray(weights, dtype=float)
@@ -76,92 +57,188 @@ def fitness_from_costs(costs: np.ndarray) -> np.ndarray:
     return 1.0 / np.maximum(costs, 1e-12)
 
 
+def _finish_many(candidates, problem) -> list:
+    """Loop removal and validation of candidate paths (None entries stay None)."""
+    out = [None] * len(candidates)
+    idx = [k for k, c in enumerate(candidates) if c is not None]
+    if not idx:
+        return out
+    clean = cut_loops_many([candidates[k] for k in idx], problem.grid.size)
+    ok = problem.grid.valid_mask(clean, problem.start_cell, problem.goal_cell)
+    for k, path, good in zip(idx, clean, ok.tolist()):
+        if good:
+            out[k] = path
+    return out
+
+
+def _splice(*parts) -> np.ndarray:
+    return np.concatenate(parts)
+
+
+def _bridge(jobs, problem, rng, attempts: int) -> list:
+    """Join a random front segment of one path to a random back segment of another by Eq. 3
+    interpolation: for each job (front, back) the child front[:i] + (front[i] → back[j]) +
+    back[j+1:], up to `attempts` random (i, j) draws (tried in growing batches); None where
+    every draw failed."""
+    out = [None] * len(jobs)
+    pending = list(range(len(jobs)))
+    tried = 0
+    batch = 1
+    grid = problem.grid
+    while pending and tried < attempts:
+        batch = min(batch, attempts - tried)
+        seeds, meta = [], []
+        for k in pending:
+            front, back = jobs[k]
+            i = rng.integers(0, len(front) - 1, size=batch)
+            j = rng.integers(1, len(back), size=batch)
+            for a, b in zip(i.tolist(), j.tolist()):
+                seeds.append(np.array([front[a], back[b]]))
+                meta.append((k, a, b))
+        pieces = interpolate(seeds, grid, rng)
+        for (k, a, b), piece in zip(meta, pieces):
+            if piece is not None and out[k] is None:
+                front, back = jobs[k]
+                out[k] = _splice(front[:a], piece, back[b + 1:])
+        tried += batch
+        batch *= 4
+        pending = [k for k in pending if out[k] is None]
+    return _finish_many(out, problem)
+
+
 # --- initialization (section 3.1) -------------------------------------------------------------
-def _random_path(problem, rng) -> np.ndarray | None:
-    """One random layer-by-layer path: a random free cell per layer, each joined to the
-    previous node by Eq. 3 interpolation; a layer whose cell cannot be joined is redrawn up to
-    `LAYER_ATTEMPTS` times, then joined by `_graph_connect`."""
-    nodes = [problem.start]
-    targets = list(problem.layers) + [None]
-    for cells in targets:
-        for _ in range(LAYER_ATTEMPTS if cells is not None else 1):
-            q = problem.goal if cells is None else _tuple(cells[rng.integers(len(cells))])
-            piece = connect(nodes[-1], q, problem.blocked, rng)
-            if piece is not None:
-                break
-        else:
-            piece = _graph_connect(nodes[-1], q, problem)
-            if piece is None:
-                return None
-        nodes.extend(piece[1:])
-    return _finish(nodes, problem)
-
-
-def _graph_connect(a: tuple, b: tuple, problem) -> list | None:
-    """Fallback of the initialization when interpolation keeps failing (deep concave
-    obstacles): the shortest grid-graph connection a→b (scipy csgraph Dijkstra)."""
-    gm = problem.gridmap
-    src, dst = int(gm.number(a)), int(gm.number(b))
-    _, pred = dijkstra(problem.grid_graph, directed=True, indices=src,
+def _graph_pieces(pairs, problem, rng) -> list:
+    """Grid-graph connections a→b for interpolations that keep failing (deep concave
+    obstacles). The shortest connection (scipy csgraph Dijkstra from a, sources in chunks,
+    each search first limited to `GRAPH_LIMIT` times the chunk's largest gap) for as many
+    sources as about `GRAPH_WORK` cells of search allow; the rest through the shortest-path
+    tree of one random root cell (a → c → b, c the nearest common ancestor; the root is
+    random so the fallback carries no knowledge of the route start → goal)."""
+    grid = problem.grid
+    out = [None] * len(pairs)
+    gaps = [int(np.abs(grid.coords[a] - grid.coords[b]).max()) for a, b in pairs]
+    chunk = int(min(64, max(1, 2**20 // grid.size)))
+    exact = sorted(range(len(pairs)), key=lambda k: gaps[k])[:max(16, GRAPH_WORK // grid.size)]
+    for c0 in range(0, len(exact), chunk):
+        part = exact[c0:c0 + chunk]
+        sources = sorted({pairs[k][0] for k in part})
+        row = {a: r for r, a in enumerate(sources)}
+        limit = GRAPH_LIMIT * max(gaps[k] for k in part) + 4.0
+        _, pred = dijkstra(problem.grid_graph, directed=True, indices=sources,
+                           return_predecessors=True, limit=limit)
+        pred = pred.reshape(len(sources), -1)
+        for k in part:
+            a, b = pairs[k]
+            out[k] = _walk(pred[row[a]], a, b)
+    rest = [k for k in range(len(pairs)) if out[k] is None]
+    if not rest:
+        return out
+    free = np.flatnonzero(~grid.blocked)
+    root = int(free[rng.integers(len(free))])
+    _, pred = dijkstra(problem.grid_graph, directed=True, indices=root,
                        return_predecessors=True)
-    if pred[dst] < 0:
+    for k in rest:
+        a, b = pairs[k]
+        up = _walk(pred, root, a)[::-1].tolist()
+        where = {cell: i for i, cell in enumerate(up)}
+        down = [b]
+        while down[-1] not in where:
+            down.append(int(pred[down[-1]]))
+        out[k] = as_path(up[:where[down[-1]]] + down[::-1])
+    return out
+
+
+def _walk(pred, a: int, b: int):
+    """The path a→b of a predecessor row of a search from a; None when b was not reached."""
+    if b != a and pred[b] < 0:
         return None
-    cells = [dst]
-    while cells[-1] != src:
+    cells = [b]
+    while cells[-1] != a:
         cells.append(int(pred[cells[-1]]))
-    return [_tuple(c) for c in gm.coords(np.array(cells[::-1]))]
+    return as_path(cells[::-1])
 
 
 def initialize_paths(problem, params, rng) -> list:
     """Section 3.1's initialization: one random free cell per layer between the start's and the
-    goal's layer (in order), mean-value interpolation (Eqs. 2-3), loop removal.
+    goal's layer (in order), consecutive nodes joined by mean-value interpolation (Eqs. 2-3),
+    loop removal.
 
-    An individual that cannot be connected is retried (`INIT_ATTEMPTS` times). Returns [] when
-    the goal cannot be reached from the start at all, or when no individual could be built.
+    All connections of the population are interpolated in one batch; when a connection fails
+    the layer cell it leads to is redrawn and both of that cell's connections are redone
+    (`LAYER_ATTEMPTS` rounds in all); what still fails is joined on the grid graph
+    (`_graph_pieces`). Returns [] when the goal cannot be reached from the start.
     """
     if not problem.goal_reachable:
         return []
-    population = []
-    for _ in range(int(params.population)):
-        for _attempt in range(INIT_ATTEMPTS):
-            path = _random_path(problem, rng)
-            if path is not None:
-                population.append(path)
-                break
-    return population
+    n = int(params.population)
+    columns = [np.full(n, problem.start_cell)]
+    for cells in problem.layer_cells:
+        columns.append(cells[rng.integers(len(cells), size=n)])
+    columns.append(np.full(n, problem.goal_cell))
+    nodes = np.stack(columns, axis=1)
+    per = nodes.shape[1] - 1
+    pieces = [None] * (n * per)
+    pending = np.arange(n * per)
+    for attempt in range(LAYER_ATTEMPTS):
+        if attempt:
+            # redraw the layer cell each failed connection leads to; its next one is redone
+            row, col = np.divmod(pending, per)
+            inner = col + 1 < per
+            for i, c in zip(row[inner].tolist(), (col[inner] + 1).tolist()):
+                cells = problem.layer_cells[c - 1]
+                nodes[i, c] = cells[rng.integers(len(cells))]
+            redo = np.unique(np.concatenate([pending, (row * per + col + 1)[inner]]))
+            for k in redo.tolist():
+                pieces[k] = None
+            pending = redo
+        row, col = np.divmod(pending, per)
+        seeds = list(np.stack([nodes[row, col], nodes[row, col + 1]], axis=1))
+        for k, piece in zip(pending.tolist(), interpolate(seeds, problem.grid, rng)):
+            pieces[k] = piece
+        pending = np.array([k for k in pending.tolist() if pieces[k] is None], dtype=np.int64)
+        if not len(pending):
+            break
+    if len(pending):
+        row, col = np.divmod(pending, per)
+        pairs = list(zip(nodes[row, col].tolist(), nodes[row, col + 1].tolist()))
+        for k, piece in zip(pending.tolist(), _graph_pieces(pairs, problem, rng)):
+            pieces[k] = piece
+    candidates = []
+    for i in range(n):
+        parts = pieces[i * per:(i + 1) * per]
+        if any(p is None for p in parts):
+            candidates.append(None)
+            continue
+        candidates.append(np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]))
+    return [p for p in _finish_many(candidates, problem) if p is not None]
 
 
 # --- evaluation (Eqs. 5-7) --------------------------------------------------------------------
 def path_terms(paths, problem, smooth: bool = True, flow: bool = False):
     """Per path: D (Eq. 6, cells), S (Eq. 7) and the number of flow-rule infeasible segments.
 
-    Vectorized over the whole population: the paths are concatenated and the terms that
-    straddle two paths are masked out.
+    Vectorized over the whole population: the paths are concatenated, each step is coded as
+    a move and looked up in the grid's tables (`planning.paths.Grid`); the step that joins two
+    paths is coded as "no move", which has no length, no turn cost and no flow breach.
     """
+    grid = problem.grid
     count = len(paths)
     sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
-    starts = np.concatenate(([0], np.cumsum(sizes)[:-1]))
-    ends = starts + sizes
-    cat = np.concatenate(paths, axis=0)
-    seg = segment_lengths(cat)
-    seg[ends[:-1] - 1] = 0.0
-    length = np.add.reduceat(seg, starts) if len(seg) else np.zeros(count)
+    cat = np.concatenate(paths)
+    owner = np.repeat(np.arange(count), sizes)
+    steps = np.diff(grid.coords[cat], axis=0)
+    ends = np.cumsum(sizes)[:-1]
+    steps[ends - 1] = 0
+    code = grid.code(steps)
+    length = np.bincount(owner[1:], weights=grid.step_length[code], minlength=count)
     smoothness = np.zeros(count)
-    if smooth and len(cat) >= 3:
-        with np.errstate(invalid="ignore", divide="ignore"):
-            node_cost = np.zeros(len(cat))
-            node_cost[1:-1] = smoothness_cost_of_angles(node_angles(cat))
-        node_cost[starts] = 0.0
-        node_cost[ends - 1] = 0.0
-        smoothness = np.add.reduceat(node_cost, starts)
+    if smooth and len(code) >= 2:
+        smoothness = np.bincount(owner[1:-1], weights=grid.turn_cost[code[:-1], code[1:]],
+                                 minlength=count)
     bad = np.zeros(count, dtype=np.int64)
     if flow and problem.flow_aware:
-        idx = infeasible_segments(problem.gridmap, cat, problem.vmax, problem.threshold_deg)
-        owner = np.repeat(np.arange(count), sizes)
-        junction = np.zeros(len(cat), dtype=bool)
-        junction[ends - 1] = True
-        idx = idx[~junction[idx]]
-        bad = np.bincount(owner[idx], minlength=count)
+        breach = problem.flow_bad[cat[:-1], code]
+        bad = np.bincount(owner[1:][breach], minlength=count)
     return length, smoothness, bad
 
 
@@ -187,28 +264,34 @@ def migration_rates(costs: np.ndarray, params):
     return immigration, emigration
 
 
-def change_path(immigrant: np.ndarray, emigrant: np.ndarray, problem, params, rng):
-    """T(·) of Eq. 8: the immigrant learns the emigrant's later part.
+def _graft(immigrant, emigrant, problem, rng):
+    """The immigrant's front up to a random common node + the emigrant's rest; None if the two
+    share no cell (start and goal excluded)."""
+    ia, ib = problem.grid.common_nodes(immigrant, emigrant)
+    if not len(ia):
+        return None
+    k = int(rng.integers(len(ia)))
+    return _splice(immigrant[:ia[k]], emigrant[ib[k]:])
 
-    With a common node (start and goal excluded) the emigrant's segment after a random common
-    node is grafted onto the immigrant; without one, a random front segment of the immigrant is
-    bridged by interpolation to a random node of the emigrant (``params.bridge_attempts``
-    tries), keeping the emigrant's rest. Loops are removed; None when no valid path results.
-    """
-    ia, ib = _common_nodes(immigrant, emigrant, problem)
-    if len(ia):
-        k = rng.integers(len(ia))
-        return _finish(splice(immigrant[:ia[k]], emigrant[ib[k]:]), problem)
-    for _ in range(int(params.bridge_attempts)):
-        i = int(rng.integers(0, len(immigrant) - 1))
-        j = int(rng.integers(1, len(emigrant)))
-        piece = connect(_tuple(immigrant[i]), _tuple(emigrant[j]), problem.blocked, rng)
-        if piece is None:
-            continue
-        child = _finish(splice(immigrant[:i], piece, emigrant[j + 1:]), problem)
-        if child is not None:
-            return child
-    return None
+
+def _change_paths(pairs, problem, params, rng) -> list:
+    """T(·) of Eq. 8 for many (immigrant, emigrant) pairs: graft at a random common node, or,
+    without one, bridge a random front segment of the immigrant to a random node of the
+    emigrant by interpolation (``params.bridge_attempts`` draws)."""
+    out = [_graft(a, b, problem, rng) for a, b in pairs]
+    out = _finish_many(out, problem)
+    lonely = [k for k, c in enumerate(out) if c is None]
+    if lonely:
+        bridged = _bridge([pairs[k] for k in lonely], problem, rng, int(params.bridge_attempts))
+        for k, child in zip(lonely, bridged):
+            out[k] = child
+    return out
+
+
+def change_path(immigrant: np.ndarray, emigrant: np.ndarray, problem, params, rng):
+    """T(·) of Eq. 8: the immigrant learns the emigrant's later part (see `_change_paths`);
+    None when no valid path results."""
+    return _change_paths([(immigrant, emigrant)], problem, params, rng)[0]
 
 
 def migrate(population, costs, problem, params, rng):
@@ -218,14 +301,18 @@ def migrate(population, costs, problem, params, rng):
     if n < 2:
         return population
     immigration, emigration = migration_rates(costs, params)
-    out = list(population)
-    for k in np.flatnonzero(rng.random(n) < immigration):
+    movers = np.flatnonzero(rng.random(n) < immigration)
+    pairs, who = [], []
+    for k in movers.tolist():
         weights = emigration.copy()
         weights[k] = 0.0
         if weights.sum() <= 0:
             continue
         j = int(roulette(weights, rng))
-        child = change_path(population[k], population[j], problem, params, rng)
+        pairs.append((population[k], population[j]))
+        who.append(k)
+    out = list(population)
+    for k, child in zip(who, _change_paths(pairs, problem, params, rng)):
         if child is not None:
             out[k] = child
     return out
@@ -239,47 +326,44 @@ def select_roulette(population, costs, problem, params, rng):
 
 
 # --- crossover (Eq. 10) -----------------------------------------------------------------------
-def _cross_common(a, b, problem, rng):
-    """Exchange the tails of two paths at a random common node; None when they share none."""
-    ia, ib = _common_nodes(a, b, problem)
-    if not len(ia):
-        return None
-    k = rng.integers(len(ia))
-    c1 = _finish(splice(a[:ia[k]], b[ib[k]:]), problem)
-    c2 = _finish(splice(b[:ib[k]], a[ia[k]:]), problem)
-    return (c1 if c1 is not None else a), (c2 if c2 is not None else b)
-
-
-def _join_segments(front, back, problem, params, rng):
-    """Front segment of one path + back segment of the other joined by interpolation."""
-    for _ in range(int(params.crossover_attempts)):
-        i = int(rng.integers(0, len(front) - 1))
-        j = int(rng.integers(1, len(back)))
-        piece = connect(_tuple(front[i]), _tuple(back[j]), problem.blocked, rng)
-        if piece is None:
-            continue
-        child = _finish(splice(front[:i], piece, back[j + 1:]), problem)
-        if child is not None:
-            return child
-    return None
-
-
 def _pairs(indices, rng):
     order = rng.permutation(indices)
     return [(int(order[i]), int(order[i + 1])) for i in range(0, len(order) - 1, 2)]
 
 
+def _cross_pairs(population, pairs, problem, params, rng, join: bool):
+    """Exchange the tails of each pair at a random common node (start and goal excluded);
+    without one, if `join`, a front segment of each parent is joined to a back segment of
+    the other by interpolation (``params.crossover_attempts`` draws), else no cross."""
+    out = list(population)
+    children, slots, lonely = [], [], []
+    for i, j in pairs:
+        a, b = population[i], population[j]
+        ia, ib = problem.grid.common_nodes(a, b)
+        if len(ia):
+            k = int(rng.integers(len(ia)))
+            children += [_splice(a[:ia[k]], b[ib[k]:]), _splice(b[:ib[k]], a[ia[k]:])]
+            slots += [i, j]
+        elif join:
+            lonely.append((i, j))
+    done = _finish_many(children, problem)
+    if lonely:
+        jobs = []
+        for i, j in lonely:
+            jobs += [(population[i], population[j]), (population[j], population[i])]
+        done += _bridge(jobs, problem, rng, int(params.crossover_attempts))
+        slots += [s for pair in lonely for s in pair]
+    for slot, child in zip(slots, done):
+        if child is not None:
+            out[slot] = child
+    return out
+
+
 def crossover_common(population, costs, problem, params, rng):
     """Conventional crossover: pairs from the whole population; with probability Pc the tails
     are exchanged at a random common node (start and goal excluded); no common node, no cross."""
-    out = list(population)
-    for i, j in _pairs(np.arange(len(population)), rng):
-        if rng.random() >= params.pc:
-            continue
-        children = _cross_common(population[i], population[j], problem, rng)
-        if children is not None:
-            out[i], out[j] = children
-    return out
+    pairs = [p for p in _pairs(np.arange(len(population)), rng) if rng.random() < params.pc]
+    return _cross_pairs(population, pairs, problem, params, rng, join=False)
 
 
 def crossover_segmented(population, costs, problem, params, rng):
@@ -287,78 +371,78 @@ def crossover_segmented(population, costs, problem, params, rng):
     pair within a group; with probability Pc cross at a random common node, or, without one,
     join a front segment of one parent to a back segment of the other by interpolation (up to
     ``params.crossover_attempts`` tries, else the parents are kept)."""
-    out = list(population)
     order = np.argsort(costs, kind="stable")
+    pairs = []
     for group in np.array_split(order, 3):
-        for i, j in _pairs(group, rng):
-            if rng.random() >= params.pc:
-                continue
-            a, b = population[i], population[j]
-            children = _cross_common(a, b, problem, rng)
-            if children is None:
-                c1 = _join_segments(a, b, problem, params, rng)
-                c2 = _join_segments(b, a, problem, params, rng)
-                children = (c1 if c1 is not None else a, c2 if c2 is not None else b)
-            out[i], out[j] = children
-    return out
+        pairs += [p for p in _pairs(group, rng) if rng.random() < params.pc]
+    return _cross_pairs(population, pairs, problem, params, rng, join=True)
 
 
 # --- mutation (Eq. 11) ------------------------------------------------------------------------
-def _octile_corner(a: tuple, b: tuple, rng) -> tuple:
-    """A cell where a straight diagonal run from one node meets a straighter run to the other
-    (the turn of a two-run path a→b): k diagonal steps from a (or back from b), k one of the
-    distinct nonzero |Δ| components."""
-    delta = np.subtract(b, a)
-    sizes = np.unique(np.abs(delta[delta != 0]))
-    k = int(sizes[rng.integers(len(sizes))])
-    run = np.sign(delta) * np.minimum(np.abs(delta), k)
-    corner = np.add(a, run) if rng.random() < 0.5 else np.subtract(b, run)
-    return _tuple(corner)
+def _octile_corners(a: np.ndarray, b: np.ndarray, rng) -> np.ndarray:
+    """Per row: the turn of a two-run path a→b, i.e. a straight diagonal run of min |Δ| steps
+    from a (or, at random, back from b) meeting a straighter run to the other end (1-based
+    coordinates in, coordinates out)."""
+    delta = b - a
+    mag = np.abs(delta)
+    k = np.where(mag > 0, mag, mag.max(axis=1, keepdims=True)).min(axis=1, keepdims=True)
+    run = np.sign(delta) * np.minimum(mag, k)
+    from_a = rng.random(len(a))[:, None] < 0.5
+    return np.where(from_a, a + run, b - run)
+
+
+def _replace_segments(paths, problem, rng) -> list:
+    """M_slice of Eq. 11 for many paths: replace the stretch between two random nodes i < j − 1
+    by a new connection: with probability `DIRECT_SHARE` the two nodes are joined directly by
+    Eq. 3 interpolation, otherwise through an intermediate cell: with probability
+    `CORNER_SHARE` the turn of a two-run path between them (two straight runs, which shorten
+    and straighten the stretch), else a random cell of their bounding box grown by
+    `MUTATION_MARGIN` cells (a blocked one replaced by a free cell around it, as in Eq. 3)."""
+    grid = problem.grid
+    count = len(paths)
+    out = [None] * count
+    live = [k for k, p in enumerate(paths) if len(p) >= 3]
+    if not live:
+        return out
+    sizes = np.array([len(paths[k]) for k in live])
+    i = rng.integers(0, sizes - 2)
+    j = rng.integers(i + 2, sizes)
+    a_num = np.array([paths[k][x] for k, x in zip(live, i.tolist())])
+    b_num = np.array([paths[k][x] for k, x in zip(live, j.tolist())])
+    a, b = grid.coords[a_num], grid.coords[b_num]
+    kind = rng.random(len(live))
+    corner = _octile_corners(a, b, rng)
+    lo = np.maximum(np.minimum(a, b) - MUTATION_MARGIN, 1)
+    hi = np.minimum(np.maximum(a, b) + MUTATION_MARGIN, grid.hi)
+    boxed = rng.integers(lo, hi + 1)
+    use_corner = (kind >= DIRECT_SHARE) & (kind < DIRECT_SHARE + CORNER_SHARE)
+    mid_c = np.where(use_corner[:, None], corner, boxed)
+    mid = grid.number(mid_c)
+    hit = np.flatnonzero(grid.blocked[mid] & (kind >= DIRECT_SHARE))
+    if len(hit):
+        rep, found = free_around(mid[hit], a[hit], b[hit], grid, rng)
+        mid[hit] = np.where(found, rep, a_num[hit])
+    direct = (kind < DIRECT_SHARE) | (mid == a_num) | (mid == b_num)
+    seeds = [np.array([x, y]) if d else np.array([x, m, y])
+             for x, m, y, d in zip(a_num.tolist(), mid.tolist(), b_num.tolist(),
+                                   direct.tolist())]
+    pieces = interpolate(seeds, grid, rng)
+    for k, x, y, piece in zip(live, i.tolist(), j.tolist(), pieces):
+        if piece is not None:
+            out[k] = _splice(paths[k][:x], piece, paths[k][y + 1:])
+    return _finish_many(out, problem)
 
 
 def replace_segment(path: np.ndarray, problem, rng) -> np.ndarray | None:
-    """M_slice of Eq. 11: replace the stretch between two random nodes by a new random
-    connection: with probability `DIRECT_SHARE` the two nodes are joined directly by Eq. 3
-    interpolation, otherwise through an intermediate cell: with probability `CORNER_SHARE`
-    the turn of a two-run path between them (`_octile_corner`), else a random free cell of
-    their bounding box (grown by `MUTATION_MARGIN` cells)."""
-    n = len(path)
-    if n < 3:
-        return None
-    i = int(rng.integers(0, n - 2))
-    j = int(rng.integers(i + 2, n))
-    a, b = _tuple(path[i]), _tuple(path[j])
-    if rng.random() < DIRECT_SHARE:
-        piece = connect(a, b, problem.blocked, rng)
-        if piece is None:
-            return None
-        return _finish(splice(path[:i], piece, path[j + 1:]), problem)
-    if rng.random() < CORNER_SHARE:
-        m = _octile_corner(a, b, rng)
-    else:
-        shape = np.array(problem.blocked.shape)
-        lo = np.maximum(np.minimum(a, b) - MUTATION_MARGIN, 1)
-        hi = np.minimum(np.maximum(a, b) + MUTATION_MARGIN, shape)
-        m = _tuple(rng.integers(lo, hi + 1))
-    if problem.blocked[tuple(c - 1 for c in m)]:
-        m = nearest_free(m, problem.blocked, rng)
-        if m is None:
-            return None
-    if m == a or m == b:
-        return None
-    first = connect(a, m, problem.blocked, rng)
-    if first is None:
-        return None
-    second = connect(m, b, problem.blocked, rng)
-    if second is None:
-        return None
-    return _finish(splice(path[:i], first, second[1:], path[j + 1:]), problem)
+    """M_slice of Eq. 11 on one path (see `_replace_segments`); None when it fails."""
+    return _replace_segments([path], problem, rng)[0]
 
 
 def _mutate_with(population, costs, problem, rng, probabilities):
     out = list(population)
-    for k in np.flatnonzero(rng.random(len(population)) < probabilities):
-        child = replace_segment(population[k], problem, rng)
+    chosen = np.flatnonzero(rng.random(len(population)) < probabilities).tolist()
+    for k, child in zip(chosen, _replace_segments([population[k] for k in chosen], problem,
+                                                  rng)):
         if child is not None:
             out[k] = child
     return out
@@ -401,18 +485,21 @@ def mutate_adaptive(population, costs, problem, params, rng):
 
 # --- loop removal -----------------------------------------------------------------------------
 def remove_all_loops(population, costs, problem, params, rng):
-    """remove-loops: cut the cycle wherever a cell repeats in a path."""
-    return [remove_loops(p, problem.gridmap) for p in population]
+    """remove-loops: cut the cycle wherever a cell repeats in a path (one vectorized pass)."""
+    return cut_loops_many(population, problem.grid.size)
 
 
 # --- flow-aware replanning (section 3.2, Algorithm 2) -----------------------------------------
 def _bad_segments(path, problem) -> np.ndarray:
-    return infeasible_segments(problem.gridmap, path, problem.vmax, problem.threshold_deg)
+    """Indices of the path's flow-rule infeasible segments (Eqs. 12-13)."""
+    grid = problem.grid
+    code = grid.code(np.diff(grid.coords[path], axis=0))
+    return np.flatnonzero(problem.flow_bad[path[:-1], code])
 
 
 def _stretch(path, bad, problem):
     """Node indices (a, b) around the first run of infeasible segments, out of strong cells."""
-    strong = problem.strong
+    strong = problem.strong_cells
     s0 = int(bad[0])
     s1 = s0
     for s in bad[1:]:
@@ -420,18 +507,16 @@ def _stretch(path, bad, problem):
             break
         s1 = int(s)
     a, b = s0, s1 + 1
-    while a > 0 and strong[tuple(path[a] - 1)]:
+    while a > 0 and strong[path[a]]:
         a -= 1
-    while b < len(path) - 1 and strong[tuple(path[b] - 1)]:
+    while b < len(path) - 1 and strong[path[b]]:
         b += 1
     return a, b
 
 
 def _reroute_exact(path, a, b, problem):
     """Shortest rule-abiding connection of nodes a→b on the flow graph (scipy csgraph)."""
-    gm = problem.gridmap
-    src = int(gm.number(path[a]))
-    dst = int(gm.number(path[b]))
+    src, dst = int(path[a]), int(path[b])
     _, pred = dijkstra(problem.flow_graph, directed=True, indices=src,
                        return_predecessors=True)
     if pred[dst] < 0:
@@ -439,74 +524,120 @@ def _reroute_exact(path, a, b, problem):
     cells = [dst]
     while cells[-1] != src:
         cells.append(int(pred[cells[-1]]))
-    piece = gm.coords(np.array(cells[::-1]))
-    return splice(path[:a], piece, path[b + 1:])
+    return _splice(path[:a], np.array(cells[::-1], dtype=np.int64), path[b + 1:])
+
+
+def _reroute_random(paths, problem, params, rng) -> list:
+    """One round of random re-routing for many paths: the stretch around each path's first
+    infeasible run is replaced by interpolation (strong cells treated as blocked) through a
+    random cell of a box around it, ``params.bridge_attempts`` draws per path; the draw with
+    the fewest infeasible segments (then the lowest cost) is returned if it has fewer than
+    the path, else None."""
+    fgrid = problem.flow_grid
+    seeds, meta = [], []
+    margin_hi = 2 + max(fgrid.shape) // 4
+    for k, path in enumerate(paths):
+        a, b = _stretch(path, _bad_segments(path, problem), problem)
+        pa, pb = fgrid.coords[path[a]], fgrid.coords[path[b]]
+        if fgrid.blocked[path[a]] or fgrid.blocked[path[b]]:
+            continue
+        n = int(params.bridge_attempts)
+        margin = rng.integers(1, margin_hi, size=(n, 1))
+        lo = np.maximum(np.minimum(pa, pb) - margin, 1)
+        hi = np.minimum(np.maximum(pa, pb) + margin, fgrid.hi)
+        m = fgrid.number(rng.integers(lo, hi + 1))
+        hit = np.flatnonzero(fgrid.blocked[m])
+        if len(hit):
+            rep, found = free_around(m[hit], np.tile(pa, (len(hit), 1)),
+                                 np.tile(pb, (len(hit), 1)), fgrid, rng)
+            m[hit] = np.where(found, rep, -1)
+        for cell in m.tolist():
+            if cell >= 0 and cell != path[a] and cell != path[b]:
+                seeds.append(np.array([path[a], cell, path[b]]))
+                meta.append((k, a, b))
+    pieces = interpolate(seeds, fgrid, rng)
+    cands = [None if piece is None else _splice(paths[k][:a], piece, paths[k][b + 1:])
+             for (k, a, b), piece in zip(meta, pieces)]
+    cands = _finish_many(cands, problem)
+    out = [None] * len(paths)
+    good = [(m, c) for m, c in zip(meta, cands) if c is not None]
+    if not good:
+        return out
+    length, _, bad = path_terms([c for _, c in good], problem, smooth=False, flow=True)
+    best = {}
+    for ((k, _, _), child), nb, d in zip(good, bad.tolist(), length.tolist()):
+        if k not in best or (nb, d) < best[k][:2]:
+            best[k] = (nb, d, child)
+    current = path_terms(paths, problem, smooth=False, flow=True)[2]
+    for k, (nb, _, child) in best.items():
+        if nb < current[k]:
+            out[k] = child
+    return out
 
 
 def repair_flow(path, problem, params, rng, exact: bool = True):
     """Re-route the stretch around a path's infeasible segments through cells where the flow
-    rule holds (Algorithm 2's replanning). First by interpolation through random weak-current
-    cells (strong cells treated as blocked); else, if `exact`, by the shortest rule-abiding
-    detour on the flow graph (the whole path is re-planned that way when the stretch cannot
-    be). Returns (path, used_exact): the repaired path has fewer infeasible segments, or it is
-    the input unchanged."""
-    bad = _bad_segments(path, problem)
-    if not len(bad):
-        return path, False
-    blocked = problem.blocked | problem.strong
-    shape = np.array(blocked.shape)
-    for _ in range(int(params.bridge_attempts)):
-        a, b = _stretch(path, bad, problem)
-        margin = int(rng.integers(1, 2 + max(shape) // 4))
-        lo = np.maximum(np.minimum(path[a], path[b]) - margin, 1)
-        hi = np.minimum(np.maximum(path[a], path[b]) + margin, shape)
-        m = _tuple(rng.integers(lo, hi + 1))
-        if blocked[tuple(c - 1 for c in m)]:
-            m = nearest_free(m, blocked, rng)
-            if m is None:
-                continue
-        first = connect(_tuple(path[a]), m, blocked, rng)
-        second = connect(m, _tuple(path[b]), blocked, rng) if first is not None else None
-        if second is None:
+    rule holds (Algorithm 2's replanning); see `_repair_many`. Returns (path, used_exact)."""
+    paths, used = _repair_many([path], problem, params, rng, 1 if exact else 0)
+    return paths[0], bool(used[0])
+
+
+def _repair_many(paths, problem, params, rng, exact_left: int):
+    """Algorithm 2's replanning for many paths (best first): up to `REPAIR_ROUNDS` rounds of
+    random re-routing through weak-current cells (`_reroute_random`); a path still infeasible
+    then gets, while ``exact_left`` lasts, the shortest rule-abiding detour on the flow graph
+    (the whole path re-planned that way when its stretch cannot be). Each result has fewer
+    infeasible segments than its input, or it is the input unchanged."""
+    out = list(paths)
+    used = [False] * len(paths)
+    pending = list(range(len(paths)))
+    for _ in range(REPAIR_ROUNDS):
+        if not pending:
+            break
+        done = _reroute_random([out[k] for k in pending], problem, params, rng)
+        for k, child in zip(pending, done):
+            if child is not None:
+                out[k] = child
+        still = [k for k, c in zip(pending, done) if c is not None]
+        pending = [k for k in still if len(_bad_segments(out[k], problem))]
+    for k in range(len(paths)):
+        if exact_left <= 0:
+            break
+        path = out[k]
+        bad = _bad_segments(path, problem)
+        if not len(bad):
             continue
-        child = _finish(splice(path[:a], first, second[1:], path[b + 1:]), problem)
-        if child is None:
-            continue
-        child_bad = _bad_segments(child, problem)
-        if len(child_bad) < len(bad):
+        used[k] = True
+        exact_left -= 1
+        while len(bad):
+            a, b = _stretch(path, bad, problem)
+            child = _reroute_exact(path, a, b, problem)
+            if child is None:
+                child = _reroute_exact(path, 0, len(path) - 1, problem)
+            child = None if child is None else _finish_many([child], problem)[0]
+            if child is None:
+                break
+            child_bad = _bad_segments(child, problem)
+            if len(child_bad) >= len(bad):
+                break
             path, bad = child, child_bad
-            if not len(bad):
-                return path, False
-    if not exact:
-        return path, False
-    while len(bad):
-        a, b = _stretch(path, bad, problem)
-        child = _reroute_exact(path, a, b, problem)
-        if child is None:
-            child = _reroute_exact(path, 0, len(path) - 1, problem)
-        child = None if child is None else _finish(child, problem)
-        if child is None:
-            break
-        child_bad = _bad_segments(child, problem)
-        if len(child_bad) >= len(bad):
-            break
-        path, bad = child, child_bad
-    return path, True
+        out[k] = path
+    return out, used
 
 
 def replan_flow(population, costs, problem, params, rng):
-    """Algorithm 2: every path with infeasible segments is repaired by `repair_flow`; the
+    """Algorithm 2: every path with infeasible segments is repaired (`_repair_many`); the
     exact-detour fallback is spent on at most ``params.exact_repairs`` paths per iteration,
     the best-ranked first."""
     if not problem.flow_aware:
         return population
+    bad = path_terms(population, problem, smooth=False, flow=True)[2]
+    order = [k for k in np.argsort(costs, kind="stable").tolist() if bad[k] > 0]
+    if not order:
+        return population
+    repaired, _ = _repair_many([population[k] for k in order], problem, params, rng,
+                               int(params.exact_repairs))
     out = list(population)
-    exact_left = int(params.exact_repairs)
-    for k in np.argsort(costs, kind="stable"):
-        path = population[k]
-        if not len(_bad_segments(path, problem)):
-            continue
-        repaired, used_exact = repair_flow(path, problem, params, rng, exact=exact_left > 0)
-        exact_left -= int(used_exact)
-        out[k] = repaired
+    for k, path in zip(order, repaired):
+        out[k] = path
     return out

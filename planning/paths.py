@@ -1,37 +1,209 @@
-"""Grid-path utilities for the GA family: validity, loop removal, mean-value interpolation.
+"""Grid-path utilities for the GA family: lookup tables, validity, loop removal, Eq. 3.
 
-A path is a read-only int64 array of 1-based coordinates, shape (n_nodes, ndim), whose
-consecutive nodes are neighbours under `planning.costs.moves(ndim)` (Eq. 2: max |Δ| == 1).
-Cell numbers (Eq. 1, `GridMap.number`) are used where cells are hashed or compared.
+Inside the GA a path is a read-only 1-D int64 array of cell numbers (Eq. 1, 0-based,
+`GridMap.number`) whose consecutive cells are neighbours under `planning.costs.moves(ndim)`
+(Eq. 2: max |Δ| == 1 between their coordinates). Coordinates (1-based, shape (n, ndim)) appear
+only at the edges: `Grid.to_coords` / `Grid.to_cells`, and the coordinate-path helpers
+`is_valid_path`, `remove_loops`, `connect` kept for callers that hold coordinates.
 
-``blocked`` below is a boolean array of the grid's shape: True where a path may not go
-(obstacles, and cells that cannot be reached from the start, and for the flow repair also
-strong-current cells).
+``blocked`` is a boolean array of the grid's shape: True where a path may not go (obstacles,
+cells that cannot be reached from the start and, for the flow repair, strong-current cells).
+A `Grid` holds the tables of one such mask; everything here is vectorized over many paths.
 """
 
 from __future__ import annotations
 
 import functools
-import weakref
+import math
 
 import numpy as np
+from scipy import ndimage
 
 from pierpath.gridmap import GridMap
-from planning.costs import moves
+from planning.costs import moves, node_angles, smoothness_cost_of_angles
 
 
 def as_path(nodes) -> np.ndarray:
-    """A read-only int64 (n, ndim) array of the nodes (tuples or an array)."""
+    """A read-only int64 array of the nodes (cell numbers, or coordinate rows)."""
     path = np.array(nodes, dtype=np.int64)
     path.flags.writeable = False
     return path
 
 
-def numbers(gridmap: GridMap, path: np.ndarray) -> np.ndarray:
-    """Cell numbers (Eq. 1) of the path's nodes."""
-    return gridmap.number(path)
+#: interpolation levels allowed beyond the log2(longest side) a free straight line needs
+LEVEL_SLACK = 3
 
 
+@functools.cache
+def _window(ndim: int, r: int) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets of the cells within Chebyshev distance r (centre excluded) and their distance."""
+    grid = np.stack(np.meshgrid(*[np.arange(-r, r + 1)] * ndim, indexing="ij"), -1)
+    grid = grid.reshape(-1, ndim)
+    radius = np.abs(grid).max(axis=1)
+    return grid[radius > 0], radius[radius > 0]
+
+
+class Grid:
+    """Lookup tables of one planning grid and mask, for paths stored as cell numbers.
+
+    ``coords[num]``: 1-based coordinates; ``blocked[num]``: the mask; ``code(d)``: the move
+    code of a step d (0 .. 3**ndim − 1); ``step_length[code]``: Eq. 6's term;
+    ``turn_cost[code_in, code_out]``: Eq. 7's cost of the node between two moves.
+    """
+
+    def __init__(self, blocked: np.ndarray):
+        blocked = np.asarray(blocked, dtype=bool)
+        self.shape = tuple(int(s) for s in blocked.shape)
+        self.ndim = blocked.ndim
+        self.size = int(blocked.size)
+        self.strides = np.cumprod((1,) + self.shape[:-1]).astype(np.int64)
+        self.blocked = np.ascontiguousarray(blocked.ravel(order="F"))
+        self.coords = (np.stack(np.unravel_index(np.arange(self.size), self.shape, order="F"),
+                                axis=1) + 1).astype(np.int64)
+        self.hi = np.array(self.shape, dtype=np.int64)
+        # Chebyshev distance of each blocked cell to the nearest free cell (0 where free)
+        if blocked.all():
+            self.depth = np.full(self.size, max(self.shape), dtype=np.int64)
+        else:
+            self.depth = ndimage.distance_transform_cdt(
+                blocked, metric="chessboard").ravel(order="F").astype(np.int64)
+        self.pow3 = 3 ** np.arange(self.ndim, dtype=np.int64)
+        self.moves = moves(self.ndim)
+        codes = self.code(self.moves)
+        n_codes = 3 ** self.ndim
+        self.step_length = np.zeros(n_codes)
+        self.step_length[codes] = np.sqrt((self.moves ** 2).sum(axis=1))
+        # Eq. 7 cost for every pair of moves, through planning.costs on 3-node paths
+        k = len(self.moves)
+        back = np.repeat(-self.moves, k, axis=0)
+        ahead = np.tile(self.moves, (k, 1))
+        triples = np.stack([back, np.zeros_like(back), ahead], axis=1).reshape(-1, self.ndim)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            angles = node_angles(triples)[0::3]
+        self.turn_cost = np.zeros((n_codes, n_codes))
+        self.turn_cost[np.repeat(codes, k), np.tile(codes, k)] = \
+            smoothness_cost_of_angles(angles)
+        self.scratch = np.full(self.size, -1, dtype=np.int64)
+        # the mask padded (blocked) by `pad` cells on every side, for ring look-ups without
+        # bounds checks: pnum = to_pad[num] + window offset; from_pad[pnum] = num or -1
+        self.pad = int(self.depth.max()) + 2
+        padded = np.pad(blocked, self.pad, constant_values=True)
+        self.pad_strides = np.cumprod((1,) + padded.shape[:-1]).astype(np.int64)
+        self.pad_blocked = padded.ravel(order="F")
+        self.to_pad = (self.coords - 1 + self.pad) @ self.pad_strides
+        self.from_pad = np.full(padded.size, -1, dtype=np.int64)
+        self.from_pad[self.to_pad] = np.arange(self.size)
+        self.coords32 = self.coords.astype(np.int32)
+
+    # --- conversions -------------------------------------------------------------------------
+    def number(self, coords) -> np.ndarray:
+        """Cell numbers of 1-based coordinates (Eq. 1)."""
+        return (np.asarray(coords, dtype=np.int64) - 1) @ self.strides
+
+    def to_coords(self, cells) -> np.ndarray:
+        """(n, ndim) 1-based coordinates of a cell-number path."""
+        return self.coords[np.asarray(cells, dtype=np.int64)]
+
+    def to_cells(self, coords) -> np.ndarray:
+        """Read-only cell-number path of a coordinate path."""
+        return as_path(self.number(coords))
+
+    def code(self, steps) -> np.ndarray:
+        """Move code of each step (rows of −1/0/1)."""
+        return (np.asarray(steps, dtype=np.int64) + 1) @ self.pow3
+
+    # --- vectorized checks -------------------------------------------------------------------
+    def valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
+        """Per path: continuous (Eq. 2), unblocked, from `start` to `goal` (loops not checked)."""
+        count = len(paths)
+        sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
+        ok = sizes >= 2
+        if not ok.any():
+            return ok
+        cat = np.concatenate(paths)
+        ends = np.cumsum(sizes)
+        starts = ends - sizes
+        nonempty = sizes > 0
+        ok[nonempty] &= cat[starts[nonempty]] == start
+        ok[nonempty] &= cat[ends[nonempty] - 1] == goal
+        c = self.coords[cat]
+        gap = np.abs(np.diff(c, axis=0)).max(axis=1)
+        broken = gap != 1
+        broken[ends[:-1] - 1] = False
+        owner = np.repeat(np.arange(count), sizes)
+        bad = np.zeros(count, dtype=bool)
+        bad[owner[1:][broken]] = True
+        bad[owner[self.blocked[cat]]] = True
+        return ok & ~bad
+
+    def common_nodes(self, a: np.ndarray, b: np.ndarray):
+        """Indices (ia, ib) of the cells two loop-free paths share, their ends excluded."""
+        s = self.scratch
+        inner = b[1:-1]
+        s[inner] = np.arange(1, len(b) - 1)
+        hit = s[a[1:-1]]
+        s[inner] = -1
+        ia = np.flatnonzero(hit >= 0)
+        return ia + 1, hit[ia]
+
+
+@functools.lru_cache(maxsize=8)
+def _grid_cache_key(shape, data: bytes) -> Grid:
+    return Grid(np.frombuffer(data, dtype=bool).reshape(shape))
+
+
+def grid_of(blocked: np.ndarray) -> Grid:
+    """The (cached) `Grid` of a mask."""
+    blocked = np.ascontiguousarray(blocked, dtype=bool)
+    return _grid_cache_key(blocked.shape, blocked.tobytes())
+
+
+# --- loop removal ------------------------------------------------------------------------------
+def cut_loops_many(paths, size: int) -> list:
+    """Loop removal for many cell-number paths: where a cell repeats, jump from its first to its
+    last visit (every cycle cut). Paths without a repeated cell are returned as they are."""
+    count = len(paths)
+    if count == 0:
+        return []
+    sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
+    cat = np.concatenate(paths)
+    owner = np.repeat(np.arange(count), sizes)
+    key = owner * size + cat
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    repeat = sk[1:] == sk[:-1]
+    out = list(paths)
+    if not repeat.any():
+        return out
+    # last visit of each position's cell: the last member of its group in sorted order
+    group_end = np.flatnonzero(np.r_[~repeat, True])
+    group_of = np.repeat(np.arange(len(group_end)), np.diff(np.r_[-1, group_end]))
+    last = np.empty(len(cat), dtype=np.int64)
+    last[order] = order[group_end[group_of]]
+    jump = (last + 1).tolist()
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
+    for k in np.unique(owner[order[1:][repeat]]).tolist():
+        i, end = int(starts[k]), int(ends[k])
+        keep = []
+        while i < end:
+            keep.append(i)
+            i = jump[i]
+        out[k] = as_path(cat[keep])
+    return out
+
+
+def remove_loops(path: np.ndarray, gridmap: GridMap) -> np.ndarray:
+    """Cut every cycle of a coordinate path: when a cell repeats, jump from its first to its
+    last visit. Returns the same object when the path has no repeated cell."""
+    cells = gridmap.number(path)
+    clean = cut_loops_many([cells], gridmap.n_cells)[0]
+    if clean is cells:
+        return path
+    return as_path(gridmap.coords(clean))
+
+
+# --- validity of coordinate paths ---------------------------------------------------------------
 def is_continuous(path: np.ndarray) -> bool:
     """Eq. 2: every pair of consecutive nodes is adjacent (max |Δ| == 1)."""
     path = np.asarray(path)
@@ -41,7 +213,7 @@ def is_continuous(path: np.ndarray) -> bool:
 
 
 def is_valid_path(path, gridmap: GridMap, start, goal, blocked: np.ndarray | None = None) -> bool:
-    """True for a continuous, in-bounds, obstacle-free, loop-free path from start to goal."""
+    """True for a continuous, in-bounds, obstacle-free, loop-free coordinate path start→goal."""
     path = np.asarray(path)
     if path.ndim != 2 or path.shape[1] != gridmap.ndim or len(path) < 1:
         return False
@@ -58,153 +230,137 @@ def is_valid_path(path, gridmap: GridMap, start, goal, blocked: np.ndarray | Non
     return len(np.unique(nums)) == len(nums)
 
 
-def remove_loops(path: np.ndarray, gridmap: GridMap) -> np.ndarray:
-    """Cut every cycle: when a cell repeats, jump from its first to its last visit.
+# --- mean-value interpolation (Eqs. 2-3), many connections at once ------------------------------
+def free_around(mid, p, q, grid: Grid, rng, avoid=None):
+    """Replacements for blocked midpoints: a random free cell of the nearest ring around each
+    that holds one (ring `Grid.depth`, or the next one when that ring's free cells are only p,
+    q and `avoid`), never p, q or `avoid` (the far end of the gap this one was split from, so
+    the interpolation does not step back), among those whose detour p→cell→q (Chebyshev
+    steps) is within one step of the smallest. Returns (cells, found)."""
+    depth = grid.depth[mid]
+    if avoid is None:
+        avoid = np.full(len(mid), -1, dtype=np.int64)
+    top = int(depth.max())
+    if len(mid) * (2 * top + 3) ** grid.ndim <= _AROUND_CHUNK:
+        out = _around_depth(mid, p, q, avoid, depth, 0, top, grid, rng)
+        return out, out >= 0
+    out = np.full(len(mid), -1, dtype=np.int64)
+    for r in np.unique(depth).tolist():
+        sel = np.flatnonzero(depth == r)
+        out[sel] = _around_depth(mid[sel], p[sel], q[sel], avoid[sel], depth[sel], r, r, grid,
+                                 rng)
+    return out, out >= 0
 
-    Returns the same object when the path has no repeated cell.
-    """
-    nums = gridmap.number(path)
-    if len(np.unique(nums)) == len(nums):
-        return path
-    listed = nums.tolist()
-    last = {cell: i for i, cell in enumerate(listed)}
-    keep = []
-    i = 0
-    n = len(listed)
-    while i < n:
-        keep.append(i)
-        i = last[listed[i]] + 1
-    return as_path(np.asarray(path)[keep])
+
+#: candidate cells per vectorized `free_around` pass before midpoints are grouped by depth
+_AROUND_CHUNK = 20000
 
 
 @functools.cache
-def _ring_offsets(ndim: int, r: int) -> tuple:
-    """Offsets of the cells at Chebyshev distance exactly r (r = 1: the moves of the grid)."""
-    if r == 1:
-        return tuple(tuple(int(c) for c in m) for m in moves(ndim))
-    grid = np.stack(np.meshgrid(*[np.arange(-r, r + 1)] * ndim, indexing="ij"), -1)
-    grid = grid.reshape(-1, ndim)
-    ring = grid[np.abs(grid).max(axis=1) == r]
-    return tuple(tuple(int(c) for c in m) for m in ring)
+def _window_tables(ndim: int, low: int, top: int, pad_strides: tuple):
+    offsets, radius = _window(ndim, top + 1)
+    keep = radius >= low
+    offsets, radius = offsets[keep], radius[keep]
+    return offsets.astype(np.int32), radius, offsets @ np.array(pad_strides)
 
 
-#: rings up to this radius are searched cell by cell; wider ones with a numpy window
-_SMALL_RING = 4
+def _around_depth(mid, p, q, avoid, depth, low: int, top: int, grid: Grid, rng):
+    offsets, radius, pad_off = _window_tables(grid.ndim, low, top, tuple(grid.pad_strides))
+    pnum = grid.to_pad[mid][:, None] + pad_off[None]
+    cnum = grid.from_pad[pnum]
+    ring = radius[None] - depth[:, None]
+    ok = (ring >= 0) & (ring <= 1) & ~grid.pad_blocked[pnum]
+    ok &= ((cnum != grid.number(p)[:, None]) & (cnum != grid.number(q)[:, None])
+           & (cnum != avoid[:, None]))
+    rings = np.where(ok, ring, 2)
+    ok &= rings == rings.min(axis=1, keepdims=True)
+    mc = grid.coords32[mid]
+    to_p = (mc - p.astype(np.int32))[:, None, :] + offsets[None]
+    to_q = (mc - q.astype(np.int32))[:, None, :] + offsets[None]
+    detour = np.abs(to_p).max(-1) + np.abs(to_q).max(-1)
+    detour = np.where(ok, detour, 1 << 30)
+    ok &= detour <= detour.min(axis=1, keepdims=True) + 1
+    key = np.where(ok, rng.random(ok.shape), -1.0)
+    rows = np.arange(len(mid))
+    pick = key.argmax(axis=1)
+    return np.where(ok[rows, pick], cnum[rows, pick], -1)
 
 
-_RING_CACHES: dict[int, tuple] = {}
+def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> list:
+    """Mean-value interpolation (Eqs. 2-3) of many node sequences at once.
 
-
-def _ring_cache(blocked: np.ndarray) -> dict:
-    """Per-mask cache of the free cells of small rings (the mask must not change afterwards)."""
-    key = id(blocked)
-    entry = _RING_CACHES.get(key)
-    if entry is not None and entry[0]() is blocked:
-        return entry[1]
-    cache: dict = {}
-    _RING_CACHES[key] = (weakref.ref(blocked), cache)
-    weakref.finalize(blocked, _RING_CACHES.pop, key, None)
-    return cache
-
-
-def _ring_cells(cell, r, blocked, excluded):
-    """Free cells (1-based tuples) at Chebyshev distance r from `cell`, minus `excluded`."""
-    shape = blocked.shape
-    if r <= _SMALL_RING:
-        cache = _ring_cache(blocked)
-        ring = cache.get((cell, r))
-        if ring is None:
-            offsets = np.array(_ring_offsets(len(shape), r), dtype=np.int64)
-            cand = np.asarray(cell, dtype=np.int64) + offsets
-            inside = np.all((cand >= 1) & (cand <= np.array(shape)), axis=1)
-            cand = cand[inside]
-            cand = cand[~blocked[tuple(cand.T - 1)]]
-            ring = tuple(map(tuple, cand.tolist()))
-            cache[(cell, r)] = ring
-        return [c for c in ring if c not in excluded] if excluded else list(ring)
-    centre = np.array(cell, dtype=np.int64) - 1
-    lo = np.maximum(centre - r, 0)
-    hi = np.minimum(centre + r + 1, np.array(shape))
-    window = blocked[tuple(slice(lo[a], hi[a]) for a in range(len(shape)))]
-    free = np.argwhere(~window) + lo
-    ring = free[np.abs(free - centre).max(axis=1) == r] + 1
-    return [c for c in map(tuple, ring.tolist()) if not excluded or c not in excluded]
-
-
-def nearest_free(cell: tuple, blocked: np.ndarray, rng: np.random.Generator,
-                 exclude=(), toward=None, max_radius: int | None = None) -> tuple | None:
-    """A random unblocked cell from the nearest Chebyshev ring around `cell` (1-based).
-
-    The paper's "feasible nodes around it" for a mean-value midpoint on an obstacle (Eq. 3);
-    rings grow until one holds a free cell (not in `exclude`, a set of 1-based tuples), but
-    at most two rings beyond the first one with any free cell (None then). With
-    ``toward=(p, q)`` the choice is limited to the ring cells whose detour p→cell→q
-    (Chebyshev steps) is within one step of the smallest, so the interpolation makes progress
-    around an obstacle.
+    Each seed is a sequence of free cell numbers; between every two consecutive nodes that are
+    not adjacent (Eq. 2) the floor of their midpoint is inserted (Eq. 3); a midpoint on a
+    blocked cell is replaced by a random free cell around it (`free_around`). Repeated level by
+    level (one numpy pass over all open gaps of all seeds per level) until every consecutive
+    pair is adjacent. A seed fails (None) when no free cell is found around a midpoint, when
+    it needs more insertions than its budget (default per gap: 8 + half the grid's longest
+    side + twice the gap) or more than log2(longest side) + `LEVEL_SLACK` levels, so a
+    wandering connection fails fast and the caller retries. The result may contain loops.
     """
-    shape = blocked.shape
-    cell = tuple(int(c) for c in cell)
-    excluded = exclude if isinstance(exclude, (set, frozenset)) else {tuple(e) for e in exclude}
-    limit = max(shape) if max_radius is None else max_radius
-    seen_free = None
-    for r in range(1, limit + 1):
-        if seen_free is not None and r > seen_free + 2:
-            return None
-        ring = _ring_cells(cell, r, blocked, excluded)
-        if not ring:
-            if seen_free is None and _ring_cells(cell, r, blocked, None):
-                seen_free = r
-            continue
-        if toward is not None and len(ring) > 1:
-            p, q = toward
-            detour = [max(abs(x - y) for x, y in zip(c, p)) + max(abs(x - y) for x, y in zip(c, q))
-                      for c in ring]
-            best = min(detour)
-            ring = [c for c, d in zip(ring, detour) if d <= best + 1]
-        return ring[int(rng.integers(len(ring)))]
-    return None
+    count = len(seeds)
+    if count == 0:
+        return []
+    sizes = np.fromiter((len(s) for s in seeds), dtype=np.int64, count=count)
+    nodes = np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds])
+    owner = np.repeat(np.arange(count), sizes)
+    key = (np.arange(len(nodes)) - np.repeat(np.cumsum(sizes) - sizes, sizes)).astype(float)
+    c = grid.coords[nodes]
+    gap = np.abs(np.diff(c, axis=0)).max(axis=1)
+    gap[owner[1:] != owner[:-1]] = 0
+    open_ = np.flatnonzero(gap > 1)
+    if budgets is None:
+        per_gap = np.where(gap > 1, 8 + max(grid.shape) // 2 + 2 * gap, 0)
+        budgets = np.bincount(owner[1:], weights=per_gap, minlength=count)
+    budgets = np.asarray(budgets)
+    p, q = c[open_], c[open_ + 1]
+    who, lo = owner[open_], key[open_]
+    avoid = np.full(len(who), -1, dtype=np.int64)
+    hi = lo + 1.0
+    alive = np.ones(count, dtype=bool)
+    inserted = np.zeros(count, dtype=np.int64)
+    new_nodes, new_owner, new_key = [nodes], [owner], [key]
+    levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
+    for _ in range(levels):
+        if not len(who):
+            break
+        mc = (p + q) // 2
+        mid = (mc - 1) @ grid.strides
+        hit = np.flatnonzero(grid.blocked[mid])
+        if len(hit):
+            rep, found = free_around(mid[hit], p[hit], q[hit], grid, rng, avoid[hit])
+            alive[who[hit[~found]]] = False
+            mid[hit] = rep
+            mc[hit[found]] = grid.coords[rep[found]]
+        inserted += np.bincount(who, minlength=count)
+        alive &= inserted <= budgets
+        mk = 0.5 * (lo + hi)
+        new_nodes.append(mid)
+        new_owner.append(who)
+        new_key.append(mk)
+        avoid = np.concatenate([(q - 1) @ grid.strides, (p - 1) @ grid.strides])
+        p = np.concatenate([p, mc])
+        q = np.concatenate([mc, q])
+        who = np.concatenate([who, who])
+        lo, hi = np.concatenate([lo, mk]), np.concatenate([mk, hi])
+        keep = (np.abs(q - p).max(axis=1) > 1) & alive[who]
+        p, q, who, lo, hi, avoid = p[keep], q[keep], who[keep], lo[keep], hi[keep], avoid[keep]
+    alive[who] = False
+    nodes, owner, key = (np.concatenate(a) for a in (new_nodes, new_owner, new_key))
+    order = np.lexsort((key, owner))
+    nodes = nodes[order]
+    ends = np.cumsum(np.bincount(owner, minlength=count))
+    pieces = np.split(nodes, ends[:-1])
+    return [as_path(piece) if ok else None for piece, ok in zip(pieces, alive.tolist())]
 
 
 def connect(a: tuple, b: tuple, blocked: np.ndarray, rng: np.random.Generator,
             budget: int | None = None) -> list[tuple] | None:
-    """Join cells a and b by mean-value interpolation (Eqs. 2-3); None when it fails.
-
-    Between two non-adjacent nodes the floor of their midpoint is inserted (Eq. 3); a midpoint
-    on a blocked cell is replaced by a random free cell around it (`nearest_free`, never a cell
-    this connection already holds, so it cannot oscillate); repeated
-    until every consecutive pair is adjacent (Eq. 2). Returns the node list from a to b
-    inclusive (it may contain loops; see `remove_loops`). `budget` bounds the inserted nodes
-    (default: 8 + half the grid's longest side + twice the Chebyshev distance a→b), so a
-    wandering connection fails fast and the caller retries with another draw.
-    """
-    a = tuple(int(c) for c in a)
-    b = tuple(int(c) for c in b)
-    if budget is None:
-        budget = 8 + max(blocked.shape) // 2 + 2 * max(abs(x - y) for x, y in zip(a, b))
-    out = [a]
-    stack = [b]
-    seen = {a, b}
-    while stack:
-        q = stack[-1]
-        p = out[-1]
-        if max(abs(x - y) for x, y in zip(p, q)) <= 1:
-            out.append(stack.pop())
-            continue
-        budget -= 1
-        if budget < 0:
-            return None
-        m = tuple((x + y) // 2 for x, y in zip(p, q))
-        if blocked[tuple(c - 1 for c in m)]:
-            m = nearest_free(m, blocked, rng, exclude=seen, toward=(p, q))
-            if m is None:
-                return None
-        seen.add(m)
-        stack.append(m)
-    return out
-
-
-def splice(*parts) -> np.ndarray:
-    """Concatenate node sequences (arrays or tuple lists) into one path array."""
-    arrays = [np.asarray(p, dtype=np.int64).reshape(-1, len(p[0]) if len(p) else 0)
-              for p in parts if len(p)]
-    return as_path(np.concatenate(arrays, axis=0))
+    """Join cells a and b (1-based coordinates) by mean-value interpolation (Eqs. 2-3); the
+    node list a..b (it may contain loops), or None when it fails (see `interpolate`)."""
+    grid = grid_of(blocked)
+    seeds = [np.array([grid.number(a), grid.number(b)])]
+    piece = interpolate(seeds, grid, rng, None if budget is None else [budget])[0]
+    if piece is None:
+        return None
+    return [tuple(int(v) for v in row) for row in grid.to_coords(piece)]

@@ -11,7 +11,15 @@ from pierpath.errors import UserError
 from pierpath.gridmap import GridMap
 from planning import operators as op
 from planning.algorithms import GAParams, PathProblem
-from planning.paths import as_path, connect, is_valid_path, remove_loops
+from planning.flowrule import infeasible_segments
+from planning.paths import (
+    as_path,
+    connect,
+    cut_loops_many,
+    interpolate,
+    is_valid_path,
+    remove_loops,
+)
 
 
 def random_problem(seed: int, shape, density: float) -> PathProblem:
@@ -25,10 +33,11 @@ def random_problem(seed: int, shape, density: float) -> PathProblem:
 
 
 def assert_valid(paths, problem):
+    """GA paths are 1-D int64 arrays of cell numbers (Eq. 1); valid as coordinate paths."""
     for path in paths:
-        assert isinstance(path, np.ndarray) and path.dtype == np.int64
-        assert path.shape[1] == problem.ndim
-        assert is_valid_path(path, problem.gridmap, problem.start, problem.goal), path
+        assert isinstance(path, np.ndarray) and path.dtype == np.int64 and path.ndim == 1
+        coords = problem.gridmap.coords(path)
+        assert is_valid_path(coords, problem.gridmap, problem.start, problem.goal), coords
 
 
 shapes = st.one_of(
@@ -119,7 +128,7 @@ def test_fitness_by_hand():
         ([(1, 1), (2, 1), (1, 2)], 1 + math.sqrt(2), 200.0),         # 45°: band [0, 46]
         ([(1, 1), (2, 1), (2, 2), (3, 3)], 2 + math.sqrt(2), 18.0),  # 90° then 135°
     ]
-    paths = [as_path(p) for p, _, _ in cases]
+    paths = [problem.grid.to_cells(p) for p, _, _ in cases]
     length, smooth, bad = op.path_terms(paths, problem)
     np.testing.assert_allclose(length, [d for _, d, _ in cases])
     np.testing.assert_allclose(smooth, [s for _, _, s in cases])
@@ -187,3 +196,53 @@ def test_layer_axis_follows_the_main_direction():
     assert PathProblem(gm, (1, 1, 1), (2, 2, 4)).layer_axis == 2
     layers = PathProblem(gm, (10, 1, 1), (1, 6, 4)).layers
     assert [int(layer[0, 0]) for layer in layers] == list(range(9, 1, -1))
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), ndim=st.sampled_from([2, 3]))
+def test_batched_loop_removal_equals_one_by_one(seed, ndim):
+    rng = np.random.default_rng(seed)
+    gm = GridMap(obstacle=np.zeros((5,) * ndim, dtype=bool))
+    from planning.costs import moves
+    steps = moves(ndim)
+    paths = []
+    for _ in range(4):
+        nodes = [np.ones(ndim, dtype=np.int64)]
+        for _ in range(int(rng.integers(1, 30))):
+            nxt = nodes[-1] + steps[rng.integers(len(steps))]
+            if np.all((nxt >= 1) & (nxt <= 5)):
+                nodes.append(nxt)
+        paths.append(as_path(gm.number(np.array(nodes))))
+    batched = cut_loops_many(paths, gm.n_cells)
+    for path, cut in zip(paths, batched):
+        expected = gm.number(remove_loops(gm.coords(path), gm))
+        assert cut.tolist() == expected.tolist()
+
+
+def test_interpolation_batch_matches_single_and_is_continuous():
+    problem = random_problem(4, (15, 15), 0.25)
+    grid = problem.grid
+    rng = np.random.default_rng(0)
+    free = np.flatnonzero(~grid.blocked)
+    seeds = [rng.choice(free, 3, replace=False) for _ in range(40)]
+    pieces = interpolate(seeds, grid, rng)
+    assert sum(p is not None for p in pieces) >= 20
+    for seed, piece in zip(seeds, pieces):
+        if piece is None:
+            continue
+        assert piece[0] == seed[0] and piece[-1] == seed[-1] and seed[1] in piece
+        c = grid.to_coords(piece)
+        assert np.all(np.abs(np.diff(c, axis=0)).max(axis=1) == 1)
+        assert not grid.blocked[piece].any()
+
+
+def test_flow_table_matches_flow_rule():
+    rng = np.random.default_rng(2)
+    shape = (7, 6)
+    gm = GridMap(obstacle=np.zeros(shape, dtype=bool), u=rng.normal(0, 1.5, shape),
+                 v=rng.normal(0, 1.5, shape))
+    problem = PathProblem(gm, (1, 1), (7, 6), vmax=1.3)
+    population = op.initialize_paths(problem, GAParams(population=20), rng)
+    _, _, bad = op.path_terms(population, problem, flow=True)
+    for path, count in zip(population, bad):
+        assert count == len(infeasible_segments(gm, gm.coords(path), 1.3))
