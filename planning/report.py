@@ -80,8 +80,9 @@ def _order_label(order) -> str:
     return "".join(f"P{i + 1}" for i in order)
 
 
-def summarize(runs: list[dict], exact: dict[str, dict], weights) -> dict:
-    """The metrics of one planner's trials."""
+def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = False) -> dict:
+    """The metrics of one planner's trials (`flow`: the task has a current and a vmax, so a
+    path without a finite travel time is unreachable)."""
     with_path = [r for r in runs if r.get("path")]
     lengths = np.array([r["length_m"] for r in with_path])
     out = {"trials": len(runs)}
@@ -98,6 +99,8 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights) -> dict:
                  if r.get("travel_time_s") is not None and math.isfinite(r["travel_time_s"])]
         if times:
             out["travel_time_s"] = float(np.mean(times))
+        elif flow:
+            out["travel_time_s"] = "unreachable"
         if "exact" in exact:
             ref = exact["exact"]["length_m"]
             out["length_gap_pct"] = float(np.mean((lengths - ref) / ref * 100))
@@ -269,7 +272,8 @@ def scenario_table(settings: dict, runs: list[dict], exact_runs: list[dict],
             exact[alg] = {**exact[alg], "fitness": cost_of(exact[alg], weights)}
     algorithms = list(settings["algorithms"])
     by_algorithm = {alg: [r for r in runs if r["algorithm"] == alg] for alg in algorithms}
-    ours = {alg: summarize(by_algorithm[alg], exact, weights) for alg in algorithms}
+    flow = settings.get("vmax") is not None
+    ours = {alg: summarize(by_algorithm[alg], exact, weights, flow) for alg in algorithms}
     paper = {metric: row for (scenario, metric), row in paper_tables.items() if scenario == name}
     return ScenarioTable(scenario=name, title=settings.get("title", name),
                          table_number=settings.get("table"), algorithms=algorithms, ours=ours,
