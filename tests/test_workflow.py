@@ -91,3 +91,36 @@ def test_start_on_an_obstacle_fails_cleanly(tmp_path):
     assert "start (3, 7) is on an obstacle" in proc.stderr
     assert not (workdir / "results" / "tiny_static").exists()
     assert list((workdir / "results").rglob("*.json")) == []
+
+
+def test_interrupted_run_leaves_nothing_trusted_and_the_rerun_completes(tmp_path):
+    import time
+
+    import psutil
+
+    slow = TINY_CONFIG.replace("ga: {population: 12, iterations: 6}",
+                               "ga: {population: 40, iterations: 40}")
+    workdir = make_workdir(tmp_path / "killed", slow)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "-c1",
+         "results/tiny_static"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    runs = workdir / "results" / "_work" / "tiny_static" / "runs"
+    deadline = time.monotonic() + 120
+    killed = None
+    while time.monotonic() < deadline and killed is None:
+        if any(runs.glob("*/trial0.json")):      # a planner job is midway through its trials
+            for child in psutil.Process(proc.pid).children(recursive=True):
+                if any("run_stage" in part for part in child.cmdline()):
+                    child.kill()
+                    killed = child.pid
+        time.sleep(0.02)
+    assert killed, "no planner job was caught running"
+    assert proc.wait(timeout=120) != 0
+    assert not (workdir / "results" / "tiny_static").exists()
+    rerun = snakemake(workdir, "results/tiny_static")
+    assert rerun.returncode == 0, rerun.stderr[-3000:]
+    assert "rule plan:" in rerun.stderr          # the killed job's output was not trusted
+    clean = make_workdir(tmp_path / "clean", slow)
+    assert snakemake(clean, "results/tiny_static").returncode == 0
+    assert digests(workdir / "results" / "tiny_static") == digests(
+        clean / "results" / "tiny_static")
