@@ -98,7 +98,7 @@ def read_flow(path) -> FlowField:
         raise UserError(f"{path}: no such flow file")
     try:
         grid = pv.read(path)
-    except Exception as exc:  # VTK raises many types for a bad file
+    except Exception as exc:  # noqa: BLE001  (VTK raises many types for a bad file)
         raise UserError(f"{path}: not a readable VTK file ({exc})") from None
     meta = {}
     if METADATA_KEY in grid.field_data:

@@ -24,21 +24,18 @@ import math
 import time
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.colors import ListedColormap
-from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Patch
 
 from cfd.resample import FlowSampler, flow_to_gridmap, pier_array
 from pierpath.errors import UserError
-from pierpath.files import atomic_path
 from pierpath.gridmap import GridMap
+from pierpath.plotting import Style, new_figure, save_png
 
 log = logging.getLogger(__name__)
 
-DPI = 110
 RASTER_PX = 360
 CMAP = "turbo"
 #: Colours of the agreement panel: obstacle, weak in both, both strong, only ref, only cand.
@@ -184,11 +181,8 @@ def plot_comparison(reference, candidate, grid_ref: GridMap, grid_cand: GridMap,
     rasters = [_raster(f, lo, hi, RASTER_PX) for f in (reference, candidate)]
     top = max(vmax * 1.2, *(float(np.nanmax(r)) for r in rasters if np.isfinite(r).any()))
     extent = (lo[0], hi[0], lo[1], hi[1])
-    with matplotlib.rc_context():
-        matplotlib.rcdefaults()
-        matplotlib.rcParams.update({"font.size": 9, "axes.titlesize": 10,
-                                    "legend.fontsize": 8})
-        fig = Figure(figsize=(15.0, 5.0), dpi=DPI, layout="constrained")
+    with Style():
+        fig = new_figure(15.0, 5.0)
         axes = fig.subplots(1, 3)
         for ax, ras, mask, title, g in zip(axes, rasters, strong, titles, (grid_ref, grid_cand)):
             im = ax.imshow(ras, origin="lower", extent=extent, cmap=CMAP, vmin=0.0, vmax=top,
@@ -219,10 +213,7 @@ def plot_comparison(reference, candidate, grid_ref: GridMap, grid_cand: GridMap,
             a.set_aspect("equal")
             a.set_xlabel("x (m)")
             a.set_ylabel("y (m)")
-        out_png = Path(out_png)
-        with atomic_path(out_png) as tmp:
-            fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None})
-    return out_png
+        return save_png(fig, out_png)
 
 
 # ------------------------------------------------------------------------------- both runs

@@ -14,39 +14,17 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
 from cfd.resample import FlowSampler, field_extent, pier_array
 from pierpath.errors import UserError
-from pierpath.files import atomic_path
+from pierpath.plotting import DPI, Style
+from pierpath.plotting import save_png as _save
 
-DPI = 110
 CMAP = "turbo"
 RASTER_PX = 700
-_STYLE = {"font.size": 9, "axes.titlesize": 10, "legend.fontsize": 8}
-
-
-class _Style:
-    """matplotlib's built-in defaults plus ours, for the duration of one figure."""
-
-    def __enter__(self):
-        self._ctx = matplotlib.rc_context()
-        self._ctx.__enter__()
-        matplotlib.rcdefaults()
-        matplotlib.rcParams.update(_STYLE)
-
-    def __exit__(self, *exc):
-        return self._ctx.__exit__(*exc)
-
-
-def _save(fig: Figure, out_png) -> Path:
-    out_png = Path(out_png)
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None})
-    return out_png
 
 
 def _raster(sampler: FlowSampler, lo, hi, z: float | None):
@@ -106,7 +84,7 @@ def plot_flow_field(flow, out_png, title: str | None = None, piers=None, window=
     speed = _raster(sampler, lo, hi, z)
     extent = (lo[0], hi[0], lo[1], hi[1])
     top = float(np.nanmax(speed)) if np.isfinite(speed).any() else 1.0
-    with _Style():
+    with Style():
         aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])
         fig = Figure(figsize=(8.0, max(2.5, 6.6 * aspect + 0.8)), dpi=DPI, layout="constrained")
         ax = fig.add_subplot()
@@ -142,7 +120,7 @@ def plot_flow_depths(flow, out_png, depths=None, title: str | None = None, piers
     ncols = min(len(depths), 3)
     nrows = math.ceil(len(depths) / ncols)
     aspect = (hi[1] - lo[1]) / (hi[0] - lo[0])
-    with _Style():
+    with Style():
         fig = Figure(figsize=(4.2 * ncols + 1.0, nrows * max(1.8, 4.2 * aspect + 0.9)),
                      dpi=DPI, layout="constrained")
         axes = []

@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -28,15 +27,14 @@ from scipy import ndimage, sparse
 from pierpath.errors import UserError
 from pierpath.gridmap import GridMap
 from planning import operators as op
-from planning.costs import inflections, moves, path_length, smoothness
+from planning.costs import moves
 from planning.evolution import Recipe, evolve
 from planning.flowrule import (
     DEFAULT_THRESHOLD_DEG,
-    infeasible_segments,
     infeasible_steps,
-    travel_time,
 )
 from planning.paths import Grid, is_valid_path
+from planning.scoring import round_sig, score_path
 
 
 @dataclass(frozen=True)
@@ -289,16 +287,6 @@ ALGORITHMS = {"ga": CONVENTIONAL_GA, "improved-ga": IMPROVED_GA, "gam": GAM}
 
 
 # --- results ----------------------------------------------------------------------------------
-def _round(value):
-    if value is None:
-        return None
-    if isinstance(value, float):
-        if not math.isfinite(value):
-            return None
-        return float(f"{value:.10g}")
-    return value
-
-
 @dataclass
 class RunResult:
     """The outcome of one planner run (JSON through `to_dict`)."""
@@ -322,14 +310,14 @@ class RunResult:
             "algorithm": self.algorithm,
             "feasible": bool(self.feasible),
             "path": None if self.path is None else np.asarray(self.path).tolist(),
-            "length_m": _round(self.length_m),
+            "length_m": round_sig(self.length_m),
             "inflections": None if self.inflections is None else int(self.inflections),
-            "smoothness": _round(self.smoothness),
-            "fitness": _round(self.fitness),
+            "smoothness": round_sig(self.smoothness),
+            "fitness": round_sig(self.fitness),
             "converged_iteration": int(self.converged_iteration),
-            "history": [_round(float(h)) if h is not None else None for h in self.history],
+            "history": [round_sig(float(h)) if h is not None else None for h in self.history],
             "infeasible_segments": [int(i) for i in self.infeasible_segments],
-            "travel_time_s": _round(self.travel_time_s),
+            "travel_time_s": round_sig(self.travel_time_s),
         }
 
 
@@ -357,19 +345,12 @@ def run_planner(problem: PathProblem, algorithm: str, params: GAParams,
                          inflections=None, smoothness=None, fitness=None,
                          converged_iteration=0, history=[None] * int(params.iterations))
     path = np.asarray(path, dtype=np.int64)
-    bad: list = []
-    time_s = None
-    if problem.vmax is not None and problem.gridmap.has_flow:
-        bad = infeasible_segments(problem.gridmap, path, problem.vmax,
-                                  problem.threshold_deg).tolist()
-        time_s = travel_time(problem.gridmap, path, problem.vmax)
-    length = path_length(path)
-    smooth = smoothness(path)
-    w1, w2 = problem.weights
-    return RunResult(algorithm=algorithm, path=path, feasible=not bad,
-                     length_m=length * problem.gridmap.cell_size,
-                     inflections=inflections(path), smoothness=smooth,
-                     fitness=w1 * length + w2 * smooth,
+    score = score_path(problem.gridmap, path, problem.weights, problem.vmax,
+                       problem.threshold_deg)
+    return RunResult(algorithm=algorithm, path=path, feasible=score.flow_feasible,
+                     length_m=score.length_m, inflections=score.inflections,
+                     smoothness=score.smoothness, fitness=score.fitness,
                      converged_iteration=evolution.converged_iteration,
-                     history=list(evolution.history), infeasible_segments=bad,
-                     travel_time_s=time_s)
+                     history=list(evolution.history),
+                     infeasible_segments=score.infeasible_segments,
+                     travel_time_s=score.travel_time_s)

@@ -30,21 +30,11 @@ from scipy.sparse.csgraph import dijkstra
 from pierpath.errors import UserError
 from pierpath.gridmap import GridMap
 from planning import costs, flowrule
+from planning.scoring import round_sig, score_path
 
 log = logging.getLogger(__name__)
 
 DEFAULT_WEIGHTS = (1.0, 1.0)
-
-
-def round_sig(value):
-    """Round a float to 10 significant digits (byte-stable JSON); non-finite -> None (as the
-    GA's RunResult does); None and ints pass through."""
-    if value is None or isinstance(value, (bool, int, np.integer)):
-        return value if not isinstance(value, np.integer) else int(value)
-    value = float(value)
-    if not math.isfinite(value):
-        return None
-    return float(f"{value:.10g}")
 
 
 class NoPath(UserError):
@@ -204,18 +194,13 @@ def reachable(gridmap: GridMap, cells, vmax: float | None = None,
 
 def _result(algorithm: str, gridmap: GridMap, path: np.ndarray, weights, vmax,
             threshold_deg: float) -> ExactResult:
-    """Score a path with the GA's own cost functions (planning.costs, planning.flowrule)."""
-    length = costs.path_length(path, gridmap.cell_size)
-    smooth = costs.smoothness(path)
-    bad: list = []
-    time = None
-    if vmax is not None and gridmap.has_flow:
-        bad = [int(i) for i in flowrule.infeasible_segments(gridmap, path, vmax, threshold_deg)]
-        time = flowrule.travel_time(gridmap, path, vmax)
-    return ExactResult(algorithm=algorithm, path=path, length_m=length,
-                       fitness=weights[0] * length + weights[1] * smooth, smoothness=smooth,
-                       inflections=costs.inflections(path), travel_time_s=time,
-                       infeasible_segments=bad, feasible=not bad)
+    """Score a path with the GA's own cost functions (planning.scoring)."""
+    score = score_path(gridmap, path, weights, vmax, threshold_deg)
+    return ExactResult(algorithm=algorithm, path=path, length_m=score.length_m,
+                       fitness=score.fitness, smoothness=score.smoothness,
+                       inflections=score.inflections, travel_time_s=score.travel_time_s,
+                       infeasible_segments=score.infeasible_segments,
+                       feasible=score.flow_feasible)
 
 
 def _check_weights(weights) -> tuple[float, float]:

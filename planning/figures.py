@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-import matplotlib
 import numpy as np
 from matplotlib.collections import PatchCollection
 from matplotlib.colors import ListedColormap, Normalize
@@ -22,10 +21,11 @@ from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import MaxNLocator
 
 from pierpath.errors import UserError
-from pierpath.files import atomic_path
 from pierpath.gridmap import GridMap
+from pierpath.plotting import Style
+from pierpath.plotting import new_figure as _figure
+from pierpath.plotting import save_png as _save
 
-DPI = 110
 CMAP = "turbo"
 OBSTACLE_COLOUR = "black"
 STRONG_COLOUR = "magenta"
@@ -35,32 +35,7 @@ PATH_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:purple", "tab:brown"
                 "tab:gray", "tab:olive", "tab:cyan")
 #: Layer slices drawn at most by `plot_gridmap` for a 3D map (evenly spread, first and last).
 MAX_LAYERS = 8
-_STYLE = {"font.size": 9, "axes.titlesize": 10, "legend.fontsize": 8,
-          "image.interpolation": "nearest", "savefig.dpi": DPI}
-
-
-def _figure(width: float, height: float) -> Figure:
-    return Figure(figsize=(width, height), dpi=DPI, layout="constrained")
-
-
-def _save(fig: Figure, out_png) -> Path:
-    out_png = Path(out_png)
-    with atomic_path(out_png) as tmp:
-        fig.savefig(tmp, format="png", dpi=DPI, metadata={"Software": None})
-    return out_png
-
-
-class _Style:
-    """matplotlib's built-in defaults plus ours, for the duration of one figure."""
-
-    def __enter__(self):
-        self._ctx = matplotlib.rc_context()
-        self._ctx.__enter__()
-        matplotlib.rcdefaults()
-        matplotlib.rcParams.update(_STYLE)
-
-    def __exit__(self, *exc):
-        return self._ctx.__exit__(*exc)
+_STYLE = {"image.interpolation": "nearest"}
 
 
 def _speed_norm(gridmap: GridMap) -> Normalize:
@@ -144,7 +119,7 @@ def plot_gridmap(gridmap: GridMap, out_png, title: str | None = None,
     A map without flow shows its obstacles only."""
     _check_vmax(vmax)
     norm = _speed_norm(gridmap)
-    with _Style():
+    with Style(_STYLE):
         if gridmap.ndim == 2:
             nx, ny = gridmap.shape
             fig = _figure(7.0, max(3.0, 6.0 * ny / nx))
@@ -222,7 +197,7 @@ def plot_paths(gridmap: GridMap, paths: dict, out_png, title: str | None = None,
     if goal is not None:
         marks.append(("goal", _point(gridmap, "goal", goal), "*", "gold"))
     target_pts = [_point(gridmap, f"target P{i}", t) for i, t in enumerate(targets or (), 1)]
-    with _Style():
+    with Style(_STYLE):
         if gridmap.ndim == 2:
             fig = _paths_2d(gridmap, coords, bad, marks, target_pts, vmax)
         else:
@@ -333,7 +308,7 @@ def plot_convergence(histories: dict, out_png, title: str | None = None,
         table = np.vstack([np.pad(r, (0, length - len(r)), mode="edge") for r in rows])
         table[~np.isfinite(table)] = np.nan
         series[name] = table
-    with _Style():
+    with Style(_STYLE):
         fig = _figure(6.4, 4.2)
         ax = fig.add_subplot()
         for i, (name, table) in enumerate(series.items()):
@@ -366,7 +341,7 @@ def plot_sweep(parameter: str, values, series: dict, out_png, title: str | None 
     values = np.asarray(values, dtype=float)
     panels = (("success_rate", "success rate (%)", 100.0),
               ("travel_time_s", "mean travel time (s)", 1.0))
-    with _Style():
+    with Style(_STYLE):
         fig = _figure(10.0, 4.0)
         for k, (metric, ylabel, scale) in enumerate(panels):
             ax = fig.add_subplot(1, 2, k + 1)

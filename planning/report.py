@@ -246,11 +246,11 @@ class ScenarioTable:
                              f"{order_text} |")
         if self.stats:
             proposed = next(a for a in PROPOSED if a in self.algorithms)
-            lines += ["", f"Statistics over the trials: mean ± 95% interval (t), and the "
+            lines += ["", (f"Statistics over the trials: mean ± 95% interval (t), and the "
                       f"two-sided Mann-Whitney U test of {LABELS[proposed]} against each "
-                      f"baseline (p < 0.05: the difference is unlikely to be chance).", "",
-                      "| Metric | Planner | n | Mean ± 95% | p vs "
-                      f"{LABELS[proposed]} |", "|---|---|---|---|---|"]
+                      f"baseline (p < 0.05: the difference is unlikely to be chance)."), "",
+                      ("| Metric | Planner | n | Mean ± 95% | p vs "
+                      f"{LABELS[proposed]} |"), "|---|---|---|---|---|"]
             for row in self.stats:
                 p = "–" if row["p_vs_proposed"] is None else f"{row['p_vs_proposed']:.3g}"
                 lines.append(f"| {row['label']} | {LABELS.get(row['algorithm'])} | {row['n']} | "

@@ -29,12 +29,12 @@ import numpy as np
 
 from pierpath.errors import UserError
 from pierpath.gridmap import GridMap
-from planning import costs, flowrule
 from planning.algorithms import PathProblem, run_planner
 from planning.evolution import Recipe, evolve
-from planning.exact import NoPath, format_cell, reachable, round_sig, run_exact
+from planning.exact import NoPath, format_cell, reachable, run_exact
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.operators import fitness_from_costs, migration_rates, roulette
+from planning.scoring import round_sig, score_path
 
 log = logging.getLogger(__name__)
 
@@ -583,14 +583,10 @@ def _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax, 
                           fitness=None, infeasible_segments=[], travel_time_s=None,
                           feasible=False, **common)
     path = _join([np.asarray(r.path, dtype=np.int64) for r in flown])
-    length = costs.path_length(path, gridmap.cell_size)
-    smooth = costs.smoothness(path)
-    bad: list = []
-    time_s = None
-    if vmax is not None and gridmap.has_flow:
-        bad = [int(i) for i in flowrule.infeasible_segments(gridmap, path, vmax, threshold_deg)]
-        time_s = flowrule.travel_time(gridmap, path, vmax)
-    return TourResult(path=path, length_m=length, inflections=costs.inflections(path),
-                      smoothness=smooth, fitness=weights[0] * length + weights[1] * smooth,
-                      infeasible_segments=bad, travel_time_s=time_s,
-                      feasible=not bad and all(r.feasible for r in flown), **common)
+    score = score_path(gridmap, path, weights, vmax, threshold_deg)
+    return TourResult(path=path, length_m=score.length_m, inflections=score.inflections,
+                      smoothness=score.smoothness, fitness=score.fitness,
+                      infeasible_segments=score.infeasible_segments,
+                      travel_time_s=score.travel_time_s,
+                      feasible=score.flow_feasible and all(r.feasible for r in flown),
+                      **common)

@@ -3,6 +3,7 @@
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 
@@ -12,7 +13,8 @@ MAP20 = "config/maps/grid20.txt"
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "pierpath.cli", *args], capture_output=True,
+    return subprocess.run([sys.executable, "-m", "pierpath.cli", *args], check=False,
+                          capture_output=True,
                           text=True, timeout=120)
 
 
@@ -49,7 +51,7 @@ def test_exact_summary(capsys):
     (["--start", "1,1", "--goal", "20,20", "--vmax", "-1"], "--vmax must be positive"),
 ])
 def test_plan_mistakes_are_one_line(args, message, capsys):
-    gm_text = open(MAP20).read().splitlines()
+    gm_text = Path(MAP20).read_text().splitlines()
     if message is None:   # the goal on an obstacle: find one in the map
         row = next(i for i, line in enumerate(gm_text) if "#" in line)
         x = gm_text[row].index("#") + 1

@@ -46,7 +46,7 @@ def make_workdir(path: Path, config: str = TINY_CONFIG) -> Path:
 def snakemake(workdir: Path, *targets, cores=2):
     return subprocess.run(
         [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir),
-         f"-c{cores}", *targets], capture_output=True, text=True, timeout=600)
+         f"-c{cores}", *targets], check=False, capture_output=True, text=True, timeout=600)
 
 
 def digests(folder: Path) -> dict[str, str]:
