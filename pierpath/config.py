@@ -109,7 +109,8 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
     flow = s.get("flow", {})
     if flow.get("source") == "export" and "path" not in flow:
         raise UserError(f"{where}.flow: source 'export' needs 'path' (the exported file)")
-    if flow.get("layout") == "custom" and not ("piers" in flow and "domain" in flow):
+    if (flow.get("layout") == "custom" and flow.get("source") != "export"
+            and not ("piers" in flow and "domain" in flow)):
         raise UserError(f"{where}.flow: layout 'custom' needs 'domain' [length, width] and "
                         f"'piers' [[x, y, D], …]")
     known = TOUR_STRATEGIES if "targets" in s else STATIC_ALGORITHMS

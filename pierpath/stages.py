@@ -115,6 +115,19 @@ def flow_figure(settings: dict, flow, out_png) -> None:
                                 window=None if window is None else window[:4])
 
 
+def export_piers(settings: dict):
+    """The piers to inflate for a user's export, which carries none: `flow.piers` or the piers
+    of `flow.layout`; None (the flow's own record) for the other sources or when neither is set."""
+    flow = settings.get("flow", {})
+    if flow.get("source") != "export":
+        return None
+    if "piers" in flow:
+        return [tuple(p) for p in flow["piers"]]
+    if "layout" in flow and flow["layout"] != "custom":
+        return [(p.x, p.y, p.d) for p in domain_of(settings).piers]
+    return None
+
+
 def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> GridMap:
     """Build the planning grid: a static map file, or the flow resampled onto the window."""
     if "map" in settings:
@@ -126,8 +139,10 @@ def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> Grid
         g = settings["gridmap"]
         flow = read_flow(flow_path)
         gridmap = flow_to_gridmap(flow, tuple(g["window"]), g["n"], m=g.get("m", 1),
+                                  piers=export_piers(settings),
                                   inflate=g.get("inflate", 0.0), near=g.get("near"),
-                                  k=g.get("k"), file=str(flow_path))
+                                  k=g.get("k"),
+                                  file=str(flow.metadata.get("file", flow_path)))
     gridmap.save(out_npz)
     if out_png:
         from planning.figures import plot_gridmap

@@ -124,3 +124,55 @@ def test_interrupted_run_leaves_nothing_trusted_and_the_rerun_completes(tmp_path
     assert snakemake(clean, "results/tiny_static").returncode == 0
     assert digests(workdir / "results" / "tiny_static") == digests(
         clean / "results" / "tiny_static")
+
+
+def write_fluent_export(path: Path) -> None:
+    """A Fluent ASCII export (nodenumber, x-/y-coordinate, x-/y-velocity, padded commas) of a
+    real flow: our builtin solution around one pier, as a user's Fluent run would give it."""
+    from cfd.builtin import solve_builtin
+    from cfd.geometry import custom_piers
+
+    flow = solve_builtin(custom_piers(40, 20, [(12, 10, 2)]), mesh_size=1.0)
+    lines = ["nodenumber,    x-coordinate,    y-coordinate,      x-velocity,      y-velocity"]
+    for i, ((x, y, _), (u, v, _)) in enumerate(zip(flow.points, flow.velocity), start=1):
+        lines.append(f"{i:10d},{x:16.9E},{y:16.9E},{u:16.9E},{v:16.9E}")
+    path.write_text("\n".join(lines) + "\n")
+
+
+EXPORT_CONFIG = """\
+defaults:
+  trials: 2
+  ga: {population: 12, iterations: 6}
+scenarios:
+  from_fluent:
+    flow: {source: export, path: fluent.csv, format: auto, piers: [[12, 10, 2]]}
+    gridmap: {window: [4, 2, 24, 18], n: 20, m: 3, near: 1.5}
+    vmax: 1.3
+    start: [19, 8]
+    goal: [1, 8]
+"""
+
+
+def test_a_users_export_replaces_the_flow_source(tmp_path):
+    workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG)
+    write_fluent_export(workdir / "fluent.csv")
+    proc = snakemake(workdir, "results/from_fluent")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = workdir / "results" / "from_fluent"
+    table = (out / "table.md").read_text()
+    assert "Travel time in the current" in table and "exact fastest" in table
+    import numpy as np
+
+    grid = np.load(out / "gridmap.npz")
+    assert grid["obstacle"].sum() >= 4                 # the pier, from the config's piers
+    assert "fluent" in str(grid["provenance"])
+
+
+def test_an_export_that_misses_the_window_is_one_line(tmp_path):
+    workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG.replace("[4, 2, 24, 18]",
+                                                                 "[30, 2, 80, 18]"))
+    write_fluent_export(workdir / "fluent.csv")
+    proc = snakemake(workdir, "results/from_fluent")
+    assert proc.returncode != 0
+    assert "beyond the field's extent" in proc.stderr and "Traceback" not in proc.stderr
+    assert "fluent.csv: 96 of 120 cells of the window have no flow data" in proc.stderr
