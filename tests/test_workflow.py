@@ -176,3 +176,37 @@ def test_an_export_that_misses_the_window_is_one_line(tmp_path):
     assert proc.returncode != 0
     assert "beyond the field's extent" in proc.stderr and "Traceback" not in proc.stderr
     assert "fluent.csv: 96 of 120 cells of the window have no flow data" in proc.stderr
+
+
+OPENFOAM_CONFIG = """\
+defaults:
+  trials: 1
+  ga: {population: 10, iterations: 4}
+scenarios:
+  rans:
+    flow: {source: openfoam, layout: custom, domain: [24, 12], piers: [[8, 6, 1.5]],
+           mesh_size: 1.0, iterations: 150, average_last: 50}
+    gridmap: {window: [2, 1, 20, 11], n: 18}
+    vmax: 1.3
+    start: [17, 5]
+    goal: [1, 5]
+"""
+
+
+def test_openfoam_flow_source_through_the_workflow(tmp_path):
+    import os
+
+    from cfd.openfoam import openfoam_available
+
+    if not openfoam_available():
+        if os.environ.get("CI") == "true":
+            pytest.fail("OpenFOAM (simpleFoam) is missing in CI: .ci/run must install it")
+        pytest.skip("OpenFOAM is not installed")
+    workdir = make_workdir(tmp_path / "w", OPENFOAM_CONFIG)
+    proc = snakemake(workdir, "results/rans")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    import pyvista as pv
+
+    flow = pv.read(workdir / "results" / "_work" / "flows" / "rans" / "flow.vtu")
+    assert '"source": "openfoam"' in str(flow.field_data["pierpath"][0])
+    assert (workdir / "results" / "rans" / "table.md").is_file()
