@@ -166,6 +166,8 @@ def cmd_plan(args) -> int:
             raise UserError(f"{args.map}: --vmax needs a map with flow data (u, v); build one "
                             f"with `pierpath gridmap`")
     weights = (args.w_length, args.w_smoothness)
+    if args.algorithm is None:
+        args.algorithm = "tsp-gam+gam" if args.via else "gam"
     if args.via:
         result = _plan_tour(args, gridmap, weights)
     else:
@@ -308,10 +310,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=_cell, metavar="X,Y", help="goal cell")
     p.add_argument("--via", type=_cell, action="append", metavar="X,Y",
                    help="a target of a multi-target tour from --start (repeat)")
-    p.add_argument("--algorithm", default="gam",
-                   choices=GA_ALGORITHMS + EXACT_ALGORITHMS + TOUR_ALGORITHMS,
-                   help="planner (default gam); exact = shortest path, exact-fitness = minimum "
-                        "E, exact-time = fastest in the current")
+    p.add_argument("--algorithm", choices=GA_ALGORITHMS + EXACT_ALGORITHMS + TOUR_ALGORITHMS,
+                   help="planner (default gam, or tsp-gam+gam with --via); exact = shortest "
+                        "path, exact-fitness = minimum E, exact-time = fastest in the current")
     p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     p.add_argument("--vmax", type=float, metavar="V",
                    help="vehicle speed in m/s: applies the paper's flow rule (map with flow)")

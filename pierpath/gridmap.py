@@ -21,6 +21,8 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -47,27 +49,52 @@ class GridMap:
     provenance: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        self.obstacle = np.asarray(self.obstacle, dtype=bool)
-        if self.obstacle.ndim not in (2, 3) or min(self.obstacle.shape) < 1:
-            raise UserError(f"grid map: shape {self.obstacle.shape} is not a 2D or 3D grid")
+        self.obstacle = _obstacle_array(self.obstacle)
         if self.origin is None:
             self.origin = (0.0,) * self.ndim
-        self.origin = tuple(float(o) for o in self.origin)
+        self.origin = tuple(float(o) for o in np.ravel(np.asarray(self.origin, dtype=float)))
+        if len(self.origin) != self.ndim or not np.all(np.isfinite(self.origin)):
+            raise UserError(f"grid map: origin {self.origin} must be {self.ndim} finite "
+                            f"coordinates (m) for a {self.ndim}D grid")
         self.cell_size = float(self.cell_size)
-        if not self.cell_size > 0:
-            raise UserError(f"grid map: cell size must be positive, got {self.cell_size}")
+        if not (np.isfinite(self.cell_size) and self.cell_size > 0):
+            raise UserError(f"grid map: cell size must be positive and finite, got "
+                            f"{self.cell_size}")
         for name in ("u", "v", "w"):
             value = getattr(self, name)
             if value is not None:
-                value = np.asarray(value, dtype=float)
-                if value.shape != self.shape:
-                    raise UserError(f"grid map: {name} has shape {value.shape}, "
-                                    f"expected {self.shape}")
-                setattr(self, name, value)
-        if (self.u is None) != (self.v is None):
+                setattr(self, name, self._flow_array(name, value))
+        if (self.u is None) != (self.v is None) or (self.w is not None and self.u is None):
             raise UserError("grid map: flow data needs both u and v")
         if self.ndim == 3 and self.has_flow and self.w is None:
             self.w = np.zeros(self.shape)
+        if self.has_flow:
+            with np.errstate(over="ignore"):
+                bad = ~np.isfinite(self.speed)
+            if bad.any():
+                raise UserError(f"grid map: the current speed overflows in {int(bad.sum())} "
+                                f"cell(s) (values too large), the first at cell "
+                                f"{self._first(bad)}")
+
+    def _flow_array(self, name: str, value) -> np.ndarray:
+        """`value` as a finite float array of the grid's shape, else a UserError."""
+        value = np.asarray(value)
+        if value.dtype.kind not in "biuf":
+            raise UserError(f"grid map: {name} must be real numbers (m/s), got dtype "
+                            f"{value.dtype}")
+        value = value.astype(float)
+        if value.shape != self.shape:
+            raise UserError(f"grid map: {name} has shape {value.shape}, expected {self.shape}")
+        bad = ~np.isfinite(value)
+        if bad.any():
+            raise UserError(f"grid map: {name} has {int(bad.sum())} NaN or infinite value(s), "
+                            f"the first at cell {self._first(bad)}")
+        return value
+
+    @staticmethod
+    def _first(mask: np.ndarray) -> tuple[int, ...]:
+        """1-based coordinates of the first True cell of `mask`."""
+        return tuple(int(i) + 1 for i in np.argwhere(mask)[0])
 
     @property
     def shape(self) -> tuple[int, ...]:
@@ -207,18 +234,43 @@ class GridMap:
         return buf.getvalue()
 
 
+def _obstacle_array(obstacle) -> np.ndarray:
+    """`obstacle` as a 2D/3D boolean array (booleans or 0/1 numbers), else a UserError."""
+    arr = np.asarray(obstacle)
+    if arr.ndim not in (2, 3) or min(arr.shape) < 1:
+        raise UserError(f"grid map: obstacle array has shape {arr.shape}; a grid is 2D or 3D "
+                        f"with at least one cell per axis")
+    if arr.dtype.kind == "b":
+        return arr.astype(bool, copy=False)
+    if arr.dtype.kind not in "iuf":
+        raise UserError(f"grid map: obstacle array has dtype {arr.dtype}; expected booleans "
+                        f"or 0/1")
+    bad = (arr != 0) & (arr != 1)
+    if bad.any():
+        where = tuple(int(i) + 1 for i in np.argwhere(bad)[0])
+        raise UserError(f"grid map: obstacle values must be 0 or 1, found {arr[bad][0]!r} at "
+                        f"cell {where}")
+    return arr.astype(bool)
+
+
 def parse_text_map(text: str, source: str = "<map>") -> GridMap:
-    """Parse a text map (top row first; '.'/'0' free, '#'/'1' obstacle)."""
-    lines = [line.strip() for line in text.splitlines()]
-    while lines and not lines[-1]:
-        lines.pop()
-    while lines and not lines[0]:
-        lines.pop(0)
-    if not lines:
+    """Parse a text map (top row first; '.'/'0' free, '#'/'1' obstacle).
+
+    Cells may be separated by blanks (spaces, tabs) or commas; a leading BOM, CRLF line ends
+    and blank lines before or after the map are ignored. Line numbers in errors are the file's.
+    """
+    lines = [line.strip() for line in text.removeprefix("\ufeff").splitlines()]
+    numbered = [(n, line) for n, line in enumerate(lines, start=1)]
+    while numbered and not numbered[-1][1]:
+        numbered.pop()
+    while numbered and not numbered[0][1]:
+        numbered.pop(0)
+    if not numbered:
         raise UserError(f"{source}: the map is empty")
-    rows = []
-    for number, line in enumerate(lines, start=1):
-        cells = line.replace(",", " ").split() if (" " in line or "," in line) else list(line)
+    rows: list[list[bool]] = []
+    first = numbered[0][0]
+    for number, line in numbered:
+        cells = line.replace(",", " ").split() if _SEPARATED.search(line) else list(line)
         row = []
         for char in cells:
             if char in FREE_CHARS:
@@ -226,20 +278,27 @@ def parse_text_map(text: str, source: str = "<map>") -> GridMap:
             elif char in OBSTACLE_CHARS:
                 row.append(True)
             else:
-                raise UserError(f"{source}: line {number} has the character {char!r}; a map "
+                shown = char if len(char) <= 10 else char[:10] + "…"
+                raise UserError(f"{source}: line {number} has the character {shown!r}; a map "
                                 f"uses '.' or '0' for free and '#' or '1' for obstacle cells")
         if not row:
             raise UserError(f"{source}: line {number} is empty inside the map")
         if rows and len(row) != len(rows[0]):
             raise UserError(f"{source}: line {number} has {len(row)} cells, expected "
-                            f"{len(rows[0])} like line 1 (every row must be as long)")
+                            f"{len(rows[0])} like line {first} (every row must be as long)")
         rows.append(row)
     grid = np.array(rows, dtype=bool)[::-1].T.copy()
     return GridMap(obstacle=grid, provenance={"source": "text map", "file": str(source)})
 
 
+_SEPARATED = re.compile(r"[\s,]")
+
+
 def load_gridmap(path) -> GridMap:
-    """Read a grid map from ``.txt``/``.map``, ``.npz`` or ``.csv``; UserError on any problem."""
+    """Read a grid map from ``.txt``/``.map``, ``.npz`` or ``.csv``; UserError on any problem.
+
+    Every error message starts with the file's path.
+    """
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path}: no such map file")
@@ -249,77 +308,189 @@ def load_gridmap(path) -> GridMap:
             return _load_npz(path)
         if suffix == ".csv":
             return _load_csv(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except UnicodeDecodeError as exc:
-            raise UserError(f"{path}: not a text map (byte {exc.start} is not UTF-8)") from None
-        return parse_text_map(text, source=str(path))
-    except UserError:
-        raise
-    except (OSError, ValueError, KeyError, EOFError) as exc:
+        return parse_text_map(_read_text(path, "a text map"), source=str(path))
+    except UserError as exc:
+        message = str(exc)
+        if message.startswith(f"{path}:"):
+            raise
+        raise UserError(f"{path}: {message.removeprefix('grid map: ')}") from None
+    except (OSError, ValueError, KeyError, EOFError, csv.Error) as exc:
         raise UserError(f"{path}: cannot read the map ({type(exc).__name__}: {exc})") from None
 
 
-def _load_npz(path: Path) -> GridMap:
-    import zipfile
-
+def _read_text(path: Path, what: str) -> str:
     try:
-        data = np.load(path, allow_pickle=False)
-    except (zipfile.BadZipFile, ValueError, OSError) as exc:
-        raise UserError(f"{path}: not a readable .npz grid map ({exc})") from None
-    with data:
-        if "obstacle" not in data:
-            raise UserError(f"{path}: the .npz has no 'obstacle' array (keys: "
-                            f"{', '.join(sorted(data.files)) or 'none'})")
-        kwargs = {"obstacle": data["obstacle"]}
-        if "cell_size" in data:
-            kwargs["cell_size"] = float(data["cell_size"])
-        if "origin" in data:
-            kwargs["origin"] = tuple(np.asarray(data["origin"], dtype=float))
-        for name in ("u", "v", "w"):
-            if name in data:
-                kwargs[name] = data[name]
-        if "provenance" in data:
-            kwargs["provenance"] = json.loads(str(data["provenance"]))
+        return path.read_bytes().decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise UserError(f"{path}: not {what} (byte {exc.start} is not UTF-8)") from None
+
+
+def _load_npz(path: Path) -> GridMap:
+    """Read every array of the archive first (a broken zip fails here), then check them."""
+    try:
+        with open(path, "rb") as fh:
+            data = np.load(fh, allow_pickle=False)
+            if not isinstance(data, np.lib.npyio.NpzFile):
+                raise UserError(f"{path}: a single .npy array, not an .npz grid map archive")
+            with data:
+                arrays = {name: data[name] for name in data.files}
+    except UserError:
+        raise
+    except Exception as exc:  # noqa: BLE001 - a broken archive raises BadZipFile, zlib.error, …
+        detail = " ".join(str(exc).split())[:160]
+        raise UserError(f"{path}: not a readable .npz grid map ({type(exc).__name__}: "
+                        f"{detail})") from None
+    if "obstacle" not in arrays:
+        raise UserError(f"{path}: the .npz has no 'obstacle' array (keys: "
+                        f"{', '.join(sorted(arrays)) or 'none'})")
+    kwargs = {"obstacle": arrays["obstacle"]}
+    if "format_version" in arrays:
+        version = _npz_number(path, arrays, "format_version")
+        if version != int(version) or not 1 <= version <= FORMAT_VERSION:
+            raise UserError(f"{path}: 'format_version' is {version:g}; this pierpath reads "
+                            f"grid maps of version 1 to {FORMAT_VERSION}")
+    if "cell_size" in arrays:
+        kwargs["cell_size"] = _npz_number(path, arrays, "cell_size")
+    if "origin" in arrays:
+        origin = arrays["origin"]
+        if origin.ndim != 1 or origin.dtype.kind not in "biuf":
+            raise UserError(f"{path}: 'origin' must be a list of coordinates (m), got an array "
+                            f"of shape {origin.shape} ({origin.dtype})")
+        kwargs["origin"] = tuple(float(o) for o in origin)
+    for name in ("u", "v", "w"):
+        if name in arrays:
+            kwargs[name] = arrays[name]
+    if "provenance" in arrays:
+        kwargs["provenance"] = _npz_provenance(path, arrays["provenance"])
     return GridMap(**kwargs)
 
 
+def _npz_number(path: Path, arrays: dict, name: str) -> float:
+    value = arrays[name]
+    if value.size != 1 or value.dtype.kind not in "biuf":
+        raise UserError(f"{path}: '{name}' must be one number, got an array of shape "
+                        f"{value.shape} ({value.dtype})")
+    return float(value.reshape(()))
+
+
+def _npz_provenance(path: Path, value: np.ndarray) -> dict:
+    text = value.reshape(()).item() if value.size == 1 and value.dtype.kind in "US" else None
+    if isinstance(text, bytes):
+        text = text.decode("utf-8", errors="replace")
+    try:
+        provenance = json.loads(text) if text is not None else None
+    except ValueError:
+        provenance = None
+    if not isinstance(provenance, dict):
+        raise UserError(f"{path}: 'provenance' must be one JSON object string")
+    return provenance
+
+
 def _load_csv(path: Path) -> GridMap:
-    with open(path, newline="", encoding="utf-8") as fh:
-        reader = csv.DictReader(fh)
-        header = reader.fieldnames or []
-        rows = list(reader)
+    """Read a grid map CSV (one row per cell); errors name the line and the column."""
+    reader = csv.reader(io.StringIO(_read_text(path, "a grid map CSV"), newline=""))
+    try:
+        table = [(reader.line_num, row) for row in reader if any(c.strip() for c in row)]
+    except csv.Error as exc:
+        raise UserError(f"{path}: line {reader.line_num}: not a valid CSV ({exc})") from None
+    if not table:
+        raise UserError(f"{path}: the grid map CSV is empty")
+    header = [c.strip() for c in table[0][1]]
+    twice = sorted({c for c in header if header.count(c) > 1})
+    if twice:
+        raise UserError(f"{path}: column(s) {', '.join(twice)} appear more than once")
     ndim = 3 if "iz" in header else 2
     needed = ["ix", "iy", "iz"][:ndim] + ["obstacle"]
     missing = [c for c in needed if c not in header]
     if missing:
         raise UserError(f"{path}: missing column(s) {', '.join(missing)} "
                         f"(a grid map CSV has ix,iy[,iz],x,y[,z],u,v[,w],speed,obstacle)")
+    rows = table[1:]
     if not rows:
         raise UserError(f"{path}: the grid map CSV has no rows")
-    idx = np.array([[int(r[c]) for c in needed[:-1]] for r in rows])
-    shape = tuple(idx.max(axis=0))
-    if idx.min() < 1 or len(rows) != int(np.prod(shape)):
-        raise UserError(f"{path}: expected one row per cell of a {shape} grid, "
-                        f"found {len(rows)} rows")
+    for line, row in rows:
+        if len(row) != len(header):
+            raise UserError(f"{path}: line {line} has {len(row)} values, expected "
+                            f"{len(header)} like the header")
+    col = {name: i for i, name in enumerate(header)}
+    lines = [line for line, _ in rows]
+
+    def cell(k: int, name: str) -> str:
+        return rows[k][1][col[name]].strip()
+
+    index_names = needed[:-1]
+    idx = np.zeros((len(rows), ndim), dtype=np.int64)
+    for k in range(len(rows)):
+        for a, name in enumerate(index_names):
+            text = cell(k, name)
+            try:
+                value = int(text)
+            except ValueError:
+                raise UserError(f"{path}: line {lines[k]}, column '{name}': not a whole "
+                                f"number {text[:20]!r}") from None
+            if not 1 <= value <= len(rows):
+                raise UserError(f"{path}: line {lines[k]}, column '{name}': index {text[:20]} "
+                                f"is outside 1..{len(rows)} (1-based, one row per cell)")
+            idx[k, a] = value
+    _, first = np.unique(idx, axis=0, return_index=True)
+    if len(first) < len(rows):
+        dup = int(np.setdiff1d(np.arange(len(rows)), first)[0])
+        raise UserError(f"{path}: line {lines[dup]}: duplicate row for cell "
+                        f"{tuple(int(i) for i in idx[dup])}")
+    shape = tuple(int(m) for m in idx.max(axis=0))
+    if math.prod(shape) != len(rows):
+        raise UserError(f"{path}: a {'×'.join(map(str, shape))} grid needs "
+                        f"{math.prod(shape)} rows (one per cell), found {len(rows)}")
     obstacle = np.zeros(shape, dtype=bool)
     where = tuple(idx[:, a] - 1 for a in range(ndim))
-    obstacle[where] = [r["obstacle"].strip() in ("1", "True", "true") for r in rows]
+    flags = []
+    for k in range(len(rows)):
+        text = cell(k, "obstacle")
+        if text not in _CSV_BOOL:
+            raise UserError(f"{path}: line {lines[k]}, column 'obstacle': {text[:20]!r} is not "
+                            f"0 or 1")
+        flags.append(_CSV_BOOL[text])
+    obstacle[where] = flags
     kwargs = {"obstacle": obstacle}
     names = "xyz"[:ndim]
     if all(c in header for c in names) and len(rows) > 1:
-        centres = np.array([[float(r[c]) for c in names] for r in rows])
-        spans = [np.ptp(centres[:, a]) / max(shape[a] - 1, 1) for a in range(ndim)]
-        size = max(spans) if max(spans) > 0 else 1.0
+        centres = _csv_numbers(path, rows, lines, col, names)
+        with np.errstate(over="ignore", invalid="ignore"):
+            spans = [np.ptp(centres[:, a]) / max(shape[a] - 1, 1) for a in range(ndim)]
+            size = max(spans) if max(spans) > 0 else 1.0
+            first_cell = np.argmin(idx.sum(axis=1))
+            origin = centres[first_cell] - size * (idx[first_cell] - 0.5)
+        if not (np.isfinite(size) and np.all(np.isfinite(origin))):
+            raise UserError(f"{path}: cell centres {', '.join(names)} are too large to give a "
+                            f"finite cell size and origin")
         kwargs["cell_size"] = size
-        first = np.argmin(idx.sum(axis=1))
-        kwargs["origin"] = tuple(centres[first] - size * (idx[first] - 0.5))
-    flow_names = ["u", "v", "w"][:ndim]
-    if all(c in header for c in flow_names[:2]):
-        for name in flow_names:
-            if name in header:
-                arr = np.zeros(shape)
-                arr[where] = [float(r[name]) for r in rows]
-                kwargs[name] = arr
+        kwargs["origin"] = tuple(origin)
+    flow_names = [c for c in ["u", "v", "w"][:ndim] if c in header]
+    if "u" in flow_names and "v" in flow_names:
+        values = _csv_numbers(path, rows, lines, col, flow_names)
+        for a, name in enumerate(flow_names):
+            arr = np.zeros(shape)
+            arr[where] = values[:, a]
+            kwargs[name] = arr
     kwargs["provenance"] = {"source": "grid map CSV", "file": str(path)}
     return GridMap(**kwargs)
+
+
+_CSV_BOOL = {"0": False, "1": True, "False": False, "True": True, "false": False, "true": True}
+
+
+def _csv_numbers(path: Path, rows, lines, col: dict, names) -> np.ndarray:
+    """The finite float values of columns `names`, shape (rows, len(names))."""
+    out = np.zeros((len(rows), len(names)))
+    for k, (_, row) in enumerate(rows):
+        for a, name in enumerate(names):
+            text = row[col[name]].strip()
+            try:
+                value = float(text)
+            except ValueError:
+                value = None
+            if value is None or not math.isfinite(value):
+                raise UserError(f"{path}: line {lines[k]}, column '{name}': not a finite number "
+                                f"{text[:20]!r}")
+            out[k, a] = value
+    return out

@@ -398,7 +398,8 @@ def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
                            title=f"{settings['scenario']}: {parameter} sweep")
 
 
-def crosscheck_case_stage(settings: dict, options: dict, case_dir, out_json, out_png) -> dict:
+def crosscheck_case_stage(settings: dict, options: dict, case_dir, out_json, out_png,
+                          threads: int = 1) -> dict:
     """Builtin against OpenFOAM on the scenario's domain, mesh size and planning grid."""
     import dataclasses
 
@@ -413,7 +414,7 @@ def crosscheck_case_stage(settings: dict, options: dict, case_dir, out_json, out
                         iterations=options.get("iterations", 2000),
                         average_last=options.get("average_last", 500),
                         near_size=flow.get("near_size"), m=grid.get("m", 1),
-                        near=grid.get("near"), out_png=out_png)
+                        near=grid.get("near"), threads=threads, out_png=out_png)
     result["scenario"] = settings["name"]
     result.pop("figure", None)
     write_json(out_json, _finite(result))

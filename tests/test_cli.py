@@ -102,3 +102,26 @@ def test_help_explains_units():
     proc = run_cli("plan", "--help")
     assert proc.returncode == 0
     assert "m/s" in proc.stdout and "1-based" in proc.stdout
+
+
+def test_plan_a_tour_with_via(capsys):
+    assert main(["plan", MAP20, "--start", "1,1", "--via", "20,20", "--via", "1,20",
+                 "--algorithm", "tsp-gam+gam", "--iterations", "6", "--population", "12",
+                 "--json"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    assert record["order"][0] == 0 and sorted(record["order"]) == [0, 1, 2]
+    assert len(record["legs"]) == 2
+    assert record["path"][0] == [1, 1]
+    for key in ("length_m", "inflections", "converged_iteration", "feasible"):
+        assert key in record
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--via", "1,1"], "duplicate"),
+    (["--via", "20,20", "--goal", "2,2"], "no --goal"),
+    (["--via", "20,20", "--algorithm", "gam"], "plans one leg"),
+])
+def test_tour_mistakes(args, message, capsys):
+    assert main(["plan", MAP20, "--start", "1,1", *args]) == 1
+    err = capsys.readouterr().err
+    assert message in err.lower() and err.count("\n") == 1

@@ -12,6 +12,7 @@ rule mesh:
         f"{FLOWS}/{{case}}/logs/mesh.log",
     benchmark:
         f"{FLOWS}/{{case}}/benchmarks/mesh.tsv"
+    threads: 1
     resources:
         mem_mb=2000,
         runtime=10,
@@ -72,6 +73,7 @@ rule gridmap:
         f"{WORK}/{{scenario}}/logs/gridmap.log",
     benchmark:
         f"{WORK}/{{scenario}}/benchmarks/gridmap.tsv"
+    threads: 1
     resources:
         mem_mb=2000,
         runtime=10,

@@ -11,10 +11,12 @@ rule crosscheck_case:
         settings=settings,
         crosscheck=CROSSCHECK,
         case=lambda wc: f"{WORK}/crosscheck/{wc.scenario}.openfoam",
+    threads: lambda wc: SETTINGS[wc.scenario]["flow"].get("threads", 1)
     log:
         f"{WORK}/crosscheck/logs/{{scenario}}.log",
     benchmark:
         f"{WORK}/crosscheck/benchmarks/{{scenario}}.tsv"
+    threads: 1
     resources:
         mem_mb=4000,
         runtime=60,
@@ -32,5 +34,9 @@ rule crosscheck:
         settings={"name": "crosscheck"},
     log:
         f"{WORK}/crosscheck/logs/report.log",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
     script:
         "../scripts/run_stage.py"

@@ -13,6 +13,7 @@ rule plan:
         f"{WORK}/{{scenario}}/logs/plan-{{algorithm}}.log",
     benchmark:
         f"{WORK}/{{scenario}}/benchmarks/plan-{{algorithm}}.tsv"
+    threads: 1
     resources:
         mem_mb=1000,
         runtime=10,
@@ -32,6 +33,7 @@ rule exact:
         f"{WORK}/{{scenario}}/logs/exact-{{algorithm}}.log",
     benchmark:
         f"{WORK}/{{scenario}}/benchmarks/exact-{{algorithm}}.tsv"
+    threads: 1
     resources:
         mem_mb=2000,
         runtime=10,

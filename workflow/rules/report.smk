@@ -21,6 +21,7 @@ rule report:
         f"{WORK}/{{scenario}}/logs/report.log",
     benchmark:
         f"{WORK}/{{scenario}}/benchmarks/report.tsv"
+    threads: 1
     resources:
         mem_mb=1000,
         runtime=10,
@@ -50,6 +51,7 @@ rule scenario_folder:
         settings=settings,
     log:
         f"{WORK}/{{scenario}}/logs/assemble.log",
+    threads: 1
     resources:
         mem_mb=500,
         runtime=5,
@@ -69,6 +71,7 @@ rule tables:
         settings={"name": "all"},
     log:
         f"{WORK}/logs/tables.log",
+    threads: 1
     resources:
         mem_mb=500,
         runtime=5,

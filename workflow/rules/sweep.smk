@@ -12,6 +12,7 @@ rule sweep:
                              "points": SWEEPS[wc.sweep]},
     log:
         f"{WORK}/logs/sweep-{{sweep}}.log",
+    threads: 1
     resources:
         mem_mb=500,
         runtime=5,

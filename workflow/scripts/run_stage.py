@@ -35,7 +35,7 @@ try:
         stages.sweep_stage(settings, smk.input.summaries, smk.output[0])
     elif stage == "crosscheck_case":
         stages.crosscheck_case_stage(settings, smk.params.crosscheck, smk.params.case,
-                                     smk.output.json, smk.output.png)
+                                     smk.output.json, smk.output.png, threads=smk.threads)
     elif stage == "crosscheck":
         stages.crosscheck_report_stage(smk.input, smk.output[0])
     elif stage == "assemble":
