@@ -15,7 +15,10 @@ Formats (`FORMATS`, detected from the content when ``fmt="auto"``):
 - ``openfoam``: an OpenFOAM case folder (or its .foam / controlDict file): U at the cell
   centres of the latest time.
 
-Every mistake in the file is a UserError naming the file, the field and the problem.
+Every mistake in the file is a UserError naming the file, the field and the problem. Besides
+NaN/inf, a sample whose speed |U| overflows to infinity (huge but finite components such as
+1e308, or values that overflow once converted to SI) is rejected, and so are coordinates whose
+extent overflows: every FlowField returned has finite points, velocities and speeds.
 """
 
 from __future__ import annotations
@@ -285,18 +288,48 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int
         first = rows[int(np.argmax(bad))][0]
         raise UserError(f"{path}: {int(bad.sum())} row(s) with NaN or infinite values, the "
                         f"first at line {first}")
-    for k, r in enumerate(used):
-        values[:, k] *= _unit_scale(path, normalized[roles[r]], r)
+    scale = np.array([_unit_scale(path, normalized[roles[r]], r) for r in used])
+    with np.errstate(over="ignore"):
+        values = values * scale
+    bad = ~np.isfinite(values).all(axis=1)
+    if bad.any():
+        first = rows[int(np.argmax(bad))][0]
+        raise UserError(f"{path}: {int(bad.sum())} row(s) with values too large once converted "
+                        f"to SI units (infinite), the first at line {first}")
     points = np.zeros((len(values), 3))
     vel = np.zeros((len(values), 3))
     for k, r in enumerate(used):
         (points if r in "xyz" else vel)[:, _AXIS[r]] = values[:, k]
+    _check_samples(path, points, vel, lambda i: f"line {rows[i][0]}", "row")
     _check_duplicates(path, points, [ln for ln, _ in rows])
     ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
     if ndim == 2:
         points[:, 2] = 0.0
     return FlowField(points, vel, {"ndim": ndim, "columns": [n.strip() for n in names],
                                    "rows": len(values)})
+
+
+def _check_samples(path: Path, points: np.ndarray, vel: np.ndarray, label, what: str) -> None:
+    """UserError unless the samples are usable downstream: finite locations, finite speeds
+    |U| (huge but finite components such as 1e308 overflow when squared) and a finite extent.
+
+    `label(i)` names sample i in the message (``line 12``, ``cell 3``); `what` is its kind.
+    """
+    bad = ~np.isfinite(points).all(axis=1)
+    if bad.any():
+        raise UserError(f"{path}: {int(bad.sum())} {what}(s) with NaN or infinite coordinates, "
+                        f"the first at {label(int(np.argmax(bad)))}")
+    with np.errstate(over="ignore"):
+        speed = np.linalg.norm(vel, axis=1)
+        extent = np.ptp(points, axis=0) if len(points) else np.zeros(3)
+    bad = ~np.isfinite(speed)
+    if bad.any():
+        raise UserError(f"{path}: {int(bad.sum())} {what}(s) where the speed |U| overflows "
+                        f"(components up to {np.abs(vel).max():.3g} m/s), the first at "
+                        f"{label(int(np.argmax(bad)))}")
+    if not np.isfinite(extent).all():
+        raise UserError(f"{path}: the coordinates span more than the largest float (up to "
+                        f"{np.abs(points).max():.3g} m)")
 
 
 def _check_duplicates(path: Path, points: np.ndarray, where) -> None:
@@ -368,6 +401,10 @@ def _vtk_flow(path: Path, data, name: str, loc: str, vel: np.ndarray) -> FlowFie
     else:
         points = np.asarray(data.points, dtype=float)
         mesh = None
+    if points.shape != (len(vel), 3):
+        raise UserError(f"{path}: {len(points)} {loc}(s) but {len(vel)} '{name}' vectors")
+    _check_samples(path, points, vel, lambda i: f"{loc} {i}", loc)
+    if loc == "point":
         _check_duplicates(path, points, [f"point {i}" for i in range(len(points))])
     ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
     return FlowField(points, vel, {"ndim": ndim, "array": name, "location": loc}, mesh=mesh)
@@ -378,10 +415,17 @@ def _read_openfoam(path: Path) -> FlowField:
 
     case = path
     if path.is_file():
-        case = path.parent.parent if path.name == "controlDict" else path.parent
+        if path.name == "controlDict":
+            case = path.parent.parent
+        elif path.suffix.lower() in (".foam", ".openfoam"):
+            case = path.parent
+        else:
+            raise UserError(f"{path}: not an OpenFOAM case (give the case folder, its "
+                            f"system/controlDict or a .foam file)")
     points, vel, mesh, ndim, t = read_foam_case(case, "U")
     bad = ~np.isfinite(vel).all(axis=1)
     if bad.any():
         raise UserError(f"{case}: {int(bad.sum())} cell(s) with NaN or infinite U at time "
                         f"{t:g}, the first at cell {int(np.argmax(bad))}")
+    _check_samples(case, points, vel, lambda i: f"cell {i}", "cell")
     return FlowField(points, vel, {"ndim": ndim, "time": t, "case": str(case)}, mesh=mesh)

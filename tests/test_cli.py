@@ -117,7 +117,7 @@ def test_plan_a_tour_with_via(capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--via", "1,1"], "duplicate"),
+    (["--via", "1,1"], "are the same cell"),
     (["--via", "20,20", "--goal", "2,2"], "no --goal"),
     (["--via", "20,20", "--algorithm", "gam"], "plans one leg"),
 ])
