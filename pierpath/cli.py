@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import sys
 
 from pierpath import __version__
@@ -36,7 +37,7 @@ def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
 
 def _cell(text: str) -> tuple[int, ...]:
     values = _floats(text, (2, 3), "a cell")
-    if any(v != int(v) for v in values):
+    if any(not math.isfinite(v) or v != int(v) for v in values):
         raise argparse.ArgumentTypeError(f"a cell is integer grid coordinates X,Y[,Z], got {text!r}")
     return tuple(int(v) for v in values)
 
@@ -50,7 +51,7 @@ def _domain(text: str):
 
 
 def _window(text: str):
-    return _floats(text, (4, 6), "--window (X0,Y0,X1,Y1[,Z0,Z1] in metres)")
+    return _floats(text, (4, 6), "--window (X0,Y0,X1,Y1, or X0,Y0,Z0,X1,Y1,Z1 in 3D, metres)")
 
 
 def _add_domain_options(p: argparse.ArgumentParser) -> None:
@@ -92,6 +93,9 @@ def cmd_mesh(args) -> int:
     from cfd.mesh import mesh_domain
 
     domain = _domain_from(args)
+    if args.layers is not None and domain.height is None:
+        raise UserError("--layers meshes the height of a 3D domain: give --height (or a "
+                        "third --domain value) too")
     vtu = args.output.with_suffix(".vtu") if str(args.output).endswith(".msh") else None
     info = mesh_domain(domain, args.mesh_size, near_size=args.near_size, msh_path=args.output,
                        vtu_path=vtu, layers=args.layers)
@@ -116,10 +120,11 @@ def cmd_flow(args) -> int:
 
         from cfd.openfoam import run_openfoam
 
-        case = args.case or tempfile.mkdtemp(prefix="pierpath-openfoam-")
-        flow = run_openfoam(domain, case, args.mesh_size, near_size=args.near_size,
-                            turbulence=args.turbulence, iterations=args.iterations,
-                            threads=args.threads)
+        with tempfile.TemporaryDirectory(prefix="pierpath-openfoam-") as scratch:
+            flow = run_openfoam(domain, args.case or scratch, args.mesh_size,
+                                near_size=args.near_size, turbulence=args.turbulence,
+                                iterations=args.iterations, average_last=args.average_last,
+                                threads=args.threads)
     write_flow(args.output, flow)
     speed = flow.speed
     print(f"{args.output}: {len(speed)} samples, peak speed {speed.max():.3f} m/s "
@@ -154,9 +159,8 @@ def cmd_gridmap(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    import numpy as np
-
     from pierpath.gridmap import load_gridmap
+    from pierpath.seeding import rng_for
 
     gridmap = load_gridmap(args.map)
     if args.vmax is not None:
@@ -189,7 +193,7 @@ def cmd_plan(args) -> int:
             problem = PathProblem(gridmap, start, goal, weights=weights, vmax=args.vmax,
                                   threshold_deg=args.threshold)
             result = run_planner(problem, args.algorithm, _ga_params(args),
-                                 np.random.default_rng(args.seed))
+                                 rng_for(args.seed, args.algorithm))
     record = {"algorithm": args.algorithm, "seed": args.seed, **result.to_dict()}
     if args.json:
         sys.stdout.write(json.dumps(record, indent=2, sort_keys=True) + "\n")
@@ -272,6 +276,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--turbulence", choices=("kOmegaSST", "kOmega"), default="kOmegaSST",
                    help="openfoam: turbulence model")
     p.add_argument("--iterations", type=int, default=2000, help="openfoam: SIMPLE iterations")
+    p.add_argument("--average-last", type=int, default=200, metavar="N",
+                   help="openfoam: average the last N iterations when the residuals plateau")
     p.add_argument("--threads", type=int, default=1, help="openfoam: MPI ranks")
     p.add_argument("--case", metavar="DIR", help="openfoam: case directory (kept)")
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="FIELD.vtu")
@@ -284,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("field", type=pathlib.Path, metavar="FIELD",
                    help="the flow field file (or OpenFOAM case directory)")
     p.add_argument("--window", type=_window, required=True, metavar="X0,Y0,X1,Y1",
-                   help="planning window in metres (X0,Y0,Z0,X1,Y1,Z1 in 3D)")
+                   help="planning window in metres: X0,Y0,X1,Y1 (2D) or X0,Y0,Z0,X1,Y1,Z1 (3D)")
     p.add_argument("--n", type=int, required=True, help="cells along x (square cells)")
     p.add_argument("--m", type=int, help="m×m sub-samples per cell near the piers; a cell "
                                          "keeps its strongest (default 1)")
@@ -313,7 +319,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--algorithm", choices=GA_ALGORITHMS + EXACT_ALGORITHMS + TOUR_ALGORITHMS,
                    help="planner (default gam, or tsp-gam+gam with --via); exact = shortest "
                         "path, exact-fitness = minimum E, exact-time = fastest in the current")
-    p.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    p.add_argument("--seed", type=int, default=0,
+                   help="random seed (default 0); the generator is seeded from (SEED, algorithm"
+                        "[, sub-task]) like the workflow's (scenario, algorithm, trial)")
     p.add_argument("--vmax", type=float, metavar="V",
                    help="vehicle speed in m/s: applies the paper's flow rule (map with flow)")
     p.add_argument("--threshold", type=float, default=90.0, metavar="DEG",

@@ -132,6 +132,7 @@ def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> Grid
     """Build the planning grid: a static map file, or the flow resampled onto the window."""
     if "map" in settings:
         gridmap = load_gridmap(_resolve(settings["map"]))
+        gridmap.provenance["file"] = settings["map"]     # as the config gives it, not resolved
     else:
         from cfd.artifact import read_flow
         from cfd.resample import flow_to_gridmap

@@ -1,11 +1,14 @@
 """The GA family as recipes over one loop: conventional GA, improved GA [31] and GAM.
 
 - ``ga``: the conventional GA: fitness D only (Eq. 5 with ω2 = 0); roulette selection,
-  crossover at a common node between pairs drawn from the whole population, Eq. 11 mutation.
+  crossover at a common node between pairs drawn from the whole population, plain mutation
+  (path-segment replacement with probability Pm for every path).
 - ``improved-ga``: the improved GA of the paper's reference [31]: the same operators with the
   smoothness factor added to the fitness (E = ω1·D + ω2·S, Eqs. 5-7).
 - ``gam``: Algorithm 1: E = ω1·D + ω2·S, migration (Eqs. 4, 8), roulette selection (Eq. 9),
-  segmented crossover (Eq. 10), adaptive mutation (Eq. 11), loop removal; with
+  segmented crossover (Eq. 10), adaptive mutation (Eq. 11: the top ``elite_fraction`` = 1/5
+  exempt, the others at Pm·(1 + rank share), doubled when the population has converged), loop
+  removal; with
   ``problem.vmax`` set (and a map with flow) also the flow rule of section 3.2 (Algorithm 2):
   a penalty ``params.flow_penalty`` per infeasible segment in the cost and a replanning step.
 
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -104,9 +108,10 @@ class PathProblem:
         if self.start == self.goal:
             raise UserError(f"start and goal are the same cell {self.start}")
         weights = tuple(float(w) for w in weights)
-        if len(weights) != 2 or min(weights) < 0 or max(weights) <= 0:
-            raise UserError(f"weights {weights} must be two non-negative numbers (ω1, ω2), "
-                            f"not both zero")
+        if (len(weights) != 2 or not all(math.isfinite(w) for w in weights)
+                or not weights[0] > 0 or weights[1] < 0):
+            raise UserError(f"weights {weights} must be ω1 > 0 (per metre) and ω2 ≥ 0 (per "
+                            f"unit of smoothness cost), both finite")
         self.weights = weights
         if vmax is not None and not float(vmax) > 0:
             raise UserError(f"vmax = {vmax} must be a positive speed in m/s")

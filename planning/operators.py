@@ -230,7 +230,8 @@ def path_terms(paths, problem, smooth: bool = True, flow: bool = False):
     ends = np.cumsum(sizes)[:-1]
     steps[ends - 1] = 0
     code = grid.code(steps)
-    length = np.bincount(owner[1:], weights=grid.step_length[code], minlength=count)
+    length = np.bincount(owner[1:], weights=grid.step_length[code],
+                         minlength=count) * problem.gridmap.cell_size
     smoothness = np.zeros(count)
     if smooth and len(code) >= 2:
         smoothness = np.bincount(owner[1:-1], weights=grid.turn_cost[code[:-1], code[1:]],
@@ -448,20 +449,24 @@ def _mutate_with(population, costs, problem, rng, probabilities):
     return out
 
 
-def _mutable(costs):
-    """Rank order and the mask of paths outside the top ceil(N/5) (Eq. 11's exemption)."""
+def _exempt(n: int, params) -> int:
+    """How many of the best paths Eq. 11 exempts: ceil(elite_fraction · N), the paper's 1/5."""
+    return math.ceil(params.elite_fraction * n)
+
+
+def _mutable(costs, params):
+    """Rank order and the mask of paths outside the exempt top fraction (Eq. 11)."""
     n = len(costs)
     order = np.argsort(costs, kind="stable")
     mutable = np.ones(n, dtype=bool)
-    mutable[order[:math.ceil(n / 5)]] = False
+    mutable[order[:_exempt(n, params)]] = False
     return order, mutable
 
 
 def mutate(population, costs, problem, params, rng):
-    """Mutation (Eq. 11): the top 1/5 by cost is exempt; every other path undergoes
-    path-segment replacement with probability Pm."""
-    _, mutable = _mutable(costs)
-    return _mutate_with(population, costs, problem, rng, np.where(mutable, params.pm, 0.0))
+    """Conventional mutation: every path undergoes path-segment replacement with probability
+    Pm (no exempt top fifth; the loop's elite is kept out of the operators anyway)."""
+    return _mutate_with(population, costs, problem, rng, np.full(len(costs), params.pm))
 
 
 def mutate_adaptive(population, costs, problem, params, rng):
@@ -470,10 +475,10 @@ def mutate_adaptive(population, costs, problem, params, rng):
     doubled (capped at 1) when the population has converged (median cost within 1% of the
     best), so a stagnating population explores more."""
     n = len(costs)
-    order, mutable = _mutable(costs)
+    order, mutable = _mutable(costs, params)
     rank = np.empty(n)
     rank[order] = np.arange(n)
-    first = math.ceil(n / 5)
+    first = _exempt(n, params)
     spread = max(n - 1 - first, 1)
     scale = 1.0 + np.clip((rank - first) / spread, 0.0, 1.0)
     best = float(np.min(costs))

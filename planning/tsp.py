@@ -20,6 +20,7 @@ Two GA recipes over the one loop `planning.evolution.evolve`:
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import logging
 import math
@@ -76,11 +77,12 @@ class TSPParams:
     pm: float = 0.2
     migration_I: float = 1.0
     migration_E: float = 1.0
+    elite_fraction: float = 0.2
 
     @classmethod
     def like(cls, params) -> TSPParams:
         """The order GA's parameters taken from a path GA's (fields of the same name)."""
-        names = ("population", "iterations", "pc", "pm", "migration_I", "migration_E")
+        names = [f.name for f in dataclasses.fields(cls)]
         values = {n: getattr(params, n) for n in names if hasattr(params, n)}
         return cls(**values)
 
@@ -240,9 +242,11 @@ def _mutate(population, candidates, params, rng):
 
 
 def mutate_orders_elite_exempt(population, costs, problem, params, rng):
-    """TSP-GAM mutation: inversion with probability Pm; the top ceil(N/5) are exempt (Eq. 11)."""
+    """TSP-GAM mutation: inversion with probability Pm; the top ceil(elite_fraction · N) (the
+    paper's 1/5) are exempt (Eq. 11)."""
     ranked = np.argsort(costs, kind="stable")
-    return _mutate(population, ranked[math.ceil(len(population) / 5):], params, rng)
+    exempt = math.ceil(params.elite_fraction * len(population))
+    return _mutate(population, ranked[exempt:], params, rng)
 
 
 def mutate_orders(population, costs, problem, params, rng):

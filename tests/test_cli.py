@@ -125,3 +125,21 @@ def test_tour_mistakes(args, message, capsys):
     assert main(["plan", MAP20, "--start", "1,1", *args]) == 1
     err = capsys.readouterr().err
     assert message in err.lower() and err.count("\n") == 1
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--start", "inf,1", "--goal", "20,20"], "a cell is integer grid coordinates"),
+    (["--start", "1,1", "--goal", "20,20", "--w-length", "nan"], "must be ω1 > 0"),
+    (["--start", "1,1", "--goal", "20,20", "--w-length", "0"], "must be ω1 > 0"),
+])
+def test_bad_numbers_are_one_line(args, message):
+    proc = run_cli("plan", MAP20, *args)
+    assert proc.returncode in (1, 2)
+    assert message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_layers_need_a_height(tmp_path, capsys):
+    assert main(["mesh", "--layout", "tandem", "--layers", "3", "-o",
+                 str(tmp_path / "m.msh")]) == 1
+    assert "--layers meshes the height" in capsys.readouterr().err
+    assert not (tmp_path / "m.msh").exists()

@@ -28,6 +28,8 @@ def test_defaults_are_inherited():
     (lambda c: c["scenarios"]["grid20"].pop("goal"), "needs 'start' and 'goal'"),
     (lambda c: c["scenarios"]["grid20"].update(algorithms=["gam", "dijkstra"]), "unknown planner 'dijkstra'"),
     (lambda c: c["scenarios"]["grid20"].update(flow={"source": "builtin"}), "exactly one of 'map'"),
+    (lambda c: c["scenarios"]["pier2_upstream"]["flow"].update(wake={"cdd": 0.3}), "unknown key 'cdd'"),
+    (lambda c: c["scenarios"]["grid20"].update(weights={"length": 0}), "less than or equal to the minimum of 0"),
 ])
 def test_config_mistakes(edit, message):
     config = copy.deepcopy(CONFIG)

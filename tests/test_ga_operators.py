@@ -156,16 +156,42 @@ def test_roulette_follows_weights():
     assert abs(counts[2] - 0.75) < 0.02
 
 
-def test_mutation_exempts_top_fifth():
-    problem = random_problem(1, (10, 10), 0.1)
-    params = GAParams(population=10, pm=1.0)
+@pytest.mark.parametrize("elite_fraction, exempt", [(0.2, 4), (0.5, 10)])
+def test_gam_mutation_exempts_the_top_fraction_and_mutates_the_rest(elite_fraction, exempt):
+    problem = random_problem(1, (12, 12), 0.1)
+    params = GAParams(population=20, pm=1.0, elite_fraction=elite_fraction)
+    rng = np.random.default_rng(0)
+    population = op.initialize_paths(problem, params, rng)
+    costs = op.path_costs(population, problem, problem.weights)
+    out = op.mutate_adaptive(population, costs, problem, params, rng)
+    order = np.argsort(costs, kind="stable")
+    assert all(out[k] is population[k] for k in order[:exempt])
+    changed = sum(not np.array_equal(out[k], population[k]) for k in order[exempt:])
+    assert changed >= (len(population) - exempt) // 2
+
+
+def test_conventional_mutation_has_no_exempt_top():
+    problem = random_problem(1, (12, 12), 0.1)
+    params = GAParams(population=20, pm=1.0)
     rng = np.random.default_rng(0)
     population = op.initialize_paths(problem, params, rng)
     costs = op.path_costs(population, problem, problem.weights)
     out = op.mutate(population, costs, problem, params, rng)
-    best_two = np.argsort(costs, kind="stable")[:2]
-    for k in best_two:
-        assert out[k] is population[k]
+    best = np.argsort(costs, kind="stable")[:4]
+    assert any(not np.array_equal(out[k], population[k]) for k in best)
+
+
+def test_ga_cost_is_in_metres_like_the_reported_fitness():
+    from planning.scoring import score_path
+
+    gm = GridMap(obstacle=np.zeros((6, 6), dtype=bool), cell_size=2.0)
+    problem = PathProblem(gm, (1, 1), (6, 6), weights=(1.0, 0.05))
+    rng = np.random.default_rng(3)
+    population = op.initialize_paths(problem, GAParams(population=6), rng)
+    costs = op.path_costs(population, problem, problem.weights)
+    for path, cost in zip(population, costs):
+        expected = score_path(gm, problem.grid.to_coords(path), problem.weights).fitness
+        assert cost == pytest.approx(expected)
 
 
 def test_initialization_reports_walled_off_goal():
@@ -219,7 +245,7 @@ def test_batched_loop_removal_equals_one_by_one(seed, ndim):
         assert cut.tolist() == expected.tolist()
 
 
-def test_interpolation_batch_matches_single_and_is_continuous():
+def test_batched_interpolation_gives_continuous_connections():
     problem = random_problem(4, (15, 15), 0.25)
     grid = problem.grid
     rng = np.random.default_rng(0)

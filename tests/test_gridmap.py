@@ -28,6 +28,12 @@ def test_eq1_matches_the_paper_numbering():
     assert tuple(gm.coords(399)) == (20, 20)
 
 
+def test_eq1_on_a_non_square_grid():
+    gm = GridMap(np.zeros((5, 3), bool))          # X = 5 columns, Y = 3 rows
+    assert tuple(gm.coords(7)) == (3, 2)          # Nx = mod(7, 5) + 1, Ny = fix(7 / 5) + 1
+    assert gm.number((5, 3)) == 14
+
+
 def test_text_map_top_row_first():
     gm = parse_text_map("#..\n...\n..#\n")
     assert gm.shape == (3, 3)

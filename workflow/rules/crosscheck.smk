@@ -16,7 +16,6 @@ rule crosscheck_case:
         f"{WORK}/crosscheck/logs/{{scenario}}.log",
     benchmark:
         f"{WORK}/crosscheck/benchmarks/{{scenario}}.tsv"
-    threads: 1
     resources:
         mem_mb=4000,
         runtime=60,

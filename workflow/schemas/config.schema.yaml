@@ -23,11 +23,12 @@ $defs:
       migration_E: {type: number, minimum: 0, maximum: 1}
       elite_fraction: {type: number, minimum: 0, maximum: 1}
       flow_penalty: {type: number, minimum: 0}
+      exact_repairs: {type: integer, minimum: 0}
   weights:
     type: object
     additionalProperties: false
     properties:
-      length: {type: number, minimum: 0}
+      length: {type: number, exclusiveMinimum: 0}
       smoothness: {type: number, minimum: 0}
   defaults:
     type: object
@@ -44,7 +45,16 @@ $defs:
     maxItems: 3
   wake:
     type: object
-    additionalProperties: {type: number}
+    additionalProperties: false
+    properties:
+      cd: {type: number, exclusiveMinimum: 0}
+      k_width: {type: number, exclusiveMinimum: 0}
+      x_origin: {type: number, minimum: 0}
+      max_deficit: {type: number, exclusiveMinimum: 0, maximum: 1}
+      near_factor: {type: number, minimum: 1}
+      near_length: {type: number, exclusiveMinimum: 0}
+      shelter: {type: boolean}
+      conserve_mass: {type: boolean}
   flow:
     type: object
     additionalProperties: false
