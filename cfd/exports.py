@@ -126,6 +126,8 @@ def detect_format(path) -> str:
     except UnicodeDecodeError:
         raise UserError(f"{path}: not a text file (not UTF-8) and not a VTK file") from None
     nonblank = [ln.strip() for ln in lines if ln.strip()]
+    if not nonblank:
+        raise UserError(f"{path}: the file is empty (only blanks)")
     if any(ln.startswith(("[Name]", "[Data]")) for ln in nonblank[:20]):
         return "cfdpost"
     first = nonblank[0].lower()
@@ -422,10 +424,59 @@ def _read_openfoam(path: Path) -> FlowField:
         else:
             raise UserError(f"{path}: not an OpenFOAM case (give the case folder, its "
                             f"system/controlDict or a .foam file)")
-    points, vel, mesh, ndim, t = read_foam_case(case, "U")
+    _check_foam_files(case)
+    try:
+        points, vel, mesh, ndim, t = read_foam_case(case, "U")
+    except (KeyError, IndexError, ValueError) as exc:
+        # a mesh VTK reads but cannot cut at mid-depth (mangled points) leaves no cells or no U
+        raise UserError(f"{case}: unreadable OpenFOAM case ({type(exc).__name__}: "
+                        f"{' '.join(str(exc).split())[:120]})") from None
     bad = ~np.isfinite(vel).all(axis=1)
     if bad.any():
         raise UserError(f"{case}: {int(bad.sum())} cell(s) with NaN or infinite U at time "
                         f"{t:g}, the first at cell {int(np.argmax(bad))}")
     _check_samples(case, points, vel, lambda i: f"cell {i}", "cell")
     return FlowField(points, vel, {"ndim": ndim, "time": t, "case": str(case)}, mesh=mesh)
+
+
+
+def _check_foam_files(case: Path) -> None:
+    """UserError unless every file VTK's OpenFOAM reader will open parses (foamlib) and the
+    boundary lists patches with nFaces and startFace: on a mangled dictionary (a missing brace,
+    a broken boundary) VTK's reader crashes the interpreter with a segfault instead of failing.
+
+    Checked: system/controlDict, constant/polyMesh/{boundary,points,faces,owner,neighbour}
+    (or their .gz) and the fields of the latest time; about 0.3 s for a 300k-cell case.
+    """
+    from foamlib import FoamFile
+
+    mesh = case / "constant" / "polyMesh"
+    files = [case / "system" / "controlDict"]
+    files += [mesh / n for n in ("boundary", "points", "faces", "owner", "neighbour")]
+    times = []
+    for entry in case.iterdir() if case.is_dir() else ():
+        try:
+            value = float(entry.name)
+        except ValueError:
+            continue
+        if value > 0 and entry.is_dir():
+            times.append((value, entry))
+    if times:
+        files += sorted(f for f in max(times)[1].iterdir() if f.is_file())
+    for file in files:
+        if not file.is_file():
+            gz = file.with_name(file.name + ".gz")
+            if not gz.is_file():
+                continue
+            file = gz
+        try:
+            content = FoamFile(file).as_dict()
+            if file.name.startswith("boundary"):
+                for name, spec in content[None]:
+                    spec = dict(spec)
+                    for key in ("nFaces", "startFace"):
+                        if not isinstance(spec.get(key), int) or spec[key] < 0:
+                            raise ValueError(f"patch '{name}' needs a whole number {key} >= 0")
+        except Exception as exc:  # noqa: BLE001 - foamlib raises its own types on a broken file
+            detail = " ".join(str(exc).split())[:120]
+            raise UserError(f"{file}: not a valid OpenFOAM file ({detail})") from None
