@@ -9,7 +9,6 @@ with the builtin solver (in a temporary copy of the project, so results/ is left
 from __future__ import annotations
 
 import argparse
-import resource
 import shutil
 import subprocess
 import sys
@@ -35,19 +34,18 @@ def workflow_all(cores: int = 2) -> None:
         copy = Path(tmp) / "project"
         shutil.copytree(ROOT, copy, ignore=shutil.ignore_patterns(
             "results", ".snakemake", ".git", "benchmarks", "__pycache__", ".hypothesis"))
-        before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
         seconds = run(f"snakemake -c{cores} all (fresh copy)",
-                      [sys.executable, "-m", "snakemake", f"-c{cores}", "all", "--quiet"],
-                      cwd=copy)
-        peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-        print(f"snakemake -c{cores} all: {seconds:.0f} s wall, peak memory of one job "
-              f"{max(peak, before) / 1024:.0f} MiB (target: under 10 minutes)")
-        rule_times = sorted(copy.glob("results/_work/**/benchmarks/*.tsv"))
-        totals = {}
-        for tsv in rule_times:
+                      [sys.executable, "-m", "snakemake", f"-c{cores}", "all", "--quiet",
+                       "all"], cwd=copy)
+        totals, peak = {}, 0.0
+        for tsv in sorted(copy.glob("results/_work/**/benchmarks/*.tsv")):
             rule = tsv.stem.split("-")[0]
-            seconds_rule = float(tsv.read_text().splitlines()[1].split("\t")[0])
-            totals[rule] = totals.get(rule, 0.0) + seconds_rule
+            header, row = tsv.read_text().splitlines()[:2]
+            values = dict(zip(header.split("\t"), row.split("\t")))
+            totals[rule] = totals.get(rule, 0.0) + float(values["s"])
+            peak = max(peak, float(values["max_rss"]))
+        print(f"snakemake -c{cores} all: {seconds:.0f} s wall, peak memory of one job "
+              f"{peak:.0f} MB (Snakemake's max_rss; target: under 10 minutes)")
         print("where the time went (sum of Snakemake's benchmark: files per rule):")
         for rule, seconds_rule in sorted(totals.items(), key=lambda kv: -kv[1]):
             print(f"  {rule:10s} {seconds_rule:7.1f} s")

@@ -470,7 +470,9 @@ def _check_foam_files(case: Path) -> None:
                 continue
             file = gz
         try:
-            content = FoamFile(file).as_dict()
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                content = FoamFile(file).as_dict()
             if file.name.startswith("boundary"):
                 for name, spec in content[None]:
                     spec = dict(spec)
