@@ -25,7 +25,10 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 import re
+import signal
+import time
 import warnings
 from pathlib import Path
 
@@ -354,6 +357,7 @@ def _read_vtk(path: Path) -> FlowField:
     if path.is_dir():
         raise UserError(f"{path}: is a folder, not a VTK file")
     ext = path.suffix.lower() if path.suffix.lower() in VTK_SUFFIXES else _vtk_ext(path)
+    _probe_vtk(path, ext)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -371,6 +375,42 @@ def _read_vtk(path: Path) -> FlowField:
     names = list(data.point_data) + list(data.cell_data)
     raise UserError(f"{path}: missing velocity vector (one of {', '.join(VECTOR_NAMES)}) "
                     f"(arrays: {', '.join(names) or 'none'})")
+
+
+def _probe_vtk(path: Path, ext: str, timeout: float = 120.0) -> None:
+    """UserError if VTK's reader crashes the process on `path` (found by fuzzing: a legacy file
+    with ``CELLS  10`` aborts, mangled XML segfaults). The file is first read in a forked
+    child; a child killed by a signal means a malformed file. Without fork (Windows) or when
+    the child hangs, the file is read in-process as before."""
+    if not hasattr(os, "fork"):
+        return
+    import pyvista as pv
+
+    pid = os.fork()
+    if pid == 0:  # the child: read, report by exit code only, never return into the caller
+        code = 1
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), 2)
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                pv.read(path, force_ext=ext)
+            code = 0
+        finally:
+            os._exit(code)
+    deadline = time.monotonic() + timeout
+    while True:
+        done, status = os.waitpid(pid, os.WNOHANG)
+        if done:
+            break
+        if time.monotonic() > deadline:
+            os.kill(pid, signal.SIGKILL)
+            os.waitpid(pid, 0)
+            return
+        time.sleep(0.002)
+    if os.WIFSIGNALED(status):
+        raise UserError(f"{path}: a malformed VTK file (VTK's reader crashed on it with "
+                        f"{signal.Signals(os.WTERMSIG(status)).name}); check the counts and "
+                        f"sections (POINTS, CELLS, DataArray)")
 
 
 _XML_TYPES = {"UnstructuredGrid": ".vtu", "PUnstructuredGrid": ".pvtu", "PolyData": ".vtp",
