@@ -234,11 +234,20 @@ def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
                            vmax=vmax, threshold_deg=settings["threshold_deg"],
                            weights=weights_of(settings))
     else:
-        from planning.exact import run_exact
+        from planning.exact import NoPath, run_exact
 
-        result = run_exact(algorithm, gridmap, tuple(settings["start"]),
-                           tuple(settings["goal"]), weights=weights_of(settings), vmax=vmax,
-                           threshold_deg=settings["threshold_deg"])
+        task = (gridmap, tuple(settings["start"]), tuple(settings["goal"]))
+        try:
+            result = run_exact(algorithm, *task, weights=weights_of(settings), vmax=vmax,
+                               threshold_deg=settings["threshold_deg"])
+        except NoPath as blocked:
+            if vmax is None:
+                raise
+            run_exact("exact", *task)          # unreachable even without the rule: an error
+            # Only the flow rule blocks it (e.g. a sweep's low vmax): a result, not an error.
+            write_json(out_json, {**record, "algorithm": algorithm, "feasible": False,
+                                  "path": None, "reason": str(blocked)})
+            return record
     record.update(result.to_dict())
     write_json(out_json, record)
     return record
@@ -263,7 +272,7 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
     label = report.LABELS.get
     paths = {label(alg, alg): np.asarray(r["path"]) for alg, r in best.items() if r.get("path")}
     infeasible = {label(alg, alg): r.get("infeasible_segments", []) for alg, r in best.items()}
-    if exact:
+    if exact and exact[0].get("path"):
         ref = exact[0]
         paths[label(ref["algorithm"], ref["algorithm"])] = np.asarray(ref["path"])
     targets = settings.get("targets")

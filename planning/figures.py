@@ -337,7 +337,7 @@ def plot_convergence(histories: dict, out_png, title: str | None = None,
 def plot_sweep(parameter: str, values, series: dict, out_png, title: str | None = None) -> Path:
     """A parameter sweep: each planner's success rate and mean travel time against the swept
     value. `series` maps a planner to {"success_rate": [...], "travel_time_s": [...]}, one
-    entry per value (None where a metric is missing)."""
+    entry per value (None, or "unreachable" for a travel time, where there is none)."""
     values = np.asarray(values, dtype=float)
     panels = (("success_rate", "success rate (%)", 100.0),
               ("travel_time_s", "mean travel time (s)", 1.0))
@@ -346,8 +346,9 @@ def plot_sweep(parameter: str, values, series: dict, out_png, title: str | None 
         for k, (metric, ylabel, scale) in enumerate(panels):
             ax = fig.add_subplot(1, 2, k + 1)
             for i, (name, metrics) in enumerate(series.items()):
-                y = np.array([np.nan if v is None else v * scale for v in metrics[metric]],
-                             dtype=float)
+                # None (not run) and "unreachable" (no finite travel time) are gaps
+                y = np.array([v * scale if isinstance(v, (int, float)) else np.nan
+                              for v in metrics[metric]], dtype=float)
                 ax.plot(values, y, marker="o", color=PATH_COLOURS[i % len(PATH_COLOURS)],
                         label=name)
             ax.set_xlabel(parameter)

@@ -174,6 +174,7 @@ class ScenarioTable:
     paper: dict
     exact: dict
     stats: list
+    unsolved: list
 
     def metrics(self) -> list[str]:
         """The rows to show: the paper's metrics first, then ours, each if any planner has it."""
@@ -198,6 +199,8 @@ class ScenarioTable:
             if rec.get("order") is not None:
                 writer.writerow([self.scenario, "exact_traversal_order", alg, "",
                                  _order_label(rec["order"])])
+        for alg in self.unsolved:
+            writer.writerow([self.scenario, "exact_length_m", alg, "", "no feasible path"])
         for row in self.stats:
             writer.writerow([self.scenario, f"{row['metric']}_mean_ci95", row["algorithm"], "",
                              f"{row['mean']:.3f} ± {row['ci95']:.3f}"])
@@ -213,6 +216,7 @@ class ScenarioTable:
                  for alg, rec in self.exact.items()}
         return {"scenario": self.scenario, "title": self.title, "table": self.table_number,
                 "algorithms": self.algorithms, "ours": self.ours, "exact": exact,
+                "unsolved": self.unsolved,
                 "markdown": self.to_markdown(), "csv": self.to_csv()}
 
     def to_markdown(self) -> str:
@@ -232,7 +236,7 @@ class ScenarioTable:
                 paper = self.paper.get(metric, {}).get(PAPER_COLUMN.get(alg, ""), "")
                 row += [paper or "–", format_metric(metric, self.ours[alg].get(metric))]
             lines.append("| " + " | ".join(row) + " |")
-        if self.exact:
+        if self.exact or self.unsolved:
             lines += ["", "Exact references (beyond the paper):", "",
                       ("| Reference | Path length (m) | E = ω1·D + ω2·S | Inflections | "
                        "Travel time (s) | Order |"), "|---|---|---|---|---|---|"]
@@ -244,6 +248,9 @@ class ScenarioTable:
                 lines.append(f"| {LABELS.get(alg, alg)} | {rec['length_m']:.2f} | "
                              f"{rec['fitness']:.3f} | {rec['inflections']} | {tt_text} | "
                              f"{order_text} |")
+            for alg in self.unsolved:
+                lines.append(f"| {LABELS.get(alg, alg)} | no feasible path exists | – | – | – "
+                             f"| – |")
         if self.stats:
             proposed = next(a for a in PROPOSED if a in self.algorithms)
             lines += ["", (f"Statistics over the trials: mean ± 95% interval (t), and the "
@@ -263,7 +270,8 @@ def scenario_table(settings: dict, runs: list[dict], exact_runs: list[dict],
     """Summarize a scenario's runs into its table."""
     name = settings["name"]
     weights = (settings["weights"]["length"], settings["weights"]["smoothness"])
-    exact = {r["algorithm"]: r for r in exact_runs}
+    unsolved = [r["algorithm"] for r in exact_runs if not r.get("path")]
+    exact = {r["algorithm"]: r for r in exact_runs if r.get("path")}
     if "exact-fitness" in exact:
         exact["exact-fitness"] = {**exact["exact-fitness"],
                                   "fitness": cost_of(exact["exact-fitness"], weights)}
@@ -277,4 +285,5 @@ def scenario_table(settings: dict, runs: list[dict], exact_runs: list[dict],
     paper = {metric: row for (scenario, metric), row in paper_tables.items() if scenario == name}
     return ScenarioTable(scenario=name, title=settings.get("title", name),
                          table_number=settings.get("table"), algorithms=algorithms, ours=ours,
-                         paper=paper, exact=exact, stats=statistics(by_algorithm))
+                         paper=paper, exact=exact, stats=statistics(by_algorithm),
+                         unsolved=unsolved)

@@ -20,8 +20,10 @@ def fake_runs(algorithm, n, rng, iteration_mean):
 
 SETTINGS = {"name": "grid20", "title": "t", "table": 1, "algorithms": ["ga", "gam"],
             "weights": {"length": 1.0, "smoothness": 0.05}}
-EXACT = [{"algorithm": "exact", "length_m": 29.8, "smoothness": 15.0, "inflections": 5},
-         {"algorithm": "exact-fitness", "length_m": 29.8, "smoothness": 15.0, "inflections": 5}]
+EXACT = [{"algorithm": "exact", "length_m": 29.8, "smoothness": 15.0, "inflections": 5,
+          "path": [[1, 1], [20, 20]]},
+         {"algorithm": "exact-fitness", "length_m": 29.8, "smoothness": 15.0, "inflections": 5,
+          "path": [[1, 1], [20, 20]]}]
 
 
 def test_paper_values_sit_beside_ours():
@@ -49,3 +51,13 @@ def test_statistics_with_30_trials():
     assert iterations["mean"] == pytest.approx(mean_ga)
     assert "Mann-Whitney" in table.to_markdown()
     assert "converged_iteration_mannwhitney_p" in table.to_csv()
+
+
+def test_an_exact_reference_without_a_feasible_path_is_shown_not_dropped():
+    rng = np.random.default_rng(2)
+    runs = fake_runs("ga", 3, rng, 20) + fake_runs("gam", 3, rng, 20)
+    blocked = [{"algorithm": "exact", "path": None, "feasible": False,
+                "reason": "no path under the flow rule"}]
+    table = report.scenario_table(SETTINGS, runs, blocked, report.load_paper_tables())
+    assert "| exact shortest | no feasible path exists |" in table.to_markdown()
+    assert "length_gap_pct" not in table.ours["gam"]

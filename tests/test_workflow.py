@@ -210,3 +210,19 @@ def test_openfoam_flow_source_through_the_workflow(tmp_path):
     flow = pv.read(workdir / "results" / "_work" / "flows" / "rans" / "flow.vtu")
     assert '"source": "openfoam"' in str(flow.field_data["pierpath"][0])
     assert (workdir / "results" / "rans" / "table.md").is_file()
+
+
+def test_a_sweep_expands_and_summarizes(tmp_path):
+    workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG + """\
+sweeps:
+  speed:
+    scenario: from_fluent
+    parameter: vmax
+    values: [0.5, 1.3]
+""")
+    write_fluent_export(workdir / "fluent.csv")
+    proc = snakemake(workdir, "sweeps")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    summary = (workdir / "results" / "sweeps" / "speed" / "summary.md").read_text()
+    assert "| 0.5 | GAM |" in summary and "| 1.3 | GAM |" in summary
+    assert (workdir / "results" / "sweeps" / "speed" / "sweep.png").is_file()
