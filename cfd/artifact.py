@@ -93,9 +93,12 @@ def read_flow(path) -> FlowField:
     """Read a canonical flow artifact written by `write_flow`."""
     import pyvista as pv
 
+    from cfd.exports import probe_vtk
+
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path}: no such flow file")
+    probe_vtk(path, path.suffix.lower())      # a malformed file can crash VTK's reader itself
     try:
         grid = pv.read(path)
     except Exception as exc:  # noqa: BLE001  (VTK raises many types for a bad file)

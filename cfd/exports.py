@@ -357,7 +357,7 @@ def _read_vtk(path: Path) -> FlowField:
     if path.is_dir():
         raise UserError(f"{path}: is a folder, not a VTK file")
     ext = path.suffix.lower() if path.suffix.lower() in VTK_SUFFIXES else _vtk_ext(path)
-    _probe_vtk(path, ext)
+    probe_vtk(path, ext)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
@@ -377,7 +377,7 @@ def _read_vtk(path: Path) -> FlowField:
                     f"(arrays: {', '.join(names) or 'none'})")
 
 
-def _probe_vtk(path: Path, ext: str, timeout: float = 120.0) -> None:
+def probe_vtk(path: Path, ext: str, timeout: float = 120.0) -> None:
     """UserError if VTK's reader crashes the process on `path` (found by fuzzing: a legacy file
     with ``CELLS  10`` aborts, mangled XML segfaults). The file is first read in a forked
     child; a child killed by a signal means a malformed file. Without fork (Windows) or when

@@ -338,11 +338,27 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def quiet_vtk() -> None:
+    """VTK reports a bad file on stderr itself, many lines at a time; our readers turn the
+    failure into one line, so its own messages (and pyvista's echo of them) are switched off."""
+    import warnings
+
+    logging.getLogger("pyvista").setLevel(logging.CRITICAL)
+    warnings.filterwarnings("ignore", message=r"The VTK reader .* raised an error")
+    try:
+        from vtkmodules.vtkCommonCore import vtkLogger, vtkObject
+    except ImportError:
+        return
+    vtkObject.GlobalWarningDisplayOff()
+    vtkLogger.SetStderrVerbosity(vtkLogger.VERBOSITY_OFF)
+
+
 def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="pierpath: %(message)s")
+    quiet_vtk()
     try:
         return args.func(args)
     except UserError as error:

@@ -4,11 +4,13 @@ import logging
 import sys
 
 from pierpath import stages
+from pierpath.cli import quiet_vtk
 from pierpath.errors import UserError
 
 smk = snakemake  # noqa: F821  (injected by Snakemake)
 logging.basicConfig(filename=smk.log[0] if smk.log else None, level=logging.INFO,
                     format="%(asctime)s %(name)s: %(message)s")
+quiet_vtk()
 settings = smk.params.settings
 stage = smk.params.stage
 try:
