@@ -20,7 +20,6 @@ Two GA recipes over the one loop `planning.evolution.evolve`:
 
 from __future__ import annotations
 
-import dataclasses
 import itertools
 import logging
 import math
@@ -65,26 +64,6 @@ class TourProblem:
     @property
     def n(self) -> int:
         return int(self.matrix.shape[0])
-
-
-@dataclass(frozen=True)
-class TSPParams:
-    """Parameters of the order GA (the paper's: population 50, Pc 0.8, Pm 0.2, 50 iterations)."""
-
-    population: int = 50
-    iterations: int = 50
-    pc: float = 0.8
-    pm: float = 0.2
-    migration_I: float = 1.0
-    migration_E: float = 1.0
-    elite_fraction: float = 0.2
-
-    @classmethod
-    def like(cls, params) -> TSPParams:
-        """The order GA's parameters taken from a path GA's (fields of the same name)."""
-        names = [f.name for f in dataclasses.fields(cls)]
-        values = {n: getattr(params, n) for n in names if hasattr(params, n)}
-        return cls(**values)
 
 
 def _perm(values) -> np.ndarray:
@@ -555,7 +534,7 @@ def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
                             + (f" (vmax {vmax:g} m/s)" if vmax is not None else ""))
         solved = OrderResult(order, order_cost, None, [])
     else:
-        solved = solve_order(matrix, order_kind, TSPParams.like(params), rng_for("order"))
+        solved = solve_order(matrix, order_kind, params, rng_for("order"))
     pairs = list(zip(solved.order[:-1], solved.order[1:]))
     flown = []
     for i, j in pairs:

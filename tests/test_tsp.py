@@ -86,7 +86,7 @@ OPERATORS = [tsp.migrate_orders, tsp.select_orders, tsp.crossover_orders_grouped
 def test_operators_make_permutations(seed, n, size):
     rng = np.random.default_rng(seed)
     problem = tsp.TourProblem(_random_matrix(rng, n, 0.2))
-    params = tsp.TSPParams(population=size, pc=1.0, pm=1.0)
+    params = GAParams(population=size, pc=1.0, pm=1.0)
     for init in (tsp.initialize_random, tsp.initialize_feasible_first):
         population = init(problem, params, rng)
         assert len(population) == size
@@ -100,7 +100,7 @@ def test_operators_make_permutations(seed, n, size):
 def test_elite_fifth_is_not_mutated():
     rng = np.random.default_rng(0)
     problem = tsp.TourProblem(_random_matrix(rng, 7))
-    params = tsp.TSPParams(population=10, pm=1.0)
+    params = GAParams(population=10, pm=1.0)
     population = tsp.initialize_random(problem, params, rng)
     cost = tsp.evaluate_orders(population, problem, params)
     out = tsp.mutate_orders_elite_exempt(population, cost, problem, params, rng)
@@ -115,7 +115,7 @@ def test_feasible_orders_come_first_and_penalty_ranks_them():
     for a, b in [(0, 3), (3, 1), (1, 4), (4, 2)]:
         m[a, b] = 1.0
     problem = tsp.TourProblem(m)
-    population = tsp.initialize_feasible_first(problem, tsp.TSPParams(population=6),
+    population = tsp.initialize_feasible_first(problem, GAParams(population=6),
                                                np.random.default_rng(1))
     cost = tsp.evaluate_orders(population, problem, None)
     feasible = cost < problem.penalty
@@ -132,7 +132,7 @@ def test_tsp_gam_finds_the_exact_order(n, hits_needed):
     for seed in range(10):
         matrix = _random_matrix(np.random.default_rng(seed), n)
         _, best = tsp.held_karp(matrix)
-        found = tsp.solve_order(matrix, "tsp-gam", tsp.TSPParams(),
+        found = tsp.solve_order(matrix, "tsp-gam", GAParams(),
                                 np.random.default_rng(100 + seed))
         assert found.order[0] == 0 and _is_perm(found.order[1:], n)
         assert found.cost >= best - 1e-12
@@ -142,11 +142,11 @@ def test_tsp_gam_finds_the_exact_order(n, hits_needed):
 
 def test_solve_order_is_reproducible_and_checks_names():
     matrix = _random_matrix(np.random.default_rng(4), 6)
-    a = tsp.solve_order(matrix, "tsp-ga", tsp.TSPParams(), np.random.default_rng(9))
-    b = tsp.solve_order(matrix, "tsp-ga", tsp.TSPParams(), np.random.default_rng(9))
+    a = tsp.solve_order(matrix, "tsp-ga", GAParams(), np.random.default_rng(9))
+    b = tsp.solve_order(matrix, "tsp-ga", GAParams(), np.random.default_rng(9))
     assert a == b and len(a.history) == 50
     with pytest.raises(UserError, match="unknown order algorithm"):
-        tsp.solve_order(matrix, "ant-colony", tsp.TSPParams(), np.random.default_rng(0))
+        tsp.solve_order(matrix, "ant-colony", GAParams(), np.random.default_rng(0))
 
 
 # --- matrices and tours ------------------------------------------------------------------------
