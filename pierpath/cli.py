@@ -258,7 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "sides, piers.")
     _add_domain_options(p)
     p.add_argument("--layers", type=int, metavar="K", help="layers over the height (3D)")
-    p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MESH.msh")
+    p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MESH.msh",
+                   help="the gmsh mesh (msh 4.1); a .vtu copy is written beside it")
     p.set_defaults(func=cmd_mesh)
 
     p = sub.add_parser("flow", help="compute the current around the piers (.vtu)",
@@ -280,7 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="openfoam: average the last N iterations when the residuals plateau")
     p.add_argument("--threads", type=int, default=1, help="openfoam: MPI ranks")
     p.add_argument("--case", metavar="DIR", help="openfoam: case directory (kept)")
-    p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="FIELD.vtu")
+    p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="FIELD.vtu",
+                   help="the flow artifact: VTK unstructured grid with U (m/s) and speed")
     p.set_defaults(func=cmd_flow)
 
     p = sub.add_parser("gridmap", help="resample a flow field onto the planning grid",
@@ -304,13 +306,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", default="auto",
                    choices=("auto", "fluent", "cfdpost", "paraview", "vtk", "openfoam"),
                    help="the field's format (default: detected from the content)")
-    p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MAP.npz|MAP.csv")
+    p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MAP.npz|MAP.csv",
+                   help="the grid map; CSV columns ix,iy,x,y,u,v,speed,obstacle (x, y: cell "
+                        "centre in m; u, v, speed in m/s)")
     p.set_defaults(func=cmd_gridmap)
 
     p = sub.add_parser("plan", help="plan a path (or a multi-target tour) on a grid map",
                        description="Plan a path on a grid map (.txt, .npz or .csv) with one of "
                                    "the paper's planners or an exact reference.")
-    p.add_argument("map", type=pathlib.Path, metavar="MAP")
+    p.add_argument("map", type=pathlib.Path, metavar="MAP",
+                   help="grid map: text (.txt, top row first, '.'/'0' free, '#'/'1' obstacle), "
+                        ".npz or .csv from `pierpath gridmap`")
     p.add_argument("--start", type=_cell, required=True, metavar="X,Y",
                    help="start cell, 1-based grid coordinates")
     p.add_argument("--goal", type=_cell, metavar="X,Y", help="goal cell")
