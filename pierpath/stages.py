@@ -157,7 +157,7 @@ def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> Grid
 def ga_params(settings: dict):
     from planning.algorithms import GAParams
 
-    return GAParams(**settings["ga"])
+    return GAParams.from_mapping(settings["ga"], source=f"scenarios.{settings['name']}.ga")
 
 
 def weights_of(settings: dict) -> tuple[float, float]:
