@@ -390,6 +390,9 @@ def probe_vtk(path: Path, ext: str, timeout: float = 120.0) -> None:
     if pid == 0:  # the child: read, report by exit code only, never return into the caller
         code = 1
         try:
+            import faulthandler
+
+            faulthandler.disable()       # its crash is expected: no dump on a dup'ed stderr
             os.dup2(os.open(os.devnull, os.O_WRONLY), 2)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")

@@ -284,8 +284,10 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
                        vmax=settings.get("vmax"))
     histories = {}
     for r in runs:
-        histories.setdefault(label(r["algorithm"], r["algorithm"]), []).append(r.get("history", []))
-    figures.plot_convergence(histories, out["convergence_png"], title=settings.get("title"))
+        histories.setdefault(label(r["algorithm"], r["algorithm"]), []).append(
+            r.get("fitness_history") or r.get("history", []))
+    figures.plot_convergence(histories, out["convergence_png"], title=settings.get("title"),
+                             ylabel="E = ω1·D + ω2·S of the best path")
 
 
 FOLDER_README = """# {title}

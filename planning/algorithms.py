@@ -307,10 +307,14 @@ class RunResult:
     history: list = field(default_factory=list)
     infeasible_segments: list = field(default_factory=list)
     travel_time_s: float | None = None
+    fitness_history: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         """JSON-ready dict; floats rounded to 10 significant digits (byte-stable output).
-        Non-finite numbers (an unreachable travel time) become null."""
+        Non-finite numbers (an unreachable travel time) become null. ``history`` is the
+        planner's own best cost per iteration (what it optimizes, convergence is judged on it);
+        ``fitness_history`` is E = ω1·D + ω2·S of that iteration's best path with the
+        problem's weights, the same measure for every planner (the convergence figures)."""
         return {
             "algorithm": self.algorithm,
             "feasible": bool(self.feasible),
@@ -323,6 +327,7 @@ class RunResult:
             "history": [round_sig(float(h)) if h is not None else None for h in self.history],
             "infeasible_segments": [int(i) for i in self.infeasible_segments],
             "travel_time_s": round_sig(self.travel_time_s),
+            "fitness_history": [round_sig(h) for h in self.fitness_history],
         }
 
 
@@ -339,16 +344,21 @@ def run_planner(problem: PathProblem, algorithm: str, params: GAParams,
                 rng: np.random.Generator, on_iteration=None) -> RunResult:
     """Run one GA of the family on a problem and measure its best path."""
     recipe = get_recipe(algorithm)
-    report = None
-    if on_iteration is not None:
-        def report(iteration, cost, best):
-            on_iteration(iteration, cost, problem.grid.to_coords(best))
+    fitness_history = []
+
+    def report(iteration, cost, best):
+        coords = problem.grid.to_coords(best)
+        fitness_history.append(score_path(problem.gridmap, coords, problem.weights).fitness)
+        if on_iteration is not None:
+            on_iteration(iteration, cost, coords)
+
     evolution = evolve(recipe, problem, params, rng, on_iteration=report)
     path = None if evolution.best is None else problem.grid.to_coords(evolution.best)
     if path is None or not is_valid_path(path, problem.gridmap, problem.start, problem.goal):
         return RunResult(algorithm=algorithm, path=None, feasible=False, length_m=None,
                          inflections=None, smoothness=None, fitness=None,
-                         converged_iteration=0, history=[None] * int(params.iterations))
+                         converged_iteration=0, history=[None] * int(params.iterations),
+                         fitness_history=[None] * int(params.iterations))
     path = np.asarray(path, dtype=np.int64)
     score = score_path(problem.gridmap, path, problem.weights, problem.vmax,
                        problem.threshold_deg)
@@ -358,4 +368,4 @@ def run_planner(problem: PathProblem, algorithm: str, params: GAParams,
                      converged_iteration=evolution.converged_iteration,
                      history=list(evolution.history),
                      infeasible_segments=score.infeasible_segments,
-                     travel_time_s=score.travel_time_s)
+                     travel_time_s=score.travel_time_s, fitness_history=fitness_history)

@@ -56,6 +56,7 @@ class ExactResult:
     feasible: bool = True
     converged_iteration: int | None = None
     history: list = field(default_factory=list)
+    fitness_history: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         """JSON-ready dict, floats rounded to 10 significant digits."""
@@ -71,6 +72,7 @@ class ExactResult:
             "history": [round_sig(h) for h in self.history],
             "infeasible_segments": [int(i) for i in self.infeasible_segments],
             "travel_time_s": round_sig(self.travel_time_s),
+            "fitness_history": [round_sig(h) for h in self.fitness_history],
         }
 
 

@@ -383,7 +383,8 @@ class TourResult:
     ``converged_iteration`` (GA strategies): the order GA's convergence iteration plus the mean
     convergence iteration of the legs flown (the iterations to fix the order, then those a
     typical leg needs to fix its path); None for the exact strategies. ``history``: the summed
-    best cost of the legs flown after every iteration (the tour's convergence curve).
+    best cost of the legs flown after every iteration; ``fitness_history`` the same sum of the
+    legs' E with the scenario's weights (comparable across strategies; the convergence figure).
     """
 
     strategy: str
@@ -398,6 +399,7 @@ class TourResult:
     fitness: float | None
     converged_iteration: float | None
     history: list
+    fitness_history: list
     order_converged_iteration: int | None
     order_history: list
     infeasible_segments: list
@@ -421,6 +423,7 @@ class TourResult:
             "fitness": round_sig(self.fitness),
             "converged_iteration": round_sig(self.converged_iteration),
             "history": [round_sig(h) for h in self.history],
+            "fitness_history": [round_sig(h) for h in self.fitness_history],
             "order_converged_iteration": self.order_converged_iteration,
             "order_history": [round_sig(h) for h in self.order_history],
             "infeasible_segments": [int(i) for i in self.infeasible_segments],
@@ -545,20 +548,26 @@ def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
                         threshold_deg, ga=order_kind != "held-karp")
 
 
+def _summed(histories: list) -> list:
+    """Per iteration, the sum over the legs (None once any leg has no value)."""
+    if not histories:
+        return []
+    return [None if any(h[t] is None for h in histories) else float(sum(h[t] for h in histories))
+            for t in range(min(len(h) for h in histories))]
+
+
 def _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax, threshold_deg,
                  ga: bool) -> TourResult:
     leg_dicts = [_leg_dict(i, j, r) for (i, j), r in zip(pairs, flown)]
-    converged = history = None
+    converged = history = fitness_history = None
     if ga:
         converged = (solved.converged_iteration or 0) + float(
             np.mean([r.converged_iteration for r in flown]))
-        histories = [r.history for r in flown]
-        history = [None if any(h[t] is None for h in histories) else
-                   float(sum(h[t] for h in histories))
-                   for t in range(min(len(h) for h in histories))] if histories else []
+        history = _summed([r.history for r in flown])
+        fitness_history = _summed([getattr(r, "fitness_history", []) for r in flown])
     common = {"strategy": strategy, "targets": list(cells), "order": list(solved.order),
               "order_cost": solved.cost, "legs": leg_dicts, "converged_iteration": converged,
-              "history": history or [],
+              "history": history or [], "fitness_history": fitness_history or [],
               "order_converged_iteration": solved.converged_iteration,
               "order_history": list(solved.history)}
     if any(r.path is None for r in flown):

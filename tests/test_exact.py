@@ -18,7 +18,7 @@ from planning import costs, exact, flowrule
 SQ2 = math.sqrt(2.0)
 RESULT_KEYS = {"algorithm", "feasible", "path", "length_m", "inflections", "smoothness",
                "fitness", "converged_iteration", "history", "infeasible_segments",
-               "travel_time_s"}
+               "travel_time_s", "fitness_history"}
 
 
 def _continuous(gridmap, path):

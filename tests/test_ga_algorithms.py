@@ -41,7 +41,7 @@ def test_each_algorithm_finds_a_valid_path(name):
     data = result.to_dict()
     assert set(data) == {"algorithm", "feasible", "path", "length_m", "inflections",
                          "smoothness", "fitness", "converged_iteration", "history",
-                         "infeasible_segments", "travel_time_s"}
+                         "infeasible_segments", "travel_time_s", "fitness_history"}
     json.dumps(data, allow_nan=False)
 
 
@@ -160,3 +160,17 @@ def test_evolve_works_for_permutations():
     assert len(evo.history) == 30
     assert all(b <= a for a, b in zip(evo.history, evo.history[1:]))
     assert evo.best_cost == evo.history[-1] <= evo.initial_best_cost
+
+
+def test_fitness_history_scores_every_planner_alike():
+    from pierpath.gridmap import load_gridmap
+    from planning.algorithms import GAParams, PathProblem, run_planner
+
+    gm = load_gridmap("config/maps/grid20.txt")
+    problem = PathProblem(gm, (1, 1), (20, 20), weights=(1.0, 0.05))
+    for name in ("ga", "gam"):
+        run = run_planner(problem, name, GAParams(iterations=8), np.random.default_rng(1))
+        assert len(run.fitness_history) == 8
+        assert run.fitness_history[-1] == pytest.approx(run.fitness)   # E of the final best
+    ga = run_planner(problem, "ga", GAParams(iterations=8), np.random.default_rng(1))
+    assert ga.history[-1] == pytest.approx(ga.length_m)   # its own cost: length only
