@@ -54,6 +54,17 @@ def domain_of(settings: dict):
     return geometry.LAYOUTS[layout](d=d, inlet_speed=inlet, height=height)
 
 
+def wake_of(settings: dict):
+    """The builtin solver's wake: the calibrated constants with the config's `flow.wake`
+    merged over them; None when `flow.wake` is null (potential flow only)."""
+    import dataclasses
+
+    from cfd.builtin import CALIBRATED_WAKE
+
+    wake_cfg = settings["flow"].get("wake", {})
+    return None if wake_cfg is None else dataclasses.replace(CALIBRATED_WAKE, **wake_cfg)
+
+
 def mesh_stage(settings: dict, msh_path, vtu_path) -> dict:
     from cfd.mesh import mesh_domain
 
@@ -73,15 +84,11 @@ def flow_stage(settings: dict, out_vtu, out_png=None, msh_path=None, work_dir=No
     flow_cfg = settings["flow"]
     source = flow_cfg["source"]
     if source == "builtin":
-        import dataclasses
+        from cfd.builtin import solve_builtin
 
-        from cfd.builtin import CALIBRATED_WAKE, solve_builtin
-
-        wake_cfg = flow_cfg.get("wake", {})
-        wake = None if wake_cfg is None else dataclasses.replace(CALIBRATED_WAKE, **wake_cfg)
         flow = solve_builtin(domain_of(settings), msh_path=msh_path,
                              mesh_size=flow_cfg.get("mesh_size", 1.0),
-                             near_size=flow_cfg.get("near_size"), wake=wake,
+                             near_size=flow_cfg.get("near_size"), wake=wake_of(settings),
                              profile=flow_cfg.get("profile", "uniform"))
     elif source == "openfoam":
         from cfd.openfoam import run_openfoam
@@ -165,9 +172,11 @@ def weights_of(settings: dict) -> tuple[float, float]:
     return (float(w["length"]), float(w["smoothness"]))
 
 
-def plan_stage(settings: dict, gridmap_path, algorithm: str, trial: int, out_json) -> dict:
-    """One run of one planner (GA family or tour strategy) on the scenario; writes its JSON."""
-    gridmap = load_gridmap(gridmap_path)
+def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json) -> dict:
+    """One run of one planner (GA family or tour strategy) on the scenario's grid map (a
+    GridMap or its file); writes its JSON."""
+    if not isinstance(gridmap, GridMap):
+        gridmap = load_gridmap(gridmap)
     name = settings["name"]
     vmax = settings.get("vmax")
     record = {"scenario": name, "algorithm": algorithm, "trial": int(trial),
@@ -197,11 +206,12 @@ def plan_trials_stage(settings: dict, gridmap_path, algorithm: str, out_dir) -> 
     """All trials of one planner: ``out_dir/trial<k>.json`` for k = 0 … trials − 1."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
+    gridmap = load_gridmap(gridmap_path)
     records = []
     for trial in range(settings["trials"]):
         log.info("%s: %s trial %d of %d", settings["name"], algorithm, trial + 1,
                  settings["trials"])
-        records.append(plan_stage(settings, gridmap_path, algorithm, trial,
+        records.append(plan_stage(settings, gridmap, algorithm, trial,
                                   out_dir / f"trial{trial}.json"))
     return records
 
@@ -413,16 +423,11 @@ def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
 def crosscheck_case_stage(settings: dict, options: dict, case_dir, out_json, out_png,
                           threads: int = 1) -> dict:
     """Builtin against OpenFOAM on the scenario's domain, mesh size and planning grid."""
-    import dataclasses
-
-    from cfd.builtin import CALIBRATED_WAKE
     from cfd.crosscheck import crosscheck
 
     flow, grid = settings["flow"], settings["gridmap"]
-    wake_cfg = flow.get("wake", {})
-    wake = None if wake_cfg is None else dataclasses.replace(CALIBRATED_WAKE, **wake_cfg)
     result = crosscheck(domain_of(settings), flow.get("mesh_size", 1.0), tuple(grid["window"]),
-                        grid["n"], settings["vmax"], case_dir, wake,
+                        grid["n"], settings["vmax"], case_dir, wake_of(settings),
                         iterations=options.get("iterations", 2000),
                         average_last=options.get("average_last", 500),
                         near_size=flow.get("near_size"), m=grid.get("m", 1),

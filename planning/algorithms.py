@@ -38,7 +38,7 @@ from planning.flowrule import (
     infeasible_steps,
 )
 from planning.paths import Grid, is_valid_path
-from planning.scoring import round_sig, score_path
+from planning.scoring import path_record, score_path
 
 
 @dataclass(frozen=True)
@@ -315,20 +315,8 @@ class RunResult:
         planner's own best cost per iteration (what it optimizes, convergence is judged on it);
         ``fitness_history`` is E = ω1·D + ω2·S of that iteration's best path with the
         problem's weights, the same measure for every planner (the convergence figures)."""
-        return {
-            "algorithm": self.algorithm,
-            "feasible": bool(self.feasible),
-            "path": None if self.path is None else np.asarray(self.path).tolist(),
-            "length_m": round_sig(self.length_m),
-            "inflections": None if self.inflections is None else int(self.inflections),
-            "smoothness": round_sig(self.smoothness),
-            "fitness": round_sig(self.fitness),
-            "converged_iteration": int(self.converged_iteration),
-            "history": [round_sig(float(h)) if h is not None else None for h in self.history],
-            "infeasible_segments": [int(i) for i in self.infeasible_segments],
-            "travel_time_s": round_sig(self.travel_time_s),
-            "fitness_history": [round_sig(h) for h in self.fitness_history],
-        }
+        return {"algorithm": self.algorithm, **path_record(self),
+                "converged_iteration": int(self.converged_iteration)}
 
 
 def get_recipe(algorithm: str) -> Recipe:

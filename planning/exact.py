@@ -30,7 +30,7 @@ from scipy.sparse.csgraph import dijkstra
 from pierpath.errors import UserError
 from pierpath.gridmap import GridMap
 from planning import costs, flowrule
-from planning.scoring import round_sig, score_path
+from planning.scoring import path_record, score_path
 
 log = logging.getLogger(__name__)
 
@@ -60,20 +60,8 @@ class ExactResult:
 
     def to_dict(self) -> dict:
         """JSON-ready dict, floats rounded to 10 significant digits."""
-        return {
-            "algorithm": self.algorithm,
-            "feasible": bool(self.feasible),
-            "path": [[int(c) for c in node] for node in np.asarray(self.path)],
-            "length_m": round_sig(self.length_m),
-            "inflections": int(self.inflections),
-            "smoothness": round_sig(self.smoothness),
-            "fitness": round_sig(self.fitness),
-            "converged_iteration": self.converged_iteration,
-            "history": [round_sig(h) for h in self.history],
-            "infeasible_segments": [int(i) for i in self.infeasible_segments],
-            "travel_time_s": round_sig(self.travel_time_s),
-            "fitness_history": [round_sig(h) for h in self.fitness_history],
-        }
+        return {"algorithm": self.algorithm, **path_record(self),
+                "converged_iteration": self.converged_iteration}
 
 
 @dataclass

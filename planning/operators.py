@@ -295,23 +295,29 @@ def change_path(immigrant: np.ndarray, emigrant: np.ndarray, problem, params, rn
     return _change_paths([(immigrant, emigrant)], problem, params, rng)[0]
 
 
-def migrate(population, costs, problem, params, rng):
-    """Migration (Eq. 8): path k immigrates with probability λ_k; its emigrant is chosen by
-    roulette on μ (Eq. 4) among the other paths."""
-    n = len(population)
+def migration_pairs(costs, params, rng) -> list[tuple[int, int]]:
+    """Who migrates (Eq. 8): (immigrant k, emigrant j) pairs; k immigrates with probability
+    λ_k and its emigrant is chosen by roulette on μ (Eq. 4) among the others. Shared by the
+    path GA and TSP-GAM, whatever their individuals are."""
+    n = len(costs)
     if n < 2:
-        return population
+        return []
     immigration, emigration = migration_rates(costs, params)
-    movers = np.flatnonzero(rng.random(n) < immigration)
-    pairs, who = [], []
-    for k in movers.tolist():
+    pairs = []
+    for k in np.flatnonzero(rng.random(n) < immigration).tolist():
         weights = emigration.copy()
         weights[k] = 0.0
-        if weights.sum() <= 0:
-            continue
-        j = int(roulette(weights, rng))
-        pairs.append((population[k], population[j]))
-        who.append(k)
+        if weights.sum() > 0:
+            pairs.append((k, int(roulette(weights, rng))))
+    return pairs
+
+
+def migrate(population, costs, problem, params, rng):
+    """Migration (Eq. 8): each pair of `migration_pairs` grafts the emigrant's path onto the
+    immigrant's (change_path)."""
+    chosen = migration_pairs(costs, params, rng)
+    pairs = [(population[k], population[j]) for k, j in chosen]
+    who = [k for k, _ in chosen]
     out = list(population)
     for k, child in zip(who, _change_paths(pairs, problem, params, rng)):
         if child is not None:
@@ -327,7 +333,8 @@ def select_roulette(population, costs, problem, params, rng):
 
 
 # --- crossover (Eq. 10) -----------------------------------------------------------------------
-def _pairs(indices, rng):
+def random_pairs(indices, rng) -> list[tuple[int, int]]:
+    """The indices shuffled and paired off (an odd one out stays unpaired)."""
     order = rng.permutation(indices)
     return [(int(order[i]), int(order[i + 1])) for i in range(0, len(order) - 1, 2)]
 
@@ -363,7 +370,7 @@ def _cross_pairs(population, pairs, problem, params, rng, join: bool):
 def crossover_common(population, costs, problem, params, rng):
     """Conventional crossover: pairs from the whole population; with probability Pc the tails
     are exchanged at a random common node (start and goal excluded); no common node, no cross."""
-    pairs = [p for p in _pairs(np.arange(len(population)), rng) if rng.random() < params.pc]
+    pairs = [p for p in random_pairs(np.arange(len(population)), rng) if rng.random() < params.pc]
     return _cross_pairs(population, pairs, problem, params, rng, join=False)
 
 
@@ -375,7 +382,7 @@ def crossover_segmented(population, costs, problem, params, rng):
     order = np.argsort(costs, kind="stable")
     pairs = []
     for group in np.array_split(order, 3):
-        pairs += [p for p in _pairs(group, rng) if rng.random() < params.pc]
+        pairs += [p for p in random_pairs(group, rng) if rng.random() < params.pc]
     return _cross_pairs(population, pairs, problem, params, rng, join=True)
 
 

@@ -55,3 +55,20 @@ def score_path(gridmap: GridMap, path, weights, vmax: float | None = None,
     return PathScore(length_m=length, smoothness=smooth, inflections=costs.inflections(path),
                      fitness=weights[0] * length + weights[1] * smooth,
                      infeasible_segments=bad, travel_time_s=time_s)
+
+
+def path_record(result) -> dict:
+    """The JSON fields every planner's result shares (GA run, exact reference, tour): the path
+    and its score, floats rounded with `round_sig`, histories included."""
+    return {
+        "feasible": bool(result.feasible),
+        "path": None if result.path is None else np.asarray(result.path).tolist(),
+        "length_m": round_sig(result.length_m),
+        "inflections": None if result.inflections is None else int(result.inflections),
+        "smoothness": round_sig(result.smoothness),
+        "fitness": round_sig(result.fitness),
+        "history": [round_sig(h) for h in result.history],
+        "fitness_history": [round_sig(h) for h in result.fitness_history],
+        "infeasible_segments": [int(i) for i in result.infeasible_segments],
+        "travel_time_s": round_sig(result.travel_time_s),
+    }

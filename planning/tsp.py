@@ -33,8 +33,12 @@ from planning.algorithms import PathProblem, run_planner
 from planning.evolution import Recipe, evolve
 from planning.exact import NoPath, format_cell, reachable, run_exact
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
-from planning.operators import fitness_from_costs, migration_rates, roulette
-from planning.scoring import round_sig, score_path
+from planning.operators import (
+    migration_pairs,
+    random_pairs,
+    select_roulette,
+)
+from planning.scoring import path_record, round_sig, score_path
 
 log = logging.getLogger(__name__)
 
@@ -157,32 +161,12 @@ def initialize_feasible_first(problem: TourProblem, params, rng) -> list:
 def migrate_orders(population, costs, problem, params, rng):
     """Migration (Eqs. 4, 8): order k immigrates with probability λ_k from an emigrant chosen
     by roulette on μ among the others, taking a random slice of it (`insert_segment`)."""
-    n = len(population)
-    if n < 2:
-        return population
-    immigration, emigration = migration_rates(costs, params)
     out = list(population)
-    for k in np.flatnonzero(rng.random(n) < immigration):
-        weights = emigration.copy()
-        weights[k] = 0.0
-        if weights.sum() <= 0:
-            continue
-        j = int(roulette(weights, rng))
+    for k, j in migration_pairs(costs, params, rng):
         cut = _cuts(len(population[k]), rng)
         if cut is not None:
             out[k] = insert_segment(population[k], population[j], *cut)
     return out
-
-
-def select_orders(population, costs, problem, params, rng):
-    """Roulette-wheel selection (Eq. 9) on the fitness 1/cost."""
-    picks = roulette(fitness_from_costs(costs), rng, size=len(population))
-    return [population[i] for i in picks]
-
-
-def _pairs(indices, rng):
-    shuffled = rng.permutation(indices)
-    return [(int(shuffled[i]), int(shuffled[i + 1])) for i in range(0, len(shuffled) - 1, 2)]
 
 
 def _cross_pairs(population, pairs, params, rng):
@@ -201,13 +185,13 @@ def _cross_pairs(population, pairs, params, rng):
 def crossover_orders_grouped(population, costs, problem, params, rng):
     """TSP-GAM crossover: rank by cost, good/medium/poor thirds, OX pairs within a third (Pc)."""
     ranked = np.argsort(costs, kind="stable")
-    pairs = [p for group in np.array_split(ranked, 3) for p in _pairs(group, rng)]
+    pairs = [p for group in np.array_split(ranked, 3) for p in random_pairs(group, rng)]
     return _cross_pairs(population, pairs, params, rng)
 
 
 def crossover_orders(population, costs, problem, params, rng):
     """Conventional crossover: OX pairs drawn from the whole population (Pc)."""
-    return _cross_pairs(population, _pairs(np.arange(len(population)), rng), params, rng)
+    return _cross_pairs(population, random_pairs(np.arange(len(population)), rng), params, rng)
 
 
 def _mutate(population, candidates, params, rng):
@@ -235,10 +219,10 @@ def mutate_orders(population, costs, problem, params, rng):
 
 TSP_RECIPES = {
     "tsp-gam": Recipe("tsp-gam", initialize_feasible_first, evaluate_orders,
-                      (migrate_orders, select_orders, crossover_orders_grouped,
+                      (migrate_orders, select_roulette, crossover_orders_grouped,
                        mutate_orders_elite_exempt)),
     "tsp-ga": Recipe("tsp-ga", initialize_random, evaluate_orders,
-                     (select_orders, crossover_orders, mutate_orders)),
+                     (select_roulette, crossover_orders, mutate_orders)),
 }
 
 
@@ -415,19 +399,10 @@ class TourResult:
             "order": [int(i) for i in self.order],
             "order_label": _label(self.order),
             "order_cost": round_sig(self.order_cost),
-            "feasible": bool(self.feasible),
-            "path": None if self.path is None else np.asarray(self.path).tolist(),
-            "length_m": round_sig(self.length_m),
-            "inflections": None if self.inflections is None else int(self.inflections),
-            "smoothness": round_sig(self.smoothness),
-            "fitness": round_sig(self.fitness),
+            **path_record(self),
             "converged_iteration": round_sig(self.converged_iteration),
-            "history": [round_sig(h) for h in self.history],
-            "fitness_history": [round_sig(h) for h in self.fitness_history],
             "order_converged_iteration": self.order_converged_iteration,
             "order_history": [round_sig(h) for h in self.order_history],
-            "infeasible_segments": [int(i) for i in self.infeasible_segments],
-            "travel_time_s": round_sig(self.travel_time_s),
             "legs": self.legs,
         }
 

@@ -77,7 +77,7 @@ def test_insert_segment_and_invert_hand_checked():
     assert tsp.invert(emigrant, 1, 4).tolist() == [1, 4, 3, 2, 5]
 
 
-OPERATORS = [tsp.migrate_orders, tsp.select_orders, tsp.crossover_orders_grouped,
+OPERATORS = [tsp.migrate_orders, tsp.select_roulette, tsp.crossover_orders_grouped,
              tsp.crossover_orders, tsp.mutate_orders_elite_exempt, tsp.mutate_orders]
 
 
