@@ -6,8 +6,8 @@
 # The config is config/config.yaml (documented in config/README.md); it is validated on start.
 import sys
 
-from pierpath.config import expand_sweeps, scenario_settings, sweep_scenarios, validate_config
-from pierpath.errors import UserError
+from pierpath.app.config import expand_sweeps, scenario_settings, sweep_scenarios, validate_config
+from pierpath.ground.errors import UserError
 
 
 configfile: "config/config.yaml"

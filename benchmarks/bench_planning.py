@@ -25,7 +25,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
-from pierpath.gridmap import GridMap
+from pierpath.ground.gridmap import GridMap
 from planning.algorithms import GAParams, PathProblem, run_planner
 from planning.costs import moves
 

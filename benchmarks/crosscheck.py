@@ -33,7 +33,7 @@ from cfd.crosscheck import compare_grids, plot_comparison, resample_pair
 from cfd.geometry import four_piers, tandem_piers
 from cfd.mesh import mesh_domain
 from cfd.openfoam import openfoam_available, run_openfoam
-from pierpath.files import write_text_atomic
+from pierpath.ground.files import write_text_atomic
 
 OUT = Path(__file__).resolve().parent / "out"
 MESH_SIZE = 1.0

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pierpath.errors import UserError
-from pierpath.files import atomic_path
+from pierpath.ground.errors import UserError
+from pierpath.ground.files import atomic_path
 
 METADATA_KEY = "pierpath"
 

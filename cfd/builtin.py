@@ -62,7 +62,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from cfd.artifact import FlowField
 from cfd.geometry import Domain
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 log = logging.getLogger(__name__)
 

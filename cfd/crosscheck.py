@@ -30,9 +30,9 @@ from matplotlib.colors import ListedColormap
 from matplotlib.patches import Circle, Patch
 
 from cfd.resample import FlowSampler, flow_to_gridmap, pier_array
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap
-from pierpath.plotting import Style, new_figure, save_png
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
+from pierpath.ground.plotting import Style, new_figure, save_png
 
 log = logging.getLogger(__name__)
 

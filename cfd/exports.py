@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from cfd.artifact import FlowField
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 FORMATS = ("auto", "fluent", "cfdpost", "paraview", "vtk", "openfoam")
 VTK_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vtm", ".vts", ".vtr", ".pvtu")

@@ -19,9 +19,9 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
 from cfd.resample import FlowSampler, field_extent, pier_array
-from pierpath.errors import UserError
-from pierpath.plotting import DPI, Style
-from pierpath.plotting import save_png as _save
+from pierpath.ground.errors import UserError
+from pierpath.ground.plotting import DPI, Style
+from pierpath.ground.plotting import save_png as _save
 
 CMAP = "turbo"
 RASTER_PX = 700

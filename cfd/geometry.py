@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 #: The paper's section 4.1.1: D = 2 m, Lu = 15D, L = 3D, Ld = 46D, W = 30D; Z = 5D (section 4.2).
 PAPER_D = 2.0

@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 
 from cfd.geometry import Domain
-from pierpath.errors import UserError
-from pierpath.files import atomic_path
+from pierpath.ground.errors import UserError
+from pierpath.ground.files import atomic_path
 
 log = logging.getLogger(__name__)
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from cfd.artifact import FlowField
 from cfd.geometry import Domain
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 log = logging.getLogger(__name__)
 

@@ -40,8 +40,8 @@ import numbers
 
 import numpy as np
 
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
 
 log = logging.getLogger(__name__)
 

@@ -1,7 +1,7 @@
 """Geometry of grid paths shared by every planner: moves, lengths, angles, smoothness, turns.
 
 A path is an integer array of 1-based cell coordinates, shape (n_nodes, ndim) (see
-`pierpath.gridmap` for the conventions); consecutive nodes are neighbours in the 8-connected
+`pierpath.ground.gridmap` for the conventions); consecutive nodes are neighbours in the 8-connected
 (2D) or 26-connected (3D) grid.
 """
 

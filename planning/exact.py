@@ -27,8 +27,8 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
 from planning import costs, flowrule
 from planning.scoring import path_record, score_path
 

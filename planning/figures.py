@@ -4,7 +4,7 @@
 Every function writes one PNG atomically and returns its path. The pictures are deterministic:
 matplotlib's own defaults (not the user's matplotlibrc), a fixed size and dpi, and no
 "Software" stamp in the PNG, so the same input gives the same bytes. Grid coordinates are
-1-based as in `pierpath.gridmap`: cell (x, y) is drawn as the square x ± ½, y ± ½.
+1-based as in `pierpath.ground.gridmap`: cell (x, y) is drawn as the square x ± ½, y ± ½.
 """
 
 from __future__ import annotations
@@ -20,11 +20,11 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Patch, Rectangle
 from matplotlib.ticker import MaxNLocator
 
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap
-from pierpath.plotting import Style
-from pierpath.plotting import new_figure as _figure
-from pierpath.plotting import save_png as _save
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
+from pierpath.ground.plotting import Style
+from pierpath.ground.plotting import new_figure as _figure
+from pierpath.ground.plotting import save_png as _save
 
 CMAP = "turbo"
 OBSTACLE_COLOUR = "black"

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pierpath.gridmap import GridMap
+from pierpath.ground.gridmap import GridMap
 
 DEFAULT_THRESHOLD_DEG = 90.0
 

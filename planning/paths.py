@@ -19,7 +19,7 @@ import math
 import numpy as np
 from scipy import ndimage
 
-from pierpath.gridmap import GridMap
+from pierpath.ground.gridmap import GridMap
 from planning.costs import moves, node_angles, smoothness_cost_of_angles
 
 

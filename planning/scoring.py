@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pierpath.gridmap import GridMap
+from pierpath.ground.gridmap import GridMap
 from planning import costs, flowrule
 
 

@@ -27,8 +27,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
 from planning.algorithms import PathProblem, run_planner
 from planning.evolution import Recipe, evolve
 from planning.exact import NoPath, format_cell, reachable, run_exact

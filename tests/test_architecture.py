@@ -1,31 +1,34 @@
-"""The project's boundaries: `cfd` and `planning` never import each other (the grid map is
-their only meeting point), including imports inside functions."""
+"""The project's layers, as the import-linter contracts in pyproject.toml state them: the
+application above `cfd` and `planning`, which never import each other, above the ground.
+Imports inside functions count too."""
 
-import ast
+import shutil
+import subprocess
+import sys
 from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 
 
-def imported_packages(path: Path) -> set[str]:
-    names = set()
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.Import):
-            names.update(alias.name.split(".")[0] for alias in node.names)
-        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-            names.add(node.module.split(".")[0])
-    return names
+def test_import_linter_contracts_are_kept():
+    exe = shutil.which("lint-imports") or str(Path(sys.executable).parent / "lint-imports")
+    proc = subprocess.run([exe, "--config", str(ROOT / "pyproject.toml")], cwd=ROOT,
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+    assert "BROKEN" not in proc.stdout and "KEPT" in proc.stdout
 
 
-@pytest.mark.parametrize("package, forbidden", [("cfd", "planning"), ("planning", "cfd")])
-def test_cfd_and_planning_never_import_each_other(package, forbidden):
-    offenders = [str(p.relative_to(ROOT)) for p in sorted((ROOT / package).glob("*.py"))
-                 if forbidden in imported_packages(p)]
-    assert offenders == []
-
-
-def test_the_shared_package_imports_neither_at_module_level():
-    for name in ("errors.py", "files.py", "gridmap.py", "seeding.py", "plotting.py"):
-        assert not imported_packages(ROOT / "pierpath" / name) & {"cfd", "planning"}, name
+def test_a_forbidden_import_is_caught(tmp_path):
+    """The contracts can fail: a copy of the tree where the ground imports planning breaks them."""
+    for name in ("pierpath", "cfd", "planning"):
+        shutil.copytree(ROOT / name, tmp_path / name,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copy(ROOT / "pyproject.toml", tmp_path / "pyproject.toml")
+    with (tmp_path / "pierpath" / "ground" / "errors.py").open("a") as f:
+        f.write("\nimport planning.costs  # noqa: E402\n")
+    exe = shutil.which("lint-imports") or str(Path(sys.executable).parent / "lint-imports")
+    proc = subprocess.run([exe, "--config", str(tmp_path / "pyproject.toml")], cwd=tmp_path,
+                          capture_output=True, text=True, check=False,
+                          env={"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin"})
+    assert proc.returncode != 0
+    assert "pierpath.ground.errors -> planning.costs" in proc.stdout

@@ -12,7 +12,7 @@ from cfd.artifact import read_flow, write_flow
 from cfd.builtin import WakeParams, inverse_c_factor, solve_builtin, wake_deficit
 from cfd.geometry import Domain, Pier, custom_piers
 from cfd.mesh import mesh_domain
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 D, R, U = 1.0, 0.5, 1.0
 XC, YC = 8.0, 15.0

@@ -7,13 +7,13 @@ from pathlib import Path
 
 import pytest
 
-from pierpath.cli import main
+from pierpath.app.cli import main
 
 MAP20 = "config/maps/grid20.txt"
 
 
 def run_cli(*args):
-    return subprocess.run([sys.executable, "-m", "pierpath.cli", *args], check=False,
+    return subprocess.run([sys.executable, "-m", "pierpath.app.cli", *args], check=False,
                           capture_output=True,
                           text=True, timeout=120)
 

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from pierpath.cli import main
+from pierpath.app.cli import main
 
 
 @pytest.fixture(scope="module")
@@ -99,8 +99,8 @@ def test_plan_3d_mistakes(map3d, capsys, start, message):
 
 
 def test_3d_map_refused_by_a_2d_only_format(map3d, tmp_path):
-    from pierpath.errors import UserError
-    from pierpath.gridmap import load_gridmap
+    from pierpath.ground.errors import UserError
+    from pierpath.ground.gridmap import load_gridmap
 
     with pytest.raises(UserError, match="a text map holds a 2D grid only"):
         load_gridmap(map3d).save(tmp_path / "m.txt")

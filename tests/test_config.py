@@ -4,8 +4,8 @@ import copy
 
 import pytest
 
-from pierpath.config import load_config, scenario_settings, validate_config
-from pierpath.errors import UserError
+from pierpath.app.config import load_config, scenario_settings, validate_config
+from pierpath.ground.errors import UserError
 
 CONFIG = load_config("config/config.yaml")
 
@@ -52,7 +52,7 @@ def test_bad_yaml(tmp_path):
 
 
 def test_sweeps_expand_into_scenarios():
-    from pierpath.config import expand_sweeps, sweep_scenarios
+    from pierpath.app.config import expand_sweeps, sweep_scenarios
 
     config = copy.deepcopy(CONFIG)
     config["sweeps"] = {"n_sweep": {"scenario": "pier2_upstream", "parameter": "gridmap.n",

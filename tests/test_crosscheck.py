@@ -12,7 +12,7 @@ import pytest
 from cfd.artifact import FlowField
 from cfd.crosscheck import compare_flows, compare_grids, crosscheck, plot_comparison, resample_pair
 from cfd.openfoam import openfoam_available
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 PIERS = [{"x": 10.0, "y": 10.0, "d": 2.0}]
 WINDOW = (0.0, 0.0, 20.0, 20.0)

@@ -11,8 +11,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap, parse_text_map
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap, parse_text_map
 from planning import costs, exact, flowrule
 
 SQ2 = math.sqrt(2.0)

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 
 from cfd.artifact import read_flow, write_flow
 from cfd.exports import FORMATS, detect_format, read_export
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 DATA = Path(__file__).parent / "data"
 

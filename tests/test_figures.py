@@ -11,8 +11,8 @@ import pyvista as pv
 
 from cfd.artifact import FlowField
 from cfd.figures import plot_flow_depths, plot_flow_field
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
 from planning.figures import plot_convergence, plot_gridmap, plot_paths
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"

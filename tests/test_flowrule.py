@@ -5,7 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pierpath.gridmap import GridMap
+from pierpath.ground.gridmap import GridMap
 from planning import flowrule
 
 STEPS = np.array([[1, 0], [1, 1], [0, 1], [-1, 1], [-1, 0], [-1, -1], [0, -1], [1, -1]])

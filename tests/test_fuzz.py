@@ -26,8 +26,8 @@ from hypothesis.extra import numpy as hnp
 
 from cfd.artifact import FlowField
 from cfd.exports import FORMATS, read_export
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap, load_gridmap, parse_text_map
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap, load_gridmap, parse_text_map
 
 ROOT = Path(__file__).parent.parent
 DATA = Path(__file__).parent / "data"

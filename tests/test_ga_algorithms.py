@@ -5,8 +5,8 @@ import json
 import numpy as np
 import pytest
 
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
 from planning.algorithms import ALGORITHMS, GAParams, PathProblem, RunResult, run_planner
 from planning.evolution import Evolution, Recipe, evolve
 from planning.flowrule import infeasible_segments
@@ -163,7 +163,7 @@ def test_evolve_works_for_permutations():
 
 
 def test_fitness_history_scores_every_planner_alike():
-    from pierpath.gridmap import load_gridmap
+    from pierpath.ground.gridmap import load_gridmap
     from planning.algorithms import GAParams, PathProblem, run_planner
 
     gm = load_gridmap("config/maps/grid20.txt")

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
 from planning import operators as op
 from planning.algorithms import GAParams, PathProblem
 from planning.flowrule import infeasible_segments

@@ -5,8 +5,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from pierpath.errors import UserError
-from pierpath.gridmap import GridMap, load_gridmap, parse_text_map
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap, load_gridmap, parse_text_map
 
 
 @given(st.integers(1, 12), st.integers(1, 12), st.integers(1, 4), st.data())

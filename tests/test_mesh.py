@@ -9,7 +9,7 @@ import pytest
 
 from cfd.geometry import custom_piers, tandem_piers
 from cfd.mesh import build_geometry, cell_sizes, mesh_domain
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 
 @pytest.fixture

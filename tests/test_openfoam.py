@@ -15,7 +15,7 @@ from cfd import openfoam
 from cfd.artifact import read_flow, write_flow
 from cfd.exports import read_export
 from cfd.geometry import tandem_piers
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 needs_openfoam = pytest.mark.skipif(
     not openfoam.openfoam_available() and os.environ.get("CI") != "true",

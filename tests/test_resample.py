@@ -8,8 +8,8 @@ from hypothesis import strategies as st
 
 from cfd.artifact import FlowField
 from cfd.resample import flow_to_gridmap
-from pierpath.errors import UserError
-from pierpath.gridmap import load_gridmap
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import load_gridmap
 
 U0, R, XC, YC = 1.2, 1.0, 15.0, 15.0
 

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from pierpath.gridmap import load_gridmap
+from pierpath.ground.gridmap import load_gridmap
 from planning.exact import shortest_path
 
 

@@ -1,11 +1,11 @@
-"""Run one pipeline stage for a Snakemake rule: wire the rule's files to pierpath.stages."""
+"""Run one pipeline stage for a Snakemake rule: wire the rule's files to pierpath.app.stages."""
 
 import logging
 import sys
 
-from pierpath import stages
-from pierpath.cli import quiet_vtk
-from pierpath.errors import UserError
+from pierpath.app import stages
+from pierpath.app.cli import quiet_vtk
+from pierpath.ground.errors import UserError
 
 smk = snakemake  # noqa: F821  (injected by Snakemake)
 logging.basicConfig(filename=smk.log[0] if smk.log else None, level=logging.INFO,

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import yaml
 
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
 
 #: The built-in defaults, used when the config's `defaults` block leaves a key out.

@@ -1,7 +1,7 @@
 """The pipeline's stages as library calls: what the workflow rules and the CLI both run.
 
 mesh → flow → gridmap → plan (one run per planner and trial, plus the exact references)
-→ report. Each function takes a scenario's settings (`pierpath.config.scenario_settings`)
+→ report. Each function takes a scenario's settings (`pierpath.app.config.scenario_settings`)
 and file paths, and writes its outputs atomically.
 """
 
@@ -13,10 +13,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pierpath.config import ROOT
-from pierpath.files import atomic_dir, write_text_atomic
-from pierpath.gridmap import GridMap, load_gridmap
-from pierpath.seeding import rng_for, seed_int
+from pierpath.app.config import ROOT
+from pierpath.ground.files import atomic_dir, write_text_atomic
+from pierpath.ground.gridmap import GridMap, load_gridmap
+from pierpath.ground.seeding import rng_for, seed_int
 
 log = logging.getLogger("pierpath")
 

@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from pierpath.errors import UserError
-from pierpath.files import atomic_path, write_text_atomic
+from pierpath.ground.errors import UserError
+from pierpath.ground.files import atomic_path, write_text_atomic
 
 FORMAT_VERSION = 1
 FREE_CHARS = {".", "0"}

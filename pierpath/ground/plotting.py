@@ -8,7 +8,7 @@ from pathlib import Path
 import matplotlib
 from matplotlib.figure import Figure
 
-from pierpath.files import atomic_path
+from pierpath.ground.files import atomic_path
 
 DPI = 110
 STYLE = {"font.size": 9, "axes.titlesize": 10, "legend.fontsize": 8}

@@ -17,7 +17,7 @@ import math
 import sys
 
 from pierpath import __version__
-from pierpath.errors import UserError
+from pierpath.ground.errors import UserError
 
 GA_ALGORITHMS = ("ga", "improved-ga", "gam")
 EXACT_ALGORITHMS = ("exact", "exact-fitness", "exact-time")
@@ -159,8 +159,8 @@ def cmd_gridmap(args) -> int:
 
 
 def cmd_plan(args) -> int:
-    from pierpath.gridmap import load_gridmap
-    from pierpath.seeding import rng_for
+    from pierpath.ground.gridmap import load_gridmap
+    from pierpath.ground.seeding import rng_for
 
     gridmap = load_gridmap(args.map)
     if args.vmax is not None:
@@ -210,7 +210,7 @@ def _ga_params(args):
 
 
 def _plan_tour(args, gridmap, weights):
-    from pierpath.seeding import rng_for
+    from pierpath.ground.seeding import rng_for
     from planning.tsp import plan_tour
 
     if args.goal is not None:
