@@ -16,8 +16,7 @@ fast zones beside the piers and the slow wake behind them.
    gradient (boundary rows: the known normal gradient, the outlet value) minus u_d.
    Linear solver: GMRES on the full matrix, preconditioned by a sparse LU (SuperLU, after a
    reverse Cuthill-McKee renumbering, MMD ordering) of the symmetric two-point part; about
-   ten iterations. Measured at 335k cells: LU 2.5 s; pyamg's smoothed aggregation as the
-   alternative costs about the same (setup 1.1 s + 2 s), so scipy alone is used.
+   ten iterations (timings and the pyamg comparison: benchmarks/README.md).
 
 2. Wake (`WakeParams`). Each pier sheds the turbulent plane wake of Schlichting's similarity
    law (Boundary-Layer Theory, 8th ed., ch. 22 "free turbulent flows", plane wake behind a
@@ -61,14 +60,24 @@ import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from cfd.artifact import FlowField
+from cfd.boundaries import INLET, INTERIOR, OUTLET, PIER, classify_boxes, tolerance
 from cfd.geometry import Domain
 from pierpath.ground.errors import UserError
 
 log = logging.getLogger(__name__)
 
 PROFILES = ("uniform", "inverse-c")
+#: Default inverse-C profile parameter a: bed and surface at 0.7× the mid-depth speed.
+INVERSE_C_A = 0.3
+#: GMRES on the full FV matrix: relative residual, restart length and restarts; with the LU
+#: of the two-point part as preconditioner it converges in about ten iterations.
+GMRES_RTOL, GMRES_RESTART, GMRES_MAXITER = 1e-8, 50, 20
+LINEAR_SOLVER = ("gmres (rtol 1e-8) preconditioned by SuperLU (RCM + MMD) of the "
+                 "two-point part")
+#: A boundary face lies on a pier wall when its midpoint is between 0.9 r and r from the pier
+#: centre (a wall chord of up to ~50° has its midpoint beyond 0.9 r).
+WALL_CHORD_MIN = 0.9
 _GAUSS = math.sqrt(math.pi / math.log(2.0))  # ∫exp(−ln2·η²)dη
-INLET, OUTLET, SIDE, PIER, INTERIOR = 1, 2, 3, 4, 0
 
 
 @dataclass(frozen=True)
@@ -162,7 +171,7 @@ def wake_deficit(xy, domain: Domain, wake: WakeParams) -> np.ndarray:
     return np.minimum(total, wake.max_deficit * domain.inlet_speed)
 
 
-def inverse_c_factor(z, height: float, a: float = 0.3) -> np.ndarray:
+def inverse_c_factor(z, height: float, a: float = INVERSE_C_A) -> np.ndarray:
     """The inverse-C profile factor f(z) (depth-mean 1, largest at mid-depth; section 4.2)."""
     s = 2.0 * np.asarray(z, dtype=float) / height - 1.0
     return (1.0 - a * s * s) / (1.0 - a / 3.0)
@@ -171,7 +180,6 @@ def inverse_c_factor(z, height: float, a: float = 0.3) -> np.ndarray:
 # ------------------------------------------------------------------------------ FV geometry
 @dataclass
 class _FVMesh:
-    nodes: np.ndarray          # (Np, 2)
     centroid: np.ndarray       # (N, 2)
     area: np.ndarray           # (N,)
     owner: np.ndarray          # (F,)
@@ -226,20 +234,17 @@ def _fv_mesh(nodes: np.ndarray, blocks: list[np.ndarray], domain: Domain, where:
     pa, pb = nodes[ea[first]], nodes[eb[first]]
     S = np.column_stack([pb[:, 1] - pa[:, 1], -(pb[:, 0] - pa[:, 0])])
     mid = 0.5 * (pa + pb)
-    kind = np.zeros(len(first), dtype=np.int8)
+    kind = np.full(len(first), INTERIOR, dtype=np.int8)
     bnd = neigh < 0
-    tol = 1e-6 * max(domain.length, domain.width)
+    kind[bnd] = classify_boxes(mid[bnd], mid[bnd], domain)
+    tol = tolerance(domain)
     mx, my = mid[:, 0], mid[:, 1]
-    kind[bnd & (mx < tol)] = INLET
-    kind[bnd & (mx > domain.length - tol)] = OUTLET
-    kind[bnd & (kind == 0) & ((my < tol) | (my > domain.width - tol))] = SIDE
-    rest = bnd & (kind == 0)
-    kind[rest] = PIER
+    rest = kind == PIER
     if rest.any():
         near = np.zeros(rest.sum(), dtype=bool)
         for p in domain.piers:
             r = np.hypot(mx[rest] - p.x, my[rest] - p.y)
-            near |= (r > 0.9 * p.r) & (r < p.r * (1 + 1e-6) + tol)
+            near |= (r > WALL_CHORD_MIN * p.r) & (r < p.r * (1 + 1e-6) + tol)
         if not near.all():
             bad = mid[rest][~near][0]
             raise UserError(f"{where}: the mesh does not match the domain (boundary at "
@@ -248,7 +253,7 @@ def _fv_mesh(nodes: np.ndarray, blocks: list[np.ndarray], domain: Domain, where:
     for name, k in (("inlet", INLET), ("outlet", OUTLET)):
         if not np.any(kind == k):
             raise UserError(f"{where}: the mesh has no {name} boundary matching the domain")
-    return _FVMesh(nodes, centroid, area, owner, neigh, mid, S, kind)
+    return _FVMesh(centroid, area, owner, neigh, mid, S, kind)
 
 
 # ------------------------------------------------------------------------------ FV operators
@@ -292,7 +297,7 @@ def _lsq_gradient(m: _FVMesh):
 
 
 def _solve_potential(m: _FVMesh, u_inf: float, ud_face: np.ndarray):
-    """Solve for φ; return (φ, gradient function pieces, solver info, face total flux)."""
+    """Solve for φ; return its cell gradient (N, 2), the total face fluxes and solver info."""
     n, nf = len(m.area), len(m.owner)
     inner = m.neigh >= 0
     P, N = m.owner, m.neigh
@@ -354,8 +359,8 @@ def _solve_potential(m: _FVMesh, u_inf: float, ud_face: np.ndarray):
     def count(_):
         iters[0] += 1
 
-    phi, status = spla.gmres(A, b, M=M, rtol=1e-8, atol=0.0, restart=50, maxiter=20,
-                             callback=count, callback_type="pr_norm")
+    phi, status = spla.gmres(A, b, M=M, rtol=GMRES_RTOL, atol=0.0, restart=GMRES_RESTART,
+                             maxiter=GMRES_MAXITER, callback=count, callback_type="pr_norm")
     if status != 0:
         raise RuntimeError(f"builtin: GMRES did not converge (status {status})")
     res = float(np.linalg.norm(A @ phi - b) / max(np.linalg.norm(b), 1e-300))
@@ -365,15 +370,14 @@ def _solve_potential(m: _FVMesh, u_inf: float, ud_face: np.ndarray):
     flux = np.zeros(nf)
     flux[fid] = C @ phi + K @ phi + k0 - ud_face[fid] * Sx[fid]
     flux[neu] = f_neu[neu]
-    info = {"linear_solver": "gmres (rtol 1e-8) preconditioned by SuperLU (RCM + MMD) of the "
-                                      "two-point part",
+    info = {"linear_solver": LINEAR_SOLVER,
             "gmres_iterations": iters[0], "relative_residual": res,
             "solve_seconds": round(solve_s, 3)}
-    return phi, np.column_stack([gx, gy]), flux, info
+    return np.column_stack([gx, gy]), flux, info
 
 
 def solve_plane(m: _FVMesh, domain: Domain, wake: WakeParams | None):
-    """The 2D field at the cell centroids: velocity (N, 2), face fluxes and solver info."""
+    """The 2D field at the cell centroids: velocity (N, 2) and solver info."""
     u_inf = domain.inlet_speed
     if wake is None:
         ud_face = np.zeros(len(m.owner))
@@ -382,7 +386,7 @@ def solve_plane(m: _FVMesh, domain: Domain, wake: WakeParams | None):
         ud_face = wake_deficit(m.mid, domain, wake)
         ud_cell = wake_deficit(m.centroid, domain, wake)
     src = ud_face if (wake is not None and wake.conserve_mass) else np.zeros_like(ud_face)
-    _, grad, flux, info = _solve_potential(m, u_inf, src)
+    grad, flux, info = _solve_potential(m, u_inf, src)
     vel = grad.copy()
     vel[:, 0] -= ud_cell
     inflow = -flux[m.kind == INLET].sum()
@@ -395,7 +399,7 @@ def solve_plane(m: _FVMesh, domain: Domain, wake: WakeParams | None):
         n_hat = m.S[walls] / np.linalg.norm(m.S[walls], axis=1)[:, None]
         un = np.abs((vel[m.owner[walls]] * n_hat).sum(axis=1))
         info["wall_normal_velocity_max"] = float(un.max() / u_inf)
-    return vel, flux, info
+    return vel, info
 
 
 # ------------------------------------------------------------------------------- mesh input
@@ -429,7 +433,7 @@ def _read_cells(domain: Domain, msh_path, mesh_size, near_size):
     pts = np.asarray(mesh.points, dtype=float)
     if pts.shape[1] == 2:
         pts = np.column_stack([pts, np.zeros(len(pts))])
-    tol = 1e-6 * max(domain.length, domain.width)
+    tol = tolerance(domain)
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     if (abs(lo[0]) > tol or abs(lo[1]) > tol or abs(hi[0] - domain.length) > tol
             or abs(hi[1] - domain.width) > tol):
@@ -486,12 +490,14 @@ def _centroids_of(grid) -> np.ndarray:
 
 # ------------------------------------------------------------------------------------- API
 def solve_builtin(domain: Domain, msh_path=None, mesh_size: float | None = None,
-                  near_size: float | None = None, wake: WakeParams | None = WakeParams(),
-                  profile: str = "uniform", progress=None, profile_a: float = 0.3) -> FlowField:
+                  near_size: float | None = None, wake: WakeParams | None = CALIBRATED_WAKE,
+                  profile: str = "uniform", progress=None,
+                  profile_a: float = INVERSE_C_A) -> FlowField:
     """The built-in flow field (potential flow + mass-conserving wakes) on the gmsh mesh.
 
     Reads `msh_path` (from `cfd.mesh.mesh_domain`) or meshes in memory with `mesh_size`
-    (and `near_size`). `wake=None` gives pure potential flow. `profile` "inverse-c" scales
+    (and `near_size`). `wake` defaults to CALIBRATED_WAKE (as the CLI and the workflow);
+    `WakeParams()` is the textbook law, `wake=None` pure potential flow. `profile` "inverse-c" scales
     the layers of a 3D domain by `inverse_c_factor` (a = `profile_a`). `progress`, if
     given, is called with a short message per stage. Returns the canonical FlowField:
     velocity as cell data on the mesh cells (w = 0).
@@ -514,7 +520,7 @@ def solve_builtin(domain: Domain, msh_path=None, mesh_size: float | None = None,
     say("geometry")
     m = _fv_mesh(xy, plane, domain, where)
     say("solve")
-    vel2, _, info = solve_plane(m, domain, wake)
+    vel2, info = solve_plane(m, domain, wake)
     if column is not None and domain.height is None:  # a one-cell slab read for a 2D domain
         column = None
         plane_pts = np.column_stack([xy, np.zeros(len(xy))])

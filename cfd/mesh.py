@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cfd.boundaries import add_physical_groups, classify_entities, extrude
 from cfd.geometry import Domain
 from pierpath.ground.errors import UserError
 from pierpath.ground.files import atomic_path
@@ -37,6 +38,12 @@ MAX_WALL_SIZE_PER_D = 0.25
 SPLIT_ABOVE = 50_000
 #: Default number of layers of a 3D extrusion.
 DEFAULT_LAYERS = 10
+#: Area of an equilateral triangle of unit edge (√3/4): cells ≈ area / (0.433·size²).
+TRIANGLE_AREA_FACTOR = 0.433
+#: Fewest points at which a Distance field samples the pier walls (more for fine wall sizes).
+MIN_WALL_SAMPLES = 100
+#: gmsh's 2D algorithm 5, "Delaunay": robust and fast with a background size field.
+PLANE_ALGORITHM = 5
 
 _GMSH_TYPES = {2: ("triangle", 3), 3: ("quad", 4), 6: ("wedge", 6), 5: ("hexahedron", 8)}
 
@@ -94,28 +101,6 @@ def _check_sizes(domain: Domain, mesh_size, near_size, near_radius) -> list[tupl
     return out
 
 
-def _classify(dim: int, tags, domain: Domain, height: float | None = None) -> dict:
-    """Sort boundary entities of dimension `dim` into named groups by their bounding boxes."""
-    import gmsh
-
-    tol = 1e-6 * max(domain.length, domain.width)
-    names = ["inlet", "outlet", "sides", "piers"] + ([] if height is None else ["bottom", "top"])
-    groups = {n: [] for n in names}
-    for tag in sorted(tags):
-        x0, y0, z0, x1, y1, z1 = gmsh.model.getBoundingBox(dim, tag)
-        if height is not None and z1 - z0 < tol:
-            groups["bottom" if z0 < tol else "top"].append(tag)
-        elif x1 - x0 < tol and abs(x0) < tol:
-            groups["inlet"].append(tag)
-        elif x1 - x0 < tol and abs(x0 - domain.length) < tol:
-            groups["outlet"].append(tag)
-        elif y1 - y0 < tol and (abs(y0) < tol or abs(y0 - domain.width) < tol):
-            groups["sides"].append(tag)
-        else:
-            groups["piers"].append(tag)
-    return groups
-
-
 def build_geometry(domain: Domain, mesh_size: float, near_size: float | None = None,
                    near_radius: float | None = None) -> dict:
     """Build the 2D fluid surface, size fields and physical groups in the current gmsh model.
@@ -140,7 +125,7 @@ def build_geometry(domain: Domain, mesh_size: float, near_size: float | None = N
                         f"check the pier positions")
     surface = surfaces[0]
     curves = [t for _, t in gmsh.model.getBoundary([(2, surface)], oriented=False)]
-    groups = _classify(1, curves, domain)
+    groups = classify_entities(1, curves, domain)
 
     gmsh.option.setNumber("Mesh.MeshSizeExtendFromBoundary", 0)
     gmsh.option.setNumber("Mesh.MeshSizeFromPoints", 0)
@@ -156,7 +141,7 @@ def build_geometry(domain: Domain, mesh_size: float, near_size: float | None = N
         dist = field_api.add("Distance")
         field_api.setNumbers(dist, "CurvesList", pier_curves)
         d_max = max(p.d for p in domain.piers)
-        field_api.setNumber(dist, "Sampling", max(100, int(2 * math.pi * d_max / ns)))
+        field_api.setNumber(dist, "Sampling", max(MIN_WALL_SAMPLES, int(2 * math.pi * d_max / ns)))
         thr = field_api.add("Threshold")
         field_api.setNumber(thr, "InField", dist)
         field_api.setNumber(thr, "SizeMin", ns)
@@ -169,7 +154,7 @@ def build_geometry(domain: Domain, mesh_size: float, near_size: float | None = N
         field_api.setNumbers(fmin, "FieldsList", fields[1::2])
         fields.append(fmin)
     field_api.setAsBackgroundMesh(fields[-1])
-    gmsh.option.setNumber("Mesh.Algorithm", 5)
+    gmsh.option.setNumber("Mesh.Algorithm", PLANE_ALGORITHM)
 
     phys = {}
     for name in ("inlet", "outlet", "sides", "piers"):
@@ -187,21 +172,11 @@ def _near_pier(bbox, pier) -> bool:
 
 def _extrude(domain: Domain, surface: int, height: float, layers: int, slab: bool) -> None:
     """Extrude the fluid surface by `height` in `layers` recombined layers; regroup."""
-    import gmsh
-
-    gmsh.model.removePhysicalGroups()
-    out = gmsh.model.occ.extrude([(2, surface)], 0, 0, height, numElements=[layers],
-                                 recombine=True)
-    gmsh.model.occ.synchronize()
-    volumes = [t for d, t in out if d == 3]
-    bnd = gmsh.model.getBoundary([(3, v) for v in volumes], combined=True, oriented=False)
-    groups = _classify(2, [t for _, t in bnd], domain, height)
+    volumes, groups = extrude(domain, [surface], height, layers)
     if slab:
         groups["back"] = groups.pop("bottom")
         groups["front"] = groups.pop("top")
-    for name, tags in groups.items():
-        gmsh.model.addPhysicalGroup(2, tags, name=name)
-    gmsh.model.addPhysicalGroup(3, volumes, name="fluid")
+    add_physical_groups(groups, volumes)
 
 
 def _collect(dim: int):
@@ -258,7 +233,7 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
     import gmsh
 
     t0 = time.perf_counter()
-    _check_sizes(domain, mesh_size, near_size, near_radius)
+    per_pier = _check_sizes(domain, mesh_size, near_size, near_radius)
     extrude_h = domain.height if domain.height is not None else thickness
     if thickness is not None and not float(thickness) > 0:
         raise UserError(f"mesh: thickness must be positive, got {thickness}")
@@ -268,11 +243,9 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         raise UserError(f"mesh: msh_version must be 2.2 or 4.1, got {msh_version}")
     nlayers = int(layers) if layers else (DEFAULT_LAYERS if domain.height is not None else 1)
     if split is None:
-        walls = [min(ns, float(mesh_size)) / p.d for p, (ns, _) in
-                 zip(domain.piers, _check_sizes(domain, mesh_size, near_size, near_radius))]
-        split = (extrude_h is None and max(walls) * 2 <= MAX_WALL_SIZE_PER_D
-                 and domain.length * domain.width / (0.433 * float(mesh_size) ** 2)
-                 > SPLIT_ABOVE)
+        walls = [min(ns, float(mesh_size)) / p.d for p, (ns, _) in zip(domain.piers, per_pier)]
+        cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * float(mesh_size) ** 2)
+        split = extrude_h is None and max(walls) * 2 <= MAX_WALL_SIZE_PER_D and cells > SPLIT_ABOVE
     factor = 2.0 if split else 1.0
 
     initialized_here = not gmsh.isInitialized()
@@ -281,7 +254,6 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("pierpath_mesh")
-        per_pier = _check_sizes(domain, mesh_size, near_size, near_radius)
         if split:
             near_size = [2 * ns for ns, _ in per_pier]
             near_radius = [nr for _, nr in per_pier]
