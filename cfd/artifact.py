@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from cfd.vtkprobe import probe_vtk
 from pierpath.ground.errors import UserError
 from pierpath.ground.files import atomic_path
 
@@ -92,8 +93,6 @@ def write_flow(path, flow: FlowField) -> None:
 def read_flow(path) -> FlowField:
     """Read a canonical flow artifact written by `write_flow`."""
     import pyvista as pv
-
-    from cfd.exports import probe_vtk
 
     path = Path(path)
     if not path.is_file():

@@ -497,10 +497,10 @@ def solve_builtin(domain: Domain, msh_path=None, mesh_size: float | None = None,
 
     Reads `msh_path` (from `cfd.mesh.mesh_domain`) or meshes in memory with `mesh_size`
     (and `near_size`). `wake` defaults to CALIBRATED_WAKE (as the CLI and the workflow);
-    `WakeParams()` is the textbook law, `wake=None` pure potential flow. `profile` "inverse-c" scales
-    the layers of a 3D domain by `inverse_c_factor` (a = `profile_a`). `progress`, if
-    given, is called with a short message per stage. Returns the canonical FlowField:
-    velocity as cell data on the mesh cells (w = 0).
+    `WakeParams()` is the textbook law, `wake=None` pure potential flow. `profile`
+    "inverse-c" scales the layers of a 3D domain by `inverse_c_factor` (a = `profile_a`).
+    `progress`, if given, is called with a short message per stage. Returns the canonical
+    FlowField: velocity as cell data on the mesh cells (w = 0).
     """
     t0 = time.perf_counter()
     say = progress or (lambda _msg: None)

@@ -15,6 +15,7 @@ from cfd import openfoam
 from cfd.artifact import read_flow, write_flow
 from cfd.exports import read_export
 from cfd.geometry import tandem_piers
+from cfd.openfoam import environment, results
 from pierpath.ground.errors import UserError
 
 needs_openfoam = pytest.mark.skipif(
@@ -124,7 +125,7 @@ def test_3d_domain(tmp_path):
 # ------------------------------------------------------------------------------ error paths
 
 def test_missing_openfoam_is_one_line(monkeypatch, short_tandem, tmp_path):
-    monkeypatch.setattr(openfoam.shutil, "which", lambda name: None)
+    monkeypatch.setattr(environment.shutil, "which", lambda name: None)
     assert not openfoam.openfoam_available()
     with pytest.raises(UserError, match="^simpleFoam not found: install Debian's openfoam "
                                         "package$"):
@@ -152,14 +153,14 @@ def test_failed_utility_names_it_and_its_log(tmp_path):
                      "--> FOAM FATAL ERROR:\n\ncannot find file mesh.msh\n", 1)
     with pytest.raises(UserError, match=r"utility gmshToFoam failed \(exit 1\): see "
                                         r".*log\.gmshToFoam: cannot find file mesh\.msh"):
-        openfoam._run([tool], tmp_path, "gmshToFoam")
+        environment.run_utility([tool], tmp_path, "gmshToFoam")
 
 
 def test_diverged_solver_points_at_its_log(tmp_path):
     tool = fake_tool(tmp_path, "simpleFoam",
                      "#1  Foam::sigFpe::sigHandler(int) at ??\nFloating point exception", 136)
     with pytest.raises(UserError, match=r"simpleFoam diverged .* see .*log\.simpleFoam"):
-        openfoam._run([tool], tmp_path, "simpleFoam")
+        environment.run_utility([tool], tmp_path, "simpleFoam")
 
 
 LOG = """Build  : OPENFOAM=1912 patch=200626
@@ -209,7 +210,7 @@ def test_refuses_to_wipe_a_foreign_folder(short_tandem, tmp_path):
 @needs_openfoam
 def test_converged_run_would_take_u_not_umean(tandem_run, short_tandem):
     flow, case, _ = tandem_run
-    inst = openfoam._to_flowfield(case, short_tandem, use_mean=False)
+    inst = results.to_flowfield(case, short_tandem, use_mean=False)
     assert inst.metadata["field"] == "U" and not inst.metadata["averaged"]
     assert flow.metadata["field"] == "UMean"
     np.testing.assert_allclose(inst.points, flow.points)
