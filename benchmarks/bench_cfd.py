@@ -3,7 +3,8 @@
 Mesh and solve time and peak memory at three mesh sizes (about 20k, 80k and 300k cells; the
 paper's Fluent mesh had 317,226), and the strong-current figures the lead compares against
 OpenFOAM: peak speed and the number of 1 m cells with speed ≥ 1.3 m/s in the 30 × 30 m window
-x 24..54, y 15..45, with and without the wake.
+x 24..54, y 15..45, without the wake, with the textbook law and variants, and with the
+calibrated wake (`CALIBRATED_WAKE`, the default).
 
     python benchmarks/bench_cfd.py [--sizes 1.0 0.5 0.25] [--repeat 1]
 """
@@ -17,7 +18,7 @@ import time
 
 import numpy as np
 
-from cfd.builtin import WakeParams, solve_builtin
+from cfd.builtin import CALIBRATED_WAKE, WakeParams, solve_builtin
 from cfd.geometry import tandem_piers
 from cfd.mesh import mesh_domain
 
@@ -74,7 +75,8 @@ def main():
         for name, wake in (("potential (no wake)", None),
                            ("wake, no displacement", WakeParams(conserve_mass=False)),
                            ("wake (mass-conserving)", WakeParams()),
-                           ("wake + near-wake x4", NEAR_WAKE)):
+                           ("wake + near-wake x4", NEAR_WAKE),
+                           ("calibrated (the default)", CALIBRATED_WAKE)):
             flow = solve_builtin(domain, msh_path=msh, wake=wake)
             peak, count = window_counts(flow)
             print(f"{h:9.3g} {name:>24} {peak:9.3f} {count:10d}")

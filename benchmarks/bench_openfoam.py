@@ -4,7 +4,8 @@ The paper's tandem domain (D = 2 m, Lu 15D, L 3D, Ld 46D, W 30D, 1.2 m/s) at thr
 resolutions. Prints cells, seconds per stage, the OpenFOAM/builtin time ratio, the peak speed
 and the peak resident memory of the OpenFOAM child processes.
 
-    python benchmarks/bench_openfoam.py [--iterations 1000] [--threads 1] [--sizes 2,1,0.5] [--no-builtin]
+    python benchmarks/bench_openfoam.py [--iterations 1000] [--threads 1] [--sizes 2,1,0.5]
+                                        [--no-builtin]
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from cfd.builtin import solve_builtin
 from cfd.geometry import tandem_piers
 from cfd.openfoam import openfoam_available, run_openfoam
 
@@ -23,13 +25,10 @@ SIZES = {2.0: 0.2, 1.0: 0.1, 0.5: 0.05}
 
 
 def bench_builtin(domain, mesh_size, near_size):
-    try:
-        from cfd.builtin import solve_builtin
-    except ImportError:
-        return None, None, None
+    """Seconds and peak speed of the builtin solver (calibrated wake) at this mesh size."""
     t0 = time.perf_counter()
     flow = solve_builtin(domain, mesh_size=mesh_size, near_size=near_size)
-    return time.perf_counter() - t0, float(flow.speed.max()), len(flow.points)
+    return time.perf_counter() - t0, float(flow.speed.max())
 
 
 def main():
@@ -62,11 +61,12 @@ def main():
                   f"{sec['simpleFoam']:10.2f} {sec['conversion']:8.2f} {total:8.2f} "
                   f"{flow.speed.max():8.3f} {flow.metadata['averaged']!s:>8} {rss:12.0f}",
                   end="", flush=True)
-            bt, bpeak = (None, None) if args.no_builtin else bench_builtin(domain, ms, ns)[:2]
+            bt, bpeak = (None, None) if args.no_builtin else bench_builtin(domain, ms, ns)
             if bt is None:
                 print(f" {'n/a':>9} {'n/a':>7} {'n/a':>7}")
             else:
                 print(f" {bt:9.2f} {bpeak:7.3f} {total / bt:7.1f}", flush=True)
+
 
 if __name__ == "__main__":
     main()

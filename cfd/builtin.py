@@ -62,6 +62,7 @@ from scipy.sparse.csgraph import reverse_cuthill_mckee
 from cfd.artifact import FlowField
 from cfd.boundaries import INLET, INTERIOR, OUTLET, PIER, classify_boxes, tolerance
 from cfd.geometry import Domain
+from cfd.mesh import mesh_domain
 from pierpath.ground.errors import UserError
 
 log = logging.getLogger(__name__)
@@ -410,8 +411,6 @@ def _read_cells(domain: Domain, msh_path, mesh_size, near_size):
     if msh_path is None:
         if mesh_size is None:
             raise UserError("builtin: give msh_path or mesh_size")
-        from cfd.mesh import mesh_domain
-
         mesh = mesh_domain(domain, mesh_size, near_size=near_size).mesh
         where = "builtin mesh"
     else:

@@ -29,6 +29,8 @@ from matplotlib.collections import LineCollection
 from matplotlib.colors import ListedColormap
 from matplotlib.patches import Circle, Patch
 
+from cfd.builtin import solve_builtin
+from cfd.openfoam import run_openfoam
 from cfd.resample import FlowSampler, flow_to_gridmap, pier_array
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
@@ -40,6 +42,10 @@ RASTER_PX = 360
 CMAP = "turbo"
 #: Colours of the agreement panel: obstacle, weak in both, both strong, only ref, only cand.
 AGREE_COLOURS = ("0.55", "white", "#7b1fa2", "#1f77b4", "#ff7f0e")
+#: The speed colour scale reaches at least this multiple of vmax, so strong cells stand out.
+VMAX_HEADROOM = 1.2
+#: The figure's point-cloud triangulation extends this fraction of the width past the window.
+RASTER_MARGIN_FRACTION = 0.1
 
 
 def resample_pair(reference, candidate, window, n: int, m: int = 1, near: float | None = None,
@@ -134,7 +140,7 @@ def _raster(flow, lo, hi, px: int) -> np.ndarray:
     xs = lo[0] + (np.arange(px) + 0.5) * (hi[0] - lo[0]) / px
     ys = lo[1] + (np.arange(ny) + 0.5) * (hi[1] - lo[1]) / ny
     gx, gy = np.meshgrid(xs, ys)
-    vel = FlowSampler(flow, bounds=(lo, hi), margin=0.1 * (hi[0] - lo[0]))(
+    vel = FlowSampler(flow, bounds=(lo, hi), margin=RASTER_MARGIN_FRACTION * (hi[0] - lo[0]))(
         np.column_stack([gx.ravel(), gy.ravel()]))
     return np.linalg.norm(vel, axis=1).reshape(ny, px)
 
@@ -179,7 +185,7 @@ def plot_comparison(reference, candidate, grid_ref: GridMap, grid_cand: GridMap,
     cls = np.where(strong[0] & ~strong[1], 3, cls)
     cls = np.where(strong[1] & ~strong[0], 4, cls)
     rasters = [_raster(f, lo, hi, RASTER_PX) for f in (reference, candidate)]
-    top = max(vmax * 1.2, *(float(np.nanmax(r)) for r in rasters if np.isfinite(r).any()))
+    top = max(vmax * VMAX_HEADROOM, *(float(np.nanmax(r)) for r in rasters if np.isfinite(r).any()))
     extent = (lo[0], hi[0], lo[1], hi[1])
     with Style():
         fig = new_figure(15.0, 5.0)
@@ -228,9 +234,6 @@ def crosscheck(domain, mesh_size: float, window, n: int, vmax: float, case_dir, 
     conversion; the builtin's in-memory gmsh mesh + solve) and their ratio, the cell counts,
     and writes `plot_comparison` to `out_png` if given. Returns a JSON-ready dict.
     """
-    from cfd.builtin import solve_builtin
-    from cfd.openfoam import run_openfoam
-
     t0 = time.perf_counter()
     ref = run_openfoam(domain, case_dir, mesh_size, near_size=near_size, turbulence=turbulence,
                        iterations=iterations, average_last=average_last, threads=threads)

@@ -8,7 +8,7 @@ The inlet flow is along +x.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass
 
 from pierpath.ground.errors import UserError
 
@@ -48,16 +48,10 @@ class Domain:
     inlet_speed: float = 1.2
     height: float | None = None
     layout: str = "custom"
-    extra: dict = field(default_factory=dict)
 
     @property
     def ndim(self) -> int:
         return 2 if self.height is None else 3
-
-    def to_dict(self) -> dict:
-        out = asdict(self)
-        out["piers"] = [asdict(p) for p in self.piers]
-        return out
 
     def validate(self) -> Domain:
         """Raise a UserError naming the first problem with the domain, else return it."""
@@ -110,8 +104,7 @@ def four_piers(d=PAPER_D, lu=PAPER_LU, spacing=PAPER_L, lateral=FOUR_PIER_LATERA
     piers = tuple(Pier(x, yc + s * lateral * d / 2, d)
                   for s in (-1, 1) for x in (lu * d, (lu + spacing) * d))
     return Domain(length=(lu + spacing + ld) * d, width=w * d, piers=piers,
-                  inlet_speed=inlet_speed, height=height, layout="four",
-                  extra={"lateral": lateral}).validate()
+                  inlet_speed=inlet_speed, height=height, layout="four").validate()
 
 
 def custom_piers(length, width, piers, inlet_speed=1.2, height=None) -> Domain:

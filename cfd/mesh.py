@@ -62,10 +62,6 @@ class MeshInfo:
     seconds: float
     mesh: object = field(default=None, repr=False)  # meshio.Mesh of the top-dimension cells
 
-    def to_dict(self) -> dict:
-        return {k: getattr(self, k) for k in ("n_cells", "n_nodes", "min_size", "max_size",
-                                              "ndim", "msh_path", "vtu_path", "seconds")}
-
 
 def _per_pier(value, n: int, name: str) -> list:
     values = list(value) if isinstance(value, (list, tuple)) else [value] * n

@@ -19,17 +19,13 @@ selected. The data from each point are assigned to the grid cells". Here:
   (outside the data's convex hull or the mesh, or where the data are NaN). Obstacle cells carry
   a zero current.
 
-Interpolation (measured on a 303,944-cell tandem-pier field, 30 × 30 window, m = 5):
-when the flow has its mesh (cell data from the builtin solver or OpenFOAM), the cell values
-are averaged to the mesh points and the queries probed with VTK (``pyvista`` ``sample``: linear
-inside each mesh cell, no data outside the mesh or inside a pier hole): 0.05 s. A point cloud
-(a user export) is triangulated once with scipy's ``Delaunay``, restricted to the window plus
-a margin (the whole 300k-point cloud takes 6 s to triangulate), and that triangulation is
-probed the same way (linear per triangle/tetrahedron, no data outside the hull): 0.5–1 s.
-``LinearNDInterpolator`` on the same triangulation gives the same values but its first query
-computes one LAPACK-backed barycentric transform per simplex; with OpenBLAS threads on a busy
-2-core machine that took 11 s for 80k points (0.6 s single-threaded), so it is not used.
-All queries (cell centres and sub-points) go through one call.
+Interpolation: when the flow has its mesh (cell data from the builtin solver or OpenFOAM), the
+cell values are averaged to the mesh points and the queries probed with VTK (``pyvista``
+``sample``: linear inside each mesh cell, no data outside the mesh or inside a pier hole). A
+point cloud (a user export) is triangulated once with scipy's ``Delaunay``, restricted to the
+window plus a margin, and that triangulation is probed the same way (linear per
+triangle/tetrahedron, no data outside the hull). All queries (cell centres and sub-points) go
+through one call. Timings, and why not ``LinearNDInterpolator``: benchmarks/README.md.
 """
 
 from __future__ import annotations
@@ -47,6 +43,11 @@ log = logging.getLogger(__name__)
 
 #: Relative tolerance (of the cell size) under which a disc and a cell only touch.
 CONTACT_TOL = 1e-9
+#: A point cloud is triangulated in the window plus max(3 cells, 10 % of the window's width):
+#: enough points beyond the edge cells that their hull does not cut the window.
+CLOUD_MARGIN_CELLS, CLOUD_MARGIN_FRACTION = 3, 0.1
+#: A window with more than this fraction of cells without flow data is a user mistake.
+MAX_NO_DATA_FRACTION = 0.5
 
 
 class FlowSampler:
@@ -314,7 +315,8 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     subs = subs.reshape(-1, 2)
     queries = np.vstack([with_z(centres), with_z(subs)])
 
-    sampler = FlowSampler(flow, bounds=(lo, grid_hi), margin=max(3 * h, 0.1 * (hi[0] - lo[0])))
+    margin = max(CLOUD_MARGIN_CELLS * h, CLOUD_MARGIN_FRACTION * (hi[0] - lo[0]))
+    sampler = FlowSampler(flow, bounds=(lo, grid_hi), margin=margin)
     values = sampler(queries)
     n_foot = n * ny
     vel = values[: layers * n_foot].reshape(layers, n_foot, 3)
@@ -336,7 +338,7 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     vel = np.where(obstacle[..., None], 0.0, vel)
     n_cells = obstacle.size
     n_no_data = int(no_data.sum())
-    if n_no_data > n_cells / 2:
+    if n_no_data > MAX_NO_DATA_FRACTION * n_cells:
         sides = _uncovered(lo, grid_hi, elo, ehi)
         why = "; ".join(sides) if sides else "they lie outside the data's convex hull or mesh"
         raise UserError(f"{where}: {n_no_data} of {n_cells} cells of the window have no flow "

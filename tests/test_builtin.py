@@ -4,12 +4,19 @@ from __future__ import annotations
 
 import itertools
 import math
+from dataclasses import asdict
 
 import numpy as np
 import pytest
 
 from cfd.artifact import read_flow, write_flow
-from cfd.builtin import WakeParams, inverse_c_factor, solve_builtin, wake_deficit
+from cfd.builtin import (
+    CALIBRATED_WAKE,
+    WakeParams,
+    inverse_c_factor,
+    solve_builtin,
+    wake_deficit,
+)
 from cfd.geometry import Domain, Pier, custom_piers
 from cfd.mesh import mesh_domain
 from pierpath.ground.errors import UserError
@@ -157,6 +164,7 @@ def test_deterministic(tmp_path):
     a = solve_builtin(dom, mesh_size=0.8, near_size=0.1)
     b = solve_builtin(dom, mesh_size=0.8, near_size=0.1)
     assert a.velocity.tobytes() == b.velocity.tobytes()
+    assert a.metadata["wake"] == asdict(CALIBRATED_WAKE) != asdict(WakeParams())  # the default
     assert ({k: v for k, v in a.metadata.items() if "seconds" not in k}
             == {k: v for k, v in b.metadata.items() if "seconds" not in k})
 

@@ -223,3 +223,13 @@ def test_plain_csv_round_trip(tmp_path_factory, rows):
     expect = np.array(rows, dtype=float)
     np.testing.assert_allclose(flow.points[:, :2], expect[:, :2] * 0.1)
     np.testing.assert_allclose(flow.velocity[:, :2], expect[:, 2:])
+
+
+def test_cfd_modules_import_no_cycle():
+    """artifact and exports once imported each other (hidden in a function): no cycle in cfd."""
+    import grimp
+    import networkx as nx
+
+    graph = grimp.build_graph("cfd")
+    edges = [(m, i) for m in graph.modules for i in graph.find_modules_directly_imported_by(m)]
+    assert edges and list(nx.simple_cycles(nx.DiGraph(edges))) == []

@@ -7,6 +7,7 @@ import meshio
 import numpy as np
 import pytest
 
+from cfd import boundaries
 from cfd.geometry import custom_piers, tandem_piers
 from cfd.mesh import build_geometry, cell_sizes, mesh_domain
 from pierpath.ground.errors import UserError
@@ -121,3 +122,37 @@ def test_bad_sizes_raise_and_write_nothing(small, tmp_path, kwargs, match):
 def test_paper_tandem_mesh_count():
     info = mesh_domain(tandem_piers(), 2.0)
     assert 4000 < info.n_cells < 12000
+
+
+# ------------------------------------------------------------------------- boundaries
+def test_boundary_rule_on_boxes():
+    """One rule for gmsh entities and FV faces: flat-in-x at 0 / length, flat-in-y at a side,
+    flat-in-z (layered only) at the bed or the top, anything else a pier wall."""
+    dom = custom_piers(20.0, 12.0, [(6.0, 6.0, 1.0)])
+    lo = np.array([[0, 2, 0], [20, 0, 0], [3, 0, 0], [3, 12, 0], [5.5, 5.5, 0], [0, 0, 0],
+                   [0, 0, 3], [10, 0, 0]], dtype=float)
+    hi = np.array([[0, 4, 3], [20, 12, 3], [5, 0, 3], [5, 12, 3], [6.5, 6.5, 3],
+                   [20, 12, 0], [20, 12, 3], [10, 12, 3]], dtype=float)
+    want = [boundaries.INLET, boundaries.OUTLET, boundaries.SIDE, boundaries.SIDE,
+            boundaries.PIER, boundaries.BOTTOM, boundaries.TOP, boundaries.PIER]
+    assert boundaries.classify_boxes(lo, hi, dom, layered=True).tolist() == want
+    # in a plane mesh a face midpoint is a degenerate box; nothing is bottom or top
+    plane = boundaries.classify_boxes(lo[:5, :2], lo[:5, :2], dom)
+    assert plane.tolist() == want[:4] + [boundaries.PIER]
+    # within the tolerance, not beyond it
+    tol = boundaries.tolerance(dom)
+    near = np.array([[0.5 * tol, 3.0], [2 * tol, 3.0]])
+    assert boundaries.classify_boxes(near, near, dom).tolist() == [boundaries.INLET,
+                                                                    boundaries.PIER]
+
+
+def test_slab_groups_are_the_3d_groups_renamed(small, tmp_path):
+    slab, msh = tmp_path / "s.msh", tmp_path / "t.msh"
+    mesh_domain(small, 1.0, thickness=0.5, msh_path=slab)
+    mesh_domain(custom_piers(small.length, small.width, [(p.x, p.y, p.d) for p in small.piers],
+                             height=0.5), 1.0, layers=1, msh_path=msh)
+    _, a = _groups(slab)
+    _, b = _groups(msh)
+    assert sorted(a, key=a.get) == ["inlet", "outlet", "sides", "piers", "back", "front", "fluid"]
+    assert sorted(b, key=b.get) == ["inlet", "outlet", "sides", "piers", "bottom", "top", "fluid"]
+    assert [a[n][1] for n in sorted(a, key=a.get)] == [2] * 6 + [3]

@@ -71,6 +71,7 @@ def run_openfoam(domain: Domain, case_dir, mesh_size: float, near_size: float | 
     t0 = time.perf_counter()
     flow = to_flowfield(case_dir, domain, use_mean=not info["converged"] and average_last > 0)
     timings["conversion"] = time.perf_counter() - t0
+    k_in, omega_in = inlet_turbulence(domain)
     flow.metadata.update({
         "solver": "simpleFoam", "turbulence": turbulence, "openfoam_version": openfoam_version(),
         "openfoam_build": info["build"], "cells": mesh_info["cells"], "mesh_size": mesh_size,
@@ -80,7 +81,7 @@ def run_openfoam(domain: Domain, case_dir, mesh_size: float, near_size: float | 
         "final_residuals": info["final_residuals"],
         "residual_targets": {k.strip('"'): v for k, v in RESIDUAL_TARGETS.items()},
         "average_last": int(average_last), "threads": int(threads), "nu": float(nu),
-        "inlet_k": inlet_turbulence(domain)[0], "inlet_omega": inlet_turbulence(domain)[1],
+        "inlet_k": k_in, "inlet_omega": omega_in,
         "inlet_intensity": INLET_INTENSITY,
         "inlet_length_scale": INLET_LENGTH_FRACTION * max(p.d for p in domain.piers),
         "seconds": timings, "case_dir": str(case_dir),
