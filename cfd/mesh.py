@@ -2,7 +2,8 @@
 
 `build_geometry` puts the fluid surface (channel rectangle minus the pier discs, OCC kernel),
 the wall-refinement size fields and the named physical groups into the *current* gmsh model;
-it neither meshes nor writes, so other backends (OpenFOAM) can extrude it their own way.
+it neither meshes nor writes, so the OpenFOAM backend can extrude it for its own case. Which
+boundary a curve or surface lies on, and the extrusion, come from `cfd.boundaries`.
 `mesh_domain` owns a whole gmsh session: geometry, optional extrusion, meshing, and the
 ``.msh`` / ``.vtu`` files (both written atomically).
 

@@ -46,12 +46,13 @@ def fatal_message(text: str) -> str:
 
 
 def diverged(text: str) -> bool:
+    """True when a log shows a floating point exception or NaN residuals."""
     return ("sigFpe::sigHandler" in text or "Floating point exception (core" in text
             or re.search(r"residual = -?nan", text, re.IGNORECASE) is not None)
 
 
-
 def latest_time(case_dir: Path) -> Path:
+    """The folder of the latest time simpleFoam wrote in `case_dir`."""
     from foamlib import FoamCase
 
     case = FoamCase(case_dir)
