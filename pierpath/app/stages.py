@@ -1,8 +1,10 @@
 """The pipeline's stages as library calls: what the workflow rules and the CLI both run.
 
 mesh → flow → gridmap → plan (one run per planner and trial, plus the exact references)
-→ report. Each function takes a scenario's settings (`pierpath.app.config.scenario_settings`)
-and file paths, and writes its outputs atomically.
+→ report → assemble. Each function takes a scenario's settings
+(`pierpath.app.config.scenario_settings`) and file paths, and writes its outputs atomically.
+The settings become library objects in `pierpath.app.settings`; the report text is written
+by `pierpath.app.reports`.
 """
 
 from __future__ import annotations
@@ -13,7 +15,15 @@ from pathlib import Path
 
 import numpy as np
 
-from pierpath.app.config import ROOT
+from pierpath.app.reports import folder_readme
+from pierpath.app.settings import (
+    domain_of,
+    export_piers,
+    ga_params,
+    resolve,
+    wake_of,
+    weights_of,
+)
 from pierpath.ground.files import atomic_dir, write_text_atomic
 from pierpath.ground.gridmap import GridMap, load_gridmap
 from pierpath.ground.seeding import rng_for, seed_int
@@ -30,41 +40,7 @@ def write_json(path, data) -> None:
     write_text_atomic(path, dump_json(data))
 
 
-def _resolve(path: str) -> Path:
-    p = Path(path)
-    return p if p.is_absolute() or p.exists() else ROOT / p
-
-
 # --- CFD --------------------------------------------------------------------------------------
-def domain_of(settings: dict):
-    """The scenario's pier domain (cfd.geometry.Domain) from its `flow` block."""
-    from cfd import geometry
-
-    flow = settings.get("flow", {})
-    d = flow.get("diameter", geometry.PAPER_D)
-    inlet = flow.get("inlet_speed", 1.2)
-    height = flow.get("height")
-    if flow.get("profile") == "inverse-c" and height is None:
-        height = geometry.PAPER_Z * d
-    layout = flow.get("layout", "tandem")
-    if layout == "custom":
-        dims = flow["domain"]
-        return geometry.custom_piers(dims[0], dims[1], flow["piers"], inlet_speed=inlet,
-                                     height=dims[2] if len(dims) > 2 else height)
-    return geometry.LAYOUTS[layout](d=d, inlet_speed=inlet, height=height)
-
-
-def wake_of(settings: dict):
-    """The builtin solver's wake: the calibrated constants with the config's `flow.wake`
-    merged over them; None when `flow.wake` is null (potential flow only)."""
-    import dataclasses
-
-    from cfd.builtin import CALIBRATED_WAKE
-
-    wake_cfg = settings["flow"].get("wake", {})
-    return None if wake_cfg is None else dataclasses.replace(CALIBRATED_WAKE, **wake_cfg)
-
-
 def mesh_stage(settings: dict, msh_path, vtu_path) -> dict:
     from cfd.mesh import mesh_domain
 
@@ -103,7 +79,7 @@ def flow_stage(settings: dict, out_vtu, out_png=None, msh_path=None, work_dir=No
     else:
         from cfd.exports import read_export
 
-        flow = read_export(_resolve(flow_cfg["path"]), flow_cfg.get("format", "auto"))
+        flow = read_export(resolve(flow_cfg["path"]), flow_cfg.get("format", "auto"))
     write_flow(out_vtu, flow)
     if out_png:
         flow_figure(settings, flow, out_png)
@@ -122,23 +98,10 @@ def flow_figure(settings: dict, flow, out_png) -> None:
                                 window=None if window is None else window[:4])
 
 
-def export_piers(settings: dict):
-    """The piers to inflate for a user's export, which carries none: `flow.piers` or the piers
-    of `flow.layout`; None (the flow's own record) for the other sources or when neither is set."""
-    flow = settings.get("flow", {})
-    if flow.get("source") != "export":
-        return None
-    if "piers" in flow:
-        return [tuple(p) for p in flow["piers"]]
-    if "layout" in flow and flow["layout"] != "custom":
-        return [(p.x, p.y, p.d) for p in domain_of(settings).piers]
-    return None
-
-
 def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> GridMap:
     """Build the planning grid: a static map file, or the flow resampled onto the window."""
     if "map" in settings:
-        gridmap = load_gridmap(_resolve(settings["map"]))
+        gridmap = load_gridmap(resolve(settings["map"]))
         gridmap.provenance["file"] = settings["map"]     # as the config gives it, not resolved
     else:
         from cfd.artifact import read_flow
@@ -161,17 +124,6 @@ def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> Grid
 
 
 # --- planning ---------------------------------------------------------------------------------
-def ga_params(settings: dict):
-    from planning.algorithms import GAParams
-
-    return GAParams.from_mapping(settings["ga"], source=f"scenarios.{settings['name']}.ga")
-
-
-def weights_of(settings: dict) -> tuple[float, float]:
-    w = settings["weights"]
-    return (float(w["length"]), float(w["smoothness"]))
-
-
 def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json) -> dict:
     """One run of one planner (GA family or tour strategy) on the scenario's grid map (a
     GridMap or its file); writes its JSON."""
@@ -220,16 +172,6 @@ def run_paths(run_dirs) -> list[Path]:
     """The run JSONs in the planners' folders, in a fixed order."""
     return [p for d in run_dirs for p in sorted(Path(d).glob("trial*.json"),
                                                  key=lambda p: int(p.stem[5:]))]
-
-
-def exact_algorithms(settings: dict) -> list[str]:
-    """The exact references a scenario reports."""
-    if "targets" in settings:
-        return ["exact", "exact-time"] if settings.get("vmax") else ["exact"]
-    names = ["exact", "exact-fitness"]
-    if settings.get("vmax"):
-        names.append("exact-time")
-    return names
 
 
 def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
@@ -300,22 +242,6 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
                              ylabel="E = ω1·D + ω2·S of the best path")
 
 
-FOLDER_README = """# {title}
-
-Generated by `snakemake -c2 results/{name}`; everything here comes from the workflow and is
-reproduced byte for byte by a rerun from scratch.
-
-| file | what it is |
-|---|---|
-| `table.md`, `table.csv`, `summary.json` | the scenario's table{table_ref}: each planner's metrics over its trials beside the paper's values, and the exact references |
-| `paths.png` | the map with each planner's best path (infeasible segments marked) |
-| `convergence.png` | best fitness E per iteration for each planner (mean over trials, min–max band) |
-| `gridmap.png`, `gridmap.npz` | the planning grid (obstacles{flow_ref}) |
-{flow_row}| `runs/<planner>/trial<k>.json` | one record per run: path, length, inflections, convergence iteration, history{flow_fields} |
-| `exact/<reference>.json` | the exact reference planners' paths |
-"""
-
-
 def assemble_stage(settings: dict, inputs: dict, out_dir) -> None:
     """Assemble the scenario's results folder from the stages' outputs (rename into place)."""
     import shutil
@@ -332,92 +258,7 @@ def assemble_stage(settings: dict, inputs: dict, out_dir) -> None:
         for src in inputs.get("exact", []):
             (tmp / "exact").mkdir(exist_ok=True)
             shutil.copyfile(src, tmp / "exact" / Path(src).name)
-        flow = "flow" in settings
-        text = FOLDER_README.format(
-            title=settings.get("title", settings["name"]), name=settings["name"],
-            table_ref=f" (the paper's Table {settings['table']})" if settings.get("table") else "",
-            flow_ref=", and the current per cell: speed colour, direction arrows" if flow else "",
-            flow_row="| `flow.png` | the flow field's speed around the piers, with the planning "
-                     "window |\n" if flow else "",
-            flow_fields=", infeasible segments, travel time" if flow else "")
-        (tmp / "README.md").write_text(text, encoding="utf-8")
-
-
-def tables_stage(summary_paths, table_dir, report_md) -> None:
-    """results/tables/table<N>.md|csv (scenarios grouped by the paper's table) and report.md."""
-    from planning import claims, report
-
-    summaries = {}
-    for path in summary_paths:
-        summary = json.loads(Path(path).read_text(encoding="utf-8"))
-        summaries[summary["scenario"]] = summary
-    by_table = {}
-    for name, summary in summaries.items():
-        by_table.setdefault(summary.get("table"), []).append(name)
-    table_dir = Path(table_dir)
-    index = []
-    for number in sorted(n for n in by_table if n is not None):
-        names = by_table[number]
-        md = [summaries[n]["markdown"] for n in names]
-        csv_lines = [summaries[n]["csv"].splitlines() for n in names]
-        joined_csv = csv_lines[0][:1] + [line for lines in csv_lines for line in lines[1:]]
-        write_text_atomic(table_dir / f"table{number}.md", "\n".join(md))
-        write_text_atomic(table_dir / f"table{number}.csv", "\n".join(joined_csv) + "\n")
-        index.append(f"- [Table {number}](tables/table{number}.md): "
-                     + ", ".join(f"`{n}`" for n in names))
-    lines = ["# pierpath: the paper's tables and claims, reproduced", "",
-             ("Generated by `snakemake -c2 all`. Each table puts the paper's published values "
-             "beside ours; the claims below are the paper's quantitative statements, each "
-             "checked against our run. A reduction is *supported* when our change has the "
-             "paper's direction, *partly* when it does but by less than half the paper's figure."),
-             "", "## Tables", "", *index, "", "## Claims", "",
-             "| claim | paper | ours | supported |", "|---|---|---|---|"]
-    for claim in claims.CLAIMS:
-        result = claims.check(claim, summaries)
-        if result is None:
-            continue
-        lines.append(f"| {claim.text(report.LABELS)} | {result['paper']} | {result['ours']} "
-                     f"| {result['supported']} |")
-    lines += ["", ("Outputs hold no clock times or library versions: a rerun gives the same "
-              "bytes. The flow fields' own metadata (results/_work/flows/) records solver "
-              "timings and is not part of the tables."), ""]
-    write_text_atomic(report_md, "\n".join(lines))
-
-
-SWEEP_METRICS = ("success_rate", "average_path_length_m", "travel_time_s", "inflection_points")
-
-
-def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
-    """A sweep's summary table (Markdown + CSV) and figure, from its scenarios' summaries."""
-    import csv
-    import io
-
-    from planning import figures, report
-
-    summaries = [json.loads(Path(p).read_text(encoding="utf-8")) for p in summary_paths]
-    values = [value for value, _ in settings["points"]]
-    algorithms = summaries[0]["algorithms"]
-    series = {report.LABELS.get(a, a): {m: [s["ours"][a].get(m) for s in summaries]
-                                        for m in SWEEP_METRICS} for a in algorithms}
-    parameter = settings["parameter"]
-    buf = io.StringIO()
-    writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow([parameter, "algorithm", *SWEEP_METRICS])
-    md = [f"# Sweep `{settings['name']}`: {parameter} on scenario `{settings['scenario']}`", "",
-          f"| {parameter} | planner | " + " | ".join(report.METRIC_LABELS[m]
-                                                      for m in SWEEP_METRICS) + " |",
-          "|---|---|" + "---|" * len(SWEEP_METRICS)]
-    for i, value in enumerate(values):
-        for alg in algorithms:
-            ours = summaries[i]["ours"][alg]
-            cells = [report.format_metric(m, ours.get(m)) for m in SWEEP_METRICS]
-            writer.writerow([f"{value:g}", alg, *cells])
-            md.append(f"| {value:g} | {report.LABELS.get(alg, alg)} | " + " | ".join(cells) + " |")
-    with atomic_dir(out_dir) as tmp:
-        (tmp / "summary.csv").write_text(buf.getvalue(), encoding="utf-8")
-        (tmp / "summary.md").write_text("\n".join(md) + "\n", encoding="utf-8")
-        figures.plot_sweep(parameter, values, series, tmp / "sweep.png",
-                           title=f"{settings['scenario']}: {parameter} sweep")
+        (tmp / "README.md").write_text(folder_readme(settings), encoding="utf-8")
 
 
 def crosscheck_case_stage(settings: dict, options: dict, case_dir, out_json, out_png,
@@ -453,31 +294,3 @@ def _finite(value):
     return value
 
 
-def crosscheck_report_stage(json_paths, out_dir) -> None:
-    """results/crosscheck/: report.md (one row per scenario), the JSON and the figures."""
-    import shutil
-
-    rows = [json.loads(Path(p).read_text(encoding="utf-8")) for p in json_paths]
-    lines = ["# CFD cross-check: builtin solver against OpenFOAM", "",
-             ("Both solvers on the same gmsh mesh size, compared on each scenario's planning "
-             "grid (its window, n, m×m sub-samples near the piers): velocity RMSE over the free "
-             "cells, peak speed, and the intersection-over-union of the strong cells "
-             "(speed ≥ vmax). Wall times include meshing; they are this machine's and differ "
-             "from run to run. The wake constants were fitted on the tandem layout only."), "",
-             ("| scenario | vmax (m/s) | cells OpenFOAM / builtin | RMSE (m/s) | peak OpenFOAM "
-             "/ builtin (m/s) | strong cells OpenFOAM / builtin / both | IoU | OpenFOAM s | "
-             "builtin s | ratio |"), "|---|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        lines.append(
-            f"| {r['scenario']} | {r['vmax']:.2f} | {r['openfoam_cells']} / "
-            f"{r['builtin_cells']} | {r['rmse']:.3f} | {r['peak_grid_reference']:.2f} / "
-            f"{r['peak_grid_candidate']:.2f} | {r['strong_reference']} / "
-            f"{r['strong_candidate']} / {r['strong_both']} | {r['iou']:.2f} | "
-            f"{r['openfoam_seconds']:.1f} | {r['builtin_seconds']:.2f} | "
-            f"{r['speed_ratio']:.0f}× |")
-    with atomic_dir(out_dir) as tmp:
-        (tmp / "report.md").write_text("\n".join(lines) + "\n", encoding="utf-8")
-        for path in json_paths:
-            path = Path(path)
-            shutil.copyfile(path, tmp / path.name)
-            shutil.copyfile(path.with_suffix(".png"), tmp / path.with_suffix(".png").name)

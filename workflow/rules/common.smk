@@ -1,5 +1,5 @@
 # Helpers shared by the rules: which files a scenario's stages read and write.
-from pierpath.app.stages import exact_algorithms
+from pierpath.app.settings import exact_algorithms
 
 
 FLOWS = f"{WORK}/flows"

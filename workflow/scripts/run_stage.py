@@ -1,9 +1,9 @@
-"""Run one pipeline stage for a Snakemake rule: wire the rule's files to pierpath.app.stages."""
+"""Run one pipeline stage for a Snakemake rule: wire its files to pierpath.app.stages / reports."""
 
 import logging
 import sys
 
-from pierpath.app import stages
+from pierpath.app import reports, stages
 from pierpath.app.cli import quiet_vtk
 from pierpath.ground.errors import UserError
 
@@ -32,14 +32,14 @@ try:
         stages.report_stage(settings, smk.input.gridmap, smk.input.runs, smk.input.exact,
                             dict(smk.output.items()))
     elif stage == "tables":
-        stages.tables_stage(smk.input.summaries, smk.output.tables, smk.output.report)
+        reports.tables_stage(smk.input.summaries, smk.output.tables, smk.output.report)
     elif stage == "sweep":
-        stages.sweep_stage(settings, smk.input.summaries, smk.output[0])
+        reports.sweep_stage(settings, smk.input.summaries, smk.output[0])
     elif stage == "crosscheck_case":
         stages.crosscheck_case_stage(settings, smk.params.crosscheck, smk.params.case,
                                      smk.output.json, smk.output.png, threads=smk.threads)
     elif stage == "crosscheck":
-        stages.crosscheck_report_stage(smk.input, smk.output[0])
+        reports.crosscheck_report_stage(smk.input, smk.output[0])
     elif stage == "assemble":
         stages.assemble_stage(settings, dict(smk.input.items()), smk.output[0])
     else:
