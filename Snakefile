@@ -6,7 +6,8 @@
 # The config is config/config.yaml (documented in config/README.md); it is validated on start.
 import sys
 
-from pierpath.app.config import expand_sweeps, scenario_settings, sweep_scenarios, validate_config
+from pierpath.app.config import expand_sweeps, sweep_scenarios, validate_config
+from pierpath.app.settings import crosscheck_settings, scenario_settings
 from pierpath.ground.errors import UserError
 
 

@@ -1,11 +1,22 @@
 """Config validation: each mistake is one line naming the scenario, key and what is allowed."""
 
 import copy
+import dataclasses
 
+import jsonschema
 import pytest
+import yaml
 
-from pierpath.app.config import load_config, scenario_settings, validate_config
+from cfd import geometry
+from cfd.exports import FORMATS
+from pierpath.app import settings as owner
+from pierpath.app.cli import build_parser
+from pierpath.app.config import SCHEMA_PATH, load_config, validate_config
+from pierpath.app.settings import scenario_settings
 from pierpath.ground.errors import UserError
+from planning.algorithms import GAParams
+
+SCHEMA = yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
 
 CONFIG = load_config("config/config.yaml")
 
@@ -16,8 +27,91 @@ def test_shipped_config_is_valid():
 
 def test_defaults_are_inherited():
     s = scenario_settings(CONFIG, "grid20")
-    assert s["ga"] == {"population": 50, "iterations": 50, "pc": 0.8, "pm": 0.2}
-    assert s["trials"] == 10
+    assert s["ga"] == dataclasses.asdict(GAParams())
+    assert (s["ga"]["population"], s["ga"]["iterations"], s["ga"]["pc"], s["ga"]["pm"]) == \
+        (50, 50, 0.8, 0.2)                          # the paper's section 4.1.1
+    assert s["trials"] == 10 and s["threshold_deg"] == 90 and s["title"] == "Static 20 × 20 grid map"
+
+
+def test_layers_override_in_order():
+    config = copy.deepcopy(CONFIG)
+    config["defaults"] = {"trials": 3, "ga": {"pc": 0.5}}
+    config["scenarios"]["grid20"]["ga"] = {"pm": 0.1}
+    s = scenario_settings(config, "grid20")
+    assert s["trials"] == 3 and (s["ga"]["pc"], s["ga"]["pm"], s["ga"]["population"]) == \
+        (0.5, 0.1, 50)
+    assert scenario_settings(config, "grid30")["ga"]["pm"] == 0.2
+
+
+def test_flow_defaults_filled_once():
+    s = scenario_settings(CONFIG, "pier2_upstream")
+    assert set(owner.FLOW_DEFAULTS) <= set(s["flow"]) and set(owner.GRIDMAP_DEFAULTS) <= set(s["gridmap"])
+    assert s["flow"]["layout"] == "tandem" and s["flow"]["mesh_size"] == 1.0
+    assert s["gridmap"]["m"] == 5                     # the config's value wins
+    export = copy.deepcopy(CONFIG)
+    export["scenarios"]["pier2_upstream"]["flow"] = {"source": "export", "path": "f.csv"}
+    s = scenario_settings(export, "pier2_upstream")
+    assert s["flow"]["layout"] is None and owner.export_piers(s) is None
+
+
+def test_library_defaults_agree_with_the_owner():
+    assert owner.FLOW_DEFAULTS["diameter"] == geometry.PAPER_D
+    assert owner.FLOW_DEFAULTS["inlet_speed"] == geometry.tandem_piers().inlet_speed
+    assert owner.GA_DEFAULTS == dataclasses.asdict(GAParams())
+
+
+def _ga_schema():
+    return SCHEMA["$defs"]["ga"]["properties"]
+
+
+def test_ga_schema_names_every_parameter_with_its_type():
+    fields = {f.name: f.default for f in dataclasses.fields(GAParams)}
+    assert set(_ga_schema()) == set(fields)
+    for name, default in fields.items():
+        assert _ga_schema()[name]["type"] == ("integer" if isinstance(default, int) else "number")
+        jsonschema.validate(default, _ga_schema()[name])     # the default is in range
+
+
+@pytest.mark.parametrize("name", [f.name for f in dataclasses.fields(GAParams)])
+def test_ga_schema_bounds_are_the_library_bounds(name):
+    """At each schema bound GAParams accepts the value; one step beyond both reject it."""
+    spec = _ga_schema()[name]
+    step = 1 if spec["type"] == "integer" else 1e-9
+    for key, sign in (("minimum", -1), ("maximum", +1)):
+        if key not in spec:
+            continue
+        GAParams(**{name: spec[key]})
+        beyond = spec[key] + sign * step
+        with pytest.raises(jsonschema.ValidationError):
+            jsonschema.validate(beyond, spec)
+        with pytest.raises(UserError, match=name):
+            GAParams(**{name: beyond})
+
+
+def test_cli_defaults_come_from_the_owner():
+    parser = build_parser()
+    plan = parser.parse_args(["plan", "m.txt", "--start", "1,1"])
+    assert (plan.population, plan.iterations, plan.pc, plan.pm) == tuple(
+        owner.GA_DEFAULTS[k] for k in ("population", "iterations", "pc", "pm"))
+    assert (plan.w_length, plan.w_smoothness) == tuple(owner.SCENARIO_DEFAULTS["weights"].values())
+    assert plan.threshold == owner.SCENARIO_DEFAULTS["threshold_deg"]
+    flow = parser.parse_args(["flow", "--layout", "tandem", "-o", "f.vtu"])
+    for arg, key in (("inlet", "inlet_speed"), ("mesh_size", "mesh_size"), ("profile", "profile"),
+                     ("turbulence", "turbulence"), ("iterations", "iterations"),
+                     ("average_last", "average_last"), ("threads", "threads")):
+        assert getattr(flow, arg) == owner.FLOW_DEFAULTS[key]
+    grid = parser.parse_args(["gridmap", "f.vtu", "--window", "0,0,1,1", "--n", "2", "-o", "g.npz"])
+    assert (grid.m, grid.inflate, grid.format) == (
+        owner.GRIDMAP_DEFAULTS["m"], owner.GRIDMAP_DEFAULTS["inflate"], owner.FLOW_DEFAULTS["format"])
+
+
+def test_schema_export_formats_are_the_readers():
+    assert tuple(SCHEMA["$defs"]["flow"]["properties"]["format"]["enum"]) == FORMATS
+
+
+def test_crosscheck_defaults():
+    assert owner.crosscheck_settings({"scenarios": {}}) == owner.CROSSCHECK_DEFAULTS
+    assert owner.crosscheck_settings(CONFIG)["average_last"] == 500
 
 
 @pytest.mark.parametrize("edit, message", [
@@ -63,7 +157,7 @@ def test_sweeps_expand_into_scenarios():
     expanded = expand_sweeps(config)
     for value, name in points:
         derived = scenario_settings(expanded, name)
-        assert derived["gridmap"]["n"] == value and "table" not in derived
+        assert derived["gridmap"]["n"] == value and derived["table"] is None
     assert scenario_settings(expanded, "pier2_upstream")["gridmap"]["n"] == 30
 
 

@@ -16,7 +16,9 @@ import logging
 import math
 import sys
 
+from cfd.exports import FORMATS
 from pierpath import __version__
+from pierpath.app.settings import FLOW_DEFAULTS, GA_DEFAULTS, GRIDMAP_DEFAULTS, SCENARIO_DEFAULTS
 from pierpath.ground.errors import UserError
 
 GA_ALGORITHMS = ("ga", "improved-ga", "gam")
@@ -64,12 +66,12 @@ def _add_domain_options(p: argparse.ArgumentParser) -> None:
                    help="channel size; a HEIGHT makes the domain 3D")
     g.add_argument("--pier", type=_pier, action="append", metavar="X,Y,D",
                    help="a pier centre and diameter (repeat for several piers)")
-    g.add_argument("--inlet", type=float, default=1.2, metavar="U",
-                   help="inlet speed in m/s (default 1.2, the paper's)")
+    g.add_argument("--inlet", type=float, default=FLOW_DEFAULTS["inlet_speed"], metavar="U",
+                   help="inlet speed in m/s (default %(default)s, the paper's)")
     g.add_argument("--height", type=float, metavar="Z",
                    help="domain height in metres with --layout (3D; the paper's is 5D = 10 m)")
-    g.add_argument("--mesh-size", type=float, default=1.0, metavar="H",
-                   help="mesh size away from the piers in metres (default 1.0)")
+    g.add_argument("--mesh-size", type=float, default=FLOW_DEFAULTS["mesh_size"], metavar="H",
+                   help="mesh size away from the piers in metres (default %(default)s)")
     g.add_argument("--near-size", type=float, metavar="H",
                    help="mesh size at the pier walls in metres (default D/20)")
 
@@ -137,7 +139,7 @@ def cmd_gridmap(args) -> int:
     from cfd.exports import read_export
     from cfd.resample import flow_to_gridmap
 
-    if args.n < 1 or (args.m is not None and args.m < 1):
+    if args.n < 1 or args.m < 1:
         raise UserError(f"--n and --m must be at least 1, got n = {args.n}, m = {args.m}")
     suffix = args.output.suffix.lower()
     if suffix not in (".npz", ".csv"):
@@ -149,7 +151,7 @@ def cmd_gridmap(args) -> int:
             flow = read_export(args.field, "auto")
     else:
         flow = read_export(args.field, args.format)
-    gridmap = flow_to_gridmap(flow, args.window, args.n, m=args.m or 1, piers=args.pier,
+    gridmap = flow_to_gridmap(flow, args.window, args.n, m=args.m, piers=args.pier,
                               inflate=args.inflate, near=args.near, k=args.k,
                               file=str(args.field))
     gridmap.save(args.output)
@@ -269,17 +271,21 @@ def build_parser() -> argparse.ArgumentParser:
                    help="builtin: finite-volume potential flow + wake (seconds, pip only); "
                         "openfoam: simpleFoam RANS k-omega SST (needs Debian's openfoam)")
     _add_domain_options(p)
-    p.add_argument("--profile", choices=("uniform", "inverse-c"), default="uniform",
+    p.add_argument("--profile", choices=("uniform", "inverse-c"), default=FLOW_DEFAULTS["profile"],
                    help="vertical inlet profile in 3D (inverse-c: fastest at mid-depth)")
     p.add_argument("--wake", choices=("calibrated", "law", "none"), default="calibrated",
                    help="builtin: wake constants fitted to OpenFOAM on tandem piers (default), "
                         "the textbook plane-wake law, or none (potential flow only)")
-    p.add_argument("--turbulence", choices=("kOmegaSST", "kOmega"), default="kOmegaSST",
-                   help="openfoam: turbulence model")
-    p.add_argument("--iterations", type=int, default=2000, help="openfoam: SIMPLE iterations")
-    p.add_argument("--average-last", type=int, default=200, metavar="N",
-                   help="openfoam: average the last N iterations when the residuals plateau")
-    p.add_argument("--threads", type=int, default=1, help="openfoam: MPI ranks")
+    p.add_argument("--turbulence", choices=("kOmegaSST", "kOmega"),
+                   default=FLOW_DEFAULTS["turbulence"],
+                   help="openfoam: turbulence model (default %(default)s)")
+    p.add_argument("--iterations", type=int, default=FLOW_DEFAULTS["iterations"],
+                   help="openfoam: SIMPLE iterations (default %(default)s)")
+    p.add_argument("--average-last", type=int, default=FLOW_DEFAULTS["average_last"], metavar="N",
+                   help="openfoam: average the last N iterations when the residuals plateau "
+                        "(default %(default)s)")
+    p.add_argument("--threads", type=int, default=FLOW_DEFAULTS["threads"],
+                   help="openfoam: MPI ranks (default %(default)s)")
     p.add_argument("--case", metavar="DIR", help="openfoam: case directory (kept)")
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="FIELD.vtu",
                    help="the flow artifact: VTK unstructured grid with U (m/s) and speed")
@@ -294,17 +300,18 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--window", type=_window, required=True, metavar="X0,Y0,X1,Y1",
                    help="planning window in metres: X0,Y0,X1,Y1 (2D) or X0,Y0,Z0,X1,Y1,Z1 (3D)")
     p.add_argument("--n", type=int, required=True, help="cells along x (square cells)")
-    p.add_argument("--m", type=int, help="m×m sub-samples per cell near the piers; a cell "
-                                         "keeps its strongest (default 1)")
+    p.add_argument("--m", type=int, default=GRIDMAP_DEFAULTS["m"],
+                   help="m×m sub-samples per cell near the piers; a cell keeps its strongest "
+                        "(default %(default)s)")
     p.add_argument("--k", type=int, help="layers in depth (3D)")
     p.add_argument("--near", type=float, help="distance from a pier wall (m) within which "
                                               "cells are sub-sampled")
     p.add_argument("--pier", type=_pier, action="append", metavar="X,Y,D",
                    help="piers to inflate (default: those recorded in the field)")
-    p.add_argument("--inflate", type=float, default=0.0, metavar="R",
-                   help="margin added to each pier radius, metres (default 0)")
-    p.add_argument("--format", default="auto",
-                   choices=("auto", "fluent", "cfdpost", "paraview", "vtk", "openfoam"),
+    p.add_argument("--inflate", type=float, default=GRIDMAP_DEFAULTS["inflate"], metavar="R",
+                   help="margin added to each pier radius, metres (default %(default)s)")
+    p.add_argument("--format", default=FLOW_DEFAULTS["format"],
+                   choices=FORMATS,
                    help="the field's format (default: detected from the content)")
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MAP.npz|MAP.csv",
                    help="the grid map; CSV columns ix,iy,x,y,u,v,speed,obstacle (x, y: cell "
@@ -330,15 +337,22 @@ def build_parser() -> argparse.ArgumentParser:
                         "[, sub-task]) like the workflow's (scenario, algorithm, trial)")
     p.add_argument("--vmax", type=float, metavar="V",
                    help="vehicle speed in m/s: applies the paper's flow rule (map with flow)")
-    p.add_argument("--threshold", type=float, default=90.0, metavar="DEG",
-                   help="flow rule angle between move and current, degrees (default 90)")
-    p.add_argument("--population", type=int, default=50, help="GA population (default 50)")
-    p.add_argument("--iterations", type=int, default=50, help="GA iterations (default 50)")
-    p.add_argument("--pc", type=float, default=0.8, help="crossover probability (default 0.8)")
-    p.add_argument("--pm", type=float, default=0.2, help="mutation probability (default 0.2)")
-    p.add_argument("--w-length", type=float, default=1.0, help="ω1 of Eq. 5 (default 1.0)")
-    p.add_argument("--w-smoothness", type=float, default=0.05,
-                   help="ω2 of Eq. 5 (default 0.05)")
+    p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
+                   metavar="DEG",
+                   help="flow rule angle between move and current, degrees (default %(default)s)")
+    p.add_argument("--population", type=int, default=GA_DEFAULTS["population"],
+                   help="GA population (default %(default)s)")
+    p.add_argument("--iterations", type=int, default=GA_DEFAULTS["iterations"],
+                   help="GA iterations (default %(default)s)")
+    p.add_argument("--pc", type=float, default=GA_DEFAULTS["pc"],
+                   help="crossover probability (default %(default)s)")
+    p.add_argument("--pm", type=float, default=GA_DEFAULTS["pm"],
+                   help="mutation probability (default %(default)s)")
+    weights = SCENARIO_DEFAULTS["weights"]
+    p.add_argument("--w-length", type=float, default=weights["length"],
+                   help="ω1 of Eq. 5 (default %(default)s)")
+    p.add_argument("--w-smoothness", type=float, default=weights["smoothness"],
+                   help="ω2 of Eq. 5 (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
     return parser

@@ -1,7 +1,7 @@
-"""The workflow configuration: loading, schema validation with one-line errors, scenario defaults.
+"""The workflow configuration: loading, schema validation with one-line errors, sweeps.
 
 The schema is ``workflow/schemas/config.schema.yaml``; config/README.md documents every key.
-A scenario inherits the ``defaults`` block; its own keys override it (dicts merge one level).
+A scenario's defaults and their merging are `pierpath.app.settings.scenario_settings`.
 """
 
 from __future__ import annotations
@@ -11,21 +11,16 @@ from pathlib import Path
 
 import yaml
 
+from pierpath.app.settings import (
+    ROOT,
+    STATIC_ALGORITHMS,
+    TOUR_STRATEGIES,
+    crosscheck_settings,
+    scenario_settings,
+)
 from pierpath.ground.errors import UserError
 
-ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
-
-#: The built-in defaults, used when the config's `defaults` block leaves a key out.
-BUILTIN_DEFAULTS = {
-    "trials": 10,
-    "ga": {"population": 50, "iterations": 50, "pc": 0.8, "pm": 0.2},
-    "weights": {"length": 1.0, "smoothness": 0.05},
-    "threshold_deg": 90.0,
-}
-MERGED_KEYS = ("ga", "weights")
-STATIC_ALGORITHMS = ("ga", "improved-ga", "gam")
-TOUR_STRATEGIES = ("ga+ga", "ga+improved-ga", "tsp-gam+gam")
 
 
 def load_config(path) -> dict:
@@ -59,8 +54,6 @@ def _schema_message(error) -> str:
     if error.validator == "enum":
         return (f"{where}: {error.instance!r} is not one of "
                 f"{', '.join(repr(v) for v in error.validator_value)}")
-    if error.validator == "required":
-        return f"{where}: {error.message}"
     return f"{where}: {error.message}"
 
 
@@ -78,7 +71,7 @@ def validate_config(config: dict, source: str = "config") -> dict:
     for name in expanded["scenarios"]:
         settings = scenario_settings(expanded, name)
         _check_scenario(name, settings, source)
-    for name in (config.get("crosscheck") or {}).get("scenarios", []):
+    for name in crosscheck_settings(config)["scenarios"]:
         if "flow" not in config["scenarios"].get(name, {}):
             raise UserError(f"{source}: crosscheck.scenarios: {name!r} is not a flow scenario "
                             f"of this config")
@@ -106,15 +99,15 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
                             f"start) or 'start' and 'goal'")
     elif not ("start" in s and "goal" in s):
         raise UserError(f"{where}: needs 'start' and 'goal' (or 'targets')")
-    flow = s.get("flow", {})
-    if flow.get("source") == "export" and "path" not in flow:
+    flow = s["flow"] if has_flow else {"source": None, "layout": None}
+    if flow["source"] == "export" and "path" not in flow:
         raise UserError(f"{where}.flow: source 'export' needs 'path' (the exported file)")
-    if (flow.get("layout") == "custom" and flow.get("source") != "export"
+    if (flow["layout"] == "custom" and flow["source"] != "export"
             and not ("piers" in flow and "domain" in flow)):
         raise UserError(f"{where}.flow: layout 'custom' needs 'domain' [length, width] and "
                         f"'piers' [[x, y, D], …]")
     known = TOUR_STRATEGIES if "targets" in s else STATIC_ALGORITHMS
-    for algorithm in s.get("algorithms", []):
+    for algorithm in s["algorithms"]:
         if algorithm not in known:
             raise UserError(f"{where}.algorithms: unknown planner {algorithm!r} "
                             f"(known: {', '.join(known)})")
@@ -161,21 +154,3 @@ def expand_sweeps(config: dict, source: str = "config") -> dict:
             target[key] = int(value) if spec["parameter"] in INTEGER_PARAMETERS else value
             config["scenarios"][name] = derived
     return config
-
-
-def scenario_settings(config: dict, name: str) -> dict:
-    """The scenario's settings with the defaults filled in."""
-    if name not in config.get("scenarios", {}):
-        known = ", ".join(config.get("scenarios", {})) or "none"
-        raise UserError(f"unknown scenario {name!r} (configured: {known})")
-    merged = copy.deepcopy(BUILTIN_DEFAULTS)
-    for layer in (config.get("defaults") or {}, config["scenarios"][name]):
-        for key, value in layer.items():
-            if key in MERGED_KEYS and isinstance(value, dict):
-                merged[key] = {**merged.get(key, {}), **value}
-            else:
-                merged[key] = copy.deepcopy(value)
-    merged["name"] = name
-    merged.setdefault("algorithms", list(TOUR_STRATEGIES if "targets" in merged
-                                         else STATIC_ALGORITHMS))
-    return merged

@@ -27,8 +27,8 @@ def folder_readme(settings: dict) -> str:
     """The README.md of a scenario's results folder."""
     flow = "flow" in settings
     return FOLDER_README.format(
-        title=settings.get("title", settings["name"]), name=settings["name"],
-        table_ref=f" (the paper's Table {settings['table']})" if settings.get("table") else "",
+        title=settings["title"], name=settings["name"],
+        table_ref=f" (the paper's Table {settings['table']})" if settings["table"] else "",
         flow_ref=", and the current per cell: speed colour, direction arrows" if flow else "",
         flow_row="| `flow.png` | the flow field's speed around the piers, with the planning "
                  "window |\n" if flow else "",

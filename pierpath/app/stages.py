@@ -46,9 +46,9 @@ def mesh_stage(settings: dict, msh_path, vtu_path) -> dict:
 
     flow = settings["flow"]
     domain = domain_of(settings)
-    info = mesh_domain(domain, flow.get("mesh_size", 1.0), near_size=flow.get("near_size"),
-                       near_radius=flow.get("near_radius"), msh_path=msh_path,
-                       vtu_path=vtu_path, layers=flow.get("layers"))
+    info = mesh_domain(domain, flow["mesh_size"], near_size=flow["near_size"],
+                       near_radius=flow["near_radius"], msh_path=msh_path,
+                       vtu_path=vtu_path, layers=flow["layers"])
     return info
 
 
@@ -63,23 +63,23 @@ def flow_stage(settings: dict, out_vtu, out_png=None, msh_path=None, work_dir=No
         from cfd.builtin import solve_builtin
 
         flow = solve_builtin(domain_of(settings), msh_path=msh_path,
-                             mesh_size=flow_cfg.get("mesh_size", 1.0),
-                             near_size=flow_cfg.get("near_size"), wake=wake_of(settings),
-                             profile=flow_cfg.get("profile", "uniform"))
+                             mesh_size=flow_cfg["mesh_size"],
+                             near_size=flow_cfg["near_size"], wake=wake_of(settings),
+                             profile=flow_cfg["profile"])
     elif source == "openfoam":
         from cfd.openfoam import run_openfoam
 
         work_dir = Path(work_dir or Path(out_vtu).with_suffix(".case"))
-        flow = run_openfoam(domain_of(settings), work_dir, flow_cfg.get("mesh_size", 1.0),
-                            near_size=flow_cfg.get("near_size"),
-                            turbulence=flow_cfg.get("turbulence", "kOmegaSST"),
-                            iterations=flow_cfg.get("iterations", 2000),
-                            average_last=flow_cfg.get("average_last", 200),
-                            threads=threads or flow_cfg.get("threads", 1))
+        flow = run_openfoam(domain_of(settings), work_dir, flow_cfg["mesh_size"],
+                            near_size=flow_cfg["near_size"],
+                            turbulence=flow_cfg["turbulence"],
+                            iterations=flow_cfg["iterations"],
+                            average_last=flow_cfg["average_last"],
+                            threads=threads or flow_cfg["threads"])
     else:
         from cfd.exports import read_export
 
-        flow = read_export(resolve(flow_cfg["path"]), flow_cfg.get("format", "auto"))
+        flow = read_export(resolve(flow_cfg["path"]), flow_cfg["format"])
     write_flow(out_vtu, flow)
     if out_png:
         flow_figure(settings, flow, out_png)
@@ -89,8 +89,8 @@ def flow_stage(settings: dict, out_vtu, out_png=None, msh_path=None, work_dir=No
 def flow_figure(settings: dict, flow, out_png) -> None:
     from cfd import figures
 
-    window = settings.get("gridmap", {}).get("window")
-    title = f"{settings.get('title', settings['name'])}: current speed"
+    window = settings["gridmap"]["window"] if "gridmap" in settings else None
+    title = f"{settings['title']}: current speed"
     if flow.ndim == 3:
         figures.plot_flow_depths(flow, out_png)
     else:
@@ -109,17 +109,15 @@ def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> Grid
 
         g = settings["gridmap"]
         flow = read_flow(flow_path)
-        gridmap = flow_to_gridmap(flow, tuple(g["window"]), g["n"], m=g.get("m", 1),
+        gridmap = flow_to_gridmap(flow, tuple(g["window"]), g["n"], m=g["m"],
                                   piers=export_piers(settings),
-                                  inflate=g.get("inflate", 0.0), near=g.get("near"),
-                                  k=g.get("k"),
+                                  inflate=g["inflate"], near=g["near"], k=g["k"],
                                   file=str(flow.metadata.get("file", flow_path)))
     gridmap.save(out_npz)
     if out_png:
         from planning.figures import plot_gridmap
 
-        plot_gridmap(gridmap, out_png, title=settings.get("title", settings["name"]),
-                     vmax=settings.get("vmax"))
+        plot_gridmap(gridmap, out_png, title=settings["title"], vmax=settings["vmax"])
     return gridmap
 
 
@@ -130,7 +128,7 @@ def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json) ->
     if not isinstance(gridmap, GridMap):
         gridmap = load_gridmap(gridmap)
     name = settings["name"]
-    vmax = settings.get("vmax")
+    vmax = settings["vmax"]
     record = {"scenario": name, "algorithm": algorithm, "trial": int(trial),
               "seed": seed_int(name, algorithm, int(trial))}
     if "targets" in settings:
@@ -176,7 +174,7 @@ def run_paths(run_dirs) -> list[Path]:
 
 def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
     gridmap = load_gridmap(gridmap_path)
-    vmax = settings.get("vmax")
+    vmax = settings["vmax"]
     record = {"scenario": settings["name"], "algorithm": algorithm, "trial": None, "seed": None}
     if "targets" in settings:
         from planning.tsp import plan_tour
@@ -197,8 +195,8 @@ def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
                 raise
             run_exact("exact", *task)          # unreachable even without the rule: an error
             # Only the flow rule blocks it (e.g. a sweep's low vmax): a result, not an error.
-            write_json(out_json, {**record, "algorithm": algorithm, "feasible": False,
-                                  "path": None, "reason": str(blocked)})
+            record.update(feasible=False, path=None, reason=str(blocked))
+            write_json(out_json, record)
             return record
     record.update(result.to_dict())
     write_json(out_json, record)
@@ -228,17 +226,17 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
         ref = exact[0]
         paths[label(ref["algorithm"], ref["algorithm"])] = np.asarray(ref["path"])
     targets = settings.get("targets")
-    figures.plot_paths(gridmap, paths, out["paths_png"], title=settings.get("title"),
+    figures.plot_paths(gridmap, paths, out["paths_png"], title=settings["title"],
                        infeasible=infeasible,
                        start=None if targets else tuple(settings["start"]),
                        goal=None if targets else tuple(settings["goal"]),
                        targets=[tuple(t) for t in targets] if targets else None,
-                       vmax=settings.get("vmax"))
+                       vmax=settings["vmax"])
     histories = {}
     for r in runs:
         histories.setdefault(label(r["algorithm"], r["algorithm"]), []).append(
             r.get("fitness_history") or r.get("history", []))
-    figures.plot_convergence(histories, out["convergence_png"], title=settings.get("title"),
+    figures.plot_convergence(histories, out["convergence_png"], title=settings["title"],
                              ylabel="E = ω1·D + ω2·S of the best path")
 
 
@@ -267,12 +265,12 @@ def crosscheck_case_stage(settings: dict, options: dict, case_dir, out_json, out
     from cfd.crosscheck import crosscheck
 
     flow, grid = settings["flow"], settings["gridmap"]
-    result = crosscheck(domain_of(settings), flow.get("mesh_size", 1.0), tuple(grid["window"]),
+    result = crosscheck(domain_of(settings), flow["mesh_size"], tuple(grid["window"]),
                         grid["n"], settings["vmax"], case_dir, wake_of(settings),
-                        iterations=options.get("iterations", 2000),
-                        average_last=options.get("average_last", 500),
-                        near_size=flow.get("near_size"), m=grid.get("m", 1),
-                        near=grid.get("near"), threads=threads, out_png=out_png)
+                        iterations=options["iterations"],
+                        average_last=options["average_last"],
+                        near_size=flow["near_size"], m=grid["m"],
+                        near=grid["near"], threads=threads, out_png=out_png)
     result["scenario"] = settings["name"]
     result.pop("figure", None)
     write_json(out_json, _finite(result))

@@ -26,7 +26,7 @@ def flow_inputs(wildcards):
 
 
 def flow_threads(wildcards):
-    return SETTINGS[wildcards.case]["flow"].get("threads", 1)
+    return SETTINGS[wildcards.case]["flow"]["threads"]
 
 
 rule flow:

@@ -1,5 +1,5 @@
 # CFD cross-check: the builtin solver against OpenFOAM on each listed scenario's grid.
-CROSSCHECK = config.get("crosscheck", {})
+CROSSCHECK = crosscheck_settings(config)
 
 
 rule crosscheck_case:
@@ -11,7 +11,7 @@ rule crosscheck_case:
         settings=settings,
         crosscheck=CROSSCHECK,
         case=lambda wc: f"{WORK}/crosscheck/{wc.scenario}.openfoam",
-    threads: lambda wc: SETTINGS[wc.scenario]["flow"].get("threads", 1)
+    threads: lambda wc: SETTINGS[wc.scenario]["flow"]["threads"]
     log:
         f"{WORK}/crosscheck/logs/{{scenario}}.log",
     benchmark:
@@ -25,7 +25,7 @@ rule crosscheck_case:
 
 rule crosscheck:
     input:
-        expand(f"{WORK}/crosscheck/{{scenario}}.json", scenario=CROSSCHECK.get("scenarios", [])),
+        expand(f"{WORK}/crosscheck/{{scenario}}.json", scenario=CROSSCHECK["scenarios"]),
     output:
         directory("results/crosscheck"),
     params:

@@ -1,5 +1,7 @@
 $schema: "https://json-schema.org/draft/2020-12/schema"
-description: pierpath workflow configuration (config/README.md documents every key)
+description: >-
+  pierpath workflow configuration: types and bounds (config/README.md documents every key;
+  the defaults are pierpath/app/settings.py's, the GA bounds planning.algorithms.GAParams')
 type: object
 additionalProperties: false
 required: [scenarios]
@@ -13,8 +15,8 @@ $defs:
     type: object
     additionalProperties: false
     properties:
-      population: {type: integer, minimum: 4}
-      iterations: {type: integer, minimum: 1}
+      population: {type: integer, minimum: 2}
+      iterations: {type: integer, minimum: 0}
       pc: {type: number, minimum: 0, maximum: 1}
       pm: {type: number, minimum: 0, maximum: 1}
       crossover_attempts: {type: integer, minimum: 1}
