@@ -1,8 +1,8 @@
-"""The pipeline's stages as library calls: what the workflow rules and the CLI both run.
+"""The pipeline's stages as library calls: what the workflow rules run.
 
 mesh → flow → gridmap → plan (one run per planner and trial, plus the exact references)
 → report → assemble. Each function takes a scenario's settings
-(`pierpath.app.config.scenario_settings`) and file paths, and writes its outputs atomically.
+(`pierpath.app.settings.scenario_settings`) and file paths, and writes its outputs atomically.
 The settings become library objects in `pierpath.app.settings`; the report text is written
 by `pierpath.app.reports`.
 """
@@ -89,13 +89,13 @@ def flow_stage(settings: dict, out_vtu, out_png=None, msh_path=None, work_dir=No
 def flow_figure(settings: dict, flow, out_png) -> None:
     from cfd import figures
 
-    window = settings["gridmap"]["window"] if "gridmap" in settings else None
+    window = settings["gridmap"]["window"]
     title = f"{settings['title']}: current speed"
     if flow.ndim == 3:
         figures.plot_flow_depths(flow, out_png)
     else:
         figures.plot_flow_field(flow, out_png, title=title,
-                                window=None if window is None else window[:4])
+                                window=window[:4])
 
 
 def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> GridMap:
