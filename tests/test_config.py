@@ -172,3 +172,19 @@ def test_bad_sweeps(sweep, message):
     config["sweeps"] = {"s": sweep}
     with pytest.raises(UserError, match=message):
         validate_config(config)
+
+
+def test_no_literal_defaults_outside_the_owner():
+    """`.get(key, <number or word>)` would be a second default; records may default to [] / {}."""
+    import re
+    from pathlib import Path
+
+    root = owner.ROOT
+    files = [*(root / "pierpath" / "app").glob("*.py"), root / "Snakefile",
+             *(root / "workflow").rglob("*.smk"), *(root / "workflow").rglob("*.py")]
+    literal = re.compile(r"""\.get\(\s*["'][^"']+["']\s*,\s*(-?\d|["'])""")
+    found = [f"{Path(f).relative_to(root)}:{i}: {line.strip()}"
+             for f in files if Path(f).name != "settings.py"
+             for i, line in enumerate(Path(f).read_text(encoding="utf-8").splitlines(), 1)
+             if literal.search(line)]
+    assert not found, found

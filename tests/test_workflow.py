@@ -226,3 +226,23 @@ sweeps:
     summary = (workdir / "results" / "sweeps" / "speed" / "summary.md").read_text()
     assert "| 0.5 | GAM |" in summary and "| 1.3 | GAM |" in summary
     assert (workdir / "results" / "sweeps" / "speed" / "sweep.png").is_file()
+
+
+@pytest.mark.parametrize("vmax", [None, 3.0, 1.0])
+def test_exact_stage_returns_the_record_it_writes(tmp_path, vmax):
+    """Against a 2 m/s current a 1 m/s vehicle cannot go upstream: a record, not an error."""
+    import json
+
+    import numpy as np
+
+    from pierpath.app.settings import scenario_settings
+    from pierpath.app.stages import exact_stage
+    from pierpath.ground.gridmap import GridMap
+
+    GridMap(np.zeros((5, 5), bool), u=np.full((5, 5), 2.0), v=np.zeros((5, 5))).save(
+        tmp_path / "g.npz")
+    task = {"map": str(tmp_path / "g.npz"), "start": [5, 3], "goal": [1, 3], "vmax": vmax}
+    settings = scenario_settings({"scenarios": {"t": task}}, "t")
+    record = exact_stage(settings, tmp_path / "g.npz", "exact", tmp_path / "exact.json")
+    assert json.loads((tmp_path / "exact.json").read_text()) == record
+    assert record["feasible"] == (vmax != 1.0) and (record["path"] is None) == (vmax == 1.0)
