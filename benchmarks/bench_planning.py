@@ -26,8 +26,9 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from pierpath.ground.gridmap import GridMap
-from planning.algorithms import GAParams, PathProblem, run_planner
+from planning.algorithms import GAParams, PathProblem
 from planning.costs import moves
+from planning.registry import run_planner
 
 #: the project's default fitness weights (config/config.yaml: weights)
 PROJECT_WEIGHTS = (1.0, 0.05)

@@ -287,9 +287,6 @@ GAM = Recipe(
     steps=(op.migrate, op.select_roulette, op.crossover_segmented, op.mutate_adaptive,
            op.remove_all_loops, op.replan_flow))
 
-#: algorithm name -> Recipe
-ALGORITHMS = {"ga": CONVENTIONAL_GA, "improved-ga": IMPROVED_GA, "gam": GAM}
-
 
 # --- results ----------------------------------------------------------------------------------
 @dataclass
@@ -319,26 +316,16 @@ class RunResult:
                 "converged_iteration": int(self.converged_iteration)}
 
 
-def get_recipe(algorithm: str) -> Recipe:
-    """The recipe of a GA name; UserError listing the known names otherwise."""
-    try:
-        return ALGORITHMS[algorithm]
-    except (KeyError, TypeError):
-        raise UserError(f"unknown algorithm {algorithm!r}; known: "
-                        f"{', '.join(sorted(ALGORITHMS))}") from None
-
-
-def run_planner(problem: PathProblem, algorithm: str, params: GAParams,
-                rng: np.random.Generator, on_iteration=None) -> RunResult:
-    """Run one GA of the family on a problem and measure its best path."""
-    recipe = get_recipe(algorithm)
+def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
+                rng: np.random.Generator) -> RunResult:
+    """Run one GA recipe of the family on a problem and measure its best path (by name:
+    `planning.registry.run_planner`)."""
+    algorithm = recipe.name
     fitness_history = []
 
     def report(iteration, cost, best):
         coords = problem.grid.to_coords(best)
         fitness_history.append(score_path(problem.gridmap, coords, problem.weights).fitness)
-        if on_iteration is not None:
-            on_iteration(iteration, cost, coords)
 
     evolution = evolve(recipe, problem, params, rng, on_iteration=report)
     path = None if evolution.best is None else problem.grid.to_coords(evolution.best)

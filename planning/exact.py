@@ -302,31 +302,3 @@ def time_optimal_path(gridmap: GridMap, start, goal, vmax: float,
         raise _no_path(start, goal, why)
     path = gridmap.coords(np.array(_walk_back(pred, g)))
     return _result("exact-time", gridmap, path, DEFAULT_WEIGHTS, vmax, threshold_deg)
-
-
-def _run_shortest(gridmap, start, goal, weights, vmax, threshold_deg):
-    return shortest_path(gridmap, start, goal, vmax=vmax, threshold_deg=threshold_deg)
-
-
-def _run_fitness(gridmap, start, goal, weights, vmax, threshold_deg):
-    return fitness_optimal_path(gridmap, start, goal, weights=weights, vmax=vmax,
-                                threshold_deg=threshold_deg)
-
-
-def _run_time(gridmap, start, goal, weights, vmax, threshold_deg):
-    return time_optimal_path(gridmap, start, goal, vmax=vmax, threshold_deg=threshold_deg)
-
-
-#: name -> runner(gridmap, start, goal, weights, vmax, threshold_deg) -> ExactResult
-EXACT_ALGORITHMS = {"exact": _run_shortest, "exact-fitness": _run_fitness,
-                    "exact-time": _run_time}
-
-
-def run_exact(name: str, gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
-              vmax: float | None = None,
-              threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> ExactResult:
-    """Run the exact planner `name` (one of EXACT_ALGORITHMS)."""
-    if name not in EXACT_ALGORITHMS:
-        raise UserError(f"unknown exact algorithm '{name}' (choose from "
-                        f"{', '.join(sorted(EXACT_ALGORITHMS))})")
-    return EXACT_ALGORITHMS[name](gridmap, start, goal, weights, vmax, threshold_deg)

@@ -24,13 +24,12 @@ from pathlib import Path
 
 import numpy as np
 
+from planning.registry import LABELS
+
 PAPER_TABLES = Path(__file__).resolve().parent.parent / "config" / "paper_tables.csv"
 PAPER_COLUMN = {"ga": "conventional_ga", "improved-ga": "improved_ga", "gam": "gam",
                 "ga+ga": "conventional_ga", "ga+improved-ga": "improved_ga",
                 "tsp-gam+gam": "gam"}
-LABELS = {"ga": "Conventional GA", "improved-ga": "Improved GA", "gam": "GAM",
-          "ga+ga": "GA+GA", "ga+improved-ga": "GA+improved GA", "tsp-gam+gam": "TSP-GAM+GAM",
-          "exact": "exact shortest", "exact-fitness": "exact min E", "exact-time": "exact fastest"}
 PAPER_METRICS = ("traversal_order", "optimal_path_length_m", "average_path_length_m",
                  "average_iteration", "inflection_points")
 METRIC_LABELS = {

@@ -23,15 +23,15 @@ from __future__ import annotations
 import itertools
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning.algorithms import PathProblem, run_planner
 from planning.evolution import Recipe, evolve
-from planning.exact import NoPath, format_cell, reachable, run_exact
+from planning.exact import NoPath, format_cell, reachable
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.operators import (
     migration_pairs,
@@ -346,14 +346,25 @@ def leg_matrix(gridmap: GridMap, targets, plan_leg, cost: str = "length_m"):
 
 
 # --- the combined strategies ---------------------------------------------------------------------
-#: strategy -> (how the matrix is built, the order solver, the leg planner)
-STRATEGIES = {
-    "tsp-gam+gam": ("gam-legs", "tsp-gam", "gam"),
-    "ga+ga": ("euclidean", "tsp-ga", "ga"),
-    "ga+improved-ga": ("euclidean", "tsp-ga", "improved-ga"),
-    "exact": ("exact-legs", "held-karp", "exact"),
-    "exact-time": ("exact-legs", "held-karp", "exact-time"),
-}
+@dataclass(frozen=True)
+class TourStrategy:
+    """How a combined strategy plans a tour (its entry in `planning.registry`).
+
+    ``matrix``: "euclidean" (straight lines) or "legs" (a planned leg for every ordered pair);
+    ``order``: the order solver, "tsp-gam", "tsp-ga" or "held-karp";
+    ``leg(gridmap, a, b, weights, vmax, threshold_deg, params, rng)``: plans one leg, ``rng()``
+    giving its generator (called only by legs that draw);
+    ``leg_flow_aware``: whether the legs obey the flow rule (reachability is checked under it);
+    ``leg_cost``: the leg result's attribute the matrix holds; ``needs_vmax``: refused without.
+    """
+
+    name: str
+    matrix: str
+    order: str
+    leg: Callable
+    leg_flow_aware: bool
+    leg_cost: str = "length_m"
+    needs_vmax: bool = False
 
 
 def _label(order) -> str:
@@ -454,7 +465,7 @@ def _join(paths) -> np.ndarray:
     return np.concatenate([paths[0]] + [np.asarray(p)[1:] for p in paths[1:]]).astype(np.int64)
 
 
-def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
+def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for,
               vmax: float | None = None, threshold_deg: float = DEFAULT_THRESHOLD_DEG,
               weights=(1.0, 1.0), known_legs: dict | None = None) -> TourResult:
     """Plan an open tour over `targets` (the first is the start P1) with a combined strategy.
@@ -471,9 +482,6 @@ def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
     for the order GA and ``"leg-P<i>-P<j>"`` (1-based) for a leg's GA. ``known_legs`` ({(i, j): result}, 0-based) are legs already planned (for
     example in parallel by the workflow, with the same generators); they are used as given.
     """
-    if strategy not in STRATEGIES:
-        raise UserError(f"unknown tour strategy '{strategy}' (choose from "
-                        f"{', '.join(sorted(STRATEGIES))})")
     cells = _check_targets(gridmap, targets)
     if vmax is not None:
         if not float(vmax) > 0:
@@ -482,29 +490,23 @@ def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
             raise UserError("the map has no flow data; plan without vmax or use a flow grid "
                             "map (built with `pierpath gridmap`)")
         vmax = float(vmax)
-    if strategy == "exact-time" and vmax is None:
-        raise UserError("exact-time needs vmax (the vehicle's maximum speed, m/s) and a flow map")
-    matrix_kind, order_kind, leg_kind = STRATEGIES[strategy]
-    _check_reachable(gridmap, cells, vmax if leg_kind in ("gam", "exact", "exact-time") else None,
-                     threshold_deg)
+    if strategy.needs_vmax and vmax is None:
+        raise UserError(f"{strategy.name} needs vmax (the vehicle's maximum speed, m/s) and a "
+                        f"flow map")
+    _check_reachable(gridmap, cells, vmax if strategy.leg_flow_aware else None, threshold_deg)
 
     def plan_leg(i, j):
         if known_legs is not None and (i, j) in known_legs:
             return known_legs[(i, j)]
-        if leg_kind in ("exact", "exact-time"):
-            return run_exact(leg_kind, gridmap, cells[i], cells[j], weights=weights, vmax=vmax,
-                             threshold_deg=threshold_deg)
-        problem = PathProblem(gridmap, cells[i], cells[j], weights=weights, vmax=vmax,
-                              threshold_deg=threshold_deg)
-        return run_planner(problem, leg_kind, params, rng_for(f"leg-P{i + 1}-P{j + 1}"))
+        return strategy.leg(gridmap, cells[i], cells[j], weights, vmax, threshold_deg, params,
+                            lambda: rng_for(f"leg-P{i + 1}-P{j + 1}"))
 
     legs: dict = {}
-    if matrix_kind == "euclidean":
+    if strategy.matrix == "euclidean":
         matrix = euclidean_matrix(cells, gridmap.cell_size)
     else:
-        matrix, legs = leg_matrix(gridmap, cells, plan_leg,
-                                  cost="travel_time_s" if leg_kind == "exact-time" else "length_m")
-    if order_kind == "held-karp":
+        matrix, legs = leg_matrix(gridmap, cells, plan_leg, cost=strategy.leg_cost)
+    if strategy.order == "held-karp":
         order, order_cost = held_karp(matrix)
         if not math.isfinite(order_cost):
             raise UserError(f"no order of the targets {' '.join(format_cell(c) for c in cells)} can be "
@@ -512,15 +514,15 @@ def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
                             + (f" (vmax {vmax:g} m/s)" if vmax is not None else ""))
         solved = OrderResult(order, order_cost, None, [])
     else:
-        solved = solve_order(matrix, order_kind, params, rng_for("order"))
+        solved = solve_order(matrix, strategy.order, params, rng_for("order"))
     pairs = list(zip(solved.order[:-1], solved.order[1:]))
     flown = []
     for i, j in pairs:
         if (i, j) not in legs:
             legs[(i, j)] = plan_leg(i, j)
         flown.append(legs[(i, j)])
-    return _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax,
-                        threshold_deg, ga=order_kind != "held-karp")
+    return _tour_result(strategy.name, gridmap, cells, solved, pairs, flown, weights, vmax,
+                        threshold_deg, ga=strategy.order != "held-karp")
 
 
 def _summed(histories: list) -> list:

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap, parse_text_map
-from planning import costs, exact, flowrule
+from planning import costs, exact, flowrule, registry
 
 SQ2 = math.sqrt(2.0)
 RESULT_KEYS = {"algorithm", "feasible", "path", "length_m", "inflections", "smoothness",
@@ -209,8 +209,8 @@ def test_unreachable_goal_message():
     (lambda g, f: exact.shortest_path(f, (1, 1), (3, 3), vmax=-1.0), "vmax"),
     (lambda g, f: exact.shortest_path(g, (1, 1), (3, 3), vmax=1.3), "no flow data"),
     (lambda g, f: exact.time_optimal_path(g, (1, 1), (3, 3), vmax=1.3), "no flow data"),
-    (lambda g, f: exact.run_exact("exact-time", f, (1, 1), (3, 3)), "needs vmax"),
-    (lambda g, f: exact.run_exact("dijkstra", f, (1, 1), (3, 3)), "unknown exact algorithm"),
+    (lambda g, f: registry.run_exact("exact-time", f, (1, 1), (3, 3)), "needs vmax"),
+    (lambda g, f: registry.run_exact("dijkstra", f, (1, 1), (3, 3)), "unknown exact algorithm"),
 ])
 def test_bad_input(call, message):
     g = GridMap(np.zeros((4, 4), bool))
@@ -222,14 +222,14 @@ def test_bad_input(call, message):
 
 def test_run_exact_and_to_dict():
     g = _sheared()
-    for name in exact.EXACT_ALGORITHMS:
-        r = exact.run_exact(name, g, (1, 1), (12, 9), vmax=1.3)
+    for name in registry.names("exact"):
+        r = registry.run_exact(name, g, (1, 1), (12, 9), vmax=1.3)
         d = r.to_dict()
         assert set(d) == RESULT_KEYS and d["algorithm"] == name
         assert json.loads(json.dumps(d)) == d
         assert d["length_m"] == float(f"{r.length_m:.10g}")
         assert d["path"][0] == [1, 1] and d["path"][-1] == [12, 9]
-    plain = exact.run_exact("exact", GridMap(np.zeros((3, 3), bool)), (1, 1), (3, 1)).to_dict()
+    plain = registry.run_exact("exact", GridMap(np.zeros((3, 3), bool)), (1, 1), (3, 1)).to_dict()
     assert plain["travel_time_s"] is None and plain["infeasible_segments"] == []
     assert plain["fitness"] == 2.0
 
@@ -237,7 +237,7 @@ def test_run_exact_and_to_dict():
 def test_start_equals_goal():
     g = GridMap(np.zeros((3, 3), bool))
     for name in ("exact", "exact-fitness"):
-        r = exact.run_exact(name, g, (2, 2), (2, 2))
+        r = registry.run_exact(name, g, (2, 2), (2, 2))
         assert r.path.tolist() == [[2, 2]] and r.length_m == 0.0
 
 

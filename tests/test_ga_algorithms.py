@@ -7,10 +7,11 @@ import pytest
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning.algorithms import ALGORITHMS, GAParams, PathProblem, RunResult, run_planner
+from planning.algorithms import GAParams, PathProblem, RunResult
 from planning.evolution import Evolution, Recipe, evolve
 from planning.flowrule import infeasible_segments
 from planning.paths import is_valid_path
+from planning.registry import names, run_planner
 
 SMALL = GAParams(population=20, iterations=15)
 
@@ -25,7 +26,7 @@ def block_map(seed=0, shape=(20, 20)):
     return GridMap(obstacle=obstacle, cell_size=2.0)
 
 
-@pytest.mark.parametrize("name", sorted(ALGORITHMS))
+@pytest.mark.parametrize("name", sorted(names("ga")))
 def test_each_algorithm_finds_a_valid_path(name):
     gm = block_map()
     problem = PathProblem(gm, (1, 1), (20, 20))
@@ -79,7 +80,7 @@ def test_walled_off_goal_is_infeasible_not_a_crash():
     obstacle[6, 6:] = True
     obstacle[6:, 6] = True
     problem = PathProblem(GridMap(obstacle=obstacle), (1, 1), (10, 10))
-    for name in ALGORITHMS:
+    for name in names("ga"):
         result = run_planner(problem, name, SMALL, np.random.default_rng(0))
         assert isinstance(result, RunResult)
         assert result.feasible is False and result.path is None
@@ -164,7 +165,6 @@ def test_evolve_works_for_permutations():
 
 def test_fitness_history_scores_every_planner_alike():
     from pierpath.ground.gridmap import load_gridmap
-    from planning.algorithms import GAParams, PathProblem, run_planner
 
     gm = load_gridmap("config/maps/grid20.txt")
     problem = PathProblem(gm, (1, 1), (20, 20), weights=(1.0, 0.05))

@@ -13,8 +13,9 @@ from hypothesis import strategies as st
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning import costs, exact, tsp
-from planning.algorithms import GAParams, PathProblem, run_planner
+from planning import costs, exact, registry, tsp
+from planning.algorithms import GAParams, PathProblem
+from planning.registry import run_planner
 
 SMALL = GAParams(population=10, iterations=8)
 
@@ -199,14 +200,14 @@ def _check_tour(result, gridmap, targets):
 
 def test_exact_tour_is_the_best_order():
     g = _flow_map()
-    result = tsp.plan_tour(g, TARGETS, "exact", SMALL, _rng_for(0), vmax=1.4)
+    result = registry.plan_tour(g, TARGETS, "exact", SMALL, _rng_for(0), vmax=1.4)
     _check_tour(result, g, TARGETS)
     assert result.feasible and result.infeasible_segments == [] and result.converged_iteration is None
     m, _ = tsp.leg_matrix(g, TARGETS, lambda i, j: exact.shortest_path(
         g, TARGETS[i], TARGETS[j], vmax=1.4))
     for perm in itertools.permutations(range(1, 4)):
         assert result.length_m <= tsp.order_costs(perm, m)[0] + 1e-9
-    timed = tsp.plan_tour(g, TARGETS, "exact-time", SMALL, _rng_for(0), vmax=1.4)
+    timed = registry.plan_tour(g, TARGETS, "exact-time", SMALL, _rng_for(0), vmax=1.4)
     _check_tour(timed, g, TARGETS)
     assert timed.travel_time_s <= result.travel_time_s + 1e-9
     assert result.fitness == pytest.approx(result.length_m + costs.smoothness(result.path))
@@ -216,12 +217,12 @@ def test_exact_tour_is_the_best_order():
 def test_ga_tours_are_continuous_and_reproducible(strategy):
     g = _flow_map()
     targets = TARGETS[:3]
-    a = tsp.plan_tour(g, targets, strategy, SMALL, _rng_for(1), vmax=1.4)
+    a = registry.plan_tour(g, targets, strategy, SMALL, _rng_for(1), vmax=1.4)
     _check_tour(a, g, targets)
     assert a.converged_iteration is not None and len(a.history) == SMALL.iterations
     per_leg = sum(leg["infeasible_count"] for leg in a.legs)
     assert per_leg == len(a.infeasible_segments)
-    b = tsp.plan_tour(g, targets, strategy, SMALL, _rng_for(1), vmax=1.4)
+    b = registry.plan_tour(g, targets, strategy, SMALL, _rng_for(1), vmax=1.4)
     assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
     if strategy == "tsp-gam+gam":
         assert a.feasible
@@ -241,20 +242,20 @@ def test_bad_targets(targets, message):
     g = _flow_map()
     g.obstacle[10, 1] = g.obstacle[11, 1] = g.obstacle[10, 0] = True  # walls in (12, 1)
     with pytest.raises(UserError, match=message):
-        tsp.plan_tour(g, targets, "exact", SMALL, _rng_for(0))
+        registry.plan_tour(g, targets, "exact", SMALL, _rng_for(0))
 
 
 def test_bad_settings():
     g = _flow_map()
     plain = GridMap(g.obstacle)
     with pytest.raises(UserError, match="unknown tour strategy"):
-        tsp.plan_tour(g, TARGETS, "greedy", SMALL, _rng_for(0))
+        registry.plan_tour(g, TARGETS, "greedy", SMALL, _rng_for(0))
     with pytest.raises(UserError, match="needs vmax"):
-        tsp.plan_tour(g, TARGETS, "exact-time", SMALL, _rng_for(0))
+        registry.plan_tour(g, TARGETS, "exact-time", SMALL, _rng_for(0))
     with pytest.raises(UserError, match="no flow data"):
-        tsp.plan_tour(plain, TARGETS, "exact", SMALL, _rng_for(0), vmax=1.4)
+        registry.plan_tour(plain, TARGETS, "exact", SMALL, _rng_for(0), vmax=1.4)
     with pytest.raises(UserError, match="vmax"):
-        tsp.plan_tour(g, TARGETS, "exact", SMALL, _rng_for(0), vmax=0.0)
+        registry.plan_tour(g, TARGETS, "exact", SMALL, _rng_for(0), vmax=0.0)
 
 
 def test_target_cut_off_by_the_current_is_named():
@@ -262,15 +263,15 @@ def test_target_cut_off_by_the_current_is_named():
     g = GridMap(np.zeros(shape, bool), u=np.full(shape, 1.6), v=np.zeros(shape))
     # everything flows to +x faster than the vehicle: nothing reaches the leftmost column
     with pytest.raises(UserError, match=r"target P2 \(1, 3\) .* under the flow rule"):
-        tsp.plan_tour(g, [(4, 3), (1, 3), (8, 3)], "exact", SMALL, _rng_for(0), vmax=1.4)
+        registry.plan_tour(g, [(4, 3), (1, 3), (8, 3)], "exact", SMALL, _rng_for(0), vmax=1.4)
 
 
 def test_known_legs_are_used_as_given():
     g = _flow_map()
-    fresh = tsp.plan_tour(g, TARGETS[:3], "ga+ga", SMALL, _rng_for(2), vmax=1.4)
+    fresh = registry.plan_tour(g, TARGETS[:3], "ga+ga", SMALL, _rng_for(2), vmax=1.4)
     known = {(leg["from"], leg["to"]): None for leg in fresh.legs}
     for i, j in known:
         known[(i, j)] = run_planner(PathProblem(g, TARGETS[i], TARGETS[j], vmax=1.4), "ga",
                                     SMALL, _rng_for(2)(f"leg-P{i + 1}-P{j + 1}"))
-    again = tsp.plan_tour(g, TARGETS[:3], "ga+ga", SMALL, _rng_for(2), vmax=1.4, known_legs=known)
+    again = registry.plan_tour(g, TARGETS[:3], "ga+ga", SMALL, _rng_for(2), vmax=1.4, known_legs=known)
     assert json.dumps(again.to_dict()) == json.dumps(fresh.to_dict())

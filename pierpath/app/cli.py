@@ -18,10 +18,11 @@ import sys
 
 from pierpath import __version__
 from pierpath.ground.errors import UserError
+from planning import registry
 
-GA_ALGORITHMS = ("ga", "improved-ga", "gam")
-EXACT_ALGORITHMS = ("exact", "exact-fitness", "exact-time")
-TOUR_ALGORITHMS = ("tsp-gam+gam", "ga+ga", "ga+improved-ga")
+GA_ALGORITHMS = registry.names("ga")
+EXACT_ALGORITHMS = registry.names("exact")
+TOUR_ALGORITHMS = registry.names("tour")
 
 
 def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
@@ -183,12 +184,13 @@ def cmd_plan(args) -> int:
         start = gridmap.check_cell(args.start, "start")
         goal = gridmap.check_cell(args.goal, "goal")
         if args.algorithm in EXACT_ALGORITHMS:
-            from planning.exact import run_exact
+            from planning.registry import run_exact
 
             result = run_exact(args.algorithm, gridmap, start, goal, weights=weights,
                                vmax=args.vmax, threshold_deg=args.threshold)
         else:
-            from planning.algorithms import PathProblem, run_planner
+            from planning.algorithms import PathProblem
+            from planning.registry import run_planner
 
             problem = PathProblem(gridmap, start, goal, weights=weights, vmax=args.vmax,
                                   threshold_deg=args.threshold)
@@ -211,14 +213,14 @@ def _ga_params(args):
 
 def _plan_tour(args, gridmap, weights):
     from pierpath.ground.seeding import rng_for
-    from planning.tsp import plan_tour
+    from planning.registry import plan_tour
 
     if args.goal is not None:
         raise UserError("a tour is --start X,Y with --via X,Y …; it has no --goal")
     algorithm = args.algorithm
     if algorithm in GA_ALGORITHMS:
         raise UserError(f"--algorithm {algorithm} plans one leg; for a tour use one of "
-                        f"{', '.join(TOUR_ALGORITHMS + ('exact', 'exact-time'))}")
+                        f"{', '.join(registry.names(tours=True))}")
     targets = [tuple(args.start)] + [tuple(v) for v in args.via]
     return plan_tour(gridmap, targets, algorithm, _ga_params(args),
                      lambda *tag: rng_for(args.seed, algorithm, *tag), vmax=args.vmax,

@@ -12,6 +12,7 @@ from pathlib import Path
 import yaml
 
 from pierpath.ground.errors import UserError
+from planning import registry
 
 ROOT = Path(__file__).resolve().parents[2]
 SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
@@ -24,8 +25,8 @@ BUILTIN_DEFAULTS = {
     "threshold_deg": 90.0,
 }
 MERGED_KEYS = ("ga", "weights")
-STATIC_ALGORITHMS = ("ga", "improved-ga", "gam")
-TOUR_STRATEGIES = ("ga+ga", "ga+improved-ga", "tsp-gam+gam")
+STATIC_ALGORITHMS = registry.names("ga")
+TOUR_STRATEGIES = registry.names("tour")
 
 
 def load_config(path) -> dict:

@@ -182,7 +182,7 @@ def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json) ->
     record = {"scenario": name, "algorithm": algorithm, "trial": int(trial),
               "seed": seed_int(name, algorithm, int(trial))}
     if "targets" in settings:
-        from planning.tsp import plan_tour
+        from planning.registry import plan_tour
 
         result = plan_tour(gridmap, [tuple(t) for t in settings["targets"]], algorithm,
                            ga_params(settings),
@@ -190,7 +190,8 @@ def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json) ->
                            vmax=vmax, threshold_deg=settings["threshold_deg"],
                            weights=weights_of(settings))
     else:
-        from planning.algorithms import PathProblem, run_planner
+        from planning.algorithms import PathProblem
+        from planning.registry import run_planner
 
         problem = PathProblem(gridmap, tuple(settings["start"]), tuple(settings["goal"]),
                               weights=weights_of(settings), vmax=vmax,
@@ -224,12 +225,9 @@ def run_paths(run_dirs) -> list[Path]:
 
 def exact_algorithms(settings: dict) -> list[str]:
     """The exact references a scenario reports."""
-    if "targets" in settings:
-        return ["exact", "exact-time"] if settings.get("vmax") else ["exact"]
-    names = ["exact", "exact-fitness"]
-    if settings.get("vmax"):
-        names.append("exact-time")
-    return names
+    from planning.registry import exact_references
+
+    return exact_references("targets" in settings, settings.get("vmax"))
 
 
 def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
@@ -237,14 +235,15 @@ def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
     vmax = settings.get("vmax")
     record = {"scenario": settings["name"], "algorithm": algorithm, "trial": None, "seed": None}
     if "targets" in settings:
-        from planning.tsp import plan_tour
+        from planning.registry import plan_tour
 
         result = plan_tour(gridmap, [tuple(t) for t in settings["targets"]], algorithm,
                            ga_params(settings), lambda *tag: rng_for(settings["name"], *tag),
                            vmax=vmax, threshold_deg=settings["threshold_deg"],
                            weights=weights_of(settings))
     else:
-        from planning.exact import NoPath, run_exact
+        from planning.exact import NoPath
+        from planning.registry import run_exact
 
         task = (gridmap, tuple(settings["start"]), tuple(settings["goal"]))
         try:

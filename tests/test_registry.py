@@ -1,0 +1,42 @@
+"""The planner registry: one table, one `plan` entry for every kind."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
+from pierpath.ground.seeding import rng_for
+from planning import registry
+from planning.algorithms import GAParams, PathProblem, run_planner
+
+SMALL = GAParams(population=8, iterations=4)
+
+
+def test_names_and_kinds():
+    assert registry.names("ga") == ("ga", "improved-ga", "gam")
+    assert registry.names("exact") == ("exact", "exact-fitness", "exact-time")
+    assert registry.names("tour") == ("ga+ga", "ga+improved-ga", "tsp-gam+gam")
+    assert {p.kind for p in registry.PLANNERS} == set(registry.KINDS)
+    assert len(registry.BY_NAME) == len(registry.PLANNERS)
+    assert registry.exact_references(tour=False, vmax=None) == ["exact", "exact-fitness"]
+    assert registry.exact_references(tour=True, vmax=1.2) == ["exact", "exact-time"]
+    with pytest.raises(UserError, match="unknown planner 'astar'"):
+        registry.get("astar")
+
+
+def test_plan_matches_the_direct_calls():
+    g = GridMap(np.zeros((8, 8), bool))
+    task = registry.Task(start=(1, 1), goal=(8, 6), weights=(1.0, 0.05))
+    record = registry.plan("gam", g, task, SMALL, lambda *tag: rng_for("t", "gam", *tag))
+    direct = run_planner(PathProblem(g, (1, 1), (8, 6), weights=(1.0, 0.05)),
+                         registry.get("gam").recipe, SMALL, rng_for("t", "gam"))
+    assert record == direct.to_dict()
+    assert registry.plan("exact", g, task)["length_m"] == pytest.approx(2 + 5 * 2 ** 0.5)
+    tour = registry.Task(targets=((1, 1), (8, 8), (1, 8)))
+    assert registry.plan("exact", g, tour)["order"] == [0, 2, 1]
+    with pytest.raises(UserError, match="plans one leg"):
+        registry.plan("gam", g, tour, SMALL)
+    with pytest.raises(UserError, match="plans a tour"):
+        registry.plan("ga+ga", g, task, SMALL)
