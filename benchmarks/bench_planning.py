@@ -27,7 +27,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from pierpath.ground.gridmap import GridMap
 from planning.algorithms import GAParams, PathProblem
-from planning.costs import moves
+from planning.gridgraph import moves
 from planning.registry import run_planner
 
 #: the project's default fitness weights (config/config.yaml: weights)

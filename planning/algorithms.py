@@ -30,13 +30,10 @@ from scipy import ndimage, sparse
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
+from planning import gridgraph
 from planning import operators as op
-from planning.costs import moves
 from planning.evolution import Recipe, evolve
-from planning.flowrule import (
-    DEFAULT_THRESHOLD_DEG,
-    infeasible_steps,
-)
+from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.paths import Grid, is_valid_path
 from planning.scoring import path_record, score_path
 
@@ -198,22 +195,17 @@ class PathProblem:
     @functools.cached_property
     def flow_bad(self) -> np.ndarray:
         """(n_cells, 3**ndim) bool: the move of that code from that cell breaks the flow rule
-        (Eqs. 12-13, judged in both end cells as `infeasible_segments` does)."""
+        (`planning.gridgraph.flow_bad_table`); all False when flow-blind."""
         grid = self.grid
-        table = np.zeros((grid.size, 3 ** self.ndim), dtype=bool)
         if not self.flow_aware:
-            return table
-        velocity = self.gridmap.velocity[tuple(grid.coords.T - 1)]
-        for m, code in zip(grid.moves, grid.code(grid.moves).tolist()):
-            dest = grid.coords + m
-            inside = np.all((dest >= 1) & (dest <= grid.hi), axis=1)
-            src = np.flatnonzero(inside)
-            dst = grid.number(dest[inside])
-            direction = np.broadcast_to(m, (len(src), self.ndim))
-            table[src, code] = (
-                infeasible_steps(direction, velocity[src], self.vmax, self.threshold_deg)
-                | infeasible_steps(direction, velocity[dst], self.vmax, self.threshold_deg))
-        return table
+            return np.zeros((grid.size, 3 ** self.ndim), dtype=bool)
+        return gridgraph.flow_bad_table(grid.coords, grid.hi, self._cell_velocity, self.vmax,
+                                        self.threshold_deg)
+
+    @functools.cached_property
+    def _cell_velocity(self) -> np.ndarray:
+        """(n_cells, ndim) current by cell number."""
+        return self.gridmap.velocity[tuple(self.grid.coords.T - 1)]
 
     @functools.cached_property
     def strong(self) -> np.ndarray:
@@ -234,31 +226,11 @@ class PathProblem:
         return self._graph(False)
 
     def _graph(self, with_flow: bool) -> sparse.csr_matrix:
-        gm = self.gridmap
-        shape = np.array(gm.shape)
-        ok = self._component
-        velocity = gm.velocity if with_flow else None
-        cells = np.argwhere(ok)
-        rows, cols, weights = [], [], []
-        for m in moves(self.ndim):
-            dest = cells + m
-            inside = np.all((dest >= 0) & (dest < shape), axis=1)
-            src, dst = cells[inside], dest[inside]
-            keep = ok[tuple(dst.T)]
-            src, dst = src[keep], dst[keep]
-            direction = np.broadcast_to(m, src.shape)
-            if with_flow:
-                bad = (infeasible_steps(direction, velocity[tuple(src.T)], self.vmax,
-                                        self.threshold_deg)
-                       | infeasible_steps(direction, velocity[tuple(dst.T)], self.vmax,
-                                          self.threshold_deg))
-                src, dst = src[~bad], dst[~bad]
-            rows.append(gm.number(src + 1))
-            cols.append(gm.number(dst + 1))
-            weights.append(np.full(len(src), float(np.linalg.norm(m))))
-        n = gm.n_cells
-        return sparse.csr_matrix((np.concatenate(weights), (np.concatenate(rows),
-                                                            np.concatenate(cols))), shape=(n, n))
+        edges = gridgraph.grid_edges(self._component)
+        if with_flow:
+            edges = edges.subset(gridgraph.flow_allowed(edges, self._cell_velocity, self.vmax,
+                                                        self.threshold_deg))
+        return edges.graph()
 
 
 # --- recipes ----------------------------------------------------------------------------------

@@ -7,19 +7,11 @@ A path is an integer array of 1-based cell coordinates, shape (n_nodes, ndim) (s
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 
 #: Eq. 7: smoothness cost of an interior node by the angle (degrees) of its three adjacent
 #: nodes: 200 in [0°, 46°], 15 in (46°, 91°], 3 in (91°, 136°], 0 above (straight on is 180°).
 SMOOTHNESS_BANDS = ((46.0, 200.0), (91.0, 15.0), (136.0, 3.0))
-
-
-def moves(ndim: int) -> np.ndarray:
-    """The unit moves of the 8-connected (2D) or 26-connected (3D) grid, shape (k, ndim)."""
-    steps = [m for m in itertools.product((-1, 0, 1), repeat=ndim) if any(m)]
-    return np.array(steps, dtype=np.int64)
 
 
 def segment_lengths(path: np.ndarray, cell_size: float = 1.0) -> np.ndarray:

@@ -29,7 +29,7 @@ from scipy.sparse.csgraph import dijkstra
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning import costs, flowrule
+from planning import flowrule, gridgraph
 from planning.scoring import path_record, score_path
 
 log = logging.getLogger(__name__)
@@ -64,55 +64,31 @@ class ExactResult:
                 "converged_iteration": self.converged_iteration}
 
 
-@dataclass
-class _Edges:
-    """The directed grid graph: edge e goes from cell number src[e] to dst[e] by move k[e]."""
-
-    src: np.ndarray
-    dst: np.ndarray
-    k: np.ndarray
-    length: np.ndarray
-    n_cells: int
-
-
 def format_cell(cell) -> str:
     """A cell as "(x, y[, z])" for messages."""
     return "(" + ", ".join(str(int(c)) for c in cell) + ")"
 
 
-def _grid_edges(gridmap: GridMap) -> _Edges:
-    """All moves between free neighbouring cells (vectorized over cells and moves)."""
-    moves = costs.moves(gridmap.ndim)
-    free_num = np.flatnonzero(~gridmap.obstacle.ravel(order="F"))
-    free = gridmap.coords(free_num)
-    dst = free[:, None, :] + moves[None, :, :]
-    inside = np.all((dst >= 1) & (dst <= np.array(gridmap.shape)), axis=-1)
-    dst_num = gridmap.number(np.where(inside[..., None], dst, 1))
-    ok = inside & ~gridmap.obstacle.ravel(order="F")[dst_num]
-    cell_idx, k = np.nonzero(ok)
-    step_len = np.linalg.norm(moves.astype(float), axis=1) * gridmap.cell_size
-    return _Edges(src=free_num[cell_idx], dst=dst_num[cell_idx, k], k=k,
-                  length=step_len[k], n_cells=gridmap.n_cells)
+def _grid_edges(gridmap: GridMap) -> gridgraph.Edges:
+    """All moves between free cells (`planning.gridgraph`), lengths in metres."""
+    edges = gridgraph.grid_edges(~gridmap.obstacle)
+    edges.length = edges.length * gridmap.cell_size
+    return edges
 
 
-def _subset(edges: _Edges, keep: np.ndarray) -> _Edges:
-    return _Edges(edges.src[keep], edges.dst[keep], edges.k[keep], edges.length[keep],
-                  edges.n_cells)
+def _velocity(gridmap: GridMap) -> np.ndarray:
+    return gridmap.velocity.reshape(-1, gridmap.ndim, order="F")
 
 
-def _flow_allowed(gridmap: GridMap, edges: _Edges, vmax: float, threshold_deg: float):
-    """True for moves the flow rule allows (judged in both end cells, as infeasible_segments)."""
-    velocity = gridmap.velocity.reshape(-1, gridmap.ndim, order="F")
-    steps = costs.moves(gridmap.ndim)[edges.k]
-    bad = (flowrule.infeasible_steps(steps, velocity[edges.src], vmax, threshold_deg)
-           | flowrule.infeasible_steps(steps, velocity[edges.dst], vmax, threshold_deg))
-    return ~bad
+def _flow_allowed(gridmap: GridMap, edges: gridgraph.Edges, vmax: float, threshold_deg: float):
+    """True for moves the flow rule allows (`planning.gridgraph.breaks_flow`)."""
+    return gridgraph.flow_allowed(edges, _velocity(gridmap), vmax, threshold_deg)
 
 
-def _edge_times(gridmap: GridMap, edges: _Edges, vmax: float) -> np.ndarray:
+def _edge_times(gridmap: GridMap, edges: gridgraph.Edges, vmax: float) -> np.ndarray:
     """Travel time of every move (flowrule.segment_times, vectorized over edges); inf = no way."""
-    velocity = gridmap.velocity.reshape(-1, gridmap.ndim, order="F")
-    steps = costs.moves(gridmap.ndim)[edges.k]
+    velocity = _velocity(gridmap)
+    steps = gridgraph.moves(gridmap.ndim)[edges.k]
     half = 0.5 * np.linalg.norm(steps.astype(float), axis=1) * gridmap.cell_size
     g_a = flowrule.ground_speed(steps, velocity[edges.src], vmax)
     g_b = flowrule.ground_speed(steps, velocity[edges.dst], vmax)
@@ -121,28 +97,8 @@ def _edge_times(gridmap: GridMap, edges: _Edges, vmax: float) -> np.ndarray:
     return np.where(np.isnan(times), np.inf, times)
 
 
-def _turn_costs(ndim: int) -> np.ndarray:
-    """Eq. 7 cost of the node angle between an arriving move i and a leaving move j, (k, k)."""
-    moves = costs.moves(ndim).astype(float)
-    back = -moves[:, None, :]
-    ahead = moves[None, :, :]
-    cos = np.einsum("ijk,ijk->ij", np.broadcast_to(back, (len(moves),) * 2 + (ndim,)),
-                    np.broadcast_to(ahead, (len(moves),) * 2 + (ndim,))) / (
-        np.linalg.norm(back, axis=-1) * np.linalg.norm(ahead, axis=-1))
-    angles = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
-    return costs.smoothness_cost_of_angles(angles)
-
-
-def _cell_dijkstra(edges: _Edges, weight: np.ndarray, start: int):
-    graph = csr_matrix((weight, (edges.src, edges.dst)), shape=(edges.n_cells,) * 2)
-    return dijkstra(graph, directed=True, indices=start, return_predecessors=True)
-
-
-def _walk_back(pred: np.ndarray, node: int) -> list[int]:
-    chain = [node]
-    while pred[chain[-1]] >= 0:
-        chain.append(int(pred[chain[-1]]))
-    return chain[::-1]
+def _cell_dijkstra(edges: gridgraph.Edges, weight: np.ndarray, start: int):
+    return dijkstra(edges.graph(weight), directed=True, indices=start, return_predecessors=True)
 
 
 def _validate(gridmap: GridMap, start, goal, vmax, need_flow: bool = False):
@@ -164,7 +120,7 @@ def _no_path(start, goal, why: str = "") -> NoPath:
     return NoPath(f"no path from {format_cell(start)} to {format_cell(goal)} on this map{why}")
 
 
-def _reachable(edges: _Edges, start_num: int, goal_num: int) -> bool:
+def _reachable(edges: gridgraph.Edges, start_num: int, goal_num: int) -> bool:
     dist = _cell_dijkstra(edges, edges.length, start_num)[0]
     return bool(np.isfinite(dist[goal_num]))
 
@@ -175,10 +131,9 @@ def reachable(gridmap: GridMap, cells, vmax: float | None = None,
     vmax is set and the map has flow). Cells must be valid (`GridMap.check_cell`)."""
     edges = _grid_edges(gridmap)
     if vmax is not None and gridmap.has_flow:
-        edges = _subset(edges, _flow_allowed(gridmap, edges, float(vmax), threshold_deg))
+        edges = edges.subset(_flow_allowed(gridmap, edges, float(vmax), threshold_deg))
     nums = gridmap.number(np.asarray(cells, dtype=np.int64).reshape(-1, gridmap.ndim))
-    graph = csr_matrix((edges.length, (edges.src, edges.dst)), shape=(edges.n_cells,) * 2)
-    dist = dijkstra(graph, directed=True, indices=nums)
+    dist = dijkstra(edges.graph(), directed=True, indices=nums)
     return np.isfinite(dist[:, nums])
 
 
@@ -214,14 +169,14 @@ def shortest_path(gridmap: GridMap, start, goal, vmax: float | None = None,
     edges = _grid_edges(gridmap)
     full = edges
     if vmax is not None:
-        edges = _subset(edges, _flow_allowed(gridmap, edges, vmax, threshold_deg))
+        edges = edges.subset(_flow_allowed(gridmap, edges, vmax, threshold_deg))
     s, g = int(gridmap.number(start)), int(gridmap.number(goal))
     dist, pred = _cell_dijkstra(edges, edges.length, s)
     if not np.isfinite(dist[g]):
         why = (_rule_text(vmax, threshold_deg)
                if vmax is not None and _reachable(full, s, g) else "")
         raise _no_path(start, goal, why)
-    path = gridmap.coords(np.array(_walk_back(pred, g)))
+    path = gridmap.coords(np.array(gridgraph.walk_back(pred, g)))
     return _result("exact", gridmap, path, DEFAULT_WEIGHTS, vmax, threshold_deg)
 
 
@@ -239,7 +194,7 @@ def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
     edges = _grid_edges(gridmap)
     full = edges
     if vmax is not None:
-        edges = _subset(edges, _flow_allowed(gridmap, edges, vmax, threshold_deg))
+        edges = edges.subset(_flow_allowed(gridmap, edges, vmax, threshold_deg))
     s, g = int(gridmap.number(start)), int(gridmap.number(goal))
     if s == g:
         return _result("exact-fitness", gridmap, np.array([start], dtype=np.int64), (w1, w2),
@@ -252,9 +207,9 @@ def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
     row_start = np.cumsum(counts) - counts
     f_idx = np.arange(int(counts.sum()), dtype=np.int32)
     f_idx -= np.repeat((row_start - first_out[edges.dst]).astype(np.int32), counts)
-    n_moves = len(costs.moves(gridmap.ndim))
-    table = (w1 * np.linalg.norm(costs.moves(gridmap.ndim).astype(float), axis=1)
-             * gridmap.cell_size)[None, :] + w2 * _turn_costs(gridmap.ndim)
+    n_moves = len(gridgraph.moves(gridmap.ndim))
+    table = (w1 * np.linalg.norm(gridgraph.moves(gridmap.ndim).astype(float), axis=1)
+             * gridmap.cell_size)[None, :] + w2 * gridgraph.turn_costs(gridmap.ndim)
     pair = np.repeat((edges.k * n_moves).astype(np.int16), counts)
     pair += edges.k.astype(np.int16)[f_idx]
     leave = np.arange(first_out[s], first_out[s + 1], dtype=np.int32)
@@ -273,7 +228,7 @@ def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
                if vmax is not None and _reachable(full, s, g) else "")
         raise _no_path(start, goal, why)
     best = int(arriving[np.argmin(dist[arriving])])
-    chain = _walk_back(pred, best)[1:]
+    chain = gridgraph.walk_back(pred, best)[1:]
     cells = np.concatenate([[s], edges.dst[chain]])
     path = gridmap.coords(cells)
     result = _result("exact-fitness", gridmap, path, (w1, w2), vmax, threshold_deg)
@@ -294,11 +249,11 @@ def time_optimal_path(gridmap: GridMap, start, goal, vmax: float,
     full = edges
     times = _edge_times(gridmap, edges, vmax)
     keep = np.isfinite(times)
-    edges = _subset(edges, keep)
+    edges = edges.subset(keep)
     s, g = int(gridmap.number(start)), int(gridmap.number(goal))
     dist, pred = _cell_dijkstra(edges, times[keep], s)
     if not np.isfinite(dist[g]):
         why = (f" against the current (vmax {vmax:g} m/s)" if _reachable(full, s, g) else "")
         raise _no_path(start, goal, why)
-    path = gridmap.coords(np.array(_walk_back(pred, g)))
+    path = gridmap.coords(np.array(gridgraph.walk_back(pred, g)))
     return _result("exact-time", gridmap, path, DEFAULT_WEIGHTS, vmax, threshold_deg)

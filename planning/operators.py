@@ -22,6 +22,7 @@ import math
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
+from planning import gridgraph
 from planning.paths import as_path, cut_loops_many, free_around, interpolate
 
 #: rounds of interpolation (the failed connections' layer cells redrawn) before an initial
@@ -149,13 +150,9 @@ def _graph_pieces(pairs, problem, rng) -> list:
 
 
 def _walk(pred, a: int, b: int):
-    """The path a→b of a predecessor row of a search from a; None when b was not reached."""
-    if b != a and pred[b] < 0:
-        return None
-    cells = [b]
-    while cells[-1] != a:
-        cells.append(int(pred[cells[-1]]))
-    return as_path(cells[::-1])
+    """The path a→b of a predecessor row of a search from a (`planning.gridgraph.walk`)."""
+    path = gridgraph.walk(pred, a, b)
+    return None if path is None else as_path(path)
 
 
 def initialize_paths(problem, params, rng) -> list:
@@ -531,12 +528,10 @@ def _reroute_exact(path, a, b, problem):
     src, dst = int(path[a]), int(path[b])
     _, pred = dijkstra(problem.flow_graph, directed=True, indices=src,
                        return_predecessors=True)
-    if pred[dst] < 0:
+    cells = gridgraph.walk(pred, src, dst)
+    if cells is None:
         return None
-    cells = [dst]
-    while cells[-1] != src:
-        cells.append(int(pred[cells[-1]]))
-    return _splice(path[:a], np.array(cells[::-1], dtype=np.int64), path[b + 1:])
+    return _splice(path[:a], cells, path[b + 1:])
 
 
 def _reroute_random(paths, problem, params, rng) -> list:

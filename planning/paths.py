@@ -1,7 +1,7 @@
 """Grid-path utilities for the GA family: lookup tables, validity, loop removal, Eq. 3.
 
 Inside the GA a path is a read-only 1-D int64 array of cell numbers (Eq. 1, 0-based,
-`GridMap.number`) whose consecutive cells are neighbours under `planning.costs.moves(ndim)`
+`GridMap.number`) whose consecutive cells are neighbours under `planning.gridgraph.moves(ndim)`
 (Eq. 2: max |Δ| == 1 between their coordinates). Coordinates (1-based, shape (n, ndim)) appear
 only at the edges: `Grid.to_coords` / `Grid.to_cells`, and the coordinate-path helpers
 `is_valid_path`, `remove_loops`, `connect` kept for callers that hold coordinates.
@@ -20,7 +20,7 @@ import numpy as np
 from scipy import ndimage
 
 from pierpath.ground.gridmap import GridMap
-from planning.costs import moves, node_angles, smoothness_cost_of_angles
+from planning.gridgraph import moves, turn_costs
 
 
 def as_path(nodes) -> np.ndarray:
@@ -73,16 +73,9 @@ class Grid:
         n_codes = 3 ** self.ndim
         self.step_length = np.zeros(n_codes)
         self.step_length[codes] = np.sqrt((self.moves ** 2).sum(axis=1))
-        # Eq. 7 cost for every pair of moves, through planning.costs on 3-node paths
-        k = len(self.moves)
-        back = np.repeat(-self.moves, k, axis=0)
-        ahead = np.tile(self.moves, (k, 1))
-        triples = np.stack([back, np.zeros_like(back), ahead], axis=1).reshape(-1, self.ndim)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            angles = node_angles(triples)[0::3]
+        # Eq. 7 cost for every pair of moves (planning.gridgraph), indexed by move code
         self.turn_cost = np.zeros((n_codes, n_codes))
-        self.turn_cost[np.repeat(codes, k), np.tile(codes, k)] = \
-            smoothness_cost_of_angles(angles)
+        self.turn_cost[np.ix_(codes, codes)] = turn_costs(self.ndim)
         self.scratch = np.full(self.size, -1, dtype=np.int64)
         # the mask padded (blocked) by `pad` cells on every side, for ring look-ups without
         # bounds checks: pnum = to_pad[num] + window offset; from_pad[pnum] = num or -1

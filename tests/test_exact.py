@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap, parse_text_map
-from planning import costs, exact, flowrule, registry
+from planning import costs, exact, flowrule, gridgraph, registry
 
 SQ2 = math.sqrt(2.0)
 RESULT_KEYS = {"algorithm", "feasible", "path", "length_m", "inflections", "smoothness",
@@ -92,7 +92,7 @@ def _random_map(seed, size):
 
 def _random_walk(gridmap, start, goal, rng, max_steps=4000):
     """A random valid 8-connected walk from start; None if it does not hit the goal."""
-    moves = costs.moves(gridmap.ndim)
+    moves = gridgraph.moves(gridmap.ndim)
     node = np.array(start)
     path = [node]
     for _ in range(max_steps):
@@ -115,7 +115,7 @@ def test_random_maps_exact_is_a_lower_bound(seed, nx_, ny):
     start, goal = (1, 1), (nx_, ny)
     graph = nx.Graph()
     for a in np.argwhere(~g.obstacle) + 1:
-        for m in costs.moves(2):
+        for m in gridgraph.moves(2):
             b = a + m
             if g.in_bounds(b) and not g.is_obstacle(b):
                 graph.add_edge(tuple(a), tuple(b), weight=float(np.linalg.norm(m)))

@@ -82,7 +82,7 @@ def test_loop_removal_makes_cells_unique_and_keeps_continuity(seed, ndim):
     rng = np.random.default_rng(seed)
     shape = (6,) * ndim
     gm = GridMap(obstacle=np.zeros(shape, dtype=bool))
-    from planning.costs import moves
+    from planning.gridgraph import moves
     steps = moves(ndim)
     nodes = [np.ones(ndim, dtype=np.int64)]
     for _ in range(40):
@@ -229,7 +229,7 @@ def test_layer_axis_follows_the_main_direction():
 def test_batched_loop_removal_equals_one_by_one(seed, ndim):
     rng = np.random.default_rng(seed)
     gm = GridMap(obstacle=np.zeros((5,) * ndim, dtype=bool))
-    from planning.costs import moves
+    from planning.gridgraph import moves
     steps = moves(ndim)
     paths = []
     for _ in range(4):
