@@ -33,9 +33,11 @@ from pierpath.ground.gridmap import GridMap
 from planning import gridgraph
 from planning import operators as op
 from planning.evolution import Recipe, evolve
+from planning.flowrepair import replan_flow
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.paths import Grid, is_valid_path
 from planning.scoring import path_record, score_path
+from planning.selection import select_roulette
 
 
 @dataclass(frozen=True)
@@ -193,6 +195,18 @@ class PathProblem:
         return Grid(self.blocked | self.strong)
 
     @functools.cached_property
+    def tables(self) -> op.PathTables:
+        """The tables the operators use (`planning.operators.PathTables`), built once."""
+        flow = self.flow_aware
+        return op.PathTables(
+            grid=self.grid, start_cell=self.start_cell, goal_cell=self.goal_cell,
+            goal_reachable=self.goal_reachable, layer_cells=tuple(self.layer_cells),
+            cell_size=float(self.gridmap.cell_size), weights=self.weights, flow_aware=flow,
+            flow_bad=self.flow_bad, strong_cells=self.strong_cells,
+            flow_grid=self.flow_grid if flow else None,
+            grid_graph=lambda: self.grid_graph, flow_graph=lambda: self.flow_graph)
+
+    @functools.cached_property
     def flow_bad(self) -> np.ndarray:
         """(n_cells, 3**ndim) bool: the move of that code from that cell breaks the flow rule
         (`planning.gridgraph.flow_bad_table`); all False when flow-blind."""
@@ -248,16 +262,16 @@ def _evaluate_gam(paths, problem, params):
 
 CONVENTIONAL_GA = Recipe(
     name="ga", initialize=op.initialize_paths, evaluate=_evaluate_length,
-    steps=(op.select_roulette, op.crossover_common, op.mutate, op.remove_all_loops))
+    steps=(select_roulette, op.crossover_common, op.mutate))
 
 IMPROVED_GA = Recipe(
     name="improved-ga", initialize=op.initialize_paths, evaluate=_evaluate_smooth,
-    steps=(op.select_roulette, op.crossover_common, op.mutate, op.remove_all_loops))
+    steps=(select_roulette, op.crossover_common, op.mutate))
 
 GAM = Recipe(
     name="gam", initialize=op.initialize_paths, evaluate=_evaluate_gam,
-    steps=(op.migrate, op.select_roulette, op.crossover_segmented, op.mutate_adaptive,
-           op.remove_all_loops, op.replan_flow))
+    steps=(op.migrate, select_roulette, op.crossover_segmented, op.mutate_adaptive,
+           replan_flow))
 
 
 # --- results ----------------------------------------------------------------------------------
@@ -299,7 +313,7 @@ def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
         coords = problem.grid.to_coords(best)
         fitness_history.append(score_path(problem.gridmap, coords, problem.weights).fitness)
 
-    evolution = evolve(recipe, problem, params, rng, on_iteration=report)
+    evolution = evolve(recipe, problem.tables, params, rng, on_iteration=report)
     path = None if evolution.best is None else problem.grid.to_coords(evolution.best)
     if path is None or not is_valid_path(path, problem.gridmap, problem.start, problem.goal):
         return RunResult(algorithm=algorithm, path=None, feasible=False, length_m=None,

@@ -26,7 +26,7 @@ history holds the best cost after every iteration (length ``params.iterations``)
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -52,8 +52,6 @@ class Evolution:
     best_cost: float
     history: list[float]
     initial_best_cost: float
-    population: list = field(default_factory=list)
-    costs: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def feasible(self) -> bool:
@@ -131,5 +129,4 @@ def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
             on_iteration(iteration, float(costs[best_index]), population[best_index])
     best_index = int(np.argmin(costs))
     return Evolution(best=population[best_index], best_cost=float(costs[best_index]),
-                     history=history, initial_best_cost=initial_best,
-                     population=population, costs=costs)
+                     history=history, initial_best_cost=initial_best)

@@ -8,57 +8,86 @@ fails is dropped and its parent kept. Each operator builds the candidates of the
 population first and then interpolates (Eq. 3), removes loops and validates them in one
 vectorized pass (`planning.paths.interpolate`, `cut_loops_many`, `Grid.valid_mask`).
 
-``problem`` is a `planning.algorithms.PathProblem`; the operators use its ``grid`` (the
-`planning.paths.Grid` of ``blocked``: obstacles and cells unreachable from the start),
-``start_cell``, ``goal_cell``, ``layer_cells`` (candidate cells per initialization layer),
-``grid_graph`` and, for the flow rule, ``flow_aware``, ``flow_bad``, ``strong_cells``,
-``flow_grid`` and ``flow_graph``.
+``problem`` is a `PathTables`, the tables of one `planning.algorithms.PathProblem` the
+operators use (built once per problem: ``PathProblem.tables``). The generic selection and
+migration helpers are in `planning.selection`, the flow repair in `planning.flowrepair`.
 """
 
 from __future__ import annotations
 
-import math
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
+from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from planning import gridgraph
 from planning.paths import as_path, cut_loops_many, free_around, interpolate
+from planning.selection import (
+    exempt_count,
+    migration_pairs,
+    random_pairs,
+    rank_groups,
+)
 
 #: rounds of interpolation (the failed connections' layer cells redrawn) before an initial
 #: connection falls back to a grid-graph connection (`_graph_pieces`)
 LAYER_ATTEMPTS = 3
 #: the initialization's graph fallback first searches up to this many times the gap
 GRAPH_LIMIT = 1.5
+#: ... plus this many cells (short gaps around an obstacle need a detour longer than 1.5×)
+GRAPH_SLACK = 4.0
 #: cells of Dijkstra search the fallback may spend on exact connections (then tree paths)
 GRAPH_WORK = 2**21
+#: ... but at least this many exact connections, however large the grid
+GRAPH_MIN_EXACT = 16
+#: sources per multi-source Dijkstra call: at most GRAPH_CHUNK, fewer on grids above
+#: GRAPH_CHUNK_CELLS / GRAPH_CHUNK cells (the predecessor rows take chunk × cells memory)
+GRAPH_CHUNK = 64
+GRAPH_CHUNK_CELLS = 2**20
 #: the mutation's intermediate cell is drawn from the two nodes' bounding box grown by this
 MUTATION_MARGIN = 4
 #: share of mutations that join the two chosen nodes directly by Eq. 3 (no intermediate cell)
 DIRECT_SHARE = 0.3
 #: share of mutations whose intermediate cell is the turn of a two-run path (`_octile_corners`)
 CORNER_SHARE = 0.5
-#: rounds of the flow repair's random re-routing before the exact detour
-REPAIR_ROUNDS = 3
+#: the population counts as converged when its median cost is within this share of the best
+CONVERGED_SPREAD = 0.01
+#: ... and the adaptive mutation rates are then multiplied by this (capped at 1)
+STAGNATION_BOOST = 2.0
+
+
+@dataclass(frozen=True)
+class PathTables:
+    """What the path operators and the flow repair know of a problem.
+
+    ``grid``: the `planning.paths.Grid` of the cells a path may not use (obstacles and cells
+    unreachable from the start); ``start_cell`` / ``goal_cell``: cell numbers;
+    ``layer_cells``: the candidate cells of each initialization layer; ``cell_size``: metres;
+    ``weights``: (ω1, ω2) of Eq. 5; ``grid_graph()``: the grid graph of the reachable cells
+    (`planning.gridgraph`). For the flow rule (``flow_aware``): ``flow_bad`` (cell, move code)
+    → the move breaks it, ``strong_cells`` (current ≥ vmax), ``flow_grid`` (the grid with the
+    strong cells blocked) and ``flow_graph()`` (the moves the rule allows).
+    """
+
+    grid: object
+    start_cell: int
+    goal_cell: int
+    goal_reachable: bool
+    layer_cells: tuple
+    cell_size: float
+    weights: tuple
+    flow_aware: bool
+    flow_bad: np.ndarray
+    strong_cells: np.ndarray
+    flow_grid: object
+    grid_graph: Callable[[], sparse.csr_matrix]
+    flow_graph: Callable[[], sparse.csr_matrix]
 
 
 # --- helpers ----------------------------------------------------------------------------------
-def roulette(weights: np.ndarray, rng: np.random.Generator, size=None):
-    """Roulette wheel (Eq. 9): indices drawn with probability proportional to `weights`."""
-    weights = np.asarray(weights, dtype=float)
-    total = weights.sum()
-    cumulative = np.cumsum(weights) / total
-    draws = rng.random(size)
-    return np.minimum(np.searchsorted(cumulative, draws, side="right"), len(weights) - 1)
-
-
-def fitness_from_costs(costs: np.ndarray) -> np.ndarray:
-    """Positive fitness for the roulette: 1/E (lower cost, higher fitness)."""
-    costs = np.asarray(costs, dtype=float)
-    return 1.0 / np.maximum(costs, 1e-12)
-
-
-def _finish_many(candidates, problem) -> list:
+def finish_many(candidates, problem) -> list:
     """Loop removal and validation of candidate paths (None entries stay None)."""
     out = [None] * len(candidates)
     idx = [k for k, c in enumerate(candidates) if c is not None]
@@ -72,7 +101,7 @@ def _finish_many(candidates, problem) -> list:
     return out
 
 
-def _splice(*parts) -> np.ndarray:
+def splice(*parts) -> np.ndarray:
     return np.concatenate(parts)
 
 
@@ -100,11 +129,11 @@ def _bridge(jobs, problem, rng, attempts: int) -> list:
         for (k, a, b), piece in zip(meta, pieces):
             if piece is not None and out[k] is None:
                 front, back = jobs[k]
-                out[k] = _splice(front[:a], piece, back[b + 1:])
+                out[k] = splice(front[:a], piece, back[b + 1:])
         tried += batch
         batch *= 4
         pending = [k for k in pending if out[k] is None]
-    return _finish_many(out, problem)
+    return finish_many(out, problem)
 
 
 # --- initialization (section 3.1) -------------------------------------------------------------
@@ -118,14 +147,15 @@ def _graph_pieces(pairs, problem, rng) -> list:
     grid = problem.grid
     out = [None] * len(pairs)
     gaps = [int(np.abs(grid.coords[a] - grid.coords[b]).max()) for a, b in pairs]
-    chunk = int(min(64, max(1, 2**20 // grid.size)))
-    exact = sorted(range(len(pairs)), key=lambda k: gaps[k])[:max(16, GRAPH_WORK // grid.size)]
+    chunk = int(min(GRAPH_CHUNK, max(1, GRAPH_CHUNK_CELLS // grid.size)))
+    exact = sorted(range(len(pairs)),
+                   key=lambda k: gaps[k])[:max(GRAPH_MIN_EXACT, GRAPH_WORK // grid.size)]
     for c0 in range(0, len(exact), chunk):
         part = exact[c0:c0 + chunk]
         sources = sorted({pairs[k][0] for k in part})
         row = {a: r for r, a in enumerate(sources)}
-        limit = GRAPH_LIMIT * max(gaps[k] for k in part) + 4.0
-        _, pred = dijkstra(problem.grid_graph, directed=True, indices=sources,
+        limit = GRAPH_LIMIT * max(gaps[k] for k in part) + GRAPH_SLACK
+        _, pred = dijkstra(problem.grid_graph(), directed=True, indices=sources,
                            return_predecessors=True, limit=limit)
         pred = pred.reshape(len(sources), -1)
         for k in part:
@@ -136,7 +166,7 @@ def _graph_pieces(pairs, problem, rng) -> list:
         return out
     free = np.flatnonzero(~grid.blocked)
     root = int(free[rng.integers(len(free))])
-    _, pred = dijkstra(problem.grid_graph, directed=True, indices=root,
+    _, pred = dijkstra(problem.grid_graph(), directed=True, indices=root,
                        return_predecessors=True)
     for k in rest:
         a, b = pairs[k]
@@ -207,7 +237,7 @@ def initialize_paths(problem, params, rng) -> list:
             candidates.append(None)
             continue
         candidates.append(np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]))
-    return [p for p in _finish_many(candidates, problem) if p is not None]
+    return [p for p in finish_many(candidates, problem) if p is not None]
 
 
 # --- evaluation (Eqs. 5-7) --------------------------------------------------------------------
@@ -228,7 +258,7 @@ def path_terms(paths, problem, smooth: bool = True, flow: bool = False):
     steps[ends - 1] = 0
     code = grid.code(steps)
     length = np.bincount(owner[1:], weights=grid.step_length[code],
-                         minlength=count) * problem.gridmap.cell_size
+                         minlength=count) * problem.cell_size
     smoothness = np.zeros(count)
     if smooth and len(code) >= 2:
         smoothness = np.bincount(owner[1:-1], weights=grid.turn_cost[code[:-1], code[1:]],
@@ -250,18 +280,6 @@ def path_costs(paths, problem, weights, flow_penalty: float = 0.0) -> np.ndarray
 
 
 # --- migration (Eqs. 4 and 8) -----------------------------------------------------------------
-def migration_rates(costs: np.ndarray, params):
-    """Eq. 4: λ_i = I(1 − S_i/S_max), μ_i = E·S_i/S_max with species counts S_i by rank
-    (the best path has S = S_max = N, the worst S = 1)."""
-    n = len(costs)
-    rank = np.empty(n, dtype=np.int64)
-    rank[np.argsort(costs, kind="stable")] = np.arange(n)
-    species = n - rank
-    immigration = params.migration_I * (1.0 - species / n)
-    emigration = params.migration_E * species / n
-    return immigration, emigration
-
-
 def _graft(immigrant, emigrant, problem, rng):
     """The immigrant's front up to a random common node + the emigrant's rest; None if the two
     share no cell (start and goal excluded)."""
@@ -269,7 +287,7 @@ def _graft(immigrant, emigrant, problem, rng):
     if not len(ia):
         return None
     k = int(rng.integers(len(ia)))
-    return _splice(immigrant[:ia[k]], emigrant[ib[k]:])
+    return splice(immigrant[:ia[k]], emigrant[ib[k]:])
 
 
 def _change_paths(pairs, problem, params, rng) -> list:
@@ -277,7 +295,7 @@ def _change_paths(pairs, problem, params, rng) -> list:
     without one, bridge a random front segment of the immigrant to a random node of the
     emigrant by interpolation (``params.bridge_attempts`` draws)."""
     out = [_graft(a, b, problem, rng) for a, b in pairs]
-    out = _finish_many(out, problem)
+    out = finish_many(out, problem)
     lonely = [k for k, c in enumerate(out) if c is None]
     if lonely:
         bridged = _bridge([pairs[k] for k in lonely], problem, rng, int(params.bridge_attempts))
@@ -290,23 +308,6 @@ def change_path(immigrant: np.ndarray, emigrant: np.ndarray, problem, params, rn
     """T(·) of Eq. 8: the immigrant learns the emigrant's later part (see `_change_paths`);
     None when no valid path results."""
     return _change_paths([(immigrant, emigrant)], problem, params, rng)[0]
-
-
-def migration_pairs(costs, params, rng) -> list[tuple[int, int]]:
-    """Who migrates (Eq. 8): (immigrant k, emigrant j) pairs; k immigrates with probability
-    λ_k and its emigrant is chosen by roulette on μ (Eq. 4) among the others. Shared by the
-    path GA and TSP-GAM, whatever their individuals are."""
-    n = len(costs)
-    if n < 2:
-        return []
-    immigration, emigration = migration_rates(costs, params)
-    pairs = []
-    for k in np.flatnonzero(rng.random(n) < immigration).tolist():
-        weights = emigration.copy()
-        weights[k] = 0.0
-        if weights.sum() > 0:
-            pairs.append((k, int(roulette(weights, rng))))
-    return pairs
 
 
 def migrate(population, costs, problem, params, rng):
@@ -322,20 +323,7 @@ def migrate(population, costs, problem, params, rng):
     return out
 
 
-# --- selection (Eq. 9) ------------------------------------------------------------------------
-def select_roulette(population, costs, problem, params, rng):
-    """Roulette-wheel selection (Eq. 9) on the fitness 1/E, as many draws as paths."""
-    picks = roulette(fitness_from_costs(costs), rng, size=len(population))
-    return [population[i] for i in picks]
-
-
 # --- crossover (Eq. 10) -----------------------------------------------------------------------
-def random_pairs(indices, rng) -> list[tuple[int, int]]:
-    """The indices shuffled and paired off (an odd one out stays unpaired)."""
-    order = rng.permutation(indices)
-    return [(int(order[i]), int(order[i + 1])) for i in range(0, len(order) - 1, 2)]
-
-
 def _cross_pairs(population, pairs, problem, params, rng, join: bool):
     """Exchange the tails of each pair at a random common node (start and goal excluded);
     without one, if `join`, a front segment of each parent is joined to a back segment of
@@ -347,11 +335,11 @@ def _cross_pairs(population, pairs, problem, params, rng, join: bool):
         ia, ib = problem.grid.common_nodes(a, b)
         if len(ia):
             k = int(rng.integers(len(ia)))
-            children += [_splice(a[:ia[k]], b[ib[k]:]), _splice(b[:ib[k]], a[ia[k]:])]
+            children += [splice(a[:ia[k]], b[ib[k]:]), splice(b[:ib[k]], a[ia[k]:])]
             slots += [i, j]
         elif join:
             lonely.append((i, j))
-    done = _finish_many(children, problem)
+    done = finish_many(children, problem)
     if lonely:
         jobs = []
         for i, j in lonely:
@@ -376,9 +364,8 @@ def crossover_segmented(population, costs, problem, params, rng):
     pair within a group; with probability Pc cross at a random common node, or, without one,
     join a front segment of one parent to a back segment of the other by interpolation (up to
     ``params.crossover_attempts`` tries, else the parents are kept)."""
-    order = np.argsort(costs, kind="stable")
     pairs = []
-    for group in np.array_split(order, 3):
+    for group in rank_groups(costs):
         pairs += [p for p in random_pairs(group, rng) if rng.random() < params.pc]
     return _cross_pairs(population, pairs, problem, params, rng, join=True)
 
@@ -434,8 +421,8 @@ def _replace_segments(paths, problem, rng) -> list:
     pieces = interpolate(seeds, grid, rng)
     for k, x, y, piece in zip(live, i.tolist(), j.tolist(), pieces):
         if piece is not None:
-            out[k] = _splice(paths[k][:x], piece, paths[k][y + 1:])
-    return _finish_many(out, problem)
+            out[k] = splice(paths[k][:x], piece, paths[k][y + 1:])
+    return finish_many(out, problem)
 
 
 def replace_segment(path: np.ndarray, problem, rng) -> np.ndarray | None:
@@ -453,17 +440,12 @@ def _mutate_with(population, costs, problem, rng, probabilities):
     return out
 
 
-def _exempt(n: int, params) -> int:
-    """How many of the best paths Eq. 11 exempts: ceil(elite_fraction · N), the paper's 1/5."""
-    return math.ceil(params.elite_fraction * n)
-
-
 def _mutable(costs, params):
     """Rank order and the mask of paths outside the exempt top fraction (Eq. 11)."""
     n = len(costs)
     order = np.argsort(costs, kind="stable")
     mutable = np.ones(n, dtype=bool)
-    mutable[order[:_exempt(n, params)]] = False
+    mutable[order[:exempt_count(n, params)]] = False
     return order, mutable
 
 
@@ -482,169 +464,11 @@ def mutate_adaptive(population, costs, problem, params, rng):
     order, mutable = _mutable(costs, params)
     rank = np.empty(n)
     rank[order] = np.arange(n)
-    first = _exempt(n, params)
+    first = exempt_count(n, params)
     spread = max(n - 1 - first, 1)
     scale = 1.0 + np.clip((rank - first) / spread, 0.0, 1.0)
     best = float(np.min(costs))
-    if np.median(costs) <= best + 0.01 * abs(best):
-        scale *= 2.0
+    if np.median(costs) <= best + CONVERGED_SPREAD * abs(best):
+        scale *= STAGNATION_BOOST
     probabilities = np.where(mutable, np.minimum(params.pm * scale, 1.0), 0.0)
     return _mutate_with(population, costs, problem, rng, probabilities)
-
-
-# --- loop removal -----------------------------------------------------------------------------
-def remove_all_loops(population, costs, problem, params, rng):
-    """remove-loops: cut the cycle wherever a cell repeats in a path (one vectorized pass)."""
-    return cut_loops_many(population, problem.grid.size)
-
-
-# --- flow-aware replanning (section 3.2, Algorithm 2) -----------------------------------------
-def _bad_segments(path, problem) -> np.ndarray:
-    """Indices of the path's flow-rule infeasible segments (Eqs. 12-13)."""
-    grid = problem.grid
-    code = grid.code(np.diff(grid.coords[path], axis=0))
-    return np.flatnonzero(problem.flow_bad[path[:-1], code])
-
-
-def _stretch(path, bad, problem):
-    """Node indices (a, b) around the first run of infeasible segments, out of strong cells."""
-    strong = problem.strong_cells
-    s0 = int(bad[0])
-    s1 = s0
-    for s in bad[1:]:
-        if s > s1 + 3:
-            break
-        s1 = int(s)
-    a, b = s0, s1 + 1
-    while a > 0 and strong[path[a]]:
-        a -= 1
-    while b < len(path) - 1 and strong[path[b]]:
-        b += 1
-    return a, b
-
-
-def _reroute_exact(path, a, b, problem):
-    """Shortest rule-abiding connection of nodes a→b on the flow graph (scipy csgraph)."""
-    src, dst = int(path[a]), int(path[b])
-    _, pred = dijkstra(problem.flow_graph, directed=True, indices=src,
-                       return_predecessors=True)
-    cells = gridgraph.walk(pred, src, dst)
-    if cells is None:
-        return None
-    return _splice(path[:a], cells, path[b + 1:])
-
-
-def _reroute_random(paths, problem, params, rng) -> list:
-    """One round of random re-routing for many paths: the stretch around each path's first
-    infeasible run is replaced by interpolation (strong cells treated as blocked) through a
-    random cell of a box around it, ``params.bridge_attempts`` draws per path; the draw with
-    the fewest infeasible segments (then the lowest cost) is returned if it has fewer than
-    the path, else None."""
-    fgrid = problem.flow_grid
-    seeds, meta = [], []
-    margin_hi = 2 + max(fgrid.shape) // 4
-    for k, path in enumerate(paths):
-        a, b = _stretch(path, _bad_segments(path, problem), problem)
-        pa, pb = fgrid.coords[path[a]], fgrid.coords[path[b]]
-        if fgrid.blocked[path[a]] or fgrid.blocked[path[b]]:
-            continue
-        n = int(params.bridge_attempts)
-        margin = rng.integers(1, margin_hi, size=(n, 1))
-        lo = np.maximum(np.minimum(pa, pb) - margin, 1)
-        hi = np.minimum(np.maximum(pa, pb) + margin, fgrid.hi)
-        m = fgrid.number(rng.integers(lo, hi + 1))
-        hit = np.flatnonzero(fgrid.blocked[m])
-        if len(hit):
-            rep, found = free_around(m[hit], np.tile(pa, (len(hit), 1)),
-                                 np.tile(pb, (len(hit), 1)), fgrid, rng)
-            m[hit] = np.where(found, rep, -1)
-        for cell in m.tolist():
-            if cell >= 0 and cell != path[a] and cell != path[b]:
-                seeds.append(np.array([path[a], cell, path[b]]))
-                meta.append((k, a, b))
-    pieces = interpolate(seeds, fgrid, rng)
-    cands = [None if piece is None else _splice(paths[k][:a], piece, paths[k][b + 1:])
-             for (k, a, b), piece in zip(meta, pieces)]
-    cands = _finish_many(cands, problem)
-    out = [None] * len(paths)
-    good = [(m, c) for m, c in zip(meta, cands) if c is not None]
-    if not good:
-        return out
-    length, _, bad = path_terms([c for _, c in good], problem, smooth=False, flow=True)
-    best = {}
-    for ((k, _, _), child), nb, d in zip(good, bad.tolist(), length.tolist()):
-        if k not in best or (nb, d) < best[k][:2]:
-            best[k] = (nb, d, child)
-    current = path_terms(paths, problem, smooth=False, flow=True)[2]
-    for k, (nb, _, child) in best.items():
-        if nb < current[k]:
-            out[k] = child
-    return out
-
-
-def repair_flow(path, problem, params, rng, exact: bool = True):
-    """Re-route the stretch around a path's infeasible segments through cells where the flow
-    rule holds (Algorithm 2's replanning); see `_repair_many`. Returns (path, used_exact)."""
-    paths, used = _repair_many([path], problem, params, rng, 1 if exact else 0)
-    return paths[0], bool(used[0])
-
-
-def _repair_many(paths, problem, params, rng, exact_left: int):
-    """Algorithm 2's replanning for many paths (best first): up to `REPAIR_ROUNDS` rounds of
-    random re-routing through weak-current cells (`_reroute_random`); a path still infeasible
-    then gets, while ``exact_left`` lasts, the shortest rule-abiding detour on the flow graph
-    (the whole path re-planned that way when its stretch cannot be). Each result has fewer
-    infeasible segments than its input, or it is the input unchanged."""
-    out = list(paths)
-    used = [False] * len(paths)
-    pending = list(range(len(paths)))
-    for _ in range(REPAIR_ROUNDS):
-        if not pending:
-            break
-        done = _reroute_random([out[k] for k in pending], problem, params, rng)
-        for k, child in zip(pending, done):
-            if child is not None:
-                out[k] = child
-        still = [k for k, c in zip(pending, done) if c is not None]
-        pending = [k for k in still if len(_bad_segments(out[k], problem))]
-    for k in range(len(paths)):
-        if exact_left <= 0:
-            break
-        path = out[k]
-        bad = _bad_segments(path, problem)
-        if not len(bad):
-            continue
-        used[k] = True
-        exact_left -= 1
-        while len(bad):
-            a, b = _stretch(path, bad, problem)
-            child = _reroute_exact(path, a, b, problem)
-            if child is None:
-                child = _reroute_exact(path, 0, len(path) - 1, problem)
-            child = None if child is None else _finish_many([child], problem)[0]
-            if child is None:
-                break
-            child_bad = _bad_segments(child, problem)
-            if len(child_bad) >= len(bad):
-                break
-            path, bad = child, child_bad
-        out[k] = path
-    return out, used
-
-
-def replan_flow(population, costs, problem, params, rng):
-    """Algorithm 2: every path with infeasible segments is repaired (`_repair_many`); the
-    exact-detour fallback is spent on at most ``params.exact_repairs`` paths per iteration,
-    the best-ranked first."""
-    if not problem.flow_aware:
-        return population
-    bad = path_terms(population, problem, smooth=False, flow=True)[2]
-    order = [k for k in np.argsort(costs, kind="stable").tolist() if bad[k] > 0]
-    if not order:
-        return population
-    repaired, _ = _repair_many([population[k] for k in order], problem, params, rng,
-                               int(params.exact_repairs))
-    out = list(population)
-    for k, path in zip(order, repaired):
-        out[k] = path
-    return out

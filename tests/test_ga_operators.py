@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
 from planning import operators as op
+from planning import selection
 from planning.algorithms import GAParams, PathProblem
 from planning.flowrule import infeasible_segments
 from planning.paths import (
@@ -52,26 +53,26 @@ def test_every_operator_outputs_valid_paths(seed, shape, density):
     problem = random_problem(seed, shape, density)
     params = GAParams(population=12, iterations=1)
     rng = np.random.default_rng(seed)
-    population = op.initialize_paths(problem, params, rng)
+    population = op.initialize_paths(problem.tables, params, rng)
     if not problem.goal_reachable:
         assert population == []
         return
     assert len(population) > 0
     assert_valid(population, problem)
-    costs = op.path_costs(population, problem, problem.weights)
-    steps = [op.migrate, op.select_roulette, op.crossover_common, op.crossover_segmented,
-             op.mutate, op.mutate_adaptive, op.remove_all_loops]
+    costs = op.path_costs(population, problem.tables, problem.weights)
+    steps = [op.migrate, selection.select_roulette, op.crossover_common, op.crossover_segmented,
+             op.mutate, op.mutate_adaptive]
     for step in steps:
-        population = step(population, costs, problem, params, rng)
+        population = step(population, costs, problem.tables, params, rng)
         assert len(population) > 0
         assert_valid(population, problem)
-        costs = op.path_costs(population, problem, problem.weights)
+        costs = op.path_costs(population, problem.tables, problem.weights)
     for path in population[:4]:
-        child = op.replace_segment(path, problem, rng)
+        child = op.replace_segment(path, problem.tables, rng)
         if child is not None:
             assert_valid([child], problem)
         other = population[-1]
-        child = op.change_path(path, other, problem, params, rng)
+        child = op.change_path(path, other, problem.tables, params, rng)
         if child is not None:
             assert_valid([child], problem)
 
@@ -129,19 +130,19 @@ def test_fitness_by_hand():
         ([(1, 1), (2, 1), (2, 2), (3, 3)], 2 + math.sqrt(2), 18.0),  # 90° then 135°
     ]
     paths = [problem.grid.to_cells(p) for p, _, _ in cases]
-    length, smooth, bad = op.path_terms(paths, problem)
+    length, smooth, bad = op.path_terms(paths, problem.tables)
     np.testing.assert_allclose(length, [d for _, d, _ in cases])
     np.testing.assert_allclose(smooth, [s for _, _, s in cases])
     assert bad.tolist() == [0] * len(cases)
-    e = op.path_costs(paths, problem, (1.0, 2.0))
+    e = op.path_costs(paths, problem.tables, (1.0, 2.0))
     np.testing.assert_allclose(e, [d + 2 * s for _, d, s in cases])
-    e_length = op.path_costs(paths, problem, (1.0, 0.0))
+    e_length = op.path_costs(paths, problem.tables, (1.0, 0.0))
     np.testing.assert_allclose(e_length, [d for _, d, _ in cases])
 
 
 def test_migration_rates_eq4():
     costs = np.array([5.0, 1.0, 3.0, 2.0, 4.0])
-    lam, mu = op.migration_rates(costs, GAParams(migration_I=1.0, migration_E=0.5))
+    lam, mu = selection.migration_rates(costs, GAParams(migration_I=1.0, migration_E=0.5))
     # ranks (best = 0): 4, 0, 2, 1, 3; species S = N - rank
     species = np.array([1, 5, 3, 4, 2])
     np.testing.assert_allclose(lam, 1.0 - species / 5)
@@ -150,7 +151,7 @@ def test_migration_rates_eq4():
 
 def test_roulette_follows_weights():
     rng = np.random.default_rng(3)
-    picks = op.roulette(np.array([1.0, 0.0, 3.0]), rng, size=20000)
+    picks = selection.roulette(np.array([1.0, 0.0, 3.0]), rng, size=20000)
     counts = np.bincount(picks, minlength=3) / 20000
     assert counts[1] == 0
     assert abs(counts[2] - 0.75) < 0.02
@@ -161,9 +162,9 @@ def test_gam_mutation_exempts_the_top_fraction_and_mutates_the_rest(elite_fracti
     problem = random_problem(1, (12, 12), 0.1)
     params = GAParams(population=20, pm=1.0, elite_fraction=elite_fraction)
     rng = np.random.default_rng(0)
-    population = op.initialize_paths(problem, params, rng)
-    costs = op.path_costs(population, problem, problem.weights)
-    out = op.mutate_adaptive(population, costs, problem, params, rng)
+    population = op.initialize_paths(problem.tables, params, rng)
+    costs = op.path_costs(population, problem.tables, problem.weights)
+    out = op.mutate_adaptive(population, costs, problem.tables, params, rng)
     order = np.argsort(costs, kind="stable")
     assert all(out[k] is population[k] for k in order[:exempt])
     changed = sum(not np.array_equal(out[k], population[k]) for k in order[exempt:])
@@ -174,9 +175,9 @@ def test_conventional_mutation_has_no_exempt_top():
     problem = random_problem(1, (12, 12), 0.1)
     params = GAParams(population=20, pm=1.0)
     rng = np.random.default_rng(0)
-    population = op.initialize_paths(problem, params, rng)
-    costs = op.path_costs(population, problem, problem.weights)
-    out = op.mutate(population, costs, problem, params, rng)
+    population = op.initialize_paths(problem.tables, params, rng)
+    costs = op.path_costs(population, problem.tables, problem.weights)
+    out = op.mutate(population, costs, problem.tables, params, rng)
     best = np.argsort(costs, kind="stable")[:4]
     assert any(not np.array_equal(out[k], population[k]) for k in best)
 
@@ -187,8 +188,8 @@ def test_ga_cost_is_in_metres_like_the_reported_fitness():
     gm = GridMap(obstacle=np.zeros((6, 6), dtype=bool), cell_size=2.0)
     problem = PathProblem(gm, (1, 1), (6, 6), weights=(1.0, 0.05))
     rng = np.random.default_rng(3)
-    population = op.initialize_paths(problem, GAParams(population=6), rng)
-    costs = op.path_costs(population, problem, problem.weights)
+    population = op.initialize_paths(problem.tables, GAParams(population=6), rng)
+    costs = op.path_costs(population, problem.tables, problem.weights)
     for path, cost in zip(population, costs):
         expected = score_path(gm, problem.grid.to_coords(path), problem.weights).fitness
         assert cost == pytest.approx(expected)
@@ -200,7 +201,7 @@ def test_initialization_reports_walled_off_goal():
     obstacle[5:, 5] = True
     problem = PathProblem(GridMap(obstacle=obstacle), (1, 1), (8, 8))
     assert not problem.goal_reachable
-    assert op.initialize_paths(problem, GAParams(), np.random.default_rng(0)) == []
+    assert op.initialize_paths(problem.tables, GAParams(), np.random.default_rng(0)) == []
 
 
 def test_problem_validates_points():
@@ -268,7 +269,7 @@ def test_flow_table_matches_flow_rule():
     gm = GridMap(obstacle=np.zeros(shape, dtype=bool), u=rng.normal(0, 1.5, shape),
                  v=rng.normal(0, 1.5, shape))
     problem = PathProblem(gm, (1, 1), (7, 6), vmax=1.3)
-    population = op.initialize_paths(problem, GAParams(population=20), rng)
-    _, _, bad = op.path_terms(population, problem, flow=True)
+    population = op.initialize_paths(problem.tables, GAParams(population=20), rng)
+    _, _, bad = op.path_terms(population, problem.tables, flow=True)
     for path, count in zip(population, bad):
         assert count == len(infeasible_segments(gm, gm.coords(path), 1.3))

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning import costs, exact, registry, tsp
+from planning import costs, exact, orders, registry, selection, tsp
 from planning.algorithms import GAParams, PathProblem
 from planning.registry import run_planner
 
@@ -40,14 +40,14 @@ def _rng_for(seed):
 @given(seed=st.integers(0, 10_000), n=st.integers(1, 7), p_inf=st.sampled_from([0.0, 0.3]))
 def test_held_karp_matches_enumeration(seed, n, p_inf):
     matrix = _random_matrix(np.random.default_rng(seed), n, p_inf)
-    order, cost = tsp.held_karp(matrix)
-    _, ref_cost = tsp.enumerate_tours(matrix)
+    order, cost = orders.held_karp(matrix)
+    _, ref_cost = orders.enumerate_tours(matrix)
     assert order[0] == 0 and _is_perm(order[1:], n)
     if math.isinf(ref_cost):
         assert math.isinf(cost)
     else:
         assert cost == pytest.approx(ref_cost)
-        assert tsp.order_costs(order[1:], matrix)[0] == pytest.approx(cost)
+        assert orders.order_costs(order[1:], matrix)[0] == pytest.approx(cost)
 
 
 def test_held_karp_hand_checked_asymmetric():
@@ -55,18 +55,18 @@ def test_held_karp_hand_checked_asymmetric():
     m = np.full((4, 4), 5.0)
     np.fill_diagonal(m, 0)
     m[0, 2] = m[2, 1] = m[1, 3] = 1.0
-    assert tsp.held_karp(m) == ([0, 2, 1, 3], 3.0)
-    assert tsp.held_karp(m.T)[1] == 7.0  # reversed: no cheap leg leaves 0; 0 -> 3 -> 1 -> 2
-    assert tsp.held_karp([[0.0]]) == ([0], 0.0)
+    assert orders.held_karp(m) == ([0, 2, 1, 3], 3.0)
+    assert orders.held_karp(m.T)[1] == 7.0  # reversed: no cheap leg leaves 0; 0 -> 3 -> 1 -> 2
+    assert orders.held_karp([[0.0]]) == ([0], 0.0)
     with pytest.raises(UserError, match="at most"):
-        tsp.held_karp(np.zeros((17, 17)))
+        orders.held_karp(np.zeros((17, 17)))
 
 
 # --- operators -----------------------------------------------------------------------------
 def test_order_crossover_hand_checked():
     p1 = np.array([1, 2, 3, 4, 5, 6, 7, 8])
     p2 = np.array([8, 6, 4, 2, 7, 5, 3, 1])
-    child = tsp.order_crossover(p1, p2, 2, 5)         # keeps 3 4 5 at positions 2..4
+    child = orders.order_crossover(p1, p2, 2, 5)         # keeps 3 4 5 at positions 2..4
     assert child.tolist() == [2, 7, 3, 4, 5, 1, 8, 6]
     assert not child.flags.writeable
 
@@ -74,25 +74,25 @@ def test_order_crossover_hand_checked():
 def test_insert_segment_and_invert_hand_checked():
     immigrant = np.array([5, 4, 3, 2, 1])
     emigrant = np.array([1, 2, 3, 4, 5])
-    assert tsp.insert_segment(immigrant, emigrant, 1, 3).tolist() == [5, 2, 3, 4, 1]
-    assert tsp.invert(emigrant, 1, 4).tolist() == [1, 4, 3, 2, 5]
+    assert orders.insert_segment(immigrant, emigrant, 1, 3).tolist() == [5, 2, 3, 4, 1]
+    assert orders.invert(emigrant, 1, 4).tolist() == [1, 4, 3, 2, 5]
 
 
-OPERATORS = [tsp.migrate_orders, tsp.select_roulette, tsp.crossover_orders_grouped,
-             tsp.crossover_orders, tsp.mutate_orders_elite_exempt, tsp.mutate_orders]
+OPERATORS = [orders.migrate_orders, selection.select_roulette, orders.crossover_orders_grouped,
+             orders.crossover_orders, orders.mutate_orders_elite_exempt, orders.mutate_orders]
 
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(2, 9), size=st.integers(2, 12))
 def test_operators_make_permutations(seed, n, size):
     rng = np.random.default_rng(seed)
-    problem = tsp.TourProblem(_random_matrix(rng, n, 0.2))
+    problem = orders.TourProblem(_random_matrix(rng, n, 0.2))
     params = GAParams(population=size, pc=1.0, pm=1.0)
-    for init in (tsp.initialize_random, tsp.initialize_feasible_first):
+    for init in (orders.initialize_random, orders.initialize_feasible_first):
         population = init(problem, params, rng)
         assert len(population) == size
         for step in OPERATORS:
-            cost = tsp.evaluate_orders(population, problem, params)
+            cost = orders.evaluate_orders(population, problem, params)
             population = step(population, cost, problem, params, rng)
             assert len(population) == size
             assert all(_is_perm(o, n) and not o.flags.writeable for o in population)
@@ -100,11 +100,11 @@ def test_operators_make_permutations(seed, n, size):
 
 def test_elite_fifth_is_not_mutated():
     rng = np.random.default_rng(0)
-    problem = tsp.TourProblem(_random_matrix(rng, 7))
+    problem = orders.TourProblem(_random_matrix(rng, 7))
     params = GAParams(population=10, pm=1.0)
-    population = tsp.initialize_random(problem, params, rng)
-    cost = tsp.evaluate_orders(population, problem, params)
-    out = tsp.mutate_orders_elite_exempt(population, cost, problem, params, rng)
+    population = orders.initialize_random(problem, params, rng)
+    cost = orders.evaluate_orders(population, problem, params)
+    out = orders.mutate_orders_elite_exempt(population, cost, problem, params, rng)
     best_two = np.argsort(cost)[:2]
     assert all(out[i] is population[i] for i in best_two)
     assert sum(out[i] is not population[i] for i in range(10)) == 8
@@ -115,10 +115,10 @@ def test_feasible_orders_come_first_and_penalty_ranks_them():
     np.fill_diagonal(m, 0)
     for a, b in [(0, 3), (3, 1), (1, 4), (4, 2)]:
         m[a, b] = 1.0
-    problem = tsp.TourProblem(m)
-    population = tsp.initialize_feasible_first(problem, GAParams(population=6),
+    problem = orders.TourProblem(m)
+    population = orders.initialize_feasible_first(problem, GAParams(population=6),
                                                np.random.default_rng(1))
-    cost = tsp.evaluate_orders(population, problem, None)
+    cost = orders.evaluate_orders(population, problem, None)
     feasible = cost < problem.penalty
     assert feasible[0] and not feasible.all()
     assert np.all(np.diff(feasible.astype(int)) <= 0)   # feasible ones first
@@ -132,8 +132,8 @@ def test_tsp_gam_finds_the_exact_order(n, hits_needed):
     hits = 0
     for seed in range(10):
         matrix = _random_matrix(np.random.default_rng(seed), n)
-        _, best = tsp.held_karp(matrix)
-        found = tsp.solve_order(matrix, "tsp-gam", GAParams(),
+        _, best = orders.held_karp(matrix)
+        found = orders.solve_order(matrix, "tsp-gam", GAParams(),
                                 np.random.default_rng(100 + seed))
         assert found.order[0] == 0 and _is_perm(found.order[1:], n)
         assert found.cost >= best - 1e-12
@@ -143,11 +143,11 @@ def test_tsp_gam_finds_the_exact_order(n, hits_needed):
 
 def test_solve_order_is_reproducible_and_checks_names():
     matrix = _random_matrix(np.random.default_rng(4), 6)
-    a = tsp.solve_order(matrix, "tsp-ga", GAParams(), np.random.default_rng(9))
-    b = tsp.solve_order(matrix, "tsp-ga", GAParams(), np.random.default_rng(9))
+    a = orders.solve_order(matrix, "tsp-ga", GAParams(), np.random.default_rng(9))
+    b = orders.solve_order(matrix, "tsp-ga", GAParams(), np.random.default_rng(9))
     assert a == b and len(a.history) == 50
     with pytest.raises(UserError, match="unknown order algorithm"):
-        tsp.solve_order(matrix, "ant-colony", GAParams(), np.random.default_rng(0))
+        orders.solve_order(matrix, "ant-colony", GAParams(), np.random.default_rng(0))
 
 
 # --- matrices and tours ------------------------------------------------------------------------
@@ -206,7 +206,7 @@ def test_exact_tour_is_the_best_order():
     m, _ = tsp.leg_matrix(g, TARGETS, lambda i, j: exact.shortest_path(
         g, TARGETS[i], TARGETS[j], vmax=1.4))
     for perm in itertools.permutations(range(1, 4)):
-        assert result.length_m <= tsp.order_costs(perm, m)[0] + 1e-9
+        assert result.length_m <= orders.order_costs(perm, m)[0] + 1e-9
     timed = registry.plan_tour(g, TARGETS, "exact-time", SMALL, _rng_for(0), vmax=1.4)
     _check_tour(timed, g, TARGETS)
     assert timed.travel_time_s <= result.travel_time_s + 1e-9
@@ -227,7 +227,7 @@ def test_ga_tours_are_continuous_and_reproducible(strategy):
     if strategy == "tsp-gam+gam":
         assert a.feasible
     else:                                              # flow-blind: order from straight lines
-        assert a.order_cost == pytest.approx(tsp.order_costs(
+        assert a.order_cost == pytest.approx(orders.order_costs(
             a.order[1:], tsp.euclidean_matrix(targets))[0])
 
 

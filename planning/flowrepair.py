@@ -1,0 +1,169 @@
+"""Algorithm 2's replanning (section 3.2): paths that break the flow rule re-routed.
+
+A GA step like the operators of `planning.operators` (same contract, `planning.evolution`):
+the stretch around a path's first run of infeasible segments (Eqs. 12-13) is replaced by
+interpolation through weak-current cells, and, for the best few, by the shortest
+rule-abiding detour on the flow graph (`planning.gridgraph`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.sparse.csgraph import dijkstra
+
+from planning import gridgraph
+from planning.operators import finish_many, path_terms, splice
+from planning.paths import free_around, interpolate
+
+#: rounds of the flow repair's random re-routing before the exact detour
+REPAIR_ROUNDS = 3
+#: a gap of at most this many feasible segments joins two infeasible runs into one stretch
+RUN_GAP = 3
+#: the random re-routing box grows by 1 .. MARGIN_BASE + (longest side) // MARGIN_DIVISOR
+#: cells around the stretch (wider detours on larger grids)
+MARGIN_BASE = 2
+MARGIN_DIVISOR = 4
+
+
+def _bad_segments(path, problem) -> np.ndarray:
+    """Indices of the path's flow-rule infeasible segments (Eqs. 12-13)."""
+    grid = problem.grid
+    code = grid.code(np.diff(grid.coords[path], axis=0))
+    return np.flatnonzero(problem.flow_bad[path[:-1], code])
+
+
+def _stretch(path, bad, problem):
+    """Node indices (a, b) around the first run of infeasible segments, out of strong cells."""
+    strong = problem.strong_cells
+    s0 = int(bad[0])
+    s1 = s0
+    for s in bad[1:]:
+        if s > s1 + RUN_GAP:
+            break
+        s1 = int(s)
+    a, b = s0, s1 + 1
+    while a > 0 and strong[path[a]]:
+        a -= 1
+    while b < len(path) - 1 and strong[path[b]]:
+        b += 1
+    return a, b
+
+
+def _reroute_exact(path, a, b, problem):
+    """Shortest rule-abiding connection of nodes a→b on the flow graph (scipy csgraph)."""
+    src, dst = int(path[a]), int(path[b])
+    _, pred = dijkstra(problem.flow_graph(), directed=True, indices=src,
+                       return_predecessors=True)
+    cells = gridgraph.walk(pred, src, dst)
+    if cells is None:
+        return None
+    return splice(path[:a], cells, path[b + 1:])
+
+
+def _reroute_random(paths, problem, params, rng) -> list:
+    """One round of random re-routing for many paths: the stretch around each path's first
+    infeasible run is replaced by interpolation (strong cells treated as blocked) through a
+    random cell of a box around it, ``params.bridge_attempts`` draws per path; the draw with
+    the fewest infeasible segments (then the lowest cost) is returned if it has fewer than
+    the path, else None."""
+    fgrid = problem.flow_grid
+    seeds, meta = [], []
+    margin_hi = MARGIN_BASE + max(fgrid.shape) // MARGIN_DIVISOR
+    for k, path in enumerate(paths):
+        a, b = _stretch(path, _bad_segments(path, problem), problem)
+        pa, pb = fgrid.coords[path[a]], fgrid.coords[path[b]]
+        if fgrid.blocked[path[a]] or fgrid.blocked[path[b]]:
+            continue
+        n = int(params.bridge_attempts)
+        margin = rng.integers(1, margin_hi, size=(n, 1))
+        lo = np.maximum(np.minimum(pa, pb) - margin, 1)
+        hi = np.minimum(np.maximum(pa, pb) + margin, fgrid.hi)
+        m = fgrid.number(rng.integers(lo, hi + 1))
+        hit = np.flatnonzero(fgrid.blocked[m])
+        if len(hit):
+            rep, found = free_around(m[hit], np.tile(pa, (len(hit), 1)),
+                                 np.tile(pb, (len(hit), 1)), fgrid, rng)
+            m[hit] = np.where(found, rep, -1)
+        for cell in m.tolist():
+            if cell >= 0 and cell != path[a] and cell != path[b]:
+                seeds.append(np.array([path[a], cell, path[b]]))
+                meta.append((k, a, b))
+    pieces = interpolate(seeds, fgrid, rng)
+    cands = [None if piece is None else splice(paths[k][:a], piece, paths[k][b + 1:])
+             for (k, a, b), piece in zip(meta, pieces)]
+    cands = finish_many(cands, problem)
+    out = [None] * len(paths)
+    good = [(m, c) for m, c in zip(meta, cands) if c is not None]
+    if not good:
+        return out
+    length, _, bad = path_terms([c for _, c in good], problem, smooth=False, flow=True)
+    best = {}
+    for ((k, _, _), child), nb, d in zip(good, bad.tolist(), length.tolist()):
+        if k not in best or (nb, d) < best[k][:2]:
+            best[k] = (nb, d, child)
+    current = path_terms(paths, problem, smooth=False, flow=True)[2]
+    for k, (nb, _, child) in best.items():
+        if nb < current[k]:
+            out[k] = child
+    return out
+
+
+def _repair_many(paths, problem, params, rng, exact_left: int):
+    """Algorithm 2's replanning for many paths (best first): up to `REPAIR_ROUNDS` rounds of
+    random re-routing through weak-current cells (`_reroute_random`); a path still infeasible
+    then gets, while ``exact_left`` lasts, the shortest rule-abiding detour on the flow graph
+    (the whole path re-planned that way when its stretch cannot be). Each result has fewer
+    infeasible segments than its input, or it is the input unchanged."""
+    out = list(paths)
+    used = [False] * len(paths)
+    pending = list(range(len(paths)))
+    for _ in range(REPAIR_ROUNDS):
+        if not pending:
+            break
+        done = _reroute_random([out[k] for k in pending], problem, params, rng)
+        for k, child in zip(pending, done):
+            if child is not None:
+                out[k] = child
+        still = [k for k, c in zip(pending, done) if c is not None]
+        pending = [k for k in still if len(_bad_segments(out[k], problem))]
+    for k in range(len(paths)):
+        if exact_left <= 0:
+            break
+        path = out[k]
+        bad = _bad_segments(path, problem)
+        if not len(bad):
+            continue
+        used[k] = True
+        exact_left -= 1
+        while len(bad):
+            a, b = _stretch(path, bad, problem)
+            child = _reroute_exact(path, a, b, problem)
+            if child is None:
+                child = _reroute_exact(path, 0, len(path) - 1, problem)
+            child = None if child is None else finish_many([child], problem)[0]
+            if child is None:
+                break
+            child_bad = _bad_segments(child, problem)
+            if len(child_bad) >= len(bad):
+                break
+            path, bad = child, child_bad
+        out[k] = path
+    return out, used
+
+
+def replan_flow(population, costs, problem, params, rng):
+    """Algorithm 2: every path with infeasible segments is repaired (`_repair_many`); the
+    exact-detour fallback is spent on at most ``params.exact_repairs`` paths per iteration,
+    the best-ranked first."""
+    if not problem.flow_aware:
+        return population
+    bad = path_terms(population, problem, smooth=False, flow=True)[2]
+    order = [k for k in np.argsort(costs, kind="stable").tolist() if bad[k] > 0]
+    if not order:
+        return population
+    repaired, _ = _repair_many([population[k] for k in order], problem, params, rng,
+                               int(params.exact_repairs))
+    out = list(population)
+    for k, path in zip(order, repaired):
+        out[k] = path
+    return out
