@@ -1,21 +1,10 @@
-"""Multi-target planning (section 4.1.2): the visiting order (TSP-GAM, Algorithm 3) and the tour.
+"""Multi-target planning (section 4.1.2): a tour from a visiting order and the legs' paths.
 
 The tour is open: it starts at the first target P1, visits every other target once, in an
-order to be chosen, and does not return. A cost matrix ``C`` (n × n, asymmetric allowed, inf
-where no feasible leg exists) scores an order; an individual of the order GA is a read-only
-int64 permutation of the targets 1..n-1.
-
-Two GA recipes over the one loop `planning.evolution.evolve`:
-
-- ``tsp-gam`` (Algorithm 3): feasible random orders first, elitism (the loop's), migration
-  (Eq. 4 rates; a random slice of a superior order copied into the inferior one at the same
-  positions, the rest kept in the inferior order), roulette selection (Eq. 9), order crossover
-  (OX) within good/medium/poor thirds with probability Pc, inversion mutation with the top
-  fifth exempt (probability Pm);
-- ``tsp-ga``, the conventional GA over the order (the GA+GA and GA+improved-GA baselines):
-  random orders, roulette, OX over the whole population, inversion for everyone.
-
-`held_karp` gives the exact best order. `plan_tour` combines an order with the legs' paths.
+order to be chosen, and does not return. A combined strategy (`TourStrategy`, one entry each
+in `planning.registry`) builds a cost matrix (straight lines, or a planned leg for every
+ordered pair), solves the order (`planning.orders`: TSP-GAM, the conventional order GA or
+Held-Karp) and joins the legs of that order into one path, scored like any other.
 """
 
 from __future__ import annotations
@@ -23,293 +12,19 @@ from __future__ import annotations
 import itertools
 import logging
 import math
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning.algorithms import PathProblem, run_planner
-from planning.evolution import Recipe, evolve
-from planning.exact import NoPath, format_cell, reachable, run_exact
+from planning.exact import NoPath, format_cell, reachable
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
-from planning.operators import (
-    migration_pairs,
-    random_pairs,
-    select_roulette,
-)
+from planning.orders import OrderResult, held_karp, solve_order
 from planning.scoring import path_record, round_sig, score_path
 
 log = logging.getLogger(__name__)
-
-#: the largest number of targets `held_karp` accepts (2^(n-1)·n² work)
-HELD_KARP_MAX = 16
-#: random orders drawn per individual while looking for feasible ones (TSP-GAM initialization)
-INIT_DRAWS = 20
-
-
-# --- the order problem -----------------------------------------------------------------------
-@dataclass
-class TourProblem:
-    """An open tour from target 0 over the cost matrix `matrix` (inf = no feasible leg)."""
-
-    matrix: np.ndarray
-    penalty: float = field(init=False)
-
-    def __post_init__(self):
-        self.matrix = np.asarray(self.matrix, dtype=float)
-        if self.matrix.ndim != 2 or self.matrix.shape[0] != self.matrix.shape[1]:
-            raise UserError(f"tour cost matrix: shape {self.matrix.shape} is not square")
-        finite = self.matrix[np.isfinite(self.matrix)]
-        largest = float(np.abs(finite).max()) if finite.size else 1.0
-        # one infeasible leg costs more than any tour of feasible legs
-        self.penalty = 10.0 * max(1.0, self.n * largest)
-
-    @property
-    def n(self) -> int:
-        return int(self.matrix.shape[0])
-
-
-def _perm(values) -> np.ndarray:
-    out = np.array(values, dtype=np.int64)
-    out.flags.writeable = False
-    return out
-
-
-def order_costs(orders, matrix: np.ndarray) -> np.ndarray:
-    """Cost of each order (rows of target indices 1..n-1) from target 0; inf if a leg is."""
-    orders = np.atleast_2d(np.asarray(orders, dtype=np.int64))
-    matrix = np.asarray(matrix, dtype=float)
-    full = np.concatenate([np.zeros((len(orders), 1), dtype=np.int64), orders], axis=1)
-    return matrix[full[:, :-1], full[:, 1:]].sum(axis=1)
-
-
-def evaluate_orders(individuals, problem: TourProblem, params) -> np.ndarray:
-    """Tour cost of each order; an infeasible leg counts `problem.penalty` (finite, roulette)."""
-    if problem.n < 2:
-        return np.zeros(len(individuals))
-    orders = np.stack([np.asarray(o) for o in individuals])
-    full = np.concatenate([np.zeros((len(orders), 1), dtype=np.int64), orders], axis=1)
-    legs = problem.matrix[full[:, :-1], full[:, 1:]]
-    return np.where(np.isfinite(legs), legs, problem.penalty).sum(axis=1)
-
-
-# --- operators ---------------------------------------------------------------------------------
-def _cuts(length: int, rng: np.random.Generator, min_span: int = 1):
-    """Random slice [a, b) with b - a >= min_span (None when the order is too short)."""
-    if length < min_span or length < 1:
-        return None
-    a = int(rng.integers(0, length - min_span + 1))
-    b = int(rng.integers(a + min_span, length + 1))
-    return a, b
-
-
-def _member(values: np.ndarray, subset: np.ndarray) -> np.ndarray:
-    """values ∈ subset for small non-negative target indices (faster than np.isin here)."""
-    mask = np.zeros(int(max(values.max(), subset.max(initial=0))) + 1, dtype=bool)
-    mask[subset] = True
-    return mask[values]
-
-
-def order_crossover(p1: np.ndarray, p2: np.ndarray, a: int, b: int) -> np.ndarray:
-    """OX: the child keeps p1[a:b] in place and takes the other targets in p2's order,
-    filling the positions from b onwards (wrapping round)."""
-    length = len(p1)
-    segment = p1[a:b]
-    rolled = np.concatenate([p2[b:], p2[:b]])
-    fill = rolled[~_member(rolled, segment)]
-    child = np.empty(length, dtype=np.int64)
-    child[(b + np.arange(length - (b - a))) % length] = fill
-    child[a:b] = segment
-    return _perm(child)
-
-
-def insert_segment(immigrant: np.ndarray, emigrant: np.ndarray, a: int, b: int) -> np.ndarray:
-    """Migration's T(·) for orders: emigrant[a:b] copied into the immigrant at the same
-    positions; the immigrant's other targets keep their own order around it."""
-    segment = emigrant[a:b]
-    rest = immigrant[~_member(immigrant, segment)]
-    return _perm(np.concatenate([rest[:a], segment, rest[a:]]))
-
-
-def invert(order: np.ndarray, a: int, b: int) -> np.ndarray:
-    """Inversion mutation: the slice [a, b) reversed."""
-    child = np.array(order)
-    child[a:b] = child[a:b][::-1]
-    return _perm(child)
-
-
-def initialize_random(problem: TourProblem, params, rng) -> list:
-    """Conventional GA: `population` random orders."""
-    targets = np.arange(1, problem.n)
-    return [_perm(rng.permutation(targets)) for _ in range(int(params.population))]
-
-
-def initialize_feasible_first(problem: TourProblem, params, rng) -> list:
-    """TSP-GAM initialization: random orders, the feasible ones (every leg finite) first."""
-    size = int(params.population)
-    targets = np.arange(1, problem.n)
-    feasible, other = [], []
-    for _ in range(INIT_DRAWS * size):
-        order = _perm(rng.permutation(targets))
-        (feasible if np.isfinite(order_costs(order, problem.matrix)[0]) else other).append(order)
-        if len(feasible) >= size:
-            break
-    return (feasible + other)[:size]
-
-
-def migrate_orders(population, costs, problem, params, rng):
-    """Migration (Eqs. 4, 8): order k immigrates with probability λ_k from an emigrant chosen
-    by roulette on μ among the others, taking a random slice of it (`insert_segment`)."""
-    out = list(population)
-    for k, j in migration_pairs(costs, params, rng):
-        cut = _cuts(len(population[k]), rng)
-        if cut is not None:
-            out[k] = insert_segment(population[k], population[j], *cut)
-    return out
-
-
-def _cross_pairs(population, pairs, params, rng):
-    out = list(population)
-    for i, j in pairs:
-        if rng.random() >= params.pc:
-            continue
-        cut = _cuts(len(population[i]), rng)
-        if cut is None:
-            continue
-        out[i] = order_crossover(population[i], population[j], *cut)
-        out[j] = order_crossover(population[j], population[i], *cut)
-    return out
-
-
-def crossover_orders_grouped(population, costs, problem, params, rng):
-    """TSP-GAM crossover: rank by cost, good/medium/poor thirds, OX pairs within a third (Pc)."""
-    ranked = np.argsort(costs, kind="stable")
-    pairs = [p for group in np.array_split(ranked, 3) for p in random_pairs(group, rng)]
-    return _cross_pairs(population, pairs, params, rng)
-
-
-def crossover_orders(population, costs, problem, params, rng):
-    """Conventional crossover: OX pairs drawn from the whole population (Pc)."""
-    return _cross_pairs(population, random_pairs(np.arange(len(population)), rng), params, rng)
-
-
-def _mutate(population, candidates, params, rng):
-    out = list(population)
-    for i in candidates:
-        if rng.random() < params.pm:
-            cut = _cuts(len(population[i]), rng, min_span=2)
-            if cut is not None:
-                out[i] = invert(population[i], *cut)
-    return out
-
-
-def mutate_orders_elite_exempt(population, costs, problem, params, rng):
-    """TSP-GAM mutation: inversion with probability Pm; the top ceil(elite_fraction · N) (the
-    paper's 1/5) are exempt (Eq. 11)."""
-    ranked = np.argsort(costs, kind="stable")
-    exempt = math.ceil(params.elite_fraction * len(population))
-    return _mutate(population, ranked[exempt:], params, rng)
-
-
-def mutate_orders(population, costs, problem, params, rng):
-    """Conventional mutation: inversion with probability Pm for every order."""
-    return _mutate(population, range(len(population)), params, rng)
-
-
-TSP_RECIPES = {
-    "tsp-gam": Recipe("tsp-gam", initialize_feasible_first, evaluate_orders,
-                      (migrate_orders, select_roulette, crossover_orders_grouped,
-                       mutate_orders_elite_exempt)),
-    "tsp-ga": Recipe("tsp-ga", initialize_random, evaluate_orders,
-                     (select_roulette, crossover_orders, mutate_orders)),
-}
-
-
-@dataclass
-class OrderResult:
-    """The order found by an order GA (or the exact one): targets from 0, cost, convergence."""
-
-    order: list
-    cost: float
-    converged_iteration: int | None = None
-    history: list = field(default_factory=list)
-
-
-def solve_order(matrix, recipe: str, params, rng: np.random.Generator) -> OrderResult:
-    """Run the order GA `recipe` ("tsp-gam" or "tsp-ga") on `matrix`."""
-    if recipe not in TSP_RECIPES:
-        raise UserError(f"unknown order algorithm '{recipe}' (choose from "
-                        f"{', '.join(sorted(TSP_RECIPES))})")
-    problem = TourProblem(matrix)
-    if problem.n < 2:
-        raise UserError("a tour needs at least two targets")
-    if problem.n == 2:
-        return OrderResult([0, 1], float(problem.matrix[0, 1]), 0, [])
-    run = evolve(TSP_RECIPES[recipe], problem, params, rng)
-    order = [0] + [int(t) for t in run.best]
-    cost = float(order_costs(run.best, problem.matrix)[0])
-    history = [float(h) if h < problem.penalty else math.inf for h in run.history]
-    return OrderResult(order, cost, run.converged_iteration, history)
-
-
-# --- exact orders -----------------------------------------------------------------------------
-def held_karp(matrix) -> tuple[list, float]:
-    """The exact best open tour from target 0 (Held-Karp dynamic programme over subsets).
-
-    Returns (order starting with 0, cost); the cost is inf when no order has all legs finite.
-    Ties go to the lexicographically first order found by the programme.
-    """
-    matrix = np.asarray(matrix, dtype=float)
-    n = matrix.shape[0]
-    if n < 1 or matrix.shape != (n, n):
-        raise UserError(f"tour cost matrix: shape {matrix.shape} is not square")
-    if n > HELD_KARP_MAX:
-        raise UserError(f"the exact tour handles at most {HELD_KARP_MAX} targets, got {n}")
-    if n == 1:
-        return [0], 0.0
-    m = n - 1                                  # targets 1..n-1 are bits 0..m-1
-    full = 1 << m
-    best = np.full((full, m), np.inf)
-    parent = np.full((full, m), -1, dtype=np.int64)
-    for j in range(m):
-        best[1 << j, j] = matrix[0, j + 1]
-    leg = matrix[1:, 1:]                       # leg[i, j]: target i+1 -> target j+1
-    for mask in range(1, full):
-        members = [j for j in range(m) if mask >> j & 1]
-        if len(members) < 2:
-            continue
-        for j in members:
-            prev = mask ^ (1 << j)
-            before = np.array([i for i in members if i != j])
-            options = best[prev, before] + leg[before, j]
-            k = int(np.argmin(options))
-            best[mask, j] = options[k]
-            parent[mask, j] = before[k]
-    last = int(np.argmin(best[full - 1]))
-    cost = float(best[full - 1, last])
-    order, mask = [], full - 1
-    j = last
-    while j >= 0:
-        order.append(j + 1)
-        prev_j = int(parent[mask, j])
-        mask ^= 1 << j
-        j = prev_j
-    return [0] + order[::-1], cost
-
-
-def enumerate_tours(matrix) -> tuple[list, float]:
-    """The exact best open tour from target 0 by trying every order (small n; a reference)."""
-    matrix = np.asarray(matrix, dtype=float)
-    n = matrix.shape[0]
-    if n > 10:
-        raise UserError(f"enumerating tours handles at most 10 targets, got {n}")
-    orders = np.array(list(itertools.permutations(range(1, n))), dtype=np.int64)
-    if orders.size == 0:
-        return [0], 0.0
-    total = order_costs(orders, matrix)
-    k = int(np.argmin(total))
-    return [0] + [int(t) for t in orders[k]], float(total[k])
 
 
 # --- leg matrices ------------------------------------------------------------------------------
@@ -346,14 +61,25 @@ def leg_matrix(gridmap: GridMap, targets, plan_leg, cost: str = "length_m"):
 
 
 # --- the combined strategies ---------------------------------------------------------------------
-#: strategy -> (how the matrix is built, the order solver, the leg planner)
-STRATEGIES = {
-    "tsp-gam+gam": ("gam-legs", "tsp-gam", "gam"),
-    "ga+ga": ("euclidean", "tsp-ga", "ga"),
-    "ga+improved-ga": ("euclidean", "tsp-ga", "improved-ga"),
-    "exact": ("exact-legs", "held-karp", "exact"),
-    "exact-time": ("exact-legs", "held-karp", "exact-time"),
-}
+@dataclass(frozen=True)
+class TourStrategy:
+    """How a combined strategy plans a tour (its entry in `planning.registry`).
+
+    ``matrix``: "euclidean" (straight lines) or "legs" (a planned leg for every ordered pair);
+    ``order``: the order solver, "tsp-gam", "tsp-ga" or "held-karp";
+    ``leg(gridmap, a, b, weights, vmax, threshold_deg, params, rng)``: plans one leg, ``rng()``
+    giving its generator (called only by legs that draw);
+    ``leg_flow_aware``: whether the legs obey the flow rule (reachability is checked under it);
+    ``leg_cost``: the leg result's attribute the matrix holds; ``needs_vmax``: refused without.
+    """
+
+    name: str
+    matrix: str
+    order: str
+    leg: Callable
+    leg_flow_aware: bool
+    leg_cost: str = "length_m"
+    needs_vmax: bool = False
 
 
 def _label(order) -> str:
@@ -454,7 +180,7 @@ def _join(paths) -> np.ndarray:
     return np.concatenate([paths[0]] + [np.asarray(p)[1:] for p in paths[1:]]).astype(np.int64)
 
 
-def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
+def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for,
               vmax: float | None = None, threshold_deg: float = DEFAULT_THRESHOLD_DEG,
               weights=(1.0, 1.0), known_legs: dict | None = None) -> TourResult:
     """Plan an open tour over `targets` (the first is the start P1) with a combined strategy.
@@ -471,9 +197,6 @@ def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
     for the order GA and ``"leg-P<i>-P<j>"`` (1-based) for a leg's GA. ``known_legs`` ({(i, j): result}, 0-based) are legs already planned (for
     example in parallel by the workflow, with the same generators); they are used as given.
     """
-    if strategy not in STRATEGIES:
-        raise UserError(f"unknown tour strategy '{strategy}' (choose from "
-                        f"{', '.join(sorted(STRATEGIES))})")
     cells = _check_targets(gridmap, targets)
     if vmax is not None:
         if not float(vmax) > 0:
@@ -482,29 +205,23 @@ def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
             raise UserError("the map has no flow data; plan without vmax or use a flow grid "
                             "map (built with `pierpath gridmap`)")
         vmax = float(vmax)
-    if strategy == "exact-time" and vmax is None:
-        raise UserError("exact-time needs vmax (the vehicle's maximum speed, m/s) and a flow map")
-    matrix_kind, order_kind, leg_kind = STRATEGIES[strategy]
-    _check_reachable(gridmap, cells, vmax if leg_kind in ("gam", "exact", "exact-time") else None,
-                     threshold_deg)
+    if strategy.needs_vmax and vmax is None:
+        raise UserError(f"{strategy.name} needs vmax (the vehicle's maximum speed, m/s) and a "
+                        f"flow map")
+    _check_reachable(gridmap, cells, vmax if strategy.leg_flow_aware else None, threshold_deg)
 
     def plan_leg(i, j):
         if known_legs is not None and (i, j) in known_legs:
             return known_legs[(i, j)]
-        if leg_kind in ("exact", "exact-time"):
-            return run_exact(leg_kind, gridmap, cells[i], cells[j], weights=weights, vmax=vmax,
-                             threshold_deg=threshold_deg)
-        problem = PathProblem(gridmap, cells[i], cells[j], weights=weights, vmax=vmax,
-                              threshold_deg=threshold_deg)
-        return run_planner(problem, leg_kind, params, rng_for(f"leg-P{i + 1}-P{j + 1}"))
+        return strategy.leg(gridmap, cells[i], cells[j], weights, vmax, threshold_deg, params,
+                            lambda: rng_for(f"leg-P{i + 1}-P{j + 1}"))
 
     legs: dict = {}
-    if matrix_kind == "euclidean":
+    if strategy.matrix == "euclidean":
         matrix = euclidean_matrix(cells, gridmap.cell_size)
     else:
-        matrix, legs = leg_matrix(gridmap, cells, plan_leg,
-                                  cost="travel_time_s" if leg_kind == "exact-time" else "length_m")
-    if order_kind == "held-karp":
+        matrix, legs = leg_matrix(gridmap, cells, plan_leg, cost=strategy.leg_cost)
+    if strategy.order == "held-karp":
         order, order_cost = held_karp(matrix)
         if not math.isfinite(order_cost):
             raise UserError(f"no order of the targets {' '.join(format_cell(c) for c in cells)} can be "
@@ -512,15 +229,15 @@ def plan_tour(gridmap: GridMap, targets, strategy: str, params, rng_for,
                             + (f" (vmax {vmax:g} m/s)" if vmax is not None else ""))
         solved = OrderResult(order, order_cost, None, [])
     else:
-        solved = solve_order(matrix, order_kind, params, rng_for("order"))
+        solved = solve_order(matrix, strategy.order, params, rng_for("order"))
     pairs = list(zip(solved.order[:-1], solved.order[1:]))
     flown = []
     for i, j in pairs:
         if (i, j) not in legs:
             legs[(i, j)] = plan_leg(i, j)
         flown.append(legs[(i, j)])
-    return _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax,
-                        threshold_deg, ga=order_kind != "held-karp")
+    return _tour_result(strategy.name, gridmap, cells, solved, pairs, flown, weights, vmax,
+                        threshold_deg, ga=strategy.order != "held-karp")
 
 
 def _summed(histories: list) -> list:

@@ -15,12 +15,13 @@ from pathlib import Path
 
 from cfd import geometry
 from pierpath.ground.errors import UserError
+from planning import registry
 from planning.algorithms import GAParams
 
 ROOT = Path(__file__).resolve().parents[2]
 
-STATIC_ALGORITHMS = ("ga", "improved-ga", "gam")
-TOUR_STRATEGIES = ("ga+ga", "ga+improved-ga", "tsp-gam+gam")
+STATIC_ALGORITHMS = registry.names("ga")
+TOUR_STRATEGIES = registry.names("tour")
 
 #: The GA family's parameters: the library's own defaults (the paper's section 4.1.1).
 GA_DEFAULTS = {f.name: f.default for f in dataclasses.fields(GAParams)}
@@ -152,9 +153,4 @@ def weights_of(settings: dict) -> tuple[float, float]:
 
 def exact_algorithms(settings: dict) -> list[str]:
     """The exact references a scenario reports."""
-    if "targets" in settings:
-        return ["exact", "exact-time"] if settings["vmax"] else ["exact"]
-    names = ["exact", "exact-fitness"]
-    if settings["vmax"]:
-        names.append("exact-time")
-    return names
+    return registry.exact_references("targets" in settings, settings["vmax"])
