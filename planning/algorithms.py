@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -32,6 +31,7 @@ from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
 from planning import gridgraph
 from planning import operators as op
+from planning.checks import check_task
 from planning.evolution import Recipe, evolve
 from planning.flowrepair import replan_flow
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
@@ -106,18 +106,8 @@ class PathProblem:
         self.goal = gridmap.check_cell(goal, "goal")
         if self.start == self.goal:
             raise UserError(f"start and goal are the same cell {self.start}")
-        weights = tuple(float(w) for w in weights)
-        if (len(weights) != 2 or not all(math.isfinite(w) for w in weights)
-                or not weights[0] > 0 or weights[1] < 0):
-            raise UserError(f"weights {weights} must be ω1 > 0 (per metre) and ω2 ≥ 0 (per "
-                            f"unit of smoothness cost), both finite")
-        self.weights = weights
-        if vmax is not None and not float(vmax) > 0:
-            raise UserError(f"vmax = {vmax} must be a positive speed in m/s")
-        self.vmax = None if vmax is None else float(vmax)
-        self.threshold_deg = float(threshold_deg)
-        if not 0 < self.threshold_deg <= 180:
-            raise UserError(f"threshold_deg = {threshold_deg} must be in (0, 180]")
+        # vmax on a map without flow is accepted: the problem is then flow-blind
+        self.vmax, self.weights, self.threshold_deg = check_task(vmax, weights, threshold_deg)
 
     @property
     def ndim(self) -> int:

@@ -30,6 +30,7 @@ from scipy.sparse.csgraph import dijkstra
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
 from planning import flowrule, gridgraph
+from planning.checks import check_task
 from planning.scoring import path_record, score_path
 
 log = logging.getLogger(__name__)
@@ -104,14 +105,8 @@ def _cell_dijkstra(edges: gridgraph.Edges, weight: np.ndarray, start: int):
 def _validate(gridmap: GridMap, start, goal, vmax, need_flow: bool = False):
     start = gridmap.check_cell(start, "start")
     goal = gridmap.check_cell(goal, "goal")
-    if vmax is not None:
-        vmax = float(vmax)
-        if not vmax > 0:
-            raise UserError(f"vmax must be a positive speed in m/s, got {vmax}")
-        if not gridmap.has_flow:
-            raise UserError("the map has no flow data; plan without vmax or use a flow grid "
-                            "map (built with `pierpath gridmap`)")
-    elif need_flow:
+    vmax = check_task(vmax, flow_map=gridmap)[0]
+    if vmax is None and need_flow:
         raise UserError("exact-time needs vmax (the vehicle's maximum speed, m/s) and a flow map")
     return start, goal, vmax
 
@@ -148,16 +143,6 @@ def _result(algorithm: str, gridmap: GridMap, path: np.ndarray, weights, vmax,
                        feasible=score.flow_feasible)
 
 
-def _check_weights(weights) -> tuple[float, float]:
-    try:
-        w1, w2 = (float(w) for w in weights)
-    except (TypeError, ValueError):
-        raise UserError(f"weights must be two numbers (ω1, ω2), got {weights!r}") from None
-    if not (w1 > 0 and w2 >= 0 and math.isfinite(w1) and math.isfinite(w2)):
-        raise UserError(f"weights (ω1, ω2) = ({w1}, {w2}): ω1 must be > 0 and ω2 ≥ 0")
-    return w1, w2
-
-
 def _rule_text(vmax, threshold_deg) -> str:
     return f" under the flow rule (vmax {vmax:g} m/s, threshold {threshold_deg:g}°)"
 
@@ -190,7 +175,7 @@ def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
     move pairs (about 64 per free cell in 2D, 676 in 3D).
     """
     start, goal, vmax = _validate(gridmap, start, goal, vmax)
-    w1, w2 = _check_weights(weights)
+    w1, w2 = check_task(weights=weights)[1]
     edges = _grid_edges(gridmap)
     full = edges
     if vmax is not None:

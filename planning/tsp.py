@@ -19,6 +19,7 @@ import numpy as np
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
+from planning.checks import check_task
 from planning.exact import NoPath, format_cell, reachable
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.orders import OrderResult, held_karp, solve_order
@@ -198,13 +199,7 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
     example in parallel by the workflow, with the same generators); they are used as given.
     """
     cells = _check_targets(gridmap, targets)
-    if vmax is not None:
-        if not float(vmax) > 0:
-            raise UserError(f"vmax = {vmax} must be a positive speed in m/s")
-        if not gridmap.has_flow:
-            raise UserError("the map has no flow data; plan without vmax or use a flow grid "
-                            "map (built with `pierpath gridmap`)")
-        vmax = float(vmax)
+    vmax = check_task(vmax, flow_map=gridmap)[0]
     if strategy.needs_vmax and vmax is None:
         raise UserError(f"{strategy.name} needs vmax (the vehicle's maximum speed, m/s) and a "
                         f"flow map")

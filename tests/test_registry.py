@@ -10,6 +10,7 @@ from pierpath.ground.gridmap import GridMap
 from pierpath.ground.seeding import rng_for
 from planning import registry
 from planning.algorithms import GAParams, PathProblem, run_planner
+from planning.checks import check_task
 
 SMALL = GAParams(population=8, iterations=4)
 
@@ -40,3 +41,26 @@ def test_plan_matches_the_direct_calls():
         registry.plan("gam", g, tour, SMALL)
     with pytest.raises(UserError, match="plans a tour"):
         registry.plan("ga+ga", g, task, SMALL)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"vmax": 0.0}, "vmax must be positive"),
+    ({"vmax": -1}, "vmax must be positive"),
+    ({"vmax": 1.2, "flow_map": GridMap(np.zeros((3, 3), bool))}, "no flow data"),
+    ({"weights": (0.0, 1.0)}, "ω1 > 0"),
+    ({"weights": (1.0, -0.1)}, "ω2 ≥ 0"),
+    ({"weights": (float("nan"), 1.0)}, "finite"),
+    ({"weights": (1.0,)}, "two numbers"),
+    ({"threshold_deg": 0.0}, r"\(0, 180\]"),
+    ({"threshold_deg": 181.0}, r"\(0, 180\]"),
+])
+def test_one_check_refuses(kwargs, message):
+    with pytest.raises(UserError, match=message):
+        check_task(**kwargs)
+
+
+def test_one_check_accepts():
+    assert check_task(1, (1, 0), 180) == (1.0, (1.0, 0.0), 180.0)
+    assert check_task() == (None, None, None)
+    # a GA problem takes vmax on a map without flow (it is then flow-blind)
+    assert not PathProblem(GridMap(np.zeros((3, 3), bool)), (1, 1), (3, 3), vmax=1.0).flow_aware

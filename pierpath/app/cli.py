@@ -162,14 +162,10 @@ def cmd_gridmap(args) -> int:
 def cmd_plan(args) -> int:
     from pierpath.ground.gridmap import load_gridmap
     from pierpath.ground.seeding import rng_for
+    from planning.checks import check_task
 
     gridmap = load_gridmap(args.map)
-    if args.vmax is not None:
-        if args.vmax <= 0:
-            raise UserError(f"--vmax must be positive, got {args.vmax} m/s")
-        if not gridmap.has_flow:
-            raise UserError(f"{args.map}: --vmax needs a map with flow data (u, v); build one "
-                            f"with `pierpath gridmap`")
+    check_task(args.vmax, flow_map=gridmap, name="--vmax", where=f"{args.map}: ")
     weights = (args.w_length, args.w_smoothness)
     if args.algorithm is None:
         args.algorithm = "tsp-gam+gam" if args.via else "gam"
