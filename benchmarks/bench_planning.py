@@ -26,8 +26,8 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from pierpath.ground.gridmap import GridMap
+from planning import gridgraph
 from planning.algorithms import GAParams, PathProblem
-from planning.gridgraph import moves
 from planning.registry import run_planner
 
 #: the project's default fitness weights (config/config.yaml: weights)
@@ -60,21 +60,8 @@ def block_map(shape, rng, fraction=0.25, keep=()) -> GridMap:
 
 
 def grid_graph(gm: GridMap) -> sparse.csr_matrix:
-    """The 8/26-connected graph over free cells, edge weight = step length."""
-    shape = np.array(gm.shape)
-    cells = np.argwhere(~gm.obstacle)
-    rows, cols, weights = [], [], []
-    for m in moves(gm.ndim):
-        dest = cells + m
-        inside = np.all((dest >= 0) & (dest < shape), axis=1)
-        src, dst = cells[inside], dest[inside]
-        keep = ~gm.obstacle[tuple(dst.T)]
-        rows.append(gm.number(src[keep] + 1))
-        cols.append(gm.number(dst[keep] + 1))
-        weights.append(np.full(int(keep.sum()), float(np.linalg.norm(m))))
-    return sparse.csr_matrix((np.concatenate(weights), (np.concatenate(rows),
-                                                        np.concatenate(cols))),
-                             shape=(gm.n_cells, gm.n_cells))
+    """The 8/26-connected graph over free cells, edge weight = step length (cells)."""
+    return gridgraph.grid_edges(~gm.obstacle).graph()
 
 
 def flow_map(n=30) -> GridMap:

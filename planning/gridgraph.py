@@ -42,6 +42,24 @@ def clearance_ok(free: np.ndarray, cells: np.ndarray, move: np.ndarray) -> np.nd
     return np.ones(len(cells), dtype=bool)
 
 
+def clearance_table(free: np.ndarray) -> np.ndarray | None:
+    """(n_cells, 3**ndim) bool by cell number and move code: `clearance_ok` for every move
+    from every cell (for the GA's path checks, `planning.paths.Grid`); None while every move
+    is allowed."""
+    free = np.asarray(free, dtype=bool)
+    ndim = free.ndim
+    cells = np.stack(np.unravel_index(np.arange(free.size), free.shape, order="F"), axis=1)
+    steps = moves(ndim)
+    allowed = [clearance_ok(free, cells, step) for step in steps]
+    if all(a.all() for a in allowed):
+        return None
+    table = np.ones((free.size, 3 ** ndim), dtype=bool)
+    codes = (steps + 1) @ (3 ** np.arange(ndim, dtype=np.int64))
+    for code, ok in zip(codes.tolist(), allowed):
+        table[:, code] = ok
+    return table
+
+
 def breaks_flow(steps, v_src, v_dst, vmax: float, threshold_deg: float) -> np.ndarray:
     """Per move: the flow rule (Eqs. 12-13) forbids it, judged in both end cells' current as
     `planning.flowrule.infeasible_segments` does."""

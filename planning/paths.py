@@ -20,7 +20,7 @@ import numpy as np
 from scipy import ndimage
 
 from pierpath.ground.gridmap import GridMap
-from planning.gridgraph import moves, turn_costs
+from planning.gridgraph import clearance_table, moves, turn_costs
 
 
 def as_path(nodes) -> np.ndarray:
@@ -48,7 +48,9 @@ class Grid:
 
     ``coords[num]``: 1-based coordinates; ``blocked[num]``: the mask; ``code(d)``: the move
     code of a step d (0 .. 3**ndim − 1); ``step_length[code]``: Eq. 6's term;
-    ``turn_cost[code_in, code_out]``: Eq. 7's cost of the node between two moves.
+    ``turn_cost[code_in, code_out]``: Eq. 7's cost of the node between two moves;
+    ``move_ok[num, code]``: the clearance rule (`planning.gridgraph.clearance_table`, None
+    while every move is allowed).
     """
 
     def __init__(self, blocked: np.ndarray):
@@ -87,6 +89,7 @@ class Grid:
         self.from_pad = np.full(padded.size, -1, dtype=np.int64)
         self.from_pad[self.to_pad] = np.arange(self.size)
         self.coords32 = self.coords.astype(np.int32)
+        self.move_ok = clearance_table(~blocked)
 
     # --- conversions -------------------------------------------------------------------------
     def number(self, coords) -> np.ndarray:
@@ -120,8 +123,10 @@ class Grid:
         ok[nonempty] &= cat[starts[nonempty]] == start
         ok[nonempty] &= cat[ends[nonempty] - 1] == goal
         c = self.coords[cat]
-        gap = np.abs(np.diff(c, axis=0)).max(axis=1)
-        broken = gap != 1
+        step = np.diff(c, axis=0)
+        broken = np.abs(step).max(axis=1) != 1
+        if self.move_ok is not None:        # the clearance rule (planning.gridgraph)
+            broken |= ~self.move_ok[cat[:-1], self.code(np.clip(step, -1, 1))]
         broken[ends[:-1] - 1] = False
         owner = np.repeat(np.arange(count), sizes)
         bad = np.zeros(count, dtype=bool)

@@ -64,3 +64,21 @@ def test_one_check_accepts():
     assert check_task() == (None, None, None)
     # a GA problem takes vmax on a map without flow (it is then flow-blind)
     assert not PathProblem(GridMap(np.zeros((3, 3), bool)), (1, 1), (3, 3), vmax=1.0).flow_aware
+
+
+def test_clearance_hook_reaches_every_planner(monkeypatch):
+    """A clearance rule in planning.gridgraph is seen by the exact planners and the GA's path
+    check alike (today every diagonal is allowed)."""
+    from planning import gridgraph
+    from planning.paths import Grid
+
+    g = GridMap(np.zeros((3, 3), bool))
+    diagonal = [np.array([0, 4, 8])]                      # (1,1) → (2,2) → (3,3)
+    assert Grid(g.obstacle).valid_mask(diagonal, 0, 8).all()
+    assert registry.plan("exact", g, registry.Task(start=(1, 1), goal=(3, 3)))["length_m"] \
+        == pytest.approx(2 * 2 ** 0.5)
+    monkeypatch.setattr(gridgraph, "clearance_ok",
+                        lambda free, cells, move: np.full(len(cells), np.abs(move).sum() == 1))
+    assert not Grid(g.obstacle).valid_mask(diagonal, 0, 8).any()
+    assert registry.plan("exact", g, registry.Task(start=(1, 1), goal=(3, 3)))["length_m"] \
+        == pytest.approx(4.0)
