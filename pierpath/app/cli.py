@@ -22,10 +22,6 @@ from pierpath.app.settings import FLOW_DEFAULTS, GA_DEFAULTS, GRIDMAP_DEFAULTS, 
 from pierpath.ground.errors import UserError
 from planning import registry
 
-GA_ALGORITHMS = registry.names("ga")
-EXACT_ALGORITHMS = registry.names("exact")
-TOUR_ALGORITHMS = registry.names("tour")
-
 
 def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
     try:
@@ -168,33 +164,30 @@ def cmd_plan(args) -> int:
 
     gridmap = load_gridmap(args.map)
     check_task(args.vmax, flow_map=gridmap, name="--vmax", where=f"{args.map}: ")
-    weights = (args.w_length, args.w_smoothness)
     if args.algorithm is None:
         args.algorithm = "tsp-gam+gam" if args.via else "gam"
+    planner = registry.get(args.algorithm)
+    common = {"vmax": args.vmax, "threshold_deg": args.threshold,
+              "weights": (args.w_length, args.w_smoothness)}
     if args.via:
-        result = _plan_tour(args, gridmap, weights)
+        if args.goal is not None:
+            raise UserError("a tour is --start X,Y with --via X,Y …; it has no --goal")
+        if not planner.tours:
+            raise UserError(f"--algorithm {args.algorithm} plans one leg; for a tour use one of "
+                            f"{', '.join(registry.names(tours=True))}")
+        targets = (tuple(args.start),) + tuple(tuple(v) for v in args.via)
+        task = registry.Task(targets=targets, **common)
     else:
         if args.goal is None:
             raise UserError("plan needs --goal X,Y (or --via X,Y for a multi-target tour)")
-        if args.algorithm in TOUR_ALGORITHMS:
+        if planner.kind == "tour":
             raise UserError(f"--algorithm {args.algorithm} plans a tour: give the targets "
                             f"with --via X,Y")
-        start = gridmap.check_cell(args.start, "start")
-        goal = gridmap.check_cell(args.goal, "goal")
-        if args.algorithm in EXACT_ALGORITHMS:
-            from planning.registry import run_exact
-
-            result = run_exact(args.algorithm, gridmap, start, goal, weights=weights,
-                               vmax=args.vmax, threshold_deg=args.threshold)
-        else:
-            from planning.algorithms import PathProblem
-            from planning.registry import run_planner
-
-            problem = PathProblem(gridmap, start, goal, weights=weights, vmax=args.vmax,
-                                  threshold_deg=args.threshold)
-            result = run_planner(problem, args.algorithm, _ga_params(args),
-                                 rng_for(args.seed, args.algorithm))
-    record = {"algorithm": args.algorithm, "seed": args.seed, **result.to_dict()}
+        task = registry.Task(start=gridmap.check_cell(args.start, "start"),
+                             goal=gridmap.check_cell(args.goal, "goal"), **common)
+    record = {"algorithm": args.algorithm, "seed": args.seed,
+              **registry.plan(args.algorithm, gridmap, task, _ga_params(args),
+                              lambda *tag: rng_for(args.seed, args.algorithm, *tag))}
     if args.json:
         sys.stdout.write(json.dumps(record, indent=2, sort_keys=True) + "\n")
     else:
@@ -207,22 +200,6 @@ def _ga_params(args):
 
     return GAParams(population=args.population, iterations=args.iterations, pc=args.pc,
                     pm=args.pm)
-
-
-def _plan_tour(args, gridmap, weights):
-    from pierpath.ground.seeding import rng_for
-    from planning.registry import plan_tour
-
-    if args.goal is not None:
-        raise UserError("a tour is --start X,Y with --via X,Y …; it has no --goal")
-    algorithm = args.algorithm
-    if algorithm in GA_ALGORITHMS:
-        raise UserError(f"--algorithm {algorithm} plans one leg; for a tour use one of "
-                        f"{', '.join(registry.names(tours=True))}")
-    targets = [tuple(args.start)] + [tuple(v) for v in args.via]
-    return plan_tour(gridmap, targets, algorithm, _ga_params(args),
-                     lambda *tag: rng_for(args.seed, algorithm, *tag), vmax=args.vmax,
-                     threshold_deg=args.threshold, weights=weights)
 
 
 def _summary(record: dict) -> str:
@@ -327,7 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--goal", type=_cell, metavar="X,Y", help="goal cell")
     p.add_argument("--via", type=_cell, action="append", metavar="X,Y",
                    help="a target of a multi-target tour from --start (repeat)")
-    p.add_argument("--algorithm", choices=GA_ALGORITHMS + EXACT_ALGORITHMS + TOUR_ALGORITHMS,
+    p.add_argument("--algorithm", choices=registry.names(),
                    help="planner (default gam, or tsp-gam+gam with --via); exact = shortest "
                         "path, exact-fitness = minimum E, exact-time = fastest in the current")
     p.add_argument("--seed", type=int, default=0,

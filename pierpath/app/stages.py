@@ -27,6 +27,8 @@ from pierpath.app.settings import (
 from pierpath.ground.files import atomic_dir, write_text_atomic
 from pierpath.ground.gridmap import GridMap, load_gridmap
 from pierpath.ground.seeding import rng_for, seed_int
+from planning import registry
+from planning.exact import NoPath
 
 log = logging.getLogger("pierpath")
 
@@ -122,33 +124,25 @@ def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> Grid
 
 
 # --- planning ---------------------------------------------------------------------------------
+def _task(settings: dict) -> registry.Task:
+    """The scenario's planning task: start and goal, or the tour's targets."""
+    common = {"vmax": settings["vmax"], "threshold_deg": settings["threshold_deg"],
+              "weights": weights_of(settings)}
+    if "targets" in settings:
+        return registry.Task(targets=tuple(tuple(t) for t in settings["targets"]), **common)
+    return registry.Task(start=tuple(settings["start"]), goal=tuple(settings["goal"]), **common)
+
+
 def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json) -> dict:
     """One run of one planner (GA family or tour strategy) on the scenario's grid map (a
     GridMap or its file); writes its JSON."""
     if not isinstance(gridmap, GridMap):
         gridmap = load_gridmap(gridmap)
     name = settings["name"]
-    vmax = settings["vmax"]
     record = {"scenario": name, "algorithm": algorithm, "trial": int(trial),
               "seed": seed_int(name, algorithm, int(trial))}
-    if "targets" in settings:
-        from planning.registry import plan_tour
-
-        result = plan_tour(gridmap, [tuple(t) for t in settings["targets"]], algorithm,
-                           ga_params(settings),
-                           lambda *tag: rng_for(name, algorithm, int(trial), *tag),
-                           vmax=vmax, threshold_deg=settings["threshold_deg"],
-                           weights=weights_of(settings))
-    else:
-        from planning.algorithms import PathProblem
-        from planning.registry import run_planner
-
-        problem = PathProblem(gridmap, tuple(settings["start"]), tuple(settings["goal"]),
-                              weights=weights_of(settings), vmax=vmax,
-                              threshold_deg=settings["threshold_deg"])
-        result = run_planner(problem, algorithm, ga_params(settings),
-                             rng_for(name, algorithm, int(trial)))
-    record.update(result.to_dict())
+    record.update(registry.plan(algorithm, gridmap, _task(settings), ga_params(settings),
+                                lambda *tag: rng_for(name, algorithm, int(trial), *tag)))
     write_json(out_json, record)
     return record
 
@@ -174,33 +168,20 @@ def run_paths(run_dirs) -> list[Path]:
 
 
 def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
+    """One exact reference on the scenario's task; writes its JSON. When only the flow rule
+    blocks every path (e.g. a sweep's low vmax) the record says so instead of failing."""
     gridmap = load_gridmap(gridmap_path)
-    vmax = settings["vmax"]
+    task = _task(settings)
     record = {"scenario": settings["name"], "algorithm": algorithm, "trial": None, "seed": None}
-    if "targets" in settings:
-        from planning.registry import plan_tour
-
-        result = plan_tour(gridmap, [tuple(t) for t in settings["targets"]], algorithm,
-                           ga_params(settings), lambda *tag: rng_for(settings["name"], *tag),
-                           vmax=vmax, threshold_deg=settings["threshold_deg"],
-                           weights=weights_of(settings))
-    else:
-        from planning.exact import NoPath
-        from planning.registry import run_exact
-
-        task = (gridmap, tuple(settings["start"]), tuple(settings["goal"]))
-        try:
-            result = run_exact(algorithm, *task, weights=weights_of(settings), vmax=vmax,
-                               threshold_deg=settings["threshold_deg"])
-        except NoPath as blocked:
-            if vmax is None:
-                raise
-            run_exact("exact", *task)          # unreachable even without the rule: an error
-            # Only the flow rule blocks it (e.g. a sweep's low vmax): a result, not an error.
-            record.update(feasible=False, path=None, reason=str(blocked))
-            write_json(out_json, record)
-            return record
-    record.update(result.to_dict())
+    try:
+        record.update(registry.plan(algorithm, gridmap, task, ga_params(settings),
+                                    lambda *tag: rng_for(settings["name"], *tag)))
+    except NoPath as blocked:
+        if task.is_tour or task.vmax is None:
+            raise
+        # unreachable even without the rule: an error
+        registry.plan("exact", gridmap, registry.Task(start=task.start, goal=task.goal))
+        record.update(feasible=False, path=None, reason=str(blocked))
     write_json(out_json, record)
     return record
 
