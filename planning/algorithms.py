@@ -9,7 +9,8 @@
   segmented crossover (Eq. 10), adaptive mutation (Eq. 11: the top ``elite_fraction`` = 1/5
   exempt, the others at Pm·(1 + rank share), doubled when the population has converged), loop
   removal (inside every operator, `planning.operators`); with ``problem.vmax`` set (and a map
-  with flow) also the flow rule of section 3.2 (Algorithm 2): a penalty ``params.flow_penalty`` per infeasible segment in the cost and a replanning step.
+  with flow) also the flow rule of section 3.2 (Algorithm 2): a penalty
+  ``params.flow_penalty`` per infeasible segment in the cost and a replanning step.
 
 All three keep the best path out of the operators (elitism, `planning.evolution.evolve`).
 The conventional and improved GA are flow-blind, as in the paper. `RunResult.fitness` is E of
