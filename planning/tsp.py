@@ -166,8 +166,8 @@ def _check_reachable(gridmap, cells, vmax, threshold_deg):
                             f"map{why}")
         for j in range(1, len(cells)):
             if not ok[:, j].any():
-                raise UserError(f"target P{j + 1} {format_cell(cells[j])} cannot be reached from any "
-                                f"other target on this map{why}")
+                raise UserError(f"target P{j + 1} {format_cell(cells[j])} cannot be reached "
+                                f"from any other target on this map{why}")
 
 
 def _leg_dict(i, j, result) -> dict:
@@ -195,8 +195,9 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
 
     ``params`` are the path GA's (`GAParams`; the order GA uses its population, iterations, Pc,
     Pm and migration rates); ``rng_for(tag)`` gives the generator of a sub-task: ``"order"``
-    for the order GA and ``"leg-P<i>-P<j>"`` (1-based) for a leg's GA. ``known_legs`` ({(i, j): result}, 0-based) are legs already planned (for
-    example in parallel by the workflow, with the same generators); they are used as given.
+    for the order GA and ``"leg-P<i>-P<j>"`` (1-based) for a leg's GA. ``known_legs``
+    ({(i, j): result}, 0-based) are legs already planned (for example in parallel by the
+    workflow, with the same generators); they are used as given.
     """
     cells = _check_targets(gridmap, targets)
     vmax = check_task(vmax, flow_map=gridmap)[0]
@@ -219,7 +220,8 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
     if strategy.order == "held-karp":
         order, order_cost = held_karp(matrix)
         if not math.isfinite(order_cost):
-            raise UserError(f"no order of the targets {' '.join(format_cell(c) for c in cells)} can be "
+            raise UserError(f"no order of the targets "
+                            f"{' '.join(format_cell(c) for c in cells)} can be "
                             f"flown leg by leg on this map"
                             + (f" (vmax {vmax:g} m/s)" if vmax is not None else ""))
         solved = OrderResult(order, order_cost, None, [])
