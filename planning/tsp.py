@@ -19,6 +19,7 @@ import numpy as np
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
+from planning.checks import check_task
 from planning.exact import NoPath, format_cell, reachable
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.orders import OrderResult, held_karp, solve_order
@@ -165,8 +166,8 @@ def _check_reachable(gridmap, cells, vmax, threshold_deg):
                             f"map{why}")
         for j in range(1, len(cells)):
             if not ok[:, j].any():
-                raise UserError(f"target P{j + 1} {format_cell(cells[j])} cannot be reached from any "
-                                f"other target on this map{why}")
+                raise UserError(f"target P{j + 1} {format_cell(cells[j])} cannot be reached "
+                                f"from any other target on this map{why}")
 
 
 def _leg_dict(i, j, result) -> dict:
@@ -194,17 +195,12 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
 
     ``params`` are the path GA's (`GAParams`; the order GA uses its population, iterations, Pc,
     Pm and migration rates); ``rng_for(tag)`` gives the generator of a sub-task: ``"order"``
-    for the order GA and ``"leg-P<i>-P<j>"`` (1-based) for a leg's GA. ``known_legs`` ({(i, j): result}, 0-based) are legs already planned (for
-    example in parallel by the workflow, with the same generators); they are used as given.
+    for the order GA and ``"leg-P<i>-P<j>"`` (1-based) for a leg's GA. ``known_legs``
+    ({(i, j): result}, 0-based) are legs already planned (for example in parallel by the
+    workflow, with the same generators); they are used as given.
     """
     cells = _check_targets(gridmap, targets)
-    if vmax is not None:
-        if not float(vmax) > 0:
-            raise UserError(f"vmax = {vmax} must be a positive speed in m/s")
-        if not gridmap.has_flow:
-            raise UserError("the map has no flow data; plan without vmax or use a flow grid "
-                            "map (built with `pierpath gridmap`)")
-        vmax = float(vmax)
+    vmax = check_task(vmax, flow_map=gridmap)[0]
     if strategy.needs_vmax and vmax is None:
         raise UserError(f"{strategy.name} needs vmax (the vehicle's maximum speed, m/s) and a "
                         f"flow map")
@@ -224,7 +220,8 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
     if strategy.order == "held-karp":
         order, order_cost = held_karp(matrix)
         if not math.isfinite(order_cost):
-            raise UserError(f"no order of the targets {' '.join(format_cell(c) for c in cells)} can be "
+            raise UserError(f"no order of the targets "
+                            f"{' '.join(format_cell(c) for c in cells)} can be "
                             f"flown leg by leg on this map"
                             + (f" (vmax {vmax:g} m/s)" if vmax is not None else ""))
         solved = OrderResult(order, order_cost, None, [])
