@@ -15,6 +15,7 @@ import math
 from pathlib import Path
 
 import numpy as np
+from matplotlib import patheffects
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 
@@ -55,11 +56,16 @@ def _decorate(ax, image_extent, piers, window):
         ax.add_patch(Circle((x, y), d / 2, facecolor="0.55", edgecolor="black", linewidth=0.8,
                             zorder=3))
     if window is not None:
+        # a white band under a black dashed line: visible on every colour of the map
         x0, y0, x1, y1 = window
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="white",
-                               linewidth=1.4, linestyle="--", zorder=4))
+                               linewidth=3.0, zorder=4))
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="black",
-                               linewidth=0.6, zorder=4, label="planning window"))
+                               linewidth=1.4, linestyle=(0, (4, 2)), zorder=4,
+                               label="planning window"))
+        ax.annotate("planning window", (x0, y1), xytext=(3, 4), textcoords="offset points",
+                    fontsize=8, fontweight="bold", zorder=5,
+                    path_effects=[patheffects.withStroke(linewidth=2.5, foreground="white")])
     ax.set_xlim(image_extent[0], image_extent[1])
     ax.set_ylim(image_extent[2], image_extent[3])
     ax.set_aspect("equal")

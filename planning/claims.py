@@ -3,14 +3,22 @@
 A claim is a relative change of one metric between two planners in one scenario, e.g. the
 abstract's "average iterations decrease by 45.3% … for 2D multi-target path planning"
 (Table 5: GA+GA 21.4 → TSP-GAM+GAM 11.7), or a statement about success (GAM reaches the goal
-upstream where the flow-blind GAs fail). Our run supports a reduction claim when the change has
-the paper's direction; it is marked "partly" when it does, but by less than half the paper's
-figure.
+upstream where the flow-blind GAs fail).
+
+Every verdict carries its noise: our reduction (baseline mean − planner mean) / baseline mean
+with a 95% interval from Welch's t on the two planners' trials (the baseline mean held fixed).
+The verdict is "yes" when the interval lies above zero and reaches the paper's figure, "smaller"
+when it lies above zero but below the paper's figure, "within noise" when it contains zero (no
+difference shown by our trials), and "no" when it lies below zero (the change goes the other
+way). A success claim gives the share of trials with its 95% Wilson interval.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -72,28 +80,66 @@ CLAIMS = (
 )
 
 
+def reduction_interval(base, value, confidence: float = 0.95):
+    """Our reduction in % and its `confidence` interval (Welch's t on the trial values)."""
+    from scipy import stats
+
+    base, value = np.asarray(base, float), np.asarray(value, float)
+    b, v = base.mean(), value.mean()
+    pct = (b - v) / b * 100
+    if len(base) < 2 or len(value) < 2:
+        return pct, (pct, pct)
+    va, vb = base.var(ddof=1) / len(base), value.var(ddof=1) / len(value)
+    se = math.sqrt(va + vb)
+    if se == 0:
+        return pct, (pct, pct)
+    dof = (va + vb) ** 2 / (va ** 2 / (len(base) - 1) + vb ** 2 / (len(value) - 1))
+    half = stats.t.ppf(0.5 + confidence / 2, dof) * se / abs(b) * 100
+    return pct, (pct - half, pct + half)
+
+
+def wilson(k: int, n: int, z: float = 1.959964) -> tuple[float, float]:
+    """The 95% Wilson score interval of a share k/n."""
+    if n == 0:
+        return 0.0, 1.0
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
 def check(claim, summaries: dict) -> dict | None:
-    """Our figure for `claim` from the scenarios' summaries, or None if not run."""
+    """Our figure for `claim` from the scenarios' summaries, with its noise and verdict, or
+    None if not run."""
     ours = summaries.get(claim.scenario, {}).get("ours", {})
     if claim.planner not in ours:
         return None
     if isinstance(claim, ReductionClaim):
-        base = ours.get(claim.baseline, {}).get(claim.metric)
-        value = ours[claim.planner].get(claim.metric)
-        if base is None or value is None or base == 0:
+        base = ours.get(claim.baseline, {}).get("values", {}).get(claim.metric)
+        value = ours[claim.planner].get("values", {}).get(claim.metric)
+        if not base or not value or np.mean(base) == 0:
             return None
-        pct = (base - value) / base * 100
-        if pct <= 0:
+        pct, (lo, hi) = reduction_interval(base, value)
+        if hi < 0:
             verdict = "no"
-        elif pct < claim.paper_pct / 2:
-            verdict = "partly"
-        else:
+        elif lo <= 0:
+            verdict = "within noise"
+        elif hi >= claim.paper_pct:
             verdict = "yes"
-        return {"paper": f"{claim.paper_pct:g}%", "ours": f"{pct:.1f}%", "supported": verdict}
-    rate = ours[claim.planner].get("success_rate")
+        else:
+            verdict = "smaller"
+        return {"paper": f"{claim.paper_pct:g}%", "ours": f"{pct:.1f}%",
+                "noise": f"95% [{lo:.1f}, {hi:.1f}]% (n={len(value)}, {len(base)})",
+                "supported": verdict}
+    summary = ours[claim.planner]
+    rate = summary.get("success_rate")
     if rate is None:
         return None
+    n = summary["trials"]
+    k = round(rate * n)
+    lo, hi = wilson(k, n)
     expected = 1.0 if claim.succeeds else 0.0
     verdict = "yes" if rate == expected else ("partly" if 0 < rate < 1 else "no")
     return {"paper": "all trials" if claim.succeeds else "fails",
-            "ours": f"success in {100 * rate:.0f}% of trials", "supported": verdict}
+            "ours": f"success in {k} of {n} trials",
+            "noise": f"95% [{100 * lo:.0f}, {100 * hi:.0f}]%", "supported": verdict}

@@ -3,8 +3,8 @@
 Three kinds of planner:
 
 - ``ga``: a recipe of the GA family (`planning.algorithms`) on one start/goal task;
-- ``exact``: an exact reference (`planning.exact`) on one start/goal task; ``exact`` and
-  ``exact-time`` also plan tours (exact legs, Held-Karp order, `planning.tsp`);
+- ``exact``: an exact reference (`planning.exact`) on one start/goal task; each also plans
+  tours (exact legs, Held-Karp order over the legs' length, E or travel time, `planning.tsp`);
 - ``tour``: a combined multi-target strategy (`planning.tsp`): a leg matrix, an order solver
   and a leg planner.
 
@@ -51,7 +51,8 @@ class Task:
 class Planner:
     """One planner. ``flow_aware``: it obeys the flow rule when vmax is given (the others only
     report infeasible segments); ``tours``: it plans a multi-target task; ``needs_vmax``: it is
-    refused without vmax."""
+    refused without vmax; ``colour``: its colour in every figure (a baseline and
+    its tour strategy share one, as GA and GA+GA do)."""
 
     name: str
     kind: str
@@ -62,6 +63,7 @@ class Planner:
     recipe: algorithms.Recipe | None = None
     exact: Callable | None = None
     strategy: tsp.TourStrategy | None = None
+    colour: str | None = None
 
 
 def _ga_leg(recipe):
@@ -97,33 +99,41 @@ _GAM_LEG = _ga_leg(algorithms.GAM)
 
 #: every planner, in the order lists of them are shown (CLI choices, config defaults)
 PLANNERS: tuple[Planner, ...] = (
-    Planner("ga", "ga", "Conventional GA", flow_aware=False, recipe=algorithms.CONVENTIONAL_GA),
+    Planner("ga", "ga", "Conventional GA", flow_aware=False, recipe=algorithms.CONVENTIONAL_GA,
+            colour="tab:blue"),
     Planner("improved-ga", "ga", "Improved GA", flow_aware=False,
-            recipe=algorithms.IMPROVED_GA),
-    Planner("gam", "ga", "GAM", flow_aware=True, recipe=algorithms.GAM),
+            recipe=algorithms.IMPROVED_GA, colour="tab:orange"),
+    Planner("gam", "ga", "GAM", flow_aware=True, recipe=algorithms.GAM, colour="tab:green"),
     Planner("exact", "exact", "exact shortest", flow_aware=True, tours=True,
             exact=_exact_shortest,
             strategy=tsp.TourStrategy("exact", "legs", "held-karp", _exact_leg(_exact_shortest),
-                                      leg_flow_aware=True)),
-    Planner("exact-fitness", "exact", "exact min E", flow_aware=True, exact=_exact_fitness),
+                                      leg_flow_aware=True), colour="black"),
+    Planner("exact-fitness", "exact", "exact min E", flow_aware=True, tours=True,
+            exact=_exact_fitness,
+            strategy=tsp.TourStrategy("exact-fitness", "legs", "held-karp",
+                                      _exact_leg(_exact_fitness), leg_flow_aware=True,
+                                      leg_cost="fitness"), colour="tab:gray"),
     Planner("exact-time", "exact", "exact fastest", flow_aware=True, tours=True,
             needs_vmax=True, exact=_exact_time,
             strategy=tsp.TourStrategy("exact-time", "legs", "held-karp", _exact_leg(_exact_time),
                                       leg_flow_aware=True, leg_cost="travel_time_s",
-                                      needs_vmax=True)),
+                                      needs_vmax=True), colour="tab:purple"),
     Planner("ga+ga", "tour", "GA+GA", flow_aware=False, tours=True,
             strategy=tsp.TourStrategy("ga+ga", "euclidean", "tsp-ga", _GA_LEG,
-                                      leg_flow_aware=False)),
+                                      leg_flow_aware=False), colour="tab:blue"),
     Planner("ga+improved-ga", "tour", "GA+improved GA", flow_aware=False, tours=True,
             strategy=tsp.TourStrategy("ga+improved-ga", "euclidean", "tsp-ga", _IMPROVED_LEG,
-                                      leg_flow_aware=False)),
+                                      leg_flow_aware=False), colour="tab:orange"),
     Planner("tsp-gam+gam", "tour", "TSP-GAM+GAM", flow_aware=True, tours=True,
             strategy=tsp.TourStrategy("tsp-gam+gam", "legs", "tsp-gam", _GAM_LEG,
-                                      leg_flow_aware=True)),
+                                      leg_flow_aware=True), colour="tab:green"),
 )
 
 BY_NAME = {p.name: p for p in PLANNERS}
 LABELS = {p.name: p.label for p in PLANNERS}
+#: a planner's figure colour by name and by label (the figures see labels)
+COLOURS = {p.name: p.colour for p in PLANNERS if p.colour}
+COLOURS_BY_LABEL = {p.label: p.colour for p in PLANNERS if p.colour}
 
 
 def names(kind: str | None = None, tours: bool | None = None) -> tuple[str, ...]:

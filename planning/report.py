@@ -1,16 +1,24 @@
 """Tables of a scenario's runs beside the paper's (Tables 1-6), with the exact references.
 
-Metrics per planner over its trials (the paper's four rows first):
+Metrics per planner over its trials (the paper's four rows first). Every mean is over all the
+planner's trials unless the cell says ``n=k of N`` (e.g. a travel time, over the trials that
+can be flown), and carries the standard deviation over those trials (``± SD``):
 
 - optimal path length: the shortest path any trial found (obstacle-free paths; as in the
-  paper, a flow-blind path that crosses strong current still counts here, and fails below);
+  paper, a flow-blind path that crosses strong current still counts here, and the cell then
+  says it breaks the flow rule and gives the shortest rule-abiding one, if any);
 - average path length, average iteration (the convergence iteration: first iteration whose best
-  cost equals the run's final best), inflection points (mean);
+  cost equals the run's final best), inflection points;
+- iterations to within 2% of the exact min E: the first iteration whose best path's E is at
+  most 1.02·E*, mean over the trials that get there, with the share that never does;
 - success rate: share of trials whose path is obstacle-free and breaks no flow rule;
-- infeasible segments (mean per trial), travel time (mean over trials that can be flown);
-- length gap: mean (length − exact shortest) / exact shortest, %; fitness gap: mean
-  (E − E*) / E*, %, with E = ω1·D + ω2·S recomputed for every planner with the scenario's weights
-  and E* from the exact-fitness planner.
+- infeasible segments, travel time (over the trials that can be flown) and travel time over the
+  exact fastest path's (the fastest order, for a tour);
+- length gap: (length − L*) / L*, %; fitness gap: (E − E*) / E*, %, with E = ω1·D + ω2·S
+  recomputed with the scenario's weights. L* and E* are the optima under the rule the planner
+  obeys: the flow rule for the flow-aware planners, none for the flow-blind GAs (their paths
+  may cross strong current, so the rule-abiding optimum is no bound for them). A tour's E is
+  the sum of its legs' E (the order's cost) and E* the Held-Karp minimum over exact min-E legs.
 """
 
 from __future__ import annotations
@@ -19,12 +27,12 @@ import csv
 import io
 import math
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from planning.registry import LABELS
+from planning.registry import BY_NAME, LABELS
 
 PAPER_TABLES = Path(__file__).resolve().parent.parent / "config" / "paper_tables.csv"
 PAPER_COLUMN = {"ga": "conventional_ga", "improved-ga": "improved_ga", "gam": "gam",
@@ -38,15 +46,20 @@ METRIC_LABELS = {
     "average_path_length_m": "Average path length (m)",
     "average_iteration": "Average iteration",
     "inflection_points": "Inflection points",
+    "iterations_to_2pct": "Iterations to within 2% of exact min E (never: share)",
     "success_rate": "Success rate (no obstacle, no flow-rule breach)",
-    "infeasible_segments": "Infeasible segments (mean)",
-    "travel_time_s": "Travel time in the current (s, mean)",
-    "length_gap_pct": "Length gap to exact shortest (%, mean)",
-    "fitness_gap_pct": "Fitness gap to exact min E (%, mean)",
+    "infeasible_segments": "Infeasible segments",
+    "travel_time_s": "Travel time in the current (s)",
+    "travel_time_ratio": "Travel time ÷ exact fastest's (×)",
+    "length_gap_pct": "Length gap to exact shortest under its rule (%)",
+    "fitness_gap_pct": "Fitness gap to exact min E under its rule (%)",
 }
 DECIMALS = {"optimal_path_length_m": 2, "average_path_length_m": 2, "average_iteration": 1,
-            "inflection_points": 1, "success_rate": 2, "infeasible_segments": 1,
-            "travel_time_s": 2, "length_gap_pct": 2, "fitness_gap_pct": 2}
+            "inflection_points": 1, "iterations_to_2pct": 1, "success_rate": 2,
+            "infeasible_segments": 1, "travel_time_s": 2, "travel_time_ratio": 2,
+            "length_gap_pct": 2, "fitness_gap_pct": 2}
+#: the closeness to the exact min E that counts as "there" (iterations_to_2pct)
+NEAR_OPTIMUM = 0.02
 
 
 def load_paper_tables(path=PAPER_TABLES) -> dict:
@@ -59,7 +72,11 @@ def load_paper_tables(path=PAPER_TABLES) -> dict:
 
 
 def cost_of(record: dict, weights) -> float:
-    """E = ω1·D + ω2·S of a run record, with the scenario's weights (Eq. 5)."""
+    """E = ω1·D + ω2·S of a run record, with the scenario's weights (Eq. 5); a tour's E is the
+    sum of its legs' (the order's cost)."""
+    legs = record.get("legs")
+    if legs and all(leg.get("length_m") is not None for leg in legs):
+        return float(sum(cost_of(leg, weights) for leg in legs))
     return weights[0] * record["length_m"] + weights[1] * record["smoothness"]
 
 
@@ -79,39 +96,119 @@ def _order_label(order) -> str:
     return "".join(f"P{i + 1}" for i in order)
 
 
-def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = False) -> dict:
+def _spread(values, total: int) -> dict:
+    """Mean, SD (ddof 1; 0 for one value), min, max and n of `values`, `total` the trials."""
+    x = np.asarray(values, dtype=float)
+    return {"n": len(x), "of": int(total), "mean": float(x.mean()),
+            "sd": float(x.std(ddof=1)) if len(x) > 1 else 0.0,
+            "min": float(x.min()), "max": float(x.max())}
+
+
+def iterations_to_near(history, reference: float, tol: float = NEAR_OPTIMUM) -> int | None:
+    """First 1-based iteration whose best E is within `tol` of `reference`; None if never."""
+    for i, value in enumerate(history or (), start=1):
+        if value is not None and math.isfinite(value) and value <= (1 + tol) * reference:
+            return i
+    return None
+
+
+def references_for(algorithm: str, exact: dict, blind: dict | None) -> dict:
+    """The exact references under the rule `algorithm` obeys (see the module docstring)."""
+    planner = BY_NAME.get(algorithm)
+    if blind and planner is not None and not planner.flow_aware:
+        return blind
+    return exact
+
+
+def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = False,
+              blind: dict | None = None) -> dict:
     """The metrics of one planner's trials (`flow`: the task has a current and a vmax, so a
-    path without a finite travel time is unreachable)."""
+    path without a finite travel time is unreachable). The values are means (or the given
+    statistic); ``spread[metric]`` has n, SD, min and max; ``text[metric]`` the table cell."""
+    n = len(runs)
     with_path = [r for r in runs if r.get("path")]
     lengths = np.array([r["length_m"] for r in with_path])
-    out = {"trials": len(runs)}
+    out = {"trials": n, "spread": {}, "text": {}, "values": {}}
+    algorithm = runs[0]["algorithm"] if runs else ""
+    refs = references_for(algorithm, exact, blind)
+
+    def mean_of(metric, values):
+        values = [v for v in values if v is not None]
+        if values:
+            out["values"][metric] = [float(v) for v in values]
+            out["spread"][metric] = _spread(values, n)
+            out[metric] = out["spread"][metric]["mean"]
+
     if "order" in (runs[0] if runs else {}):
         orders = Counter(_order_label(r["order"]) for r in runs)
-        out["traversal_order"] = min(orders.items(), key=lambda kv: (-kv[1], kv[0]))[0]
+        top, count = min(orders.items(), key=lambda kv: (-kv[1], kv[0]))
+        out["traversal_order"] = top
+        out["text"]["traversal_order"] = top if count == n else f"{top} ({count} of {n})"
     if with_path:
-        out["optimal_path_length_m"] = float(lengths.min())
-        out["average_path_length_m"] = float(lengths.mean())
-        out["inflection_points"] = float(np.mean([r["inflections"] for r in with_path]))
-        out["infeasible_segments"] = float(np.mean([len(r.get("infeasible_segments") or [])
-                                                    for r in with_path]))
+        shortest = min(with_path, key=lambda r: (r["length_m"], not r["feasible"],
+                                                    r["trial"]))
+        out["optimal_path_length_m"] = float(shortest["length_m"])
+        text = f"{shortest['length_m']:.2f}"
+        if not shortest["feasible"]:
+            ok = [r["length_m"] for r in with_path if r["feasible"]]
+            text += " (breaks the flow rule; " + (f"shortest feasible {min(ok):.2f})" if ok
+                                                  else "no trial feasible)")
+        out["text"]["optimal_path_length_m"] = text
+        mean_of("average_path_length_m", lengths)
+        mean_of("inflection_points", [r["inflections"] for r in with_path])
+        mean_of("infeasible_segments", [len(r.get("infeasible_segments") or [])
+                                        for r in with_path])
         times = [r["travel_time_s"] for r in with_path
                  if r.get("travel_time_s") is not None and math.isfinite(r["travel_time_s"])]
         if times:
-            out["travel_time_s"] = float(np.mean(times))
+            mean_of("travel_time_s", times)
+            fastest = exact.get("exact-time", {}).get("travel_time_s")
+            if fastest:
+                mean_of("travel_time_ratio", [t / fastest for t in times])
         elif flow:
             out["travel_time_s"] = "unreachable"
-        if "exact" in exact:
-            ref = exact["exact"]["length_m"]
-            out["length_gap_pct"] = float(np.mean((lengths - ref) / ref * 100))
-        if "exact-fitness" in exact:
-            ref = cost_of(exact["exact-fitness"], weights)
-            out["fitness_gap_pct"] = float(np.mean(
-                [(cost_of(r, weights) - ref) / ref * 100 for r in with_path]))
-    iterations = [r["converged_iteration"] for r in runs if r.get("converged_iteration") is not None]
-    if iterations:
-        out["average_iteration"] = float(np.mean(iterations))
-    out["success_rate"] = float(np.mean([bool(r["feasible"]) for r in runs])) if runs else 0.0
+        if "exact" in refs:
+            ref = refs["exact"]["length_m"]
+            mean_of("length_gap_pct", (lengths - ref) / ref * 100)
+        if "exact-fitness" in refs:
+            ref = refs["exact-fitness"]["fitness"]
+            mean_of("fitness_gap_pct", [(cost_of(r, weights) - ref) / ref * 100
+                                        for r in with_path])
+    mean_of("average_iteration", [r.get("converged_iteration") for r in runs])
+    if "exact-fitness" in refs and runs:
+        ref = refs["exact-fitness"]["fitness"]
+        reached = [iterations_to_near(r.get("fitness_history"), ref) for r in runs]
+        out["never_near_share"] = sum(v is None for v in reached) / n
+        mean_of("iterations_to_2pct", reached)
+        never = f"never: {sum(v is None for v in reached)}/{n}"
+        if "iterations_to_2pct" in out:
+            out["text"]["iterations_to_2pct"] = f"{_cell('iterations_to_2pct', out)}; {never}"
+        else:
+            out["iterations_to_2pct"] = None
+            out["text"]["iterations_to_2pct"] = never
+    ok = sum(bool(r["feasible"]) for r in runs)
+    out["success_rate"] = ok / n if runs else 0.0
+    out["text"]["success_rate"] = f"{100 * out['success_rate']:.0f}% ({ok}/{n})"
     return out
+
+
+def _cell(metric: str, summary: dict) -> str:
+    """``mean ± SD``, with ``(n=k of N)`` when the mean is over fewer than all trials."""
+    spread = summary["spread"][metric]
+    d = DECIMALS.get(metric, 2)
+    text = f"{spread['mean']:.{d}f} ± {spread['sd']:.{d}f}"
+    if spread["n"] < spread["of"]:
+        text += f" (n={spread['n']} of {spread['of']})"
+    return text
+
+
+def cell_text(metric: str, summary: dict) -> str:
+    """A planner's table cell for `metric`."""
+    if metric in summary.get("text", {}):
+        return summary["text"][metric]
+    if metric in summary.get("spread", {}):
+        return _cell(metric, summary)
+    return format_metric(metric, summary.get(metric))
 
 
 #: With at least this many trials per planner the tables add 95% intervals and rank tests.
@@ -163,7 +260,8 @@ def format_metric(metric: str, value) -> str:
 
 @dataclass
 class ScenarioTable:
-    """A scenario's table: planner rows beside the paper's, and the exact references."""
+    """A scenario's table: planner rows beside the paper's, and the exact references
+    (``exact`` under the flow rule, ``blind`` without it, for the flow-blind planners)."""
 
     scenario: str
     title: str
@@ -174,29 +272,45 @@ class ScenarioTable:
     exact: dict
     stats: list
     unsolved: list
+    blind: dict = field(default_factory=dict)
 
     def metrics(self) -> list[str]:
         """The rows to show: the paper's metrics first, then ours, each if any planner has it."""
         present = {m for summary in self.ours.values() for m in summary}
         return [m for m in METRIC_LABELS if m in present]
 
+    def _references(self):
+        """(label, record) of every exact reference, the flow-blind ones after."""
+        rows = [(LABELS.get(alg, alg), rec) for alg, rec in self.exact.items()]
+        rows += [(f"{LABELS.get(alg, alg)}, no flow rule", rec)
+                 for alg, rec in self.blind.items()]
+        return rows
+
     def to_csv(self) -> str:
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
-        writer.writerow(["scenario", "metric", "algorithm", "paper", "ours"])
+        writer.writerow(["scenario", "metric", "algorithm", "paper", "ours", "sd", "n", "min",
+                         "max"])
         for metric in self.metrics():
             for alg in self.algorithms:
                 paper = self.paper.get(metric, {}).get(PAPER_COLUMN.get(alg, ""), "")
+                summary = self.ours[alg]
+                spread = summary.get("spread", {}).get(metric)
+                extra = ["", "", "", ""] if spread is None else [
+                    format_metric(metric, spread["sd"]), spread["n"],
+                    format_metric(metric, spread["min"]), format_metric(metric, spread["max"])]
                 writer.writerow([self.scenario, metric, alg, paper,
-                                 format_metric(metric, self.ours[alg].get(metric))])
-        for alg, rec in self.exact.items():
-            writer.writerow([self.scenario, "exact_length_m", alg, "", f"{rec['length_m']:.2f}"])
-            writer.writerow([self.scenario, "exact_fitness", alg, "", f"{rec['fitness']:.4f}"])
+                                 format_metric(metric, summary.get(metric)), *extra])
+        for label, rec in self._references():
+            name = label.replace(" ", "_").replace(",", "")
+            writer.writerow([self.scenario, "exact_length_m", name, "",
+                             f"{rec['length_m']:.2f}"])
+            writer.writerow([self.scenario, "exact_fitness", name, "", f"{rec['fitness']:.4f}"])
             if rec.get("travel_time_s") is not None:
-                writer.writerow([self.scenario, "exact_travel_time_s", alg, "",
+                writer.writerow([self.scenario, "exact_travel_time_s", name, "",
                                  f"{rec['travel_time_s']:.2f}"])
             if rec.get("order") is not None:
-                writer.writerow([self.scenario, "exact_traversal_order", alg, "",
+                writer.writerow([self.scenario, "exact_traversal_order", name, "",
                                  _order_label(rec["order"])])
         for alg in self.unsolved:
             writer.writerow([self.scenario, "exact_length_m", alg, "", "no feasible path"])
@@ -210,12 +324,12 @@ class ScenarioTable:
 
     def summary(self) -> dict:
         """Machine-readable summary: our metrics per planner, the exact references, the text."""
-        exact = {alg: {k: rec.get(k) for k in ("length_m", "fitness", "inflections",
-                                                  "travel_time_s", "order")}
-                 for alg, rec in self.exact.items()}
+        keys = ("length_m", "fitness", "inflections", "travel_time_s", "order")
+        exact = {alg: {k: rec.get(k) for k in keys} for alg, rec in self.exact.items()}
+        blind = {alg: {k: rec.get(k) for k in keys} for alg, rec in self.blind.items()}
         return {"scenario": self.scenario, "title": self.title, "table": self.table_number,
                 "algorithms": self.algorithms, "ours": self.ours, "exact": exact,
-                "unsolved": self.unsolved,
+                "exact_no_flow_rule": blind, "unsolved": self.unsolved,
                 "markdown": self.to_markdown(), "csv": self.to_csv()}
 
     def to_markdown(self) -> str:
@@ -223,7 +337,9 @@ class ScenarioTable:
         counts = ", ".join(f"{LABELS.get(a, a)}: {self.ours[a]['trials']} trials"
                            for a in self.algorithms)
         lines = [f"# {head}: {self.title}", "",
-                 f"Paper = the published value; ours = this run ({counts}).", ""]
+                 (f"Paper = the published value; ours = this run ({counts}). Our means are "
+                  f"over all of a planner's trials unless the cell says n=k of N; ± is the "
+                  f"standard deviation over those trials."), ""]
         header = ["Metric"]
         for alg in self.algorithms:
             header += [f"{LABELS.get(alg, alg)} (paper)", f"{LABELS.get(alg, alg)} (ours)"]
@@ -233,18 +349,37 @@ class ScenarioTable:
             row = [METRIC_LABELS[metric]]
             for alg in self.algorithms:
                 paper = self.paper.get(metric, {}).get(PAPER_COLUMN.get(alg, ""), "")
-                row += [paper or "–", format_metric(metric, self.ours[alg].get(metric))]
+                row += [paper or "–", cell_text(metric, self.ours[alg])]
             lines.append("| " + " | ".join(row) + " |")
-        if self.exact or self.unsolved:
+        notes = [("Average iteration: the first iteration whose best cost equals the run's "
+                  "final best. Iterations to within 2%: the first iteration whose best path's "
+                  "E ≤ 1.02·E*, averaged over the trials that get there.")]
+        if self.blind:
+            blind = [LABELS.get(a, a) for a in self.algorithms
+                     if references_for(a, self.exact, self.blind) is self.blind]
+            if blind:
+                notes.append(f"Gaps of the flow-blind planners ({', '.join(blind)}) are to the "
+                             f"exact optima without the flow rule (the rule they obey); the "
+                             f"flow-aware planners' are to the rule-abiding optima.")
+        if "exact-time" in self.exact:
+            notes.append("Travel time ÷ exact fastest's: each flyable trial's travel time over "
+                         "the exact fastest " + ("tour's (its own order)" if any(
+                             "order" in rec for rec in self.exact.values()) else "path's")
+                         + " in the same current.")
+        if any("legs" in r for r in self.exact.values()):
+            notes.append("A tour's E is the sum of its legs' E; E* is the Held-Karp minimum "
+                         "over exact min-E legs.")
+        lines += [""] + [f"- {n}" for n in notes]
+        if self.exact or self.unsolved or self.blind:
             lines += ["", "Exact references (beyond the paper):", "",
                       ("| Reference | Path length (m) | E = ω1·D + ω2·S | Inflections | "
                        "Travel time (s) | Order |"), "|---|---|---|---|---|---|"]
-            for alg, rec in self.exact.items():
+            for label, rec in self._references():
                 tt = rec.get("travel_time_s")
                 order = rec.get("order")
                 tt_text = "–" if tt is None else f"{tt:.2f}"
                 order_text = "–" if order is None else _order_label(order)
-                lines.append(f"| {LABELS.get(alg, alg)} | {rec['length_m']:.2f} | "
+                lines.append(f"| {label} | {rec['length_m']:.2f} | "
                              f"{rec['fitness']:.3f} | {rec['inflections']} | {tt_text} | "
                              f"{order_text} |")
             for alg in self.unsolved:
@@ -264,25 +399,26 @@ class ScenarioTable:
         return "\n".join(lines) + "\n"
 
 
+def _with_fitness(records: dict, weights) -> dict:
+    return {alg: {**rec, "fitness": cost_of(rec, weights)} for alg, rec in records.items()}
+
+
 def scenario_table(settings: dict, runs: list[dict], exact_runs: list[dict],
-                   paper_tables: dict) -> ScenarioTable:
-    """Summarize a scenario's runs into its table."""
+                   paper_tables: dict, blind_runs: list[dict] | None = None) -> ScenarioTable:
+    """Summarize a scenario's runs into its table. `blind_runs`: the exact references without
+    the flow rule (a flow task with flow-blind planners), the optima those planners obey."""
     name = settings["name"]
     weights = (settings["weights"]["length"], settings["weights"]["smoothness"])
     unsolved = [r["algorithm"] for r in exact_runs if not r.get("path")]
-    exact = {r["algorithm"]: r for r in exact_runs if r.get("path")}
-    if "exact-fitness" in exact:
-        exact["exact-fitness"] = {**exact["exact-fitness"],
-                                  "fitness": cost_of(exact["exact-fitness"], weights)}
-    for alg in ("exact", "exact-time"):
-        if alg in exact:
-            exact[alg] = {**exact[alg], "fitness": cost_of(exact[alg], weights)}
+    exact = _with_fitness({r["algorithm"]: r for r in exact_runs if r.get("path")}, weights)
+    blind = _with_fitness({r["algorithm"]: r for r in blind_runs or () if r.get("path")},
+                          weights)
     algorithms = list(settings["algorithms"])
     by_algorithm = {alg: [r for r in runs if r["algorithm"] == alg] for alg in algorithms}
     flow = settings.get("vmax") is not None
-    ours = {alg: summarize(by_algorithm[alg], exact, weights, flow) for alg in algorithms}
+    ours = {alg: summarize(by_algorithm[alg], exact, weights, flow, blind) for alg in algorithms}
     paper = {metric: row for (scenario, metric), row in paper_tables.items() if scenario == name}
     return ScenarioTable(scenario=name, title=settings.get("title", name),
                          table_number=settings.get("table"), algorithms=algorithms, ours=ours,
                          paper=paper, exact=exact, stats=statistics(by_algorithm),
-                         unsolved=unsolved)
+                         unsolved=unsolved, blind=blind)

@@ -191,6 +191,8 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
     - ``ga+ga`` / ``ga+improved-ga``: Euclidean matrix -> conventional order GA -> the legs of
       that order planned by the (flow-blind) conventional / improved GA;
     - ``exact``: exact shortest legs obeying the flow rule -> Held-Karp order;
+    - ``exact-fitness``: exact min-E legs -> the order of least summed E (a lower bound on any
+      tour's E: the joined path adds the turns at the targets);
     - ``exact-time``: exact fastest legs in the current -> the order of least total time.
 
     ``params`` are the path GA's (`GAParams`; the order GA uses its population, iterations, Pc,

@@ -13,7 +13,8 @@ from cfd.artifact import FlowField
 from cfd.figures import plot_flow_depths, plot_flow_field
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning.figures import plot_convergence, plot_gridmap, plot_paths
+from planning import registry
+from planning.figures import planner_colours, plot_convergence, plot_gridmap, plot_paths
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -82,6 +83,13 @@ CASES = {
     "paths_3d": lambda p: plot_paths(map_3d(), {"GAM": PATH_3D}, p, infeasible={"GAM": [1]},
                                      start=(1, 1, 1), goal=(7, 3, 3), targets=[(4, 1, 2)]),
     "convergence": lambda p: plot_convergence(HISTORIES, p, title="convergence"),
+    "convergence_gap": lambda p: plot_convergence(
+        HISTORIES, p, reference={"GA": 24.0, "GAM": 24.0}, marked={"GA": [True, False, False]}),
+    "paths_2d_failed": lambda p: plot_paths(
+        map_2d(), {"GAM": PATH_2D}, p, failed={"Conventional GA": [PATH_2D[:6], PATH_2D[:4]]},
+        vmax=1.3),
+    "paths_3d_failed": lambda p: plot_paths(map_3d(), {"GAM": PATH_3D}, p, vmax=1.2,
+                                            failed={"Conventional GA": [PATH_3D[:4]]}),
 }
 
 
@@ -94,6 +102,28 @@ def test_figure_is_a_png_and_rerun_is_byte_identical(name, tmp_path):
     assert data.startswith(PNG_MAGIC) and len(data) > 5000
     assert data == Path(second).read_bytes()
     assert [p.name for p in tmp_path.iterdir() if p.is_file()] == [f"{name}.png"]
+
+
+def test_one_colour_per_planner_whatever_the_order():
+    labels = [registry.LABELS[n] for n in ("ga", "improved-ga", "gam")]
+    forward = planner_colours(labels)
+    backward = planner_colours(labels[::-1])
+    assert forward == backward == {registry.LABELS[n]: registry.COLOURS[n]
+                                   for n in ("ga", "improved-ga", "gam")}
+    assert planner_colours(["GAM", "mine"])["GAM"] == registry.COLOURS["gam"]
+    assert planner_colours(["mine"])["mine"] not in registry.COLOURS.values()
+
+
+def test_failed_trials_and_marked_runs_change_the_picture(tmp_path):
+    gm = map_2d()
+    a = plot_paths(gm, {"GAM": PATH_2D}, tmp_path / "a.png")
+    b = plot_paths(gm, {"GAM": PATH_2D}, tmp_path / "b.png", failed={"GA": [PATH_2D[:5]]})
+    assert a.read_bytes() != b.read_bytes()
+    ref = {"GA": 24.0, "GAM": 24.0}
+    c = plot_convergence(HISTORIES, tmp_path / "c.png", reference=ref)
+    d = plot_convergence(HISTORIES, tmp_path / "d.png", reference=ref,
+                         marked={"GAM": [False, True]})
+    assert c.read_bytes() != d.read_bytes()
 
 
 def test_flow_colours_differ_from_plain_map(tmp_path):

@@ -22,7 +22,13 @@ def test_names_and_kinds():
     assert {p.kind for p in registry.PLANNERS} == set(registry.KINDS)
     assert len(registry.BY_NAME) == len(registry.PLANNERS)
     assert registry.exact_references(tour=False, vmax=None) == ["exact", "exact-fitness"]
-    assert registry.exact_references(tour=True, vmax=1.2) == ["exact", "exact-time"]
+    assert registry.exact_references(tour=True, vmax=1.2) == ["exact", "exact-fitness",
+                                                              "exact-time"]
+    # one colour per planner; a baseline and its tour strategy share it
+    ga_colours = [registry.COLOURS[n] for n in registry.names("ga")]
+    assert len(set(ga_colours)) == len(ga_colours)
+    assert [registry.COLOURS[n] for n in registry.names("tour")] == ga_colours
+    assert len({registry.COLOURS[n] for n in registry.names("exact")}) == 3
     with pytest.raises(UserError, match="unknown planner 'astar'"):
         registry.get("astar")
 

@@ -61,3 +61,91 @@ def test_an_exact_reference_without_a_feasible_path_is_shown_not_dropped():
     table = report.scenario_table(SETTINGS, runs, blocked, report.load_paper_tables())
     assert "| exact shortest | no feasible path exists |" in table.to_markdown()
     assert "length_gap_pct" not in table.ours["gam"]
+
+
+FLOW_SETTINGS = {"name": "pier2_upstream", "title": "t", "table": 4, "vmax": 1.2,
+                 "algorithms": ["ga", "gam"], "weights": {"length": 1.0, "smoothness": 0.05}}
+
+
+def flow_runs():
+    """GA: shorter paths that cross strong current (no travel time but for one); GAM: longer,
+    feasible, flyable."""
+    runs = []
+    for trial in range(4):
+        runs.append({"algorithm": "ga", "trial": trial, "feasible": trial == 3,
+                     "path": [[1, 1], [2, 2]], "length_m": 28.0 + trial, "smoothness": 4.0,
+                     "inflections": 2, "converged_iteration": 10 + trial,
+                     "infeasible_segments": [] if trial == 3 else [0],
+                     "travel_time_s": 50.0 if trial == 3 else None,
+                     "fitness_history": [40.0, 32.0, 30.0 + trial]})
+        runs.append({"algorithm": "gam", "trial": trial, "feasible": True,
+                     "path": [[1, 1], [2, 2]], "length_m": 31.0, "smoothness": 6.0,
+                     "inflections": 3, "converged_iteration": 20, "infeasible_segments": [],
+                     "travel_time_s": 100.0 + trial, "fitness_history": [40.0, 31.3, 31.3]})
+    return runs
+
+
+FLOW_EXACT = [{"algorithm": "exact", "length_m": 30.5, "smoothness": 6.0, "inflections": 3,
+               "path": [[1, 1], [2, 2]], "travel_time_s": 900.0},
+              {"algorithm": "exact-fitness", "length_m": 30.5, "smoothness": 6.0,
+               "inflections": 3, "path": [[1, 1], [2, 2]], "travel_time_s": 900.0},
+              {"algorithm": "exact-time", "length_m": 38.0, "smoothness": 9.0, "inflections": 9,
+               "path": [[1, 1], [2, 2]], "travel_time_s": 80.0}]
+BLIND = [{"algorithm": "exact", "length_m": 28.0, "smoothness": 4.0, "inflections": 2,
+          "path": [[1, 1], [2, 2]]},
+         {"algorithm": "exact-fitness", "length_m": 28.0, "smoothness": 4.0, "inflections": 2,
+          "path": [[1, 1], [2, 2]]}]
+
+
+def test_gaps_are_to_the_optimum_under_the_rule_each_planner_obeys():
+    table = report.scenario_table(FLOW_SETTINGS, flow_runs(), FLOW_EXACT,
+                                  report.load_paper_tables(), BLIND)
+    ga, gam = table.ours["ga"], table.ours["gam"]
+    # the GA's paths cross strong current: compared with the flow-blind optimum, not negative
+    assert ga["length_gap_pct"] == pytest.approx(np.mean([0, 1, 2, 3]) / 28 * 100)
+    assert min(ga["values"]["length_gap_pct"]) >= 0
+    assert gam["length_gap_pct"] == pytest.approx((31 - 30.5) / 30.5 * 100)
+    # without the blind references the GA's gap would be negative: that is what we avoid
+    plain = report.scenario_table(FLOW_SETTINGS, flow_runs(), FLOW_EXACT,
+                                  report.load_paper_tables())
+    assert plain.ours["ga"]["length_gap_pct"] < 0
+    md = table.to_markdown()
+    assert "exact shortest, no flow rule | 28.00" in md
+    assert "Gaps of the flow-blind planners (Conventional GA)" in md
+    # the shortest GA path breaks the rule, and the cell says so
+    assert ga["text"]["optimal_path_length_m"] == \
+        "28.00 (breaks the flow rule; shortest feasible 31.00)"
+
+
+def test_every_mean_has_its_spread_and_its_count():
+    table = report.scenario_table(FLOW_SETTINGS, flow_runs(), FLOW_EXACT,
+                                  report.load_paper_tables(), BLIND)
+    ga, gam = table.ours["ga"], table.ours["gam"]
+    # the GA's travel time is its one flyable trial of 4, and the cell says so
+    assert report.cell_text("travel_time_s", ga) == "50.00 ± 0.00 (n=1 of 4)"
+    sd = np.std([100, 101, 102, 103], ddof=1)
+    assert report.cell_text("travel_time_s", gam) == f"101.50 ± {sd:.2f}"
+    assert gam["travel_time_ratio"] == pytest.approx(101.5 / 80)
+    assert report.cell_text("success_rate", ga) == "25% (1/4)"
+    assert report.cell_text("average_path_length_m", ga).startswith("29.50 ± 1.29")
+    # the GA's best E ends at 30..33 > 1.02 · 28.2 (its E* without the rule): never within 2%
+    assert table.ours["ga"]["never_near_share"] == 1.0
+    assert table.ours["gam"]["values"]["iterations_to_2pct"] == [2.0] * 4
+    assert "never: 0/4" in report.cell_text("iterations_to_2pct", gam)
+    rows = list(csv_rows(table))
+    assert ["pier2_upstream", "travel_time_s", "ga", "", "50.00", "0.00", "1", "50.00",
+            "50.00"] in rows
+
+
+def csv_rows(table):
+    import csv
+    import io
+    return csv.reader(io.StringIO(table.to_csv()))
+
+
+def test_a_tours_fitness_is_the_sum_of_its_legs():
+    legs = [{"length_m": 10.0, "smoothness": 2.0}, {"length_m": 5.0, "smoothness": 4.0}]
+    record = {"length_m": 15.0, "smoothness": 9.0, "legs": legs}
+    assert report.cost_of(record, (1.0, 0.5)) == pytest.approx(10 + 1 + 5 + 2)
+    assert report.iterations_to_near([30, 20.35, 20.3], 20.0) == 2
+    assert report.iterations_to_near([30, None, 25], 20.0) is None

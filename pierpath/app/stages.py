@@ -9,6 +9,7 @@ by `pierpath.app.reports`.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import logging
 from pathlib import Path
@@ -94,7 +95,7 @@ def flow_figure(settings: dict, flow, out_png) -> None:
     window = settings["gridmap"]["window"]
     title = f"{settings['title']}: current speed"
     if flow.ndim == 3:
-        figures.plot_flow_depths(flow, out_png)
+        figures.plot_flow_depths(flow, out_png, title=title, window=window)
     else:
         figures.plot_flow_field(flow, out_png, title=title,
                                 window=window[:4])
@@ -190,37 +191,69 @@ def read_runs(paths) -> list[dict]:
     return [json.loads(Path(p).read_text(encoding="utf-8")) for p in paths]
 
 
+def blind_references(settings: dict, gridmap) -> list[dict]:
+    """The exact shortest and min-E references without the flow rule, for a flow task with
+    flow-blind planners (the optima those planners obey); [] otherwise."""
+    if settings["vmax"] is None or all(registry.get(a).flow_aware
+                                       for a in settings["algorithms"]):
+        return []
+    task = dataclasses.replace(_task(settings), vmax=None)
+    records = []
+    for name in ("exact", "exact-fitness"):
+        record = {"scenario": settings["name"], "algorithm": name, "flow_rule": False}
+        record.update(registry.plan(name, gridmap, task, ga_params(settings),
+                                    lambda *tag: rng_for(settings["name"], *tag)))
+        records.append(record)
+    return records
+
+
 def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict) -> None:
     """The scenario's table (CSV + Markdown), path and convergence figures."""
     from planning import figures, report
 
     runs = read_runs(run_paths(run_dirs))
     exact = read_runs(exact_paths)
-    table = report.scenario_table(settings, runs, exact, report.load_paper_tables())
+    gridmap = load_gridmap(gridmap_path)
+    blind = blind_references(settings, gridmap)
+    table = report.scenario_table(settings, runs, exact, report.load_paper_tables(), blind)
     write_text_atomic(out["csv"], table.to_csv())
     write_text_atomic(out["md"], table.to_markdown())
     write_json(out["summary"], table.summary())
-    gridmap = load_gridmap(gridmap_path)
-    best = report.best_runs(runs)
+    found = report.best_runs(runs)
+    best = {alg: found[alg] for alg in settings["algorithms"] if alg in found}
     label = report.LABELS.get
     paths = {label(alg, alg): np.asarray(r["path"]) for alg, r in best.items() if r.get("path")}
     infeasible = {label(alg, alg): r.get("infeasible_segments", []) for alg, r in best.items()}
+    failed = {}
+    for r in runs:
+        if r.get("path") and not r["feasible"] and r is not best.get(r["algorithm"]):
+            failed.setdefault(label(r["algorithm"], r["algorithm"]), []).append(
+                np.asarray(r["path"]))
     if exact and exact[0].get("path"):
         ref = exact[0]
         paths[label(ref["algorithm"], ref["algorithm"])] = np.asarray(ref["path"])
     targets = settings.get("targets")
     figures.plot_paths(gridmap, paths, out["paths_png"], title=settings["title"],
-                       infeasible=infeasible,
+                       infeasible=infeasible, failed=failed,
                        start=None if targets else tuple(settings["start"]),
                        goal=None if targets else tuple(settings["goal"]),
                        targets=[tuple(t) for t in targets] if targets else None,
                        vmax=settings["vmax"])
-    histories = {}
+    histories, marked, reference = {}, {}, {}
     for r in runs:
-        histories.setdefault(label(r["algorithm"], r["algorithm"]), []).append(
-            r.get("fitness_history") or r.get("history", []))
-    figures.plot_convergence(histories, out["convergence_png"], title=settings["title"],
-                             ylabel="E = ω1·D + ω2·S of the best path")
+        name = label(r["algorithm"], r["algorithm"])
+        histories.setdefault(name, []).append(r.get("fitness_history") or r.get("history", []))
+        marked.setdefault(name, []).append(not r["feasible"] or r.get("flyable") is False)
+    for alg in settings["algorithms"]:
+        refs = report.references_for(alg, table.exact, table.blind)
+        if "exact-fitness" in refs:
+            reference[label(alg, alg)] = refs["exact-fitness"]["fitness"]
+    title = settings["title"] + ("\n(flow-blind planners: gap to the optimum without the "
+                                 "flow rule)" if table.blind else "")
+    figures.plot_convergence(histories, out["convergence_png"], title=title,
+                             reference=reference or None, marked=marked,
+                             ylabel="gap of the best path's E to the exact min E (%)"
+                             if reference else "E = ω1·D + ω2·S of the best path")
 
 
 def assemble_stage(settings: dict, inputs: dict, out_dir) -> None:
