@@ -149,3 +149,27 @@ def test_a_tours_fitness_is_the_sum_of_its_legs():
     assert report.cost_of(record, (1.0, 0.5)) == pytest.approx(10 + 1 + 5 + 2)
     assert report.iterations_to_near([30, 20.35, 20.3], 20.0) == 2
     assert report.iterations_to_near([30, None, 25], 20.0) is None
+
+
+def test_report_md_has_table_parts_and_says_the_travel_time_plainly(tmp_path):
+    import json
+
+    from pierpath.app import reports
+
+    paths = []
+    for name in ("pier3d_upstream", "pier3d_downstream"):
+        settings = {**FLOW_SETTINGS, "name": name, "table": 6}
+        table = report.scenario_table(settings, flow_runs(), FLOW_EXACT,
+                                      report.load_paper_tables(), BLIND)
+        paths.append(tmp_path / f"{name}.json")
+        paths[-1].write_text(json.dumps(table.summary()), encoding="utf-8")
+    reports.tables_stage(paths, tmp_path / "tables", tmp_path / "report.md")
+    md = (tmp_path / "tables" / "table6.md").read_text(encoding="utf-8")
+    assert md.index("# Table 6(a): t") < md.index("# Table 6(b): t")
+    text = (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert "`pier3d_downstream` (a), `pier3d_upstream` (b)" in text
+    # GAM's mean 101.5 s over the exact fastest's 80 s; the min-E path's 900 s
+    assert ("Table 6(b), `pier3d_upstream`: GAM takes 102 s (mean of 4 flyable trials of 4, "
+            "range 100–103 s), 1.3× the exact fastest; the exact min E path takes 900 s "
+            "(11.2×)") in text
+    assert "| noise |" in text

@@ -211,6 +211,17 @@ def test_exact_tour_is_the_best_order():
     _check_tour(timed, g, TARGETS)
     assert timed.travel_time_s <= result.travel_time_s + 1e-9
     assert result.fitness == pytest.approx(result.length_m + costs.smoothness(result.path))
+    # the min-E tour: Held-Karp over exact min-E legs, never above another order's E sum
+    weights = (1.0, 0.5)
+    least = registry.plan_tour(g, TARGETS, "exact-fitness", SMALL, _rng_for(0), vmax=1.4,
+                               weights=weights)
+    _check_tour(least, g, TARGETS)
+    e, _ = tsp.leg_matrix(g, TARGETS, lambda i, j: exact.fitness_optimal_path(
+        g, TARGETS[i], TARGETS[j], weights=weights, vmax=1.4), cost="fitness")
+    assert least.order_cost == pytest.approx(orders.enumerate_tours(e)[1])
+    shortest_e = sum(w * leg[k] for leg in result.legs
+                     for w, k in zip(weights, ("length_m", "smoothness")))
+    assert least.order_cost <= shortest_e + 1e-9
 
 
 @pytest.mark.parametrize("strategy", ["ga+ga", "ga+improved-ga", "tsp-gam+gam"])
