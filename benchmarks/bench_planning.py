@@ -96,7 +96,7 @@ def time_gam(shape, repeats, rng):
     corner = tuple(shape)
     start = (1,) * len(shape)
     seconds, peaks = [], []
-    for r in range(repeats):
+    for _ in range(repeats):
         gm = block_map(shape, rng, keep=(start, corner))
         problem = PathProblem(gm, start, corner, weights=PROJECT_WEIGHTS)
         s, p, _ = _timed(problem, GAParams(), 1)

@@ -41,7 +41,7 @@ def workflow_all(cores: int = 2) -> None:
         for tsv in sorted(copy.glob("results/_work/**/benchmarks/*.tsv")):
             rule = tsv.stem.split("-")[0]
             header, row = tsv.read_text().splitlines()[:2]
-            values = dict(zip(header.split("\t"), row.split("\t")))
+            values = dict(zip(header.split("\t"), row.split("\t"), strict=True))
             totals[rule] = totals.get(rule, 0.0) + float(values["s"])
             peak = max(peak, float(values["max_rss"]))
         print(f"snakemake -c{cores} all: {seconds:.0f} s wall, peak memory of one job "

@@ -61,7 +61,7 @@ def classify_entities(dim: int, tags, domain: Domain, layered: bool = False) -> 
         return groups
     boxes = np.array([gmsh.model.getBoundingBox(dim, t) for t in tags], dtype=float)
     codes = classify_boxes(boxes[:, :3], boxes[:, 3:], domain, layered)
-    for tag, c in zip(tags, codes):
+    for tag, c in zip(tags, codes, strict=True):
         groups[NAMES[c - 1]].append(tag)
     return groups
 

@@ -166,7 +166,7 @@ def wake_deficit(xy, domain: Domain, wake: WakeParams) -> np.ndarray:
     xy = np.asarray(xy, dtype=float)[:, :2]
     cds = pier_drag_coefficients(domain, wake)
     total = np.zeros(len(xy))
-    for p, cd in zip(domain.piers, cds):
+    for p, cd in zip(domain.piers, cds, strict=True):
         if cd > 0:
             total += _single_wake(xy, p, cd, wake, domain.inlet_speed)
     return np.minimum(total, wake.max_deficit * domain.inlet_speed)

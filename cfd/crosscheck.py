@@ -190,7 +190,8 @@ def plot_comparison(reference, candidate, grid_ref: GridMap, grid_cand: GridMap,
     with Style():
         fig = new_figure(15.0, 5.0)
         axes = fig.subplots(1, 3)
-        for ax, ras, mask, title, g in zip(axes, rasters, strong, titles, (grid_ref, grid_cand)):
+        for ax, ras, mask, title, g in zip(axes[:2], rasters, strong, titles,
+                                           (grid_ref, grid_cand), strict=True):
             im = ax.imshow(ras, origin="lower", extent=extent, cmap=CMAP, vmin=0.0, vmax=top,
                            interpolation="nearest")
             ax.add_collection(LineCollection(_outline(mask, lo, h), colors="white",
@@ -209,7 +210,7 @@ def plot_comparison(reference, candidate, grid_ref: GridMap, grid_cand: GridMap,
         labels = ("pier (obstacle)", "weak in both", "strong in both", f"only {titles[0]}",
                   f"only {titles[1]}")
         ax.legend(handles=[Patch(facecolor=c, edgecolor="0.3", label=lab)
-                           for c, lab in zip(AGREE_COLOURS, labels)],
+                           for c, lab in zip(AGREE_COLOURS, labels, strict=True)],
                   loc="upper left", framealpha=0.9)
         for a in axes:
             for x, y, d in piers:

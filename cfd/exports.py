@@ -269,7 +269,7 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int
         table = list(csv.reader(lines, skipinitialspace=True))
     else:
         table = [line.split() for line in lines]
-    for (lineno, _), fields in zip(rows, table):
+    for (lineno, _), fields in zip(rows, table, strict=True):
         if len(fields) != ncol:
             raise UserError(f"{path}: line {lineno} has {len(fields)} values, expected {ncol} "
                             f"(truncated file?)")

@@ -124,7 +124,7 @@ def plot_flow_depths(flow, out_png, depths=None, title: str | None = None, piers
         fig = Figure(figsize=(4.2 * ncols + 1.0, nrows * max(1.8, 4.2 * aspect + 0.9)),
                      dpi=DPI, layout="constrained")
         axes = []
-        for i, (z, speed) in enumerate(zip(depths, rasters)):
+        for i, (z, speed) in enumerate(zip(depths, rasters, strict=True)):
             ax = fig.add_subplot(nrows, ncols, i + 1)
             image = ax.imshow(np.ma.masked_invalid(speed), origin="lower", extent=extent,
                               cmap=CMAP, vmin=0.0, vmax=top, interpolation="nearest")

@@ -84,8 +84,9 @@ def _check_sizes(domain: Domain, mesh_size, near_size, near_radius) -> list[tupl
         raise UserError(f"mesh: mesh_size must be positive, got {mesh_size}")
     n = len(domain.piers)
     out = []
-    for i, (p, ns, nr) in enumerate(zip(domain.piers, _per_pier(near_size, n, "near_size"),
-                                        _per_pier(near_radius, n, "near_radius")), start=1):
+    sizes = _per_pier(near_size, n, "near_size")
+    radii = _per_pier(near_radius, n, "near_radius")
+    for i, (p, ns, nr) in enumerate(zip(domain.piers, sizes, radii, strict=True), start=1):
         ns = p.d * NEAR_SIZE_PER_D if ns is None else float(ns)
         nr = p.d * NEAR_RADIUS_PER_D if nr is None else float(nr)
         wall = min(ns, float(mesh_size))
@@ -131,7 +132,7 @@ def build_geometry(domain: Domain, mesh_size: float, near_size: float | None = N
     fields = []
     field_api = gmsh.model.mesh.field
     by_size: dict[tuple[float, float], list[int]] = {}
-    for p, (ns, nr) in zip(domain.piers, per_pier):
+    for p, (ns, nr) in zip(domain.piers, per_pier, strict=True):
         by_size.setdefault((min(ns, float(mesh_size)), nr), []).extend(
             t for t in groups["piers"] if _near_pier(gmsh.model.getBoundingBox(1, t), p))
     for (ns, nr), pier_curves in by_size.items():
@@ -187,7 +188,7 @@ def _collect(dim: int):
     points = coords.reshape(-1, 3)[order]
     etypes, _, enodes = gmsh.model.mesh.getElements(dim)
     cells = []
-    for et, nodes in sorted(zip(etypes, enodes), key=lambda t: int(t[0])):
+    for et, nodes in sorted(zip(etypes, enodes, strict=True), key=lambda t: int(t[0])):
         name, nn = _GMSH_TYPES[int(et)]
         conn = np.searchsorted(tags, nodes).reshape(-1, nn)
         cells.append((name, conn.astype(np.int64)))
@@ -240,7 +241,8 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         raise UserError(f"mesh: msh_version must be 2.2 or 4.1, got {msh_version}")
     nlayers = int(layers) if layers else (DEFAULT_LAYERS if domain.height is not None else 1)
     if split is None:
-        walls = [min(ns, float(mesh_size)) / p.d for p, (ns, _) in zip(domain.piers, per_pier)]
+        walls = [min(ns, float(mesh_size)) / p.d
+                 for p, (ns, _) in zip(domain.piers, per_pier, strict=True)]
         cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * float(mesh_size) ** 2)
         split = extrude_h is None and max(walls) * 2 <= MAX_WALL_SIZE_PER_D and cells > SPLIT_ABOVE
     factor = 2.0 if split else 1.0

@@ -231,6 +231,24 @@ def _rect_distance(cx, cy, half, px, py):
     return np.hypot(dx, dy)
 
 
+def _distances(inflate, near, where: str) -> tuple[float, float | None]:
+    """`inflate` and `near` (None: the default) as non-negative distances in metres."""
+    try:
+        inflate = float(inflate)
+    except (TypeError, ValueError):
+        raise UserError(f"{where}: inflate must be a distance in metres, got {inflate!r}") from None
+    if not (math.isfinite(inflate) and inflate >= 0):
+        raise UserError(f"{where}: inflate must be a non-negative distance, got {inflate!r} m")
+    if near is not None:
+        try:
+            near = float(near)
+        except (TypeError, ValueError):
+            raise UserError(f"{where}: near must be a distance in metres, got {near!r}") from None
+        if not near >= 0:
+            raise UserError(f"{where}: near must be a non-negative distance, got {near!r} m")
+    return inflate, near
+
+
 def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float = 0.0,
                     near: float | None = None, k: int | None = None, file=None) -> GridMap:
     """Resample `flow` (a `cfd.artifact.FlowField`) onto an n × ny (× k) grid map (Fig. 10).
@@ -250,19 +268,7 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
         k = _count("k (layers)", k, where)
     lo, hi = _window(window, flow, k, where)
     nd = len(lo)
-    try:
-        inflate = float(inflate)
-    except (TypeError, ValueError):
-        raise UserError(f"{where}: inflate must be a distance in metres, got {inflate!r}") from None
-    if not (math.isfinite(inflate) and inflate >= 0):
-        raise UserError(f"{where}: inflate must be a non-negative distance, got {inflate!r} m")
-    if near is not None:
-        try:
-            near = float(near)
-        except (TypeError, ValueError):
-            raise UserError(f"{where}: near must be a distance in metres, got {near!r}") from None
-        if not near >= 0:
-            raise UserError(f"{where}: near must be a non-negative distance, got {near!r} m")
+    inflate, near = _distances(inflate, near, where)
     pier = pier_array(piers, flow, where)
 
     h = (hi[0] - lo[0]) / n
@@ -304,7 +310,7 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
         if nd == 2:
             return xy
         rep = np.repeat(xy[None], layers, axis=0)                       # (k, q, 2)
-        z = np.broadcast_to(zc[:, None, None], rep.shape[:2] + (1,))
+        z = np.broadcast_to(zc[:, None, None], (*rep.shape[:2], 1))
         return np.concatenate([rep, z], axis=2).reshape(-1, 3)
 
     centres = np.column_stack([cx.ravel(), cy.ravel()])

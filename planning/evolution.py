@@ -87,7 +87,7 @@ class _CostCache:
             unique = list({id(ind): ind for ind in missing}.values())
             values = np.asarray(self.recipe.evaluate(unique, self.problem, self.params),
                                 dtype=float)
-            for ind, value in zip(unique, values):
+            for ind, value in zip(unique, values, strict=True):
                 self.known[id(ind)] = float(value)
         self.alive.append(population)  # keep objects alive so their ids stay unique
         return np.array([self.known[id(ind)] for ind in population], dtype=float)
@@ -120,7 +120,7 @@ def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
                 break
             rest = list(step(rest, rest_costs, problem, params, rng))
             rest_costs = cache.costs(rest)
-        population = [elite] + rest
+        population = [elite, *rest]
         costs = cache.costs(population)
         cache.reset(population)
         best_index = int(np.argmin(costs))

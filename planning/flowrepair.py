@@ -90,15 +90,15 @@ def _reroute_random(paths, problem, params, rng) -> list:
                 meta.append((k, a, b))
     pieces = interpolate(seeds, fgrid, rng)
     cands = [None if piece is None else splice(paths[k][:a], piece, paths[k][b + 1:])
-             for (k, a, b), piece in zip(meta, pieces)]
+             for (k, a, b), piece in zip(meta, pieces, strict=True)]
     cands = finish_many(cands, problem)
     out = [None] * len(paths)
-    good = [(m, c) for m, c in zip(meta, cands) if c is not None]
+    good = [(m, c) for m, c in zip(meta, cands, strict=True) if c is not None]
     if not good:
         return out
     length, _, bad = path_terms([c for _, c in good], problem, smooth=False, flow=True)
     best = {}
-    for ((k, _, _), child), nb, d in zip(good, bad.tolist(), length.tolist()):
+    for ((k, _, _), child), nb, d in zip(good, bad.tolist(), length.tolist(), strict=True):
         if k not in best or (nb, d) < best[k][:2]:
             best[k] = (nb, d, child)
     current = path_terms(paths, problem, smooth=False, flow=True)[2]
@@ -121,10 +121,10 @@ def _repair_many(paths, problem, params, rng, exact_left: int):
         if not pending:
             break
         done = _reroute_random([out[k] for k in pending], problem, params, rng)
-        for k, child in zip(pending, done):
+        for k, child in zip(pending, done, strict=True):
             if child is not None:
                 out[k] = child
-        still = [k for k, c in zip(pending, done) if c is not None]
+        still = [k for k, c in zip(pending, done, strict=True) if c is not None]
         pending = [k for k in still if len(_bad_segments(out[k], problem))]
     for k in range(len(paths)):
         if exact_left <= 0:
@@ -164,6 +164,6 @@ def replan_flow(population, costs, problem, params, rng):
     repaired, _ = _repair_many([population[k] for k in order], problem, params, rng,
                                int(params.exact_repairs))
     out = list(population)
-    for k, path in zip(order, repaired):
+    for k, path in zip(order, repaired, strict=True):
         out[k] = path
     return out

@@ -55,7 +55,7 @@ def clearance_table(free: np.ndarray) -> np.ndarray | None:
         return None
     table = np.ones((free.size, 3 ** ndim), dtype=bool)
     codes = (steps + 1) @ (3 ** np.arange(ndim, dtype=np.int64))
-    for code, ok in zip(codes.tolist(), allowed):
+    for code, ok in zip(codes.tolist(), allowed, strict=True):
         table[:, code] = ok
     return table
 
@@ -112,7 +112,7 @@ def grid_edges(free: np.ndarray) -> Edges:
     flat = free.ravel(order="F")
     free_num = np.flatnonzero(flat)
     cells = np.stack(np.unravel_index(free_num, free.shape, order="F"), axis=1)
-    strides = np.cumprod((1,) + free.shape[:-1]).astype(np.int64)
+    strides = np.cumprod((1, *free.shape[:-1])).astype(np.int64)
     dst = cells[:, None, :] + steps[None, :, :]
     inside = np.all((dst >= 0) & (dst < shape), axis=-1)
     dst_num = np.where(inside[..., None], dst, 0) @ strides
@@ -138,7 +138,7 @@ def flow_bad_table(coords: np.ndarray, hi: np.ndarray, velocity: np.ndarray, vma
     ``velocity`` (n_cells, ndim) by cell number."""
     n, ndim = coords.shape
     pow3 = 3 ** np.arange(ndim, dtype=np.int64)
-    strides = np.cumprod((1,) + tuple(int(h) for h in hi[:-1])).astype(np.int64)
+    strides = np.cumprod((1, *(int(h) for h in hi[:-1]))).astype(np.int64)
     table = np.zeros((n, 3 ** ndim), dtype=bool)
     for m in moves(ndim):
         code = int((m + 1) @ pow3)

@@ -95,7 +95,7 @@ def finish_many(candidates, problem) -> list:
         return out
     clean = cut_loops_many([candidates[k] for k in idx], problem.grid.size)
     ok = problem.grid.valid_mask(clean, problem.start_cell, problem.goal_cell)
-    for k, path, good in zip(idx, clean, ok.tolist()):
+    for k, path, good in zip(idx, clean, ok.tolist(), strict=True):
         if good:
             out[k] = path
     return out
@@ -122,11 +122,11 @@ def _bridge(jobs, problem, rng, attempts: int) -> list:
             front, back = jobs[k]
             i = rng.integers(0, len(front) - 1, size=batch)
             j = rng.integers(1, len(back), size=batch)
-            for a, b in zip(i.tolist(), j.tolist()):
+            for a, b in zip(i.tolist(), j.tolist(), strict=True):
                 seeds.append(np.array([front[a], back[b]]))
                 meta.append((k, a, b))
         pieces = interpolate(seeds, grid, rng)
-        for (k, a, b), piece in zip(meta, pieces):
+        for (k, a, b), piece in zip(meta, pieces, strict=True):
             if piece is not None and out[k] is None:
                 front, back = jobs[k]
                 out[k] = splice(front[:a], piece, back[b + 1:])
@@ -211,7 +211,7 @@ def initialize_paths(problem, params, rng) -> list:
             # redraw the layer cell each failed connection leads to; its next one is redone
             row, col = np.divmod(pending, per)
             inner = col + 1 < per
-            for i, c in zip(row[inner].tolist(), (col[inner] + 1).tolist()):
+            for i, c in zip(row[inner].tolist(), (col[inner] + 1).tolist(), strict=True):
                 cells = problem.layer_cells[c - 1]
                 nodes[i, c] = cells[rng.integers(len(cells))]
             redo = np.unique(np.concatenate([pending, (row * per + col + 1)[inner]]))
@@ -220,15 +220,15 @@ def initialize_paths(problem, params, rng) -> list:
             pending = redo
         row, col = np.divmod(pending, per)
         seeds = list(np.stack([nodes[row, col], nodes[row, col + 1]], axis=1))
-        for k, piece in zip(pending.tolist(), interpolate(seeds, problem.grid, rng)):
+        for k, piece in zip(pending.tolist(), interpolate(seeds, problem.grid, rng), strict=True):
             pieces[k] = piece
         pending = np.array([k for k in pending.tolist() if pieces[k] is None], dtype=np.int64)
         if not len(pending):
             break
     if len(pending):
         row, col = np.divmod(pending, per)
-        pairs = list(zip(nodes[row, col].tolist(), nodes[row, col + 1].tolist()))
-        for k, piece in zip(pending.tolist(), _graph_pieces(pairs, problem, rng)):
+        pairs = list(zip(nodes[row, col].tolist(), nodes[row, col + 1].tolist(), strict=True))
+        for k, piece in zip(pending.tolist(), _graph_pieces(pairs, problem, rng), strict=True):
             pieces[k] = piece
     candidates = []
     for i in range(n):
@@ -299,7 +299,7 @@ def _change_paths(pairs, problem, params, rng) -> list:
     lonely = [k for k, c in enumerate(out) if c is None]
     if lonely:
         bridged = _bridge([pairs[k] for k in lonely], problem, rng, int(params.bridge_attempts))
-        for k, child in zip(lonely, bridged):
+        for k, child in zip(lonely, bridged, strict=True):
             out[k] = child
     return out
 
@@ -317,7 +317,7 @@ def migrate(population, costs, problem, params, rng):
     pairs = [(population[k], population[j]) for k, j in chosen]
     who = [k for k, _ in chosen]
     out = list(population)
-    for k, child in zip(who, _change_paths(pairs, problem, params, rng)):
+    for k, child in zip(who, _change_paths(pairs, problem, params, rng), strict=True):
         if child is not None:
             out[k] = child
     return out
@@ -346,7 +346,7 @@ def _cross_pairs(population, pairs, problem, params, rng, join: bool):
             jobs += [(population[i], population[j]), (population[j], population[i])]
         done += _bridge(jobs, problem, rng, int(params.crossover_attempts))
         slots += [s for pair in lonely for s in pair]
-    for slot, child in zip(slots, done):
+    for slot, child in zip(slots, done, strict=True):
         if child is not None:
             out[slot] = child
     return out
@@ -399,8 +399,8 @@ def _replace_segments(paths, problem, rng) -> list:
     sizes = np.array([len(paths[k]) for k in live])
     i = rng.integers(0, sizes - 2)
     j = rng.integers(i + 2, sizes)
-    a_num = np.array([paths[k][x] for k, x in zip(live, i.tolist())])
-    b_num = np.array([paths[k][x] for k, x in zip(live, j.tolist())])
+    a_num = np.array([paths[k][x] for k, x in zip(live, i.tolist(), strict=True)])
+    b_num = np.array([paths[k][x] for k, x in zip(live, j.tolist(), strict=True)])
     a, b = grid.coords[a_num], grid.coords[b_num]
     kind = rng.random(len(live))
     corner = _octile_corners(a, b, rng)
@@ -417,9 +417,9 @@ def _replace_segments(paths, problem, rng) -> list:
     direct = (kind < DIRECT_SHARE) | (mid == a_num) | (mid == b_num)
     seeds = [np.array([x, y]) if d else np.array([x, m, y])
              for x, m, y, d in zip(a_num.tolist(), mid.tolist(), b_num.tolist(),
-                                   direct.tolist())]
+                                   direct.tolist(), strict=True)]
     pieces = interpolate(seeds, grid, rng)
-    for k, x, y, piece in zip(live, i.tolist(), j.tolist(), pieces):
+    for k, x, y, piece in zip(live, i.tolist(), j.tolist(), pieces, strict=True):
         if piece is not None:
             out[k] = splice(paths[k][:x], piece, paths[k][y + 1:])
     return finish_many(out, problem)
@@ -434,7 +434,7 @@ def _mutate_with(population, costs, problem, rng, probabilities):
     out = list(population)
     chosen = np.flatnonzero(rng.random(len(population)) < probabilities).tolist()
     for k, child in zip(chosen, _replace_segments([population[k] for k in chosen], problem,
-                                                  rng)):
+                                                  rng), strict=True):
         if child is not None:
             out[k] = child
     return out

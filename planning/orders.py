@@ -293,7 +293,7 @@ def held_karp(matrix) -> tuple[list, float]:
         prev_j = int(parent[mask, j])
         mask ^= 1 << j
         j = prev_j
-    return [0] + order[::-1], cost
+    return [0, *order[::-1]], cost
 
 
 def enumerate_tours(matrix) -> tuple[list, float]:

@@ -58,7 +58,7 @@ class Grid:
         self.shape = tuple(int(s) for s in blocked.shape)
         self.ndim = blocked.ndim
         self.size = int(blocked.size)
-        self.strides = np.cumprod((1,) + self.shape[:-1]).astype(np.int64)
+        self.strides = np.cumprod((1, *self.shape[:-1])).astype(np.int64)
         self.blocked = np.ascontiguousarray(blocked.ravel(order="F"))
         self.coords = (np.stack(np.unravel_index(np.arange(self.size), self.shape, order="F"),
                                 axis=1) + 1).astype(np.int64)
@@ -83,7 +83,7 @@ class Grid:
         # bounds checks: pnum = to_pad[num] + window offset; from_pad[pnum] = num or -1
         self.pad = int(self.depth.max()) + 2
         padded = np.pad(blocked, self.pad, constant_values=True)
-        self.pad_strides = np.cumprod((1,) + padded.shape[:-1]).astype(np.int64)
+        self.pad_strides = np.cumprod((1, *padded.shape[:-1])).astype(np.int64)
         self.pad_blocked = padded.ravel(order="F")
         self.to_pad = (self.coords - 1 + self.pad) @ self.pad_strides
         self.from_pad = np.full(padded.size, -1, dtype=np.int64)
@@ -349,7 +349,8 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     nodes = nodes[order]
     ends = np.cumsum(np.bincount(owner, minlength=count))
     pieces = np.split(nodes, ends[:-1])
-    return [as_path(piece) if ok else None for piece, ok in zip(pieces, alive.tolist())]
+    return [as_path(piece) if ok else None
+            for piece, ok in zip(pieces, alive.tolist(), strict=True)]
 
 
 def connect(a: tuple, b: tuple, blocked: np.ndarray, rng: np.random.Generator,

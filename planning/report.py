@@ -107,7 +107,8 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
             ref = cost_of(exact["exact-fitness"], weights)
             out["fitness_gap_pct"] = float(np.mean(
                 [(cost_of(r, weights) - ref) / ref * 100 for r in with_path]))
-    iterations = [r["converged_iteration"] for r in runs if r.get("converged_iteration") is not None]
+    iterations = [r["converged_iteration"] for r in runs
+                  if r.get("converged_iteration") is not None]
     if iterations:
         out["average_iteration"] = float(np.mean(iterations))
     out["success_rate"] = float(np.mean([bool(r["feasible"]) for r in runs])) if runs else 0.0

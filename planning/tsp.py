@@ -227,7 +227,7 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
         solved = OrderResult(order, order_cost, None, [])
     else:
         solved = solve_order(matrix, strategy.order, params, rng_for("order"))
-    pairs = list(zip(solved.order[:-1], solved.order[1:]))
+    pairs = list(itertools.pairwise(solved.order))
     flown = []
     for i, j in pairs:
         if (i, j) not in legs:
@@ -247,7 +247,7 @@ def _summed(histories: list) -> list:
 
 def _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax, threshold_deg,
                  ga: bool) -> TourResult:
-    leg_dicts = [_leg_dict(i, j, r) for (i, j), r in zip(pairs, flown)]
+    leg_dicts = [_leg_dict(i, j, r) for (i, j), r in zip(pairs, flown, strict=True)]
     converged = history = fitness_history = None
     if ga:
         converged = (solved.converged_iteration or 0) + float(

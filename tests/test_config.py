@@ -30,7 +30,8 @@ def test_defaults_are_inherited():
     assert s["ga"] == dataclasses.asdict(GAParams())
     assert (s["ga"]["population"], s["ga"]["iterations"], s["ga"]["pc"], s["ga"]["pm"]) == \
         (50, 50, 0.8, 0.2)                          # the paper's section 4.1.1
-    assert s["trials"] == 10 and s["threshold_deg"] == 90 and s["title"] == "Static 20 × 20 grid map"
+    assert s["trials"] == 10 and s["threshold_deg"] == 90
+    assert s["title"] == "Static 20 × 20 grid map"
 
 
 def test_layers_override_in_order():
@@ -45,7 +46,8 @@ def test_layers_override_in_order():
 
 def test_flow_defaults_filled_once():
     s = scenario_settings(CONFIG, "pier2_upstream")
-    assert set(owner.FLOW_DEFAULTS) <= set(s["flow"]) and set(owner.GRIDMAP_DEFAULTS) <= set(s["gridmap"])
+    assert set(owner.FLOW_DEFAULTS) <= set(s["flow"])
+    assert set(owner.GRIDMAP_DEFAULTS) <= set(s["gridmap"])
     assert s["flow"]["layout"] == "tandem" and s["flow"]["mesh_size"] == 1.0
     assert s["gridmap"]["m"] == 5                     # the config's value wins
     export = copy.deepcopy(CONFIG)
@@ -57,7 +59,7 @@ def test_flow_defaults_filled_once():
 def test_library_defaults_agree_with_the_owner():
     assert owner.FLOW_DEFAULTS["diameter"] == geometry.PAPER_D
     assert owner.FLOW_DEFAULTS["inlet_speed"] == geometry.tandem_piers().inlet_speed
-    assert owner.GA_DEFAULTS == dataclasses.asdict(GAParams())
+    assert dataclasses.asdict(GAParams()) == owner.GA_DEFAULTS
 
 
 def _ga_schema():
@@ -101,8 +103,9 @@ def test_cli_defaults_come_from_the_owner():
                      ("average_last", "average_last"), ("threads", "threads")):
         assert getattr(flow, arg) == owner.FLOW_DEFAULTS[key]
     grid = parser.parse_args(["gridmap", "f.vtu", "--window", "0,0,1,1", "--n", "2", "-o", "g.npz"])
-    assert (grid.m, grid.inflate, grid.format) == (
-        owner.GRIDMAP_DEFAULTS["m"], owner.GRIDMAP_DEFAULTS["inflate"], owner.FLOW_DEFAULTS["format"])
+    assert (grid.m, grid.inflate, grid.format) == (owner.GRIDMAP_DEFAULTS["m"],
+                                                   owner.GRIDMAP_DEFAULTS["inflate"],
+                                                   owner.FLOW_DEFAULTS["format"])
 
 
 def test_schema_export_formats_are_the_readers():
@@ -115,15 +118,22 @@ def test_crosscheck_defaults():
 
 
 @pytest.mark.parametrize("edit, message", [
-    (lambda c: c["scenarios"]["grid20"].update(colour="red"), "scenarios.grid20: unknown key 'colour'"),
-    (lambda c: c["scenarios"]["grid20"].update(ga={"pc": 1.5}), "scenarios.grid20.ga.pc: 1.5 is greater than the maximum of 1"),
-    (lambda c: c["scenarios"]["grid20"].update(trials=0), "scenarios.grid20.trials: 0 is less than the minimum of 1"),
-    (lambda c: c["scenarios"]["grid20"].update(map="config/maps/none.txt"), "scenarios.grid20.map: no such file"),
+    (lambda c: c["scenarios"]["grid20"].update(colour="red"),
+     "scenarios.grid20: unknown key 'colour'"),
+    (lambda c: c["scenarios"]["grid20"].update(ga={"pc": 1.5}),
+     "scenarios.grid20.ga.pc: 1.5 is greater than the maximum of 1"),
+    (lambda c: c["scenarios"]["grid20"].update(trials=0),
+     "scenarios.grid20.trials: 0 is less than the minimum of 1"),
+    (lambda c: c["scenarios"]["grid20"].update(map="config/maps/none.txt"),
+     "scenarios.grid20.map: no such file"),
     (lambda c: c["scenarios"]["grid20"].pop("goal"), "needs 'start' and 'goal'"),
-    (lambda c: c["scenarios"]["grid20"].update(algorithms=["gam", "dijkstra"]), "unknown planner 'dijkstra'"),
+    (lambda c: c["scenarios"]["grid20"].update(algorithms=["gam", "dijkstra"]),
+     "unknown planner 'dijkstra'"),
     (lambda c: c["scenarios"]["grid20"].update(flow={"source": "builtin"}), "exactly one of 'map'"),
-    (lambda c: c["scenarios"]["pier2_upstream"]["flow"].update(wake={"cdd": 0.3}), "unknown key 'cdd'"),
-    (lambda c: c["scenarios"]["grid20"].update(weights={"length": 0}), "less than or equal to the minimum of 0"),
+    (lambda c: c["scenarios"]["pier2_upstream"]["flow"].update(wake={"cdd": 0.3}),
+     "unknown key 'cdd'"),
+    (lambda c: c["scenarios"]["grid20"].update(weights={"length": 0}),
+     "less than or equal to the minimum of 0"),
 ])
 def test_config_mistakes(edit, message):
     config = copy.deepcopy(CONFIG)

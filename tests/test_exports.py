@@ -184,7 +184,7 @@ def test_broken_vtk_file(tmp_path):
 
 def test_vtk_without_velocity(tmp_path):
     text = (DATA / "quads_cells.vtk").read_text().replace("VECTORS Velocity", "VECTORS force")
-    with pytest.raises(UserError, match="missing velocity vector.*force"):
+    with pytest.raises(UserError, match=r"missing velocity vector.*force"):
         read_export(write(tmp_path, text, "f.vtk"))
 
 

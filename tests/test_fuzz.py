@@ -355,7 +355,7 @@ def mangled_csv_map(draw, three_d):
                 ["0", "-1", "9" * 30, str(2**63), str(10**9), "1.5", "1e3"]))
         elif kind == "short row":
             body[r] = body[r][: draw(st.integers(0, len(body[r])))]
-    data = _join([header] + body)
+    data = _join([header, *body])
     if draw(st.booleans()):
         data = draw(mangled(data))
     return data

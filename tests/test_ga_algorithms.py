@@ -1,5 +1,6 @@
 """The GA family end to end: recipes, run_planner, reproducibility, flow-aware GAM."""
 
+import itertools
 import json
 
 import numpy as np
@@ -34,7 +35,7 @@ def test_each_algorithm_finds_a_valid_path(name):
     assert result.feasible
     assert is_valid_path(result.path, gm, (1, 1), (20, 20))
     assert len(result.history) == SMALL.iterations
-    assert all(b <= a + 1e-12 for a, b in zip(result.history, result.history[1:]))
+    assert all(b <= a + 1e-12 for a, b in itertools.pairwise(result.history))
     assert result.length_m == pytest.approx(
         2.0 * np.linalg.norm(np.diff(result.path, axis=0), axis=1).sum())
     assert 0 <= result.converged_iteration <= SMALL.iterations
@@ -159,7 +160,7 @@ def test_evolve_works_for_permutations():
     evo = evolve(recipe, 8, GAParams(population=10, iterations=30), np.random.default_rng(0))
     assert isinstance(evo, Evolution) and evo.feasible
     assert len(evo.history) == 30
-    assert all(b <= a for a, b in zip(evo.history, evo.history[1:]))
+    assert all(b <= a for a, b in itertools.pairwise(evo.history))
     assert evo.best_cost == evo.history[-1] <= evo.initial_best_cost
 
 

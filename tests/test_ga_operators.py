@@ -190,7 +190,7 @@ def test_ga_cost_is_in_metres_like_the_reported_fitness():
     rng = np.random.default_rng(3)
     population = op.initialize_paths(problem.tables, GAParams(population=6), rng)
     costs = op.path_costs(population, problem.tables, problem.weights)
-    for path, cost in zip(population, costs):
+    for path, cost in zip(population, costs, strict=True):
         expected = score_path(gm, problem.grid.to_coords(path), problem.weights).fitness
         assert cost == pytest.approx(expected)
 
@@ -241,7 +241,7 @@ def test_batched_loop_removal_equals_one_by_one(seed, ndim):
                 nodes.append(nxt)
         paths.append(as_path(gm.number(np.array(nodes))))
     batched = cut_loops_many(paths, gm.n_cells)
-    for path, cut in zip(paths, batched):
+    for path, cut in zip(paths, batched, strict=True):
         expected = gm.number(remove_loops(gm.coords(path), gm))
         assert cut.tolist() == expected.tolist()
 
@@ -254,7 +254,7 @@ def test_batched_interpolation_gives_continuous_connections():
     seeds = [rng.choice(free, 3, replace=False) for _ in range(40)]
     pieces = interpolate(seeds, grid, rng)
     assert sum(p is not None for p in pieces) >= 20
-    for seed, piece in zip(seeds, pieces):
+    for seed, piece in zip(seeds, pieces, strict=True):
         if piece is None:
             continue
         assert piece[0] == seed[0] and piece[-1] == seed[-1] and seed[1] in piece
@@ -271,5 +271,5 @@ def test_flow_table_matches_flow_rule():
     problem = PathProblem(gm, (1, 1), (7, 6), vmax=1.3)
     population = op.initialize_paths(problem.tables, GAParams(population=20), rng)
     _, _, bad = op.path_terms(population, problem.tables, flow=True)
-    for path, count in zip(population, bad):
+    for path, count in zip(population, bad, strict=True):
         assert count == len(infeasible_segments(gm, gm.coords(path), 1.3))

@@ -138,7 +138,7 @@ def test_boundary_rule_on_boxes():
     assert boundaries.classify_boxes(lo, hi, dom, layered=True).tolist() == want
     # in a plane mesh a face midpoint is a degenerate box; nothing is bottom or top
     plane = boundaries.classify_boxes(lo[:5, :2], lo[:5, :2], dom)
-    assert plane.tolist() == want[:4] + [boundaries.PIER]
+    assert plane.tolist() == [*want[:4], boundaries.PIER]
     # within the tolerance, not beyond it
     tol = boundaries.tolerance(dom)
     near = np.array([[0.5 * tol, 3.0], [2 * tol, 3.0]])

@@ -127,8 +127,8 @@ def test_3d_domain(tmp_path):
 def test_missing_openfoam_is_one_line(monkeypatch, short_tandem, tmp_path):
     monkeypatch.setattr(environment.shutil, "which", lambda name: None)
     assert not openfoam.openfoam_available()
-    with pytest.raises(UserError, match="^simpleFoam not found: install Debian's openfoam "
-                                        "package$"):
+    with pytest.raises(UserError, match=r"^simpleFoam not found: install Debian's openfoam "
+                                        r"package$"):
         openfoam.run_openfoam(short_tandem, tmp_path / "c", mesh_size=2.0)
     assert not (tmp_path / "c").exists()
 

@@ -114,7 +114,7 @@ def brute_force_touches(cx, cy, half, px, py, radius):
         return True
     corners = [(cx - half, cy - half), (cx + half, cy - half), (cx + half, cy + half),
                (cx - half, cy + half)]
-    for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1]):
+    for (ax, ay), (bx, by) in zip(corners, corners[1:] + corners[:1], strict=True):
         ex, ey = bx - ax, by - ay
         t = min(max(((px - ax) * ex + (py - ay) * ey) / (ex * ex + ey * ey), 0.0), 1.0)
         if np.hypot(ax + t * ex - px, ay + t * ey - py) < radius - 1e-9:

@@ -202,7 +202,8 @@ def test_exact_tour_is_the_best_order():
     g = _flow_map()
     result = registry.plan_tour(g, TARGETS, "exact", SMALL, _rng_for(0), vmax=1.4)
     _check_tour(result, g, TARGETS)
-    assert result.feasible and result.infeasible_segments == [] and result.converged_iteration is None
+    assert result.feasible and result.infeasible_segments == []
+    assert result.converged_iteration is None
     m, _ = tsp.leg_matrix(g, TARGETS, lambda i, j: exact.shortest_path(
         g, TARGETS[i], TARGETS[j], vmax=1.4))
     for perm in itertools.permutations(range(1, 4)):
@@ -273,5 +274,6 @@ def test_known_legs_are_used_as_given():
     for i, j in known:
         known[(i, j)] = run_planner(PathProblem(g, TARGETS[i], TARGETS[j], vmax=1.4), "ga",
                                     SMALL, _rng_for(2)(f"leg-P{i + 1}-P{j + 1}"))
-    again = registry.plan_tour(g, TARGETS[:3], "ga+ga", SMALL, _rng_for(2), vmax=1.4, known_legs=known)
+    again = registry.plan_tour(g, TARGETS[:3], "ga+ga", SMALL, _rng_for(2), vmax=1.4,
+                               known_legs=known)
     assert json.dumps(again.to_dict()) == json.dumps(fresh.to_dict())

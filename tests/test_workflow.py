@@ -134,7 +134,8 @@ def write_fluent_export(path: Path) -> None:
 
     flow = solve_builtin(custom_piers(40, 20, [(12, 10, 2)]), mesh_size=1.0)
     lines = ["nodenumber,    x-coordinate,    y-coordinate,      x-velocity,      y-velocity"]
-    for i, ((x, y, _), (u, v, _)) in enumerate(zip(flow.points, flow.velocity), start=1):
+    rows = zip(flow.points, flow.velocity, strict=True)
+    for i, ((x, y, _), (u, v, _)) in enumerate(rows, start=1):
         lines.append(f"{i:10d},{x:16.9E},{y:16.9E},{u:16.9E},{v:16.9E}")
     path.write_text("\n".join(lines) + "\n")
 

@@ -27,7 +27,8 @@ def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
-        raise argparse.ArgumentTypeError(f"{what} must be comma-separated numbers, got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"{what} must be comma-separated numbers, got {text!r}") from None
     if len(values) not in n:
         raise argparse.ArgumentTypeError(
             f"{what} takes {' or '.join(map(str, n))} numbers, got {text!r}")
@@ -37,7 +38,8 @@ def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
 def _cell(text: str) -> tuple[int, ...]:
     values = _floats(text, (2, 3), "a cell")
     if any(not math.isfinite(v) or v != int(v) for v in values):
-        raise argparse.ArgumentTypeError(f"a cell is integer grid coordinates X,Y[,Z], got {text!r}")
+        raise argparse.ArgumentTypeError(
+            f"a cell is integer grid coordinates X,Y[,Z], got {text!r}")
     return tuple(int(v) for v in values)
 
 
@@ -175,7 +177,7 @@ def cmd_plan(args) -> int:
         if not planner.tours:
             raise UserError(f"--algorithm {args.algorithm} plans one leg; for a tour use one of "
                             f"{', '.join(registry.names(tours=True))}")
-        targets = (tuple(args.start),) + tuple(tuple(v) for v in args.via)
+        targets = (tuple(args.start), *(tuple(v) for v in args.via))
         task = registry.Task(targets=targets, **common)
     else:
         if args.goal is None:

@@ -15,11 +15,14 @@ reproduced byte for byte by a rerun from scratch.
 
 | file | what it is |
 |---|---|
-| `table.md`, `table.csv`, `summary.json` | the scenario's table{table_ref}: each planner's metrics over its trials beside the paper's values, and the exact references |
+| `table.md`, `table.csv`, `summary.json` | the scenario's table{table_ref}: \
+each planner's metrics over its trials beside the paper's values, and the exact references |
 | `paths.png` | the map with each planner's best path (infeasible segments marked) |
-| `convergence.png` | best fitness E per iteration for each planner (mean over trials, min–max band) |
+| `convergence.png` | best fitness E per iteration for each planner (mean over trials, \
+min–max band) |
 | `gridmap.png`, `gridmap.npz` | the planning grid (obstacles{flow_ref}) |
-{flow_row}| `runs/<planner>/trial<k>.json` | one record per run: path, length, inflections, convergence iteration, history{flow_fields} |
+{flow_row}| `runs/<planner>/trial<k>.json` | one record per run: path, length, inflections, \
+convergence iteration, history{flow_fields} |
 | `exact/<reference>.json` | the exact reference planners' paths |
 """
 

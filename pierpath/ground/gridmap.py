@@ -217,7 +217,7 @@ class GridMap:
         names = "xyz"[: self.ndim]
         header = [f"i{c}" for c in names] + list(names)
         if self.has_flow:
-            header += ["u", "v", "w"][: self.ndim] + ["speed"]
+            header += [*["u", "v", "w"][:self.ndim], "speed"]
         header.append("obstacle")
         buf = io.StringIO()
         writer = csv.writer(buf, lineterminator="\n")
@@ -400,7 +400,7 @@ def _load_csv(path: Path) -> GridMap:
     if twice:
         raise UserError(f"{path}: column(s) {', '.join(twice)} appear more than once")
     ndim = 3 if "iz" in header else 2
-    needed = ["ix", "iy", "iz"][:ndim] + ["obstacle"]
+    needed = [*["ix", "iy", "iz"][:ndim], "obstacle"]
     missing = [c for c in needed if c not in header]
     if missing:
         raise UserError(f"{path}: missing column(s) {', '.join(missing)} "
@@ -414,24 +414,7 @@ def _load_csv(path: Path) -> GridMap:
                             f"{len(header)} like the header")
     col = {name: i for i, name in enumerate(header)}
     lines = [line for line, _ in rows]
-
-    def cell(k: int, name: str) -> str:
-        return rows[k][1][col[name]].strip()
-
-    index_names = needed[:-1]
-    idx = np.zeros((len(rows), ndim), dtype=np.int64)
-    for k in range(len(rows)):
-        for a, name in enumerate(index_names):
-            text = cell(k, name)
-            try:
-                value = int(text)
-            except ValueError:
-                raise UserError(f"{path}: line {lines[k]}, column '{name}': not a whole "
-                                f"number {text[:20]!r}") from None
-            if not 1 <= value <= len(rows):
-                raise UserError(f"{path}: line {lines[k]}, column '{name}': index {text[:20]} "
-                                f"is outside 1..{len(rows)} (1-based, one row per cell)")
-            idx[k, a] = value
+    idx = _csv_indices(path, rows, lines, col, needed[:-1])
     _, first = np.unique(idx, axis=0, return_index=True)
     if len(first) < len(rows):
         dup = int(np.setdiff1d(np.arange(len(rows)), first)[0])
@@ -443,14 +426,7 @@ def _load_csv(path: Path) -> GridMap:
                         f"{math.prod(shape)} rows (one per cell), found {len(rows)}")
     obstacle = np.zeros(shape, dtype=bool)
     where = tuple(idx[:, a] - 1 for a in range(ndim))
-    flags = []
-    for k in range(len(rows)):
-        text = cell(k, "obstacle")
-        if text not in _CSV_BOOL:
-            raise UserError(f"{path}: line {lines[k]}, column 'obstacle': {text[:20]!r} is not "
-                            f"0 or 1")
-        flags.append(_CSV_BOOL[text])
-    obstacle[where] = flags
+    obstacle[where] = _csv_flags(path, rows, lines, col["obstacle"])
     kwargs = {"obstacle": obstacle}
     names = "xyz"[:ndim]
     if all(c in header for c in names) and len(rows) > 1:
@@ -477,6 +453,37 @@ def _load_csv(path: Path) -> GridMap:
 
 
 _CSV_BOOL = {"0": False, "1": True, "False": False, "True": True, "false": False, "true": True}
+
+
+def _csv_indices(path: Path, rows, lines, col: dict, names) -> np.ndarray:
+    """The 1-based cell indices in columns `names`, shape (rows, len(names)), each checked
+    to lie in 1..len(rows)."""
+    idx = np.zeros((len(rows), len(names)), dtype=np.int64)
+    for k, (_, row) in enumerate(rows):
+        for a, name in enumerate(names):
+            text = row[col[name]].strip()
+            try:
+                value = int(text)
+            except ValueError:
+                raise UserError(f"{path}: line {lines[k]}, column '{name}': not a whole "
+                                f"number {text[:20]!r}") from None
+            if not 1 <= value <= len(rows):
+                raise UserError(f"{path}: line {lines[k]}, column '{name}': index {text[:20]} "
+                                f"is outside 1..{len(rows)} (1-based, one row per cell)")
+            idx[k, a] = value
+    return idx
+
+
+def _csv_flags(path: Path, rows, lines, column: int) -> list[bool]:
+    """The obstacle flag (0/1, False/True) of each row, from column index `column`."""
+    flags = []
+    for k, (_, row) in enumerate(rows):
+        text = row[column].strip()
+        if text not in _CSV_BOOL:
+            raise UserError(f"{path}: line {lines[k]}, column 'obstacle': {text[:20]!r} is not "
+                            f"0 or 1")
+        flags.append(_CSV_BOOL[text])
+    return flags
 
 
 def _csv_numbers(path: Path, rows, lines, col: dict, names) -> np.ndarray:
