@@ -415,7 +415,7 @@ def plot_convergence(histories: dict, out_png, title: str | None = None,
             if len(table) > 1:
                 ax.fill_between(it, low, high, color=colour, alpha=0.2, linewidth=0)
             flags = (marked or {}).get(name) or []
-            rows = [row for row, flag in zip(table, flags) if flag]
+            rows = [row for row, flag in zip(table, flags, strict=False) if flag]
             for row in rows:
                 ax.plot(it, row, color=colour, linewidth=0.8, linestyle=":")
                 last = np.flatnonzero(np.isfinite(row))

@@ -15,11 +15,17 @@ reproduced byte for byte by a rerun from scratch.
 
 | file | what it is |
 |---|---|
-| `table.md`, `table.csv`, `summary.json` | the scenario's table{table_ref}: each planner's metrics over its trials beside the paper's values, and the exact references |
-| `paths.png` | the map with each planner's best path (infeasible segments marked; coinciding paths drawn a little apart) and its other failed trials dashed; a 3D map as a plan view and an x–z side view |
-| `convergence.png` | the endgame: the gap of the best path's E to the exact min E per iteration, log axis (mean over trials, min–max band; infeasible or unflyable runs dotted, crossed at the end) |
+| `table.md`, `table.csv`, `summary.json` | the scenario's table{table_ref}: \
+each planner's metrics over its trials beside the paper's values, and the exact references |
+| `paths.png` | the map with each planner's best path (infeasible segments marked; coinciding \
+paths drawn a little apart) and its other failed trials dashed; a 3D map as a plan view and an \
+x–z side view |
+| `convergence.png` | the endgame: the gap of the best path's E to the exact min E per \
+iteration, log axis (mean over trials, min–max band; infeasible or unflyable runs dotted, \
+crossed at the end) |
 | `gridmap.png`, `gridmap.npz` | the planning grid (obstacles{flow_ref}) |
-{flow_row}| `runs/<planner>/trial<k>.json` | one record per run: path, length, inflections, convergence iteration, history{flow_fields} |
+{flow_row}| `runs/<planner>/trial<k>.json` | one record per run: path, length, inflections, \
+convergence iteration, history{flow_fields} |
 | `exact/<reference>.json` | the exact reference planners' paths |
 """
 
