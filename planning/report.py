@@ -46,6 +46,8 @@ METRIC_LABELS = {
     "average_path_length_m": "Average path length (m)",
     "average_iteration": "Average iteration",
     "inflection_points": "Inflection points",
+    "first_at_best_length": "Iteration from which the best length holds",
+    "first_at_best_cost": "First iteration at the final own cost",
     "iterations_to_2pct": "Iterations to within 2% of exact min E (never: share)",
     "success_rate": "Success rate (no obstacle, no flow-rule breach)",
     "infeasible_segments": "Infeasible segments",
@@ -55,7 +57,8 @@ METRIC_LABELS = {
     "fitness_gap_pct": "Fitness gap to exact min E under its rule (%)",
 }
 DECIMALS = {"optimal_path_length_m": 2, "average_path_length_m": 2, "average_iteration": 1,
-            "inflection_points": 1, "iterations_to_2pct": 1, "success_rate": 2,
+            "inflection_points": 1, "first_at_best_length": 1, "first_at_best_cost": 1,
+            "iterations_to_2pct": 1, "success_rate": 2,
             "infeasible_segments": 1, "travel_time_s": 2, "travel_time_ratio": 2,
             "length_gap_pct": 2, "fitness_gap_pct": 2}
 #: the closeness to the exact min E that counts as "there" (iterations_to_2pct)
@@ -80,13 +83,30 @@ def cost_of(record: dict, weights) -> float:
     return weights[0] * record["length_m"] + weights[1] * record["smoothness"]
 
 
+def feasible(record: dict) -> bool:
+    """A record's verdict under the paper's rule (``paper_rule_feasible``; older records:
+    ``feasible``)."""
+    return bool(record.get("paper_rule_feasible", record.get("feasible")))
+
+
+def infeasible_segments(record: dict) -> list:
+    """The segments the paper's rule forbids in a record's path."""
+    return list(record.get("paper_rule_infeasible_segments",
+                           record.get("infeasible_segments")) or [])
+
+
+def marked(record: dict) -> bool:
+    """Infeasible under the paper's rule, or not flyable: drawn apart in the figures."""
+    return not feasible(record) or record.get("flyable") is False
+
+
 def best_runs(runs: list[dict]) -> dict[str, dict]:
     """Per algorithm, the trial to draw: the shortest feasible path, else the shortest path."""
     best = {}
     for r in sorted(runs, key=lambda r: (r["algorithm"], r["trial"])):
         if not r.get("path"):
             continue
-        key = (not r["feasible"], r["length_m"], r["trial"])
+        key = (not feasible(r), r["length_m"], r["trial"])
         if r["algorithm"] not in best or key < best[r["algorithm"]][0]:
             best[r["algorithm"]] = (key, r)
     return {alg: r for alg, (key, r) in best.items()}
@@ -104,9 +124,13 @@ def _spread(values, total: int) -> dict:
             "min": float(x.min()), "max": float(x.max())}
 
 
-def iterations_to_near(history, reference: float, tol: float = NEAR_OPTIMUM) -> int | None:
-    """First 1-based iteration whose best E is within `tol` of `reference`; None if never."""
-    for i, value in enumerate(history or (), start=1):
+def iterations_to_near(history, reference: float, tol: float = NEAR_OPTIMUM,
+                       initial: float | None = None) -> int | None:
+    """First iteration whose best E is within `tol` of `reference` (1-based over `history`;
+    0 when the `initial` population's best already is); None if never."""
+    if not history:
+        return None
+    for i, value in enumerate([initial, *history]):
         if value is not None and math.isfinite(value) and value <= (1 + tol) * reference:
             return i
     return None
@@ -145,19 +169,18 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
         out["traversal_order"] = top
         out["text"]["traversal_order"] = top if count == n else f"{top} ({count} of {n})"
     if with_path:
-        shortest = min(with_path, key=lambda r: (r["length_m"], not r["feasible"],
+        shortest = min(with_path, key=lambda r: (r["length_m"], not feasible(r),
                                                     r["trial"]))
         out["optimal_path_length_m"] = float(shortest["length_m"])
         text = f"{shortest['length_m']:.2f}"
-        if not shortest["feasible"]:
-            ok = [r["length_m"] for r in with_path if r["feasible"]]
+        if not feasible(shortest):
+            ok = [r["length_m"] for r in with_path if feasible(r)]
             text += " (breaks the flow rule; " + (f"shortest feasible {min(ok):.2f})" if ok
                                                   else "no trial feasible)")
         out["text"]["optimal_path_length_m"] = text
         mean_of("average_path_length_m", lengths)
         mean_of("inflection_points", [r["inflections"] for r in with_path])
-        mean_of("infeasible_segments", [len(r.get("infeasible_segments") or [])
-                                        for r in with_path])
+        mean_of("infeasible_segments", [len(infeasible_segments(r)) for r in with_path])
         times = [r["travel_time_s"] for r in with_path
                  if r.get("travel_time_s") is not None and math.isfinite(r["travel_time_s"])]
         if times:
@@ -175,9 +198,14 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
             mean_of("fitness_gap_pct", [(cost_of(r, weights) - ref) / ref * 100
                                         for r in with_path])
     mean_of("average_iteration", [r.get("converged_iteration") for r in runs])
+    measures = [r.get("convergence") or {} for r in runs]
+    mean_of("first_at_best_length", [m.get("best_length") for m in measures])
+    mean_of("first_at_best_cost", [m.get("best_cost") for m in measures])
     if "exact-fitness" in refs and runs:
         ref = refs["exact-fitness"]["fitness"]
-        reached = [iterations_to_near(r.get("fitness_history"), ref) for r in runs]
+        reached = [iterations_to_near(r.get("fitness_history"), ref,
+                                      initial=m.get("initial_fitness"))
+                   for r, m in zip(runs, measures, strict=True)]
         out["never_near_share"] = sum(v is None for v in reached) / n
         mean_of("iterations_to_2pct", reached)
         never = f"never: {sum(v is None for v in reached)}/{n}"
@@ -186,7 +214,7 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
         else:
             out["iterations_to_2pct"] = None
             out["text"]["iterations_to_2pct"] = never
-    ok = sum(bool(r["feasible"]) for r in runs)
+    ok = sum(feasible(r) for r in runs)
     out["success_rate"] = ok / n if runs else 0.0
     out["text"]["success_rate"] = f"{100 * out['success_rate']:.0f}% ({ok}/{n})"
     return out
@@ -273,6 +301,7 @@ class ScenarioTable:
     stats: list
     unsolved: list
     blind: dict = field(default_factory=dict)
+    measures: list = field(default_factory=list)
 
     def metrics(self) -> list[str]:
         """The rows to show: the paper's metrics first, then ours, each if any planner has it."""
@@ -351,9 +380,13 @@ class ScenarioTable:
                 paper = self.paper.get(metric, {}).get(PAPER_COLUMN.get(alg, ""), "")
                 row += [paper or "–", cell_text(metric, self.ours[alg])]
             lines.append("| " + " | ".join(row) + " |")
-        notes = [("Average iteration: the first iteration whose best cost equals the run's "
-                  "final best. Iterations to within 2%: the first iteration whose best path's "
-                  "E ≤ 1.02·E*, averaged over the trials that get there.")]
+        measure = next((r.get("measure") for r in self.measures if r.get("measure")), None)
+        notes = [("Average iteration: the paper's row, counted by the GA parameters' "
+                  "convergence measure" + (f" (`{measure}`; config/README.md)" if measure else
+                                           " (the first iteration at the run's final best "
+                                           "cost)") + "; the rows below give every measure. "
+                  "Iterations to within 2%: the first iteration (0: the initial population) "
+                  "whose best path's E ≤ 1.02·E*, averaged over the trials that get there.")]
         if self.blind:
             blind = [LABELS.get(a, a) for a in self.algorithms
                      if references_for(a, self.exact, self.blind) is self.blind]
@@ -421,4 +454,5 @@ def scenario_table(settings: dict, runs: list[dict], exact_runs: list[dict],
     return ScenarioTable(scenario=name, title=settings.get("title", name),
                          table_number=settings.get("table"), algorithms=algorithms, ours=ours,
                          paper=paper, exact=exact, stats=statistics(by_algorithm),
-                         unsolved=unsolved, blind=blind)
+                         unsolved=unsolved, blind=blind,
+                         measures=[r.get("convergence") or {} for r in runs])

@@ -149,6 +149,27 @@ def test_a_tours_fitness_is_the_sum_of_its_legs():
     assert report.cost_of(record, (1.0, 0.5)) == pytest.approx(10 + 1 + 5 + 2)
     assert report.iterations_to_near([30, 20.35, 20.3], 20.0) == 2
     assert report.iterations_to_near([30, None, 25], 20.0) is None
+    assert report.iterations_to_near([30, 25], 20.0, initial=20.1) == 0
+
+
+def test_every_convergence_measure_has_its_row():
+    runs = flow_runs()
+    for r in runs:
+        r["convergence"] = {"best_length": 5 + r["trial"], "best_cost": 9, "measure": "length",
+                            "initial_fitness": 45.0}
+        # the newer records name the verdict by its rule
+        r["paper_rule_feasible"] = r.pop("feasible")
+        r["paper_rule_infeasible_segments"] = r.pop("infeasible_segments")
+    table = report.scenario_table(FLOW_SETTINGS, runs, FLOW_EXACT, report.load_paper_tables(),
+                                  BLIND)
+    gam = table.ours["gam"]
+    assert gam["first_at_best_length"] == pytest.approx(6.5)
+    assert report.cell_text("first_at_best_cost", gam) == "9.0 ± 0.0"
+    assert table.ours["ga"]["success_rate"] == 0.25
+    assert table.ours["ga"]["infeasible_segments"] == 0.75
+    md = table.to_markdown()
+    assert "| Iteration from which the best length holds |" in md
+    assert "convergence measure (`length`; config/README.md)" in md
 
 
 def test_report_md_has_table_parts_and_says_the_travel_time_plainly(tmp_path):

@@ -223,10 +223,10 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
     best = {alg: found[alg] for alg in settings["algorithms"] if alg in found}
     label = report.LABELS.get
     paths = {label(alg, alg): np.asarray(r["path"]) for alg, r in best.items() if r.get("path")}
-    infeasible = {label(alg, alg): r.get("infeasible_segments", []) for alg, r in best.items()}
+    infeasible = {label(alg, alg): report.infeasible_segments(r) for alg, r in best.items()}
     failed = {}
     for r in runs:
-        if r.get("path") and not r["feasible"] and r is not best.get(r["algorithm"]):
+        if r.get("path") and report.marked(r) and r is not best.get(r["algorithm"]):
             failed.setdefault(label(r["algorithm"], r["algorithm"]), []).append(
                 np.asarray(r["path"]))
     if exact and exact[0].get("path"):
@@ -243,7 +243,7 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
     for r in runs:
         name = label(r["algorithm"], r["algorithm"])
         histories.setdefault(name, []).append(r.get("fitness_history") or r.get("history", []))
-        marked.setdefault(name, []).append(not r["feasible"] or r.get("flyable") is False)
+        marked.setdefault(name, []).append(report.marked(r))
     for alg in settings["algorithms"]:
         refs = report.references_for(alg, table.exact, table.blind)
         if "exact-fitness" in refs:
