@@ -25,13 +25,14 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage, sparse
+from scipy import sparse
+from scipy.sparse.csgraph import connected_components
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
 from planning import gridgraph
 from planning import operators as op
-from planning.checks import check_task
+from planning.checks import DEFAULT_WEIGHTS, check_task
 from planning.evolution import Recipe, evolve
 from planning.flowrepair import replan_flow
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
@@ -96,11 +97,14 @@ class GAParams:
 
 
 class PathProblem:
-    """One single-target planning task on a grid map (Eq. 5 weights, optional flow rule)."""
+    """One single-target planning task on a grid map (Eq. 5 weights, the clearance rule, an
+    optional flow rule: ``rule`` paper or physics, `planning.gridgraph.RULES`)."""
 
     def __init__(self, gridmap: GridMap, start: tuple, goal: tuple,
-                 weights=(1.0, 1.0), vmax: float | None = None,
-                 threshold_deg: float = DEFAULT_THRESHOLD_DEG):
+                 weights=DEFAULT_WEIGHTS, vmax: float | None = None,
+                 threshold_deg: float = DEFAULT_THRESHOLD_DEG,
+                 clearance: str = gridgraph.DEFAULT_CLEARANCE,
+                 rule: str = gridgraph.DEFAULT_RULE):
         self.gridmap = gridmap
         self.start = gridmap.check_cell(start, "start")
         self.goal = gridmap.check_cell(goal, "goal")
@@ -108,6 +112,8 @@ class PathProblem:
             raise UserError(f"start and goal are the same cell {self.start}")
         # vmax on a map without flow is accepted: the problem is then flow-blind
         self.vmax, self.weights, self.threshold_deg = check_task(vmax, weights, threshold_deg)
+        self.clearance = gridgraph.check_clearance(clearance)
+        self.rule = gridgraph.check_rule(rule)
 
     @property
     def ndim(self) -> int:
@@ -118,11 +124,19 @@ class PathProblem:
         """True when the flow rule applies: vmax is set and the map carries a current."""
         return self.vmax is not None and self.gridmap.has_flow
 
+    @property
+    def flow_judged(self) -> bool:
+        """Both flow verdicts can be judged: vmax is set and the map carries a current."""
+        return self.flow_aware
+
     @functools.cached_property
     def _component(self) -> np.ndarray:
+        """The free cells the start reaches by moves the clearance rule allows."""
         free = ~self.gridmap.obstacle
-        labels, _ = ndimage.label(free, structure=np.ones((3,) * self.ndim, dtype=bool))
-        return labels == labels[tuple(c - 1 for c in self.start)]
+        graph = gridgraph.grid_edges(free, self.clearance).graph()
+        labels = connected_components(graph, directed=False)[1]
+        start = int(self.gridmap.number(self.start))
+        return (labels == labels[start]).reshape(free.shape, order="F") & free
 
     @functools.cached_property
     def blocked(self) -> np.ndarray:
@@ -159,7 +173,7 @@ class PathProblem:
     @functools.cached_property
     def grid(self) -> Grid:
         """Lookup tables of the grid and `blocked` for cell-number paths (`planning.paths`)."""
-        return Grid(self.blocked)
+        return Grid(self.blocked, self.clearance)
 
     @functools.cached_property
     def start_cell(self) -> int:
@@ -182,7 +196,7 @@ class PathProblem:
     @functools.cached_property
     def flow_grid(self) -> Grid:
         """Tables of the mask `blocked | strong` (the flow repair's free cells)."""
-        return Grid(self.blocked | self.strong)
+        return Grid(self.blocked | self.strong, self.clearance)
 
     @functools.cached_property
     def tables(self) -> op.PathTables:
@@ -204,7 +218,7 @@ class PathProblem:
         if not self.flow_aware:
             return np.zeros((grid.size, 3 ** self.ndim), dtype=bool)
         return gridgraph.flow_bad_table(grid.coords, grid.hi, self._cell_velocity, self.vmax,
-                                        self.threshold_deg)
+                                        self.threshold_deg, self.rule)
 
     @functools.cached_property
     def _cell_velocity(self) -> np.ndarray:
@@ -213,7 +227,8 @@ class PathProblem:
 
     @functools.cached_property
     def strong(self) -> np.ndarray:
-        """Cells whose current is at least vmax (where moving against it is infeasible)."""
+        """Cells whose current is at least vmax (where moving against it is infeasible under
+        either rule; below vmax every move is flyable)."""
         if not self.flow_aware:
             return np.zeros(self.gridmap.shape, dtype=bool)
         return self.gridmap.speed >= self.vmax
@@ -230,10 +245,10 @@ class PathProblem:
         return self._graph(False)
 
     def _graph(self, with_flow: bool) -> sparse.csr_matrix:
-        edges = gridgraph.grid_edges(self._component)
+        edges = gridgraph.grid_edges(self._component, self.clearance)
         if with_flow:
             edges = edges.subset(gridgraph.flow_allowed(edges, self._cell_velocity, self.vmax,
-                                                        self.threshold_deg))
+                                                        self.threshold_deg, self.rule))
         return edges.graph()
 
 
@@ -281,6 +296,10 @@ class RunResult:
     infeasible_segments: list = field(default_factory=list)
     travel_time_s: float | None = None
     fitness_history: list = field(default_factory=list)
+    paper_infeasible: list = field(default_factory=list)
+    unflyable: list | None = None
+    rule: str | None = None
+    clearance: str | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready dict; floats rounded to 10 significant digits (byte-stable output).
@@ -290,6 +309,11 @@ class RunResult:
         problem's weights, the same measure for every planner (the convergence figures)."""
         return {"algorithm": self.algorithm, **path_record(self),
                 "converged_iteration": int(self.converged_iteration)}
+
+
+def _obeys_flow(recipe: Recipe) -> bool:
+    """The recipe obeys the flow rule: it penalizes or repairs the moves the rule forbids."""
+    return recipe.evaluate is _evaluate_gam or replan_flow in recipe.steps
 
 
 def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
@@ -305,18 +329,25 @@ def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
 
     evolution = evolve(recipe, problem.tables, params, rng, on_iteration=report)
     path = None if evolution.best is None else problem.grid.to_coords(evolution.best)
-    if path is None or not is_valid_path(path, problem.gridmap, problem.start, problem.goal):
+    rule = problem.rule if _obeys_flow(recipe) and problem.flow_aware else None
+    if path is None or not is_valid_path(path, problem.gridmap, problem.start, problem.goal,
+                                         clearance=problem.clearance):
         return RunResult(algorithm=algorithm, path=None, feasible=False, length_m=None,
                          inflections=None, smoothness=None, fitness=None,
                          converged_iteration=0, history=[None] * int(params.iterations),
-                         fitness_history=[None] * int(params.iterations))
+                         fitness_history=[None] * int(params.iterations),
+                         unflyable=[] if problem.flow_judged else None, rule=rule,
+                         clearance=problem.clearance)
     path = np.asarray(path, dtype=np.int64)
     score = score_path(problem.gridmap, path, problem.weights, problem.vmax,
                        problem.threshold_deg)
-    return RunResult(algorithm=algorithm, path=path, feasible=score.flow_feasible,
+    own = (score.unflyable_segments or []) if rule == "physics" else score.infeasible_segments
+    return RunResult(algorithm=algorithm, path=path, feasible=score.feasible_under(rule),
                      length_m=score.length_m, inflections=score.inflections,
                      smoothness=score.smoothness, fitness=score.fitness,
                      converged_iteration=evolution.converged_iteration,
-                     history=list(evolution.history),
-                     infeasible_segments=score.infeasible_segments,
-                     travel_time_s=score.travel_time_s, fitness_history=fitness_history)
+                     history=list(evolution.history), infeasible_segments=own,
+                     travel_time_s=score.travel_time_s, fitness_history=fitness_history,
+                     paper_infeasible=score.infeasible_segments,
+                     unflyable=score.unflyable_segments, rule=rule,
+                     clearance=problem.clearance)

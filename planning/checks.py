@@ -11,6 +11,10 @@ import math
 
 from pierpath.ground.errors import UserError
 
+#: (ω1, ω2) of Eq. 5, the one default of every API, the CLI and the config: 1 per metre and
+#: 0.05 per unit of smoothness cost (config/README.md says why)
+DEFAULT_WEIGHTS = (1.0, 0.05)
+
 
 def check_vmax(vmax, gridmap=None, name: str = "vmax", where: str = "") -> float | None:
     """vmax as a float (None stays None); refused unless positive, and, when `gridmap` is
@@ -40,8 +44,12 @@ def check_weights(weights) -> tuple[float, float]:
 
 
 def check_threshold(threshold_deg) -> float:
-    """The flow rule's angle threshold (degrees) as a float in (0, 180]."""
-    value = float(threshold_deg)
+    """The flow rule's angle threshold (degrees) as a float in (0, 180] (NaN refused)."""
+    try:
+        value = float(threshold_deg)
+    except (TypeError, ValueError):
+        raise UserError(f"threshold_deg = {threshold_deg!r} must be a number of degrees "
+                        f"in (0, 180]") from None
     if not 0 < value <= 180:
         raise UserError(f"threshold_deg = {threshold_deg} must be in (0, 180]")
     return value

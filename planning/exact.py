@@ -3,8 +3,9 @@
 Three exact optima, each a shortest path solved by `scipy.sparse.csgraph.dijkstra`:
 
 - ``exact``: the shortest path (D of Eq. 6) over free cells; with ``vmax`` the directed graph
-  loses every move the paper's flow rule forbids (section 3.2, Eqs. 12-13), judged exactly as
-  `planning.flowrule.infeasible_segments` judges a segment (in both end cells);
+  loses every move the flow rule forbids (``rule``: the paper's, section 3.2, Eqs. 12-13, or
+  ``physics``, the move is flyable), judged in both end cells as
+  `planning.flowrule.infeasible_segments` judges a segment;
 - ``exact-fitness``: the minimum of the paper's fitness E = ω1·D + ω2·S (Eqs. 5-7). S depends on
   consecutive move pairs only, so E is a shortest path on the line graph of the grid graph: a
   state is a move that arrives in a cell (an edge of the grid graph), and a transition
@@ -13,8 +14,9 @@ Three exact optima, each a shortest path solved by `scipy.sparse.csgraph.dijkstr
   `planning.flowrule` segment time (half the step in each end cell's current); moves the
   vehicle cannot make headway on are dropped.
 
-Paths, lengths, smoothness and times are reported through `planning.costs` and
-`planning.flowrule`, the same functions the GA planners use, so the numbers compare directly.
+Every graph holds only the moves the clearance rule allows (`planning.gridgraph`). Paths,
+lengths, smoothness and times are reported through `planning.scoring`, the same functions
+the GA planners use, so the numbers compare directly; ``fitness`` is E with the given weights.
 """
 
 from __future__ import annotations
@@ -30,12 +32,11 @@ from scipy.sparse.csgraph import dijkstra
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
 from planning import flowrule, gridgraph
-from planning.checks import check_task
+from planning.checks import DEFAULT_WEIGHTS, check_task
+from planning.gridgraph import DEFAULT_CLEARANCE, DEFAULT_RULE, check_clearance, check_rule
 from planning.scoring import path_record, score_path
 
 log = logging.getLogger(__name__)
-
-DEFAULT_WEIGHTS = (1.0, 1.0)
 
 
 class NoPath(UserError):
@@ -58,6 +59,10 @@ class ExactResult:
     converged_iteration: int | None = None
     history: list = field(default_factory=list)
     fitness_history: list = field(default_factory=list)
+    paper_infeasible: list = field(default_factory=list)
+    unflyable: list | None = None
+    rule: str | None = None
+    clearance: str | None = None
 
     def to_dict(self) -> dict:
         """JSON-ready dict, floats rounded to 10 significant digits."""
@@ -70,9 +75,10 @@ def format_cell(cell) -> str:
     return "(" + ", ".join(str(int(c)) for c in cell) + ")"
 
 
-def _grid_edges(gridmap: GridMap) -> gridgraph.Edges:
-    """All moves between free cells (`planning.gridgraph`), lengths in metres."""
-    edges = gridgraph.grid_edges(~gridmap.obstacle)
+def _grid_edges(gridmap: GridMap, clearance: str = DEFAULT_CLEARANCE) -> gridgraph.Edges:
+    """All moves between free cells the clearance rule allows (`planning.gridgraph`), lengths
+    in metres."""
+    edges = gridgraph.grid_edges(~gridmap.obstacle, clearance)
     edges.length = edges.length * gridmap.cell_size
     return edges
 
@@ -81,9 +87,10 @@ def _velocity(gridmap: GridMap) -> np.ndarray:
     return gridmap.velocity.reshape(-1, gridmap.ndim, order="F")
 
 
-def _flow_allowed(gridmap: GridMap, edges: gridgraph.Edges, vmax: float, threshold_deg: float):
+def _flow_allowed(gridmap: GridMap, edges: gridgraph.Edges, vmax: float, threshold_deg: float,
+                  rule: str = DEFAULT_RULE):
     """True for moves the flow rule allows (`planning.gridgraph.breaks_flow`)."""
-    return gridgraph.flow_allowed(edges, _velocity(gridmap), vmax, threshold_deg)
+    return gridgraph.flow_allowed(edges, _velocity(gridmap), vmax, threshold_deg, rule)
 
 
 def _edge_times(gridmap: GridMap, edges: gridgraph.Edges, vmax: float) -> np.ndarray:
@@ -102,13 +109,14 @@ def _cell_dijkstra(edges: gridgraph.Edges, weight: np.ndarray, start: int):
     return dijkstra(edges.graph(weight), directed=True, indices=start, return_predecessors=True)
 
 
-def _validate(gridmap: GridMap, start, goal, vmax, need_flow: bool = False):
+def _validate(gridmap: GridMap, start, goal, vmax, threshold_deg, clearance, rule,
+              need_flow: bool = False):
     start = gridmap.check_cell(start, "start")
     goal = gridmap.check_cell(goal, "goal")
-    vmax = check_task(vmax, flow_map=gridmap)[0]
+    vmax, _, threshold_deg = check_task(vmax, threshold_deg=threshold_deg, flow_map=gridmap)
     if vmax is None and need_flow:
         raise UserError("exact-time needs vmax (the vehicle's maximum speed, m/s) and a flow map")
-    return start, goal, vmax
+    return start, goal, vmax, threshold_deg, check_clearance(clearance), check_rule(rule)
 
 
 def _no_path(start, goal, why: str = "") -> NoPath:
@@ -121,69 +129,85 @@ def _reachable(edges: gridgraph.Edges, start_num: int, goal_num: int) -> bool:
 
 
 def reachable(gridmap: GridMap, cells, vmax: float | None = None,
-              threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> np.ndarray:
-    """(n, n) bool: whether cell i reaches cell j over free cells (obeying the flow rule when
-    vmax is set and the map has flow). Cells must be valid (`GridMap.check_cell`)."""
-    edges = _grid_edges(gridmap)
+              threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG,
+              clearance: str = DEFAULT_CLEARANCE, rule: str = DEFAULT_RULE) -> np.ndarray:
+    """(n, n) bool: whether cell i reaches cell j over free cells by moves the clearance rule
+    allows (obeying the flow rule when vmax is set and the map has flow). Cells must be valid
+    (`GridMap.check_cell`)."""
+    edges = _grid_edges(gridmap, clearance)
     if vmax is not None and gridmap.has_flow:
-        edges = edges.subset(_flow_allowed(gridmap, edges, float(vmax), threshold_deg))
+        edges = edges.subset(_flow_allowed(gridmap, edges, float(vmax), threshold_deg, rule))
     nums = gridmap.number(np.asarray(cells, dtype=np.int64).reshape(-1, gridmap.ndim))
     dist = dijkstra(edges.graph(), directed=True, indices=nums)
     return np.isfinite(dist[:, nums])
 
 
 def _result(algorithm: str, gridmap: GridMap, path: np.ndarray, weights, vmax,
-            threshold_deg: float) -> ExactResult:
-    """Score a path with the GA's own cost functions (planning.scoring)."""
+            threshold_deg: float, clearance: str, rule: str | None) -> ExactResult:
+    """Score a path with the GA's own cost functions (planning.scoring); ``rule``: the flow
+    rule the planner obeyed (None without vmax)."""
     score = score_path(gridmap, path, weights, vmax, threshold_deg)
+    rule = rule if vmax is not None and gridmap.has_flow else None
+    own = (score.unflyable_segments or []) if rule == "physics" else score.infeasible_segments
     return ExactResult(algorithm=algorithm, path=path, length_m=score.length_m,
                        fitness=score.fitness, smoothness=score.smoothness,
                        inflections=score.inflections, travel_time_s=score.travel_time_s,
-                       infeasible_segments=score.infeasible_segments,
-                       feasible=score.flow_feasible)
+                       infeasible_segments=own, feasible=score.feasible_under(rule),
+                       paper_infeasible=score.infeasible_segments,
+                       unflyable=score.unflyable_segments, rule=rule, clearance=clearance)
 
 
-def _rule_text(vmax, threshold_deg) -> str:
+def _rule_text(vmax, threshold_deg, rule) -> str:
+    if rule == "physics":
+        return f" under the physics rule (every move flyable at vmax {vmax:g} m/s)"
     return f" under the flow rule (vmax {vmax:g} m/s, threshold {threshold_deg:g}°)"
 
 
 def shortest_path(gridmap: GridMap, start, goal, vmax: float | None = None,
-                  threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> ExactResult:
-    """The exact shortest path (Eq. 6), avoiding moves the flow rule forbids when vmax is set."""
-    start, goal, vmax = _validate(gridmap, start, goal, vmax)
-    edges = _grid_edges(gridmap)
+                  threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG,
+                  weights=DEFAULT_WEIGHTS, clearance: str = DEFAULT_CLEARANCE,
+                  rule: str = DEFAULT_RULE) -> ExactResult:
+    """The exact shortest path (Eq. 6), avoiding moves the flow rule forbids when vmax is set;
+    ``fitness`` is E of that path with ``weights``."""
+    start, goal, vmax, threshold_deg, clearance, rule = _validate(
+        gridmap, start, goal, vmax, threshold_deg, clearance, rule)
+    weights = check_task(weights=weights)[1]
+    edges = _grid_edges(gridmap, clearance)
     full = edges
     if vmax is not None:
-        edges = edges.subset(_flow_allowed(gridmap, edges, vmax, threshold_deg))
+        edges = edges.subset(_flow_allowed(gridmap, edges, vmax, threshold_deg, rule))
     s, g = int(gridmap.number(start)), int(gridmap.number(goal))
     dist, pred = _cell_dijkstra(edges, edges.length, s)
     if not np.isfinite(dist[g]):
-        why = (_rule_text(vmax, threshold_deg)
+        why = (_rule_text(vmax, threshold_deg, rule)
                if vmax is not None and _reachable(full, s, g) else "")
         raise _no_path(start, goal, why)
     path = gridmap.coords(np.array(gridgraph.walk_back(pred, g)))
-    return _result("exact", gridmap, path, DEFAULT_WEIGHTS, vmax, threshold_deg)
+    return _result("exact", gridmap, path, weights, vmax, threshold_deg, clearance, rule)
 
 
 def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
                          vmax: float | None = None,
-                         threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> ExactResult:
+                         threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG,
+                         clearance: str = DEFAULT_CLEARANCE,
+                         rule: str = DEFAULT_RULE) -> ExactResult:
     """The exact minimum of E = ω1·D + ω2·S (Eqs. 5-7) by Dijkstra on the move-state graph.
 
     States are the grid graph's edges (a move arriving in a cell) plus one source state at the
     start; the optimum is the best state arriving at the goal. Memory grows with the number of
     move pairs (about 64 per free cell in 2D, 676 in 3D).
     """
-    start, goal, vmax = _validate(gridmap, start, goal, vmax)
+    start, goal, vmax, threshold_deg, clearance, rule = _validate(
+        gridmap, start, goal, vmax, threshold_deg, clearance, rule)
     w1, w2 = check_task(weights=weights)[1]
-    edges = _grid_edges(gridmap)
+    edges = _grid_edges(gridmap, clearance)
     full = edges
     if vmax is not None:
-        edges = edges.subset(_flow_allowed(gridmap, edges, vmax, threshold_deg))
+        edges = edges.subset(_flow_allowed(gridmap, edges, vmax, threshold_deg, rule))
     s, g = int(gridmap.number(start)), int(gridmap.number(goal))
     if s == g:
         return _result("exact-fitness", gridmap, np.array([start], dtype=np.int64), (w1, w2),
-                       vmax, threshold_deg)
+                       vmax, threshold_deg, clearance, rule)
     n_edges = len(edges.src)
     first_out = np.searchsorted(edges.src, np.arange(edges.n_cells + 1))
     # transitions, row by row (CSR): edge e (a -> b) followed by each edge f leaving b, i.e.
@@ -209,14 +233,15 @@ def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
     dist, pred = dijkstra(graph, directed=True, indices=source, return_predecessors=True)
     arriving = np.flatnonzero(edges.dst == g)
     if len(arriving) == 0 or not np.isfinite(dist[arriving]).any():
-        why = (_rule_text(vmax, threshold_deg)
+        why = (_rule_text(vmax, threshold_deg, rule)
                if vmax is not None and _reachable(full, s, g) else "")
         raise _no_path(start, goal, why)
     best = int(arriving[np.argmin(dist[arriving])])
     chain = gridgraph.walk_back(pred, best)[1:]
     cells = np.concatenate([[s], edges.dst[chain]])
     path = gridmap.coords(cells)
-    result = _result("exact-fitness", gridmap, path, (w1, w2), vmax, threshold_deg)
+    result = _result("exact-fitness", gridmap, path, (w1, w2), vmax, threshold_deg, clearance,
+                     rule)
     if not math.isclose(result.fitness, float(dist[best]), rel_tol=1e-9, abs_tol=1e-9):
         raise RuntimeError(f"exact-fitness: recomputed E {result.fitness} differs from the "
                            f"optimum {dist[best]}")
@@ -224,13 +249,19 @@ def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
 
 
 def time_optimal_path(gridmap: GridMap, start, goal, vmax: float,
-                      threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> ExactResult:
-    """The minimum travel time path in the current (flowrule segment times as edge costs).
+                      threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG,
+                      weights=DEFAULT_WEIGHTS,
+                      clearance: str = DEFAULT_CLEARANCE) -> ExactResult:
+    """The minimum travel time path in the current (flowrule segment times as edge costs):
+    it obeys the physics rule by construction (only flyable moves have a finite time).
 
-    `threshold_deg` only affects which segments are reported as breaking the flow rule.
+    `threshold_deg` only affects which segments are reported as breaking the paper's rule;
+    ``fitness`` is E of the path with ``weights``.
     """
-    start, goal, vmax = _validate(gridmap, start, goal, vmax, need_flow=True)
-    edges = _grid_edges(gridmap)
+    start, goal, vmax, threshold_deg, clearance, _ = _validate(
+        gridmap, start, goal, vmax, threshold_deg, clearance, "physics", need_flow=True)
+    weights = check_task(weights=weights)[1]
+    edges = _grid_edges(gridmap, clearance)
     full = edges
     times = _edge_times(gridmap, edges, vmax)
     keep = np.isfinite(times)
@@ -241,4 +272,5 @@ def time_optimal_path(gridmap: GridMap, start, goal, vmax: float,
         why = (f" against the current (vmax {vmax:g} m/s)" if _reachable(full, s, g) else "")
         raise _no_path(start, goal, why)
     path = gridmap.coords(np.array(gridgraph.walk_back(pred, g)))
-    return _result("exact-time", gridmap, path, DEFAULT_WEIGHTS, vmax, threshold_deg)
+    return _result("exact-time", gridmap, path, weights, vmax, threshold_deg, clearance,
+                   "physics")

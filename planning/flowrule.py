@@ -11,6 +11,11 @@ Travel time (beyond the paper): on a segment with unit direction e in a current 
 speed g along e solves |g·e − c| = vmax, so g = c·e + sqrt(vmax² − |c|² + (c·e)²); the
 segment's first half is flown in cell a's current and its second half in cell b's, and it
 is unreachable when the root is imaginary or g ≤ 0 in either half.
+
+Flyable (issue 12, beyond the paper): a move is **flyable** when that ground speed exists and
+is positive in both of its cells (`flyable_steps`): vmax² ≥ |c|² − (c·e)² and g > 0. The
+paper's rule misses a current faster than the vehicle across a move at less than 90°; a path
+is flyable exactly when its travel time is finite.
 """
 
 from __future__ import annotations
@@ -70,6 +75,23 @@ def ground_speed(directions: np.ndarray, currents: np.ndarray, vmax: float) -> n
     with np.errstate(invalid="ignore"):
         g = ce + np.sqrt(disc)
     return np.where((disc >= 0) & (g > 1e-12), g, np.nan)
+
+
+def flyable_steps(directions: np.ndarray, currents: np.ndarray, vmax: float) -> np.ndarray:
+    """True where a move in `directions` through `currents` (one cell each) can be flown: the
+    ground speed g of `ground_speed` exists and is positive."""
+    return np.isfinite(ground_speed(directions, currents, vmax))
+
+
+def unflyable_segments(gridmap: GridMap, path: np.ndarray, vmax: float) -> np.ndarray:
+    """Indices of the path's segments that cannot be flown (in either of their cells)."""
+    path = np.asarray(path, dtype=np.int64)
+    if len(path) < 2:
+        return np.zeros(0, dtype=np.int64)
+    steps = np.diff(path, axis=0)
+    ok = (flyable_steps(steps, _cell_velocity(gridmap, path[:-1]), vmax)
+          & flyable_steps(steps, _cell_velocity(gridmap, path[1:]), vmax))
+    return np.flatnonzero(~ok)
 
 
 def segment_times(gridmap: GridMap, path: np.ndarray, vmax: float) -> np.ndarray:

@@ -4,9 +4,13 @@ Every planner moves on the same graph: a node is a cell, an edge a unit move of 
 (2D) or 26-connected (3D) grid between two cells a path may use. What decides whether a move
 is allowed lives here and only here:
 
-- `clearance_ok`: the clearance rule for diagonal moves. Today every move between two free
-  cells is allowed, a diagonal that passes an obstacle's corner too ("corner-cut").
-- `breaks_flow`: the flow rule of section 3.2 (Eqs. 12-13), judged in both end cells.
+- `clearance_ok`: the clearance rule for diagonal moves (`CLEARANCES`): ``no-squeeze`` (the
+  default: a diagonal needs at least one free staircase of axis moves between its two cells,
+  so the vehicle never passes between two obstacles that touch at a corner), ``corner-cut``
+  (every move between two free cells, the paper's grid) or ``no-corner-cut`` (every
+  intermediate cell of the move's box free).
+- `breaks_flow`: the flow rule (`RULES`), judged in both end cells: ``paper`` (section 3.2,
+  Algorithm 2, Eqs. 12-13) or ``physics`` (the move is flyable: `planning.flowrule.flyable_steps`).
 
 The exact planners (`planning.exact`), `planning.algorithms.PathProblem`, the GA operators and
 the flow repair all take their moves, edges, turn-cost table and predecessor walks from here.
@@ -20,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.sparse import csr_matrix
 
+from pierpath.ground.errors import UserError
 from planning import flowrule
 from planning.costs import smoothness_cost_of_angles
 
@@ -35,22 +40,94 @@ def move_lengths(ndim: int) -> np.ndarray:
     return np.linalg.norm(moves(ndim).astype(float), axis=1)
 
 
-def clearance_ok(free: np.ndarray, cells: np.ndarray, move: np.ndarray) -> np.ndarray:
+#: the clearance rules for a diagonal move (see the module's docstring)
+CLEARANCES = ("no-squeeze", "corner-cut", "no-corner-cut")
+#: the default: no zero-clearance squeeze between two obstacles
+DEFAULT_CLEARANCE = "no-squeeze"
+#: the flow rules: the paper's Algorithm 2, or the vehicle can fly the move
+RULES = ("paper", "physics")
+#: the library's (and the reproduction's) flow rule: the paper's
+DEFAULT_RULE = "paper"
+
+
+def check_clearance(clearance) -> str:
+    """The clearance rule's name, refused (UserError) unless one of `CLEARANCES`."""
+    if clearance not in CLEARANCES:
+        raise UserError(f"clearance {clearance!r} is not one of {', '.join(CLEARANCES)}")
+    return clearance
+
+
+def check_rule(rule) -> str:
+    """The flow rule's name, refused (UserError) unless one of `RULES`."""
+    if rule not in RULES:
+        raise UserError(f"flow rule {rule!r} is not one of {', '.join(RULES)}")
+    return rule
+
+
+def staircases(move) -> list[np.ndarray]:
+    """Every staircase of axis moves that makes up `move`: per order of its nonzero axes, the
+    intermediate cells' offsets from the move's source, shape (n_axes − 1, ndim)."""
+    move = np.asarray(move, dtype=np.int64)
+    axes = np.flatnonzero(move)
+    out = []
+    for order in itertools.permutations(axes.tolist()):
+        offset = np.zeros_like(move)
+        rows = []
+        for axis in order[:-1]:
+            offset = offset.copy()
+            offset[axis] = move[axis]
+            rows.append(offset)
+        out.append(np.array(rows, dtype=np.int64).reshape(-1, len(move)))
+    return out
+
+
+def box_corners(move) -> np.ndarray:
+    """Offsets of the intermediate cells of the move's box (every corner but its two ends)."""
+    move = np.asarray(move, dtype=np.int64)
+    axes = np.flatnonzero(move)
+    rows = []
+    for mask in itertools.product((0, 1), repeat=len(axes)):
+        if 0 < sum(mask) < len(axes):
+            offset = np.zeros_like(move)
+            offset[axes[np.array(mask, dtype=bool)]] = move[axes[np.array(mask, dtype=bool)]]
+            rows.append(offset)
+    return np.array(rows, dtype=np.int64).reshape(-1, len(move))
+
+
+def clearance_ok(free: np.ndarray, cells: np.ndarray, move: np.ndarray,
+                 clearance: str = DEFAULT_CLEARANCE) -> np.ndarray:
     """Per cell (0-based coordinates, rows of `cells`): whether `move` from it keeps the
-    clearance a diagonal move needs from the blocked cells (`free` False). Today every move is
-    allowed (corner-cut): the one place to change for a clearance rule."""
-    return np.ones(len(cells), dtype=bool)
+    clearance rule from the blocked cells (`free` False); cells outside the grid count as
+    blocked. Axis moves are always allowed."""
+    check_clearance(clearance)
+    move = np.asarray(move, dtype=np.int64)
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, free.ndim)
+    if clearance == "corner-cut" or np.count_nonzero(move) < 2:
+        return np.ones(len(cells), dtype=bool)
+    padded = np.pad(np.asarray(free, dtype=bool), 1, constant_values=False)
+
+    def is_free(offsets):
+        at = cells[:, None, :] + 1 + offsets[None, :, :]
+        at = np.clip(at, 0, np.array(padded.shape) - 1)
+        return padded[tuple(at[..., a] for a in range(free.ndim))].all(axis=1)
+
+    if clearance == "no-corner-cut":
+        return is_free(box_corners(move))
+    ok = np.zeros(len(cells), dtype=bool)
+    for stair in staircases(move):
+        ok |= is_free(stair)
+    return ok
 
 
-def clearance_table(free: np.ndarray) -> np.ndarray | None:
+def clearance_table(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> np.ndarray | None:
     """(n_cells, 3**ndim) bool by cell number and move code: `clearance_ok` for every move
-    from every cell (for the GA's path checks, `planning.paths.Grid`); None while every move
+    from every cell (for the GA's path checks, `planning.paths.Grid`); None when every move
     is allowed."""
     free = np.asarray(free, dtype=bool)
     ndim = free.ndim
     cells = np.stack(np.unravel_index(np.arange(free.size), free.shape, order="F"), axis=1)
     steps = moves(ndim)
-    allowed = [clearance_ok(free, cells, step) for step in steps]
+    allowed = [clearance_ok(free, cells, step, clearance) for step in steps]
     if all(a.all() for a in allowed):
         return None
     table = np.ones((free.size, 3 ** ndim), dtype=bool)
@@ -60,9 +137,15 @@ def clearance_table(free: np.ndarray) -> np.ndarray | None:
     return table
 
 
-def breaks_flow(steps, v_src, v_dst, vmax: float, threshold_deg: float) -> np.ndarray:
-    """Per move: the flow rule (Eqs. 12-13) forbids it, judged in both end cells' current as
-    `planning.flowrule.infeasible_segments` does."""
+def breaks_flow(steps, v_src, v_dst, vmax: float, threshold_deg: float,
+                rule: str = DEFAULT_RULE) -> np.ndarray:
+    """Per move: the flow rule forbids it, judged in both end cells' current as
+    `planning.flowrule.infeasible_segments` does: ``paper`` (Eqs. 12-13) or ``physics`` (not
+    flyable, `planning.flowrule.flyable_steps`; the threshold plays no part)."""
+    check_rule(rule)
+    if rule == "physics":
+        return ~(flowrule.flyable_steps(steps, v_src, vmax)
+                 & flowrule.flyable_steps(steps, v_dst, vmax))
     return (flowrule.infeasible_steps(steps, v_src, vmax, threshold_deg)
             | flowrule.infeasible_steps(steps, v_dst, vmax, threshold_deg))
 
@@ -102,9 +185,9 @@ class Edges:
         return csr_matrix((weight, (self.src, self.dst)), shape=(self.n_cells,) * 2)
 
 
-def grid_edges(free: np.ndarray) -> Edges:
-    """Every allowed move between cells of the mask `free` (grid shape; cell numbers in
-    Fortran order as `GridMap.number`), vectorized over cells and moves."""
+def grid_edges(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Edges:
+    """Every move between cells of the mask `free` (grid shape; cell numbers in Fortran order
+    as `GridMap.number`) the clearance rule allows, vectorized over cells and moves."""
     free = np.asarray(free, dtype=bool)
     shape = np.array(free.shape)
     ndim = free.ndim
@@ -118,21 +201,22 @@ def grid_edges(free: np.ndarray) -> Edges:
     dst_num = np.where(inside[..., None], dst, 0) @ strides
     ok = inside & flat[dst_num]
     for k, step in enumerate(steps):
-        ok[:, k] &= clearance_ok(free, cells, step)
+        ok[:, k] &= clearance_ok(free, cells, step, clearance)
     cell_idx, k = np.nonzero(ok)
     return Edges(src=free_num[cell_idx], dst=dst_num[cell_idx, k], k=k,
                  length=move_lengths(ndim)[k], n_cells=int(free.size))
 
 
 def flow_allowed(edges: Edges, velocity: np.ndarray, vmax: float,
-                 threshold_deg: float) -> np.ndarray:
+                 threshold_deg: float, rule: str = DEFAULT_RULE) -> np.ndarray:
     """Per edge: the flow rule allows the move; `velocity` is (n_cells, ndim) by cell number."""
     steps = moves(velocity.shape[1])[edges.k]
-    return ~breaks_flow(steps, velocity[edges.src], velocity[edges.dst], vmax, threshold_deg)
+    return ~breaks_flow(steps, velocity[edges.src], velocity[edges.dst], vmax, threshold_deg,
+                        rule)
 
 
 def flow_bad_table(coords: np.ndarray, hi: np.ndarray, velocity: np.ndarray, vmax: float,
-                   threshold_deg: float) -> np.ndarray:
+                   threshold_deg: float, rule: str = DEFAULT_RULE) -> np.ndarray:
     """(n_cells, 3**ndim) bool: the move of that code (`planning.paths.Grid.code`) from that
     cell breaks the flow rule; ``coords`` 1-based by cell number, ``hi`` the grid's shape,
     ``velocity`` (n_cells, ndim) by cell number."""
@@ -148,7 +232,7 @@ def flow_bad_table(coords: np.ndarray, hi: np.ndarray, velocity: np.ndarray, vma
         dst = (dest[inside] - 1) @ strides
         direction = np.broadcast_to(m, (len(src), ndim))
         table[src, code] = breaks_flow(direction, velocity[src], velocity[dst], vmax,
-                                       threshold_deg)
+                                       threshold_deg, rule)
     return table
 
 

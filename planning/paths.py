@@ -20,7 +20,8 @@ import numpy as np
 from scipy import ndimage
 
 from pierpath.ground.gridmap import GridMap
-from planning.gridgraph import clearance_table, moves, turn_costs
+from planning.gridgraph import (DEFAULT_CLEARANCE, box_corners, check_clearance, clearance_table,
+                               moves, staircases, turn_costs)
 
 
 def as_path(nodes) -> np.ndarray:
@@ -49,12 +50,13 @@ class Grid:
     ``coords[num]``: 1-based coordinates; ``blocked[num]``: the mask; ``code(d)``: the move
     code of a step d (0 .. 3**ndim − 1); ``step_length[code]``: Eq. 6's term;
     ``turn_cost[code_in, code_out]``: Eq. 7's cost of the node between two moves;
-    ``move_ok[num, code]``: the clearance rule (`planning.gridgraph.clearance_table`, None
-    while every move is allowed).
+    ``move_ok[num, code]``: the clearance rule ``clearance`` judged on the mask
+    (`planning.gridgraph.clearance_table`, None when every move is allowed).
     """
 
-    def __init__(self, blocked: np.ndarray):
+    def __init__(self, blocked: np.ndarray, clearance: str = DEFAULT_CLEARANCE):
         blocked = np.asarray(blocked, dtype=bool)
+        self.clearance = check_clearance(clearance)
         self.shape = tuple(int(s) for s in blocked.shape)
         self.ndim = blocked.ndim
         self.size = int(blocked.size)
@@ -89,7 +91,8 @@ class Grid:
         self.from_pad = np.full(padded.size, -1, dtype=np.int64)
         self.from_pad[self.to_pad] = np.arange(self.size)
         self.coords32 = self.coords.astype(np.int32)
-        self.move_ok = clearance_table(~blocked)
+        self.move_ok = clearance_table(~blocked, clearance)
+        self._routes: dict = {}
 
     # --- conversions -------------------------------------------------------------------------
     def number(self, coords) -> np.ndarray:
@@ -134,6 +137,43 @@ class Grid:
         bad[owner[self.blocked[cat]]] = True
         return ok & ~bad
 
+    def forbidden(self, path: np.ndarray) -> np.ndarray:
+        """Indices i of a cell-number path's moves i → i+1 the clearance rule forbids."""
+        if self.move_ok is None or len(path) < 2:
+            return np.zeros(0, dtype=np.int64)
+        step = np.clip(np.diff(self.coords[path], axis=0), -1, 1)
+        return np.flatnonzero(~self.move_ok[path[:-1], self.code(step)])
+
+    def routes(self, code: int) -> list[np.ndarray]:
+        """Detours inside the box of the move of that code (offsets of the intermediate cells):
+        through one corner first, then the staircases of axis moves."""
+        if code not in self._routes:
+            move = self.moves[np.flatnonzero(self.code(self.moves) == code)[0]]
+            self._routes[code] = [c[None] for c in box_corners(move)] + staircases(move)
+        return self._routes[code]
+
+    def unsqueeze(self, path: np.ndarray) -> np.ndarray | None:
+        """The path with each move the clearance rule forbids replaced by a detour inside that
+        move's box of allowed moves through free cells (`routes`); None when one has none."""
+        bad = self.forbidden(path)
+        if not len(bad):
+            return path
+        pieces, last = [], 0
+        for i in bad.tolist():
+            a, b = int(path[i]), int(path[i + 1])
+            code = int(self.code(self.coords[b] - self.coords[a]))
+            for route in self.routes(code):
+                cells = np.concatenate([[a], self.number(self.coords[a] + route), [b]])
+                if not self.blocked[cells].any() and not len(self.forbidden(cells)):
+                    break
+            else:
+                return None
+            pieces.append(path[last:i + 1])
+            pieces.append(cells[1:-1])
+            last = i + 1
+        pieces.append(path[last:])
+        return as_path(np.concatenate(pieces))
+
     def common_nodes(self, a: np.ndarray, b: np.ndarray):
         """Indices (ia, ib) of the cells two loop-free paths share, their ends excluded."""
         s = self.scratch
@@ -146,14 +186,14 @@ class Grid:
 
 
 @functools.lru_cache(maxsize=8)
-def _grid_cache_key(shape, data: bytes) -> Grid:
-    return Grid(np.frombuffer(data, dtype=bool).reshape(shape))
+def _grid_cache_key(shape, data: bytes, clearance: str) -> Grid:
+    return Grid(np.frombuffer(data, dtype=bool).reshape(shape), clearance)
 
 
-def grid_of(blocked: np.ndarray) -> Grid:
-    """The (cached) `Grid` of a mask."""
+def grid_of(blocked: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Grid:
+    """The (cached) `Grid` of a mask and clearance rule."""
     blocked = np.ascontiguousarray(blocked, dtype=bool)
-    return _grid_cache_key(blocked.shape, blocked.tobytes())
+    return _grid_cache_key(blocked.shape, blocked.tobytes(), clearance)
 
 
 # --- loop removal ------------------------------------------------------------------------------
@@ -210,8 +250,10 @@ def is_continuous(path: np.ndarray) -> bool:
     return bool(np.all(np.abs(np.diff(path, axis=0)).max(axis=1) == 1))
 
 
-def is_valid_path(path, gridmap: GridMap, start, goal, blocked: np.ndarray | None = None) -> bool:
-    """True for a continuous, in-bounds, obstacle-free, loop-free coordinate path start→goal."""
+def is_valid_path(path, gridmap: GridMap, start, goal, blocked: np.ndarray | None = None,
+                  clearance: str = DEFAULT_CLEARANCE) -> bool:
+    """True for a continuous, in-bounds, obstacle-free, loop-free coordinate path start→goal
+    whose every move keeps the clearance rule (judged on the obstacles)."""
     path = np.asarray(path)
     if path.ndim != 2 or path.shape[1] != gridmap.ndim or len(path) < 1:
         return False
@@ -225,7 +267,9 @@ def is_valid_path(path, gridmap: GridMap, start, goal, blocked: np.ndarray | Non
     if not is_continuous(path):
         return False
     nums = gridmap.number(path)
-    return len(np.unique(nums)) == len(nums)
+    if len(np.unique(nums)) != len(nums):
+        return False
+    return not len(grid_of(gridmap.obstacle, clearance).forbidden(nums))
 
 
 # --- mean-value interpolation (Eqs. 2-3), many connections at once ------------------------------
@@ -294,7 +338,9 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     pair is adjacent. A seed fails (None) when no free cell is found around a midpoint, when
     it needs more insertions than its budget (default per gap: 8 + half the grid's longest
     side + twice the gap) or more than log2(longest side) + `LEVEL_SLACK` levels, so a
-    wandering connection fails fast and the caller retries. The result may contain loops.
+    wandering connection fails fast and the caller retries. A move the clearance rule forbids
+    is replaced by a detour inside its box (`Grid.unsqueeze`), or the seed fails. The result
+    may contain loops.
     """
     count = len(seeds)
     if count == 0:
@@ -349,14 +395,15 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     nodes = nodes[order]
     ends = np.cumsum(np.bincount(owner, minlength=count))
     pieces = np.split(nodes, ends[:-1])
-    return [as_path(piece) if ok else None for piece, ok in zip(pieces, alive.tolist())]
+    return [grid.unsqueeze(as_path(piece)) if ok else None
+            for piece, ok in zip(pieces, alive.tolist())]
 
 
 def connect(a: tuple, b: tuple, blocked: np.ndarray, rng: np.random.Generator,
-            budget: int | None = None) -> list[tuple] | None:
+            budget: int | None = None, clearance: str = DEFAULT_CLEARANCE) -> list[tuple] | None:
     """Join cells a and b (1-based coordinates) by mean-value interpolation (Eqs. 2-3); the
     node list a..b (it may contain loops), or None when it fails (see `interpolate`)."""
-    grid = grid_of(blocked)
+    grid = grid_of(blocked, clearance)
     seeds = [np.array([grid.number(a), grid.number(b)])]
     piece = interpolate(seeds, grid, rng, None if budget is None else [budget])[0]
     if piece is None:

@@ -24,7 +24,9 @@ from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
 from planning import algorithms, exact, tsp
 from planning.algorithms import GAParams, PathProblem
+from planning.checks import DEFAULT_WEIGHTS
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
+from planning.gridgraph import DEFAULT_CLEARANCE, DEFAULT_RULE
 
 KINDS = ("ga", "exact", "tour")
 
@@ -33,14 +35,17 @@ KINDS = ("ga", "exact", "tour")
 class Task:
     """What to plan: a start and a goal cell, or ``targets`` (the first is the start P1) for a
     tour; the vehicle's speed ``vmax`` (m/s, None: flow-blind), the flow rule's
-    ``threshold_deg`` and the Eq. 5 weights (ω1, ω2)."""
+    ``threshold_deg``, the Eq. 5 weights (ω1, ω2), the ``clearance`` rule of every planner and
+    the flow ``rule`` of the flow-aware ones (`planning.gridgraph.CLEARANCES`, ``RULES``)."""
 
     start: tuple | None = None
     goal: tuple | None = None
     targets: tuple | None = None
     vmax: float | None = None
     threshold_deg: float = DEFAULT_THRESHOLD_DEG
-    weights: tuple = (1.0, 1.0)
+    weights: tuple = DEFAULT_WEIGHTS
+    clearance: str = DEFAULT_CLEARANCE
+    rule: str = DEFAULT_RULE
 
     @property
     def is_tour(self) -> bool:
@@ -51,7 +56,8 @@ class Task:
 class Planner:
     """One planner. ``flow_aware``: it obeys the flow rule when vmax is given (the others only
     report infeasible segments); ``tours``: it plans a multi-target task; ``needs_vmax``: it is
-    refused without vmax."""
+    refused without vmax; ``rule``: the flow rule it obeys whatever the task says (None: the
+    task's)."""
 
     name: str
     kind: str
@@ -62,32 +68,36 @@ class Planner:
     recipe: algorithms.Recipe | None = None
     exact: Callable | None = None
     strategy: tsp.TourStrategy | None = None
+    rule: str | None = None
 
 
 def _ga_leg(recipe):
-    def leg(gridmap, a, b, weights, vmax, threshold_deg, params, rng):
+    def leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng):
         problem = PathProblem(gridmap, a, b, weights=weights, vmax=vmax,
-                              threshold_deg=threshold_deg)
+                              threshold_deg=threshold_deg, clearance=clearance, rule=rule)
         return algorithms.run_planner(problem, recipe, params, rng())
     return leg
 
 
-def _exact_shortest(gridmap, start, goal, weights, vmax, threshold_deg):
-    return exact.shortest_path(gridmap, start, goal, vmax=vmax, threshold_deg=threshold_deg)
+def _exact_shortest(gridmap, start, goal, weights, vmax, threshold_deg, clearance, rule):
+    return exact.shortest_path(gridmap, start, goal, vmax=vmax, threshold_deg=threshold_deg,
+                               weights=weights, clearance=clearance, rule=rule)
 
 
-def _exact_fitness(gridmap, start, goal, weights, vmax, threshold_deg):
+def _exact_fitness(gridmap, start, goal, weights, vmax, threshold_deg, clearance, rule):
     return exact.fitness_optimal_path(gridmap, start, goal, weights=weights, vmax=vmax,
-                                      threshold_deg=threshold_deg)
+                                      threshold_deg=threshold_deg, clearance=clearance,
+                                      rule=rule)
 
 
-def _exact_time(gridmap, start, goal, weights, vmax, threshold_deg):
-    return exact.time_optimal_path(gridmap, start, goal, vmax=vmax, threshold_deg=threshold_deg)
+def _exact_time(gridmap, start, goal, weights, vmax, threshold_deg, clearance, rule):
+    return exact.time_optimal_path(gridmap, start, goal, vmax=vmax, threshold_deg=threshold_deg,
+                                   weights=weights, clearance=clearance)
 
 
 def _exact_leg(runner):
-    def leg(gridmap, a, b, weights, vmax, threshold_deg, params, rng):
-        return runner(gridmap, a, b, weights, vmax, threshold_deg)
+    def leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng):
+        return runner(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule)
     return leg
 
 
@@ -101,6 +111,8 @@ PLANNERS: tuple[Planner, ...] = (
     Planner("improved-ga", "ga", "Improved GA", flow_aware=False,
             recipe=algorithms.IMPROVED_GA),
     Planner("gam", "ga", "GAM", flow_aware=True, recipe=algorithms.GAM),
+    Planner("gam-physics", "ga", "GAM (physics rule)", flow_aware=True, recipe=algorithms.GAM,
+            rule="physics"),
     Planner("exact", "exact", "exact shortest", flow_aware=True, tours=True,
             exact=_exact_shortest,
             strategy=tsp.TourStrategy("exact", "legs", "held-karp", _exact_leg(_exact_shortest),
@@ -120,7 +132,14 @@ PLANNERS: tuple[Planner, ...] = (
     Planner("tsp-gam+gam", "tour", "TSP-GAM+GAM", flow_aware=True, tours=True,
             strategy=tsp.TourStrategy("tsp-gam+gam", "legs", "tsp-gam", _GAM_LEG,
                                       leg_flow_aware=True)),
+    Planner("tsp-gam+gam-physics", "tour", "TSP-GAM+GAM (physics rule)", flow_aware=True,
+            tours=True, rule="physics",
+            strategy=tsp.TourStrategy("tsp-gam+gam-physics", "legs", "tsp-gam", _GAM_LEG,
+                                      leg_flow_aware=True, rule="physics")),
 )
+
+#: planners beyond the paper (the tables say so)
+BEYOND_PAPER = ("gam-physics", "tsp-gam+gam-physics")
 
 BY_NAME = {p.name: p for p in PLANNERS}
 LABELS = {p.name: p.label for p in PLANNERS}
@@ -148,36 +167,49 @@ def exact_references(tour: bool, vmax: float | None) -> list[str]:
 
 
 # --- running by name ---------------------------------------------------------------------------
+def problem_for(name: str, gridmap: GridMap, task: Task) -> PathProblem:
+    """The GA problem of a single-leg task for the planner called `name` (its own rule, if it
+    has one, over the task's)."""
+    return PathProblem(gridmap, task.start, task.goal, weights=task.weights, vmax=task.vmax,
+                       threshold_deg=task.threshold_deg, clearance=task.clearance,
+                       rule=get(name).rule or task.rule)
+
+
 def run_planner(problem: PathProblem, name: str, params: GAParams,
                 rng: np.random.Generator) -> algorithms.RunResult:
     """Run the GA called `name` on a problem."""
     planner = BY_NAME.get(name) if isinstance(name, str) else None
     if planner is None or planner.kind != "ga":
         raise UserError(f"unknown algorithm {name!r}; known: {', '.join(sorted(names('ga')))}")
-    return algorithms.run_planner(problem, planner.recipe, params, rng)
+    result = algorithms.run_planner(problem, planner.recipe, params, rng)
+    result.algorithm = name
+    return result
 
 
-def run_exact(name: str, gridmap: GridMap, start, goal, weights=exact.DEFAULT_WEIGHTS,
-              vmax: float | None = None,
-              threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> exact.ExactResult:
+def run_exact(name: str, gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
+              vmax: float | None = None, threshold_deg: float = DEFAULT_THRESHOLD_DEG,
+              clearance: str = DEFAULT_CLEARANCE,
+              rule: str = DEFAULT_RULE) -> exact.ExactResult:
     """Run the exact planner called `name`."""
     planner = BY_NAME.get(name) if isinstance(name, str) else None
     if planner is None or planner.kind != "exact":
         raise UserError(f"unknown exact algorithm '{name}' (choose from "
                         f"{', '.join(sorted(names('exact')))})")
-    return planner.exact(gridmap, start, goal, weights, vmax, threshold_deg)
+    return planner.exact(gridmap, start, goal, weights, vmax, threshold_deg, clearance, rule)
 
 
 def plan_tour(gridmap: GridMap, targets, name: str, params, rng_for,
               vmax: float | None = None, threshold_deg: float = DEFAULT_THRESHOLD_DEG,
-              weights=(1.0, 1.0), known_legs: dict | None = None) -> tsp.TourResult:
+              weights=DEFAULT_WEIGHTS, known_legs: dict | None = None,
+              clearance: str = DEFAULT_CLEARANCE, rule: str = DEFAULT_RULE) -> tsp.TourResult:
     """Plan a tour with the strategy called `name` (`planning.tsp.plan_tour`)."""
     planner = BY_NAME.get(name) if isinstance(name, str) else None
     if planner is None or not planner.tours:
         raise UserError(f"unknown tour strategy '{name}' (choose from "
                         f"{', '.join(sorted(names(tours=True)))})")
     return tsp.plan_tour(gridmap, targets, planner.strategy, params, rng_for, vmax=vmax,
-                         threshold_deg=threshold_deg, weights=weights, known_legs=known_legs)
+                         threshold_deg=threshold_deg, weights=weights, known_legs=known_legs,
+                         clearance=clearance, rule=rule)
 
 
 def plan(name: str, gridmap: GridMap, task: Task, params: GAParams | None = None,
@@ -197,14 +229,14 @@ def plan(name: str, gridmap: GridMap, task: Task, params: GAParams | None = None
                             f"{', '.join(names(tours=True))}")
         result = plan_tour(gridmap, [tuple(t) for t in task.targets], name, params, rngs,
                            vmax=task.vmax, threshold_deg=task.threshold_deg,
-                           weights=task.weights)
+                           weights=task.weights, clearance=task.clearance,
+                           rule=planner.rule or task.rule)
     elif planner.kind == "tour":
         raise UserError(f"{name} plans a tour: give the targets")
     elif planner.kind == "exact":
         result = run_exact(name, gridmap, task.start, task.goal, weights=task.weights,
-                           vmax=task.vmax, threshold_deg=task.threshold_deg)
+                           vmax=task.vmax, threshold_deg=task.threshold_deg,
+                           clearance=task.clearance, rule=planner.rule or task.rule)
     else:
-        problem = PathProblem(gridmap, task.start, task.goal, weights=task.weights,
-                              vmax=task.vmax, threshold_deg=task.threshold_deg)
-        result = run_planner(problem, name, params, rngs())
+        result = run_planner(problem_for(name, gridmap, task), name, params, rngs())
     return result.to_dict()

@@ -6,8 +6,11 @@ Metrics per planner over its trials (the paper's four rows first):
   paper, a flow-blind path that crosses strong current still counts here, and fails below);
 - average path length, average iteration (the convergence iteration: first iteration whose best
   cost equals the run's final best), inflection points (mean);
-- success rate: share of trials whose path is obstacle-free and breaks no flow rule;
-- infeasible segments (mean per trial), travel time (mean over trials that can be flown);
+- success rate against a named rule: the paper's (a path, obstacle-free, no segment the
+  paper's Algorithm 2 forbids) and, with a current and vmax, flyable (every move flyable,
+  finite travel time), for every planner, flow-blind ones included;
+- segments infeasible under the paper's rule (mean per trial), travel time (mean over the
+  flyable trials);
 - length gap: mean (length − exact shortest) / exact shortest, %; fitness gap: mean
   (E − E*) / E*, %, with E = ω1·D + ω2·S recomputed for every planner with the scenario's weights
   and E* from the exact-fitness planner.
@@ -24,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.registry import LABELS
+from planning.registry import BEYOND_PAPER, LABELS
 
 PAPER_TABLES = Path(__file__).resolve().parent.parent / "config" / "paper_tables.csv"
 PAPER_COLUMN = {"ga": "conventional_ga", "improved-ga": "improved_ga", "gam": "gam",
@@ -38,14 +41,16 @@ METRIC_LABELS = {
     "average_path_length_m": "Average path length (m)",
     "average_iteration": "Average iteration",
     "inflection_points": "Inflection points",
-    "success_rate": "Success rate (no obstacle, no flow-rule breach)",
-    "infeasible_segments": "Infeasible segments (mean)",
+    "success_rate": "Success rate, paper's rule (no obstacle, no Algorithm 2 breach)",
+    "flyable_rate": "Success rate, flyable (every move flyable, finite travel time)",
+    "infeasible_segments": "Segments infeasible under the paper's rule (mean)",
     "travel_time_s": "Travel time in the current (s, mean)",
     "length_gap_pct": "Length gap to exact shortest (%, mean)",
     "fitness_gap_pct": "Fitness gap to exact min E (%, mean)",
 }
 DECIMALS = {"optimal_path_length_m": 2, "average_path_length_m": 2, "average_iteration": 1,
-            "inflection_points": 1, "success_rate": 2, "infeasible_segments": 1,
+            "inflection_points": 1, "success_rate": 2, "flyable_rate": 2,
+            "infeasible_segments": 1,
             "travel_time_s": 2, "length_gap_pct": 2, "fitness_gap_pct": 2}
 
 
@@ -69,7 +74,7 @@ def best_runs(runs: list[dict]) -> dict[str, dict]:
     for r in sorted(runs, key=lambda r: (r["algorithm"], r["trial"])):
         if not r.get("path"):
             continue
-        key = (not r["feasible"], r["length_m"], r["trial"])
+        key = (not r["paper_rule_feasible"], r["length_m"], r["trial"])
         if r["algorithm"] not in best or key < best[r["algorithm"]][0]:
             best[r["algorithm"]] = (key, r)
     return {alg: r for alg, (key, r) in best.items()}
@@ -92,8 +97,8 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
         out["optimal_path_length_m"] = float(lengths.min())
         out["average_path_length_m"] = float(lengths.mean())
         out["inflection_points"] = float(np.mean([r["inflections"] for r in with_path]))
-        out["infeasible_segments"] = float(np.mean([len(r.get("infeasible_segments") or [])
-                                                    for r in with_path]))
+        out["infeasible_segments"] = float(np.mean(
+            [len(r.get("paper_rule_infeasible_segments") or []) for r in with_path]))
         times = [r["travel_time_s"] for r in with_path
                  if r.get("travel_time_s") is not None and math.isfinite(r["travel_time_s"])]
         if times:
@@ -110,7 +115,11 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
     iterations = [r["converged_iteration"] for r in runs if r.get("converged_iteration") is not None]
     if iterations:
         out["average_iteration"] = float(np.mean(iterations))
-    out["success_rate"] = float(np.mean([bool(r["feasible"]) for r in runs])) if runs else 0.0
+    out["success_rate"] = (float(np.mean([bool(r["paper_rule_feasible"]) for r in runs]))
+                           if runs else 0.0)
+    if flow:
+        out["flyable_rate"] = (float(np.mean([r.get("flyable") is True for r in runs]))
+                               if runs else 0.0)
     return out
 
 
@@ -156,9 +165,16 @@ def format_metric(metric: str, value) -> str:
         return "–"
     if isinstance(value, str):
         return value
-    if metric == "success_rate":
+    if metric in ("success_rate", "flyable_rate"):
         return f"{100 * value:.0f}%"
     return f"{value:.{DECIMALS.get(metric, 2)}f}"
+
+
+def _verdicts(rec: dict) -> str:
+    """A record's two verdicts as the tables print them."""
+    paper = "feasible" if rec.get("paper_rule_feasible") else "infeasible"
+    fly = rec.get("flyable")
+    return paper + ("" if fly is None else " · " + ("flyable" if fly else "not flyable"))
 
 
 @dataclass
@@ -211,7 +227,8 @@ class ScenarioTable:
     def summary(self) -> dict:
         """Machine-readable summary: our metrics per planner, the exact references, the text."""
         exact = {alg: {k: rec.get(k) for k in ("length_m", "fitness", "inflections",
-                                                  "travel_time_s", "order")}
+                                                  "travel_time_s", "order",
+                                                  "paper_rule_feasible", "flyable")}
                  for alg, rec in self.exact.items()}
         return {"scenario": self.scenario, "title": self.title, "table": self.table_number,
                 "algorithms": self.algorithms, "ours": self.ours, "exact": exact,
@@ -224,6 +241,10 @@ class ScenarioTable:
                            for a in self.algorithms)
         lines = [f"# {head}: {self.title}", "",
                  f"Paper = the published value; ours = this run ({counts}).", ""]
+        beyond = [LABELS.get(a, a) for a in self.algorithms if a in BEYOND_PAPER]
+        if beyond:
+            lines[-1:-1] = [f"{', '.join(beyond)}: beyond the paper (GAM obeying the physics "
+                            f"rule, every move flyable, instead of Algorithm 2).", ""]
         header = ["Metric"]
         for alg in self.algorithms:
             header += [f"{LABELS.get(alg, alg)} (paper)", f"{LABELS.get(alg, alg)} (ours)"]
@@ -238,7 +259,8 @@ class ScenarioTable:
         if self.exact or self.unsolved:
             lines += ["", "Exact references (beyond the paper):", "",
                       ("| Reference | Path length (m) | E = ω1·D + ω2·S | Inflections | "
-                       "Travel time (s) | Order |"), "|---|---|---|---|---|---|"]
+                       "Travel time (s) | Order | Paper's rule · flyable |"),
+                      "|---|---|---|---|---|---|---|"]
             for alg, rec in self.exact.items():
                 tt = rec.get("travel_time_s")
                 order = rec.get("order")
@@ -246,10 +268,10 @@ class ScenarioTable:
                 order_text = "–" if order is None else _order_label(order)
                 lines.append(f"| {LABELS.get(alg, alg)} | {rec['length_m']:.2f} | "
                              f"{rec['fitness']:.3f} | {rec['inflections']} | {tt_text} | "
-                             f"{order_text} |")
+                             f"{order_text} | {_verdicts(rec)} |")
             for alg in self.unsolved:
                 lines.append(f"| {LABELS.get(alg, alg)} | no feasible path exists | – | – | – "
-                             f"| – |")
+                             f"| – | – |")
         if self.stats:
             proposed = next(a for a in PROPOSED if a in self.algorithms)
             lines += ["", (f"Statistics over the trials: mean ± 95% interval (t), and the "

@@ -25,7 +25,11 @@ def round_sig(value):
 
 @dataclass(frozen=True)
 class PathScore:
-    """What the tables report of a path: Eq. 5-7 terms, turns, and the flow rule's verdict."""
+    """What the tables report of a path: Eq. 5-7 terms, turns and both flow verdicts.
+
+    ``infeasible_segments``: the segments the paper's rule (Eqs. 12-13) forbids;
+    ``unflyable_segments``: those the vehicle cannot fly (`planning.flowrule.flyable_steps`),
+    None when there is nothing to judge (no vmax, or a map without a current)."""
 
     length_m: float
     smoothness: float
@@ -33,35 +37,71 @@ class PathScore:
     fitness: float
     infeasible_segments: list
     travel_time_s: float | None
+    unflyable_segments: list | None = None
 
     @property
-    def flow_feasible(self) -> bool:
+    def paper_feasible(self) -> bool:
         return not self.infeasible_segments
+
+    @property
+    def flyable(self) -> bool | None:
+        return None if self.unflyable_segments is None else not self.unflyable_segments
+
+    def feasible_under(self, rule: str | None) -> bool:
+        """The verdict of the flow rule a planner obeys (`planning.gridgraph.RULES`; None,
+        a flow-blind planner: the paper's, as the paper reports it)."""
+        if rule == "physics":
+            return self.flyable is not False
+        return self.paper_feasible
 
 
 def score_path(gridmap: GridMap, path, weights, vmax: float | None = None,
                threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> PathScore:
     """Score a path (coordinates): D in metres (Eq. 6), S (Eq. 7), E = ω1·D + ω2·S (Eq. 5),
-    inflections, and with `vmax` on a flow map the infeasible segments (Eqs. 12-13) and the
-    travel time."""
+    inflections, and with `vmax` on a flow map both verdicts (the paper's infeasible segments,
+    Eqs. 12-13, and the unflyable ones) and the travel time (finite exactly when flyable)."""
     path = np.asarray(path, dtype=np.int64)
     length = costs.path_length(path, gridmap.cell_size)
     smooth = costs.smoothness(path)
     bad: list = []
+    unflyable = None
     time_s = None
     if vmax is not None and gridmap.has_flow:
         bad = [int(i) for i in flowrule.infeasible_segments(gridmap, path, vmax, threshold_deg)]
+        unflyable = [int(i) for i in flowrule.unflyable_segments(gridmap, path, vmax)]
         time_s = flowrule.travel_time(gridmap, path, vmax)
     return PathScore(length_m=length, smoothness=smooth, inflections=costs.inflections(path),
                      fitness=weights[0] * length + weights[1] * smooth,
-                     infeasible_segments=bad, travel_time_s=time_s)
+                     infeasible_segments=bad, travel_time_s=time_s,
+                     unflyable_segments=unflyable)
+
+
+def verdicts(score: PathScore | None) -> dict:
+    """The result attributes of both verdicts (None: no path)."""
+    if score is None:
+        return {"paper_infeasible": [], "unflyable": None, "travel_time_s": None}
+    return {"paper_infeasible": score.infeasible_segments, "unflyable": score.unflyable_segments,
+            "travel_time_s": score.travel_time_s}
 
 
 def path_record(result) -> dict:
     """The JSON fields every planner's result shares (GA run, exact reference, tour): the path
-    and its score, floats rounded with `round_sig`, histories included."""
+    and its score, floats rounded with `round_sig`, histories included.
+
+    Verdicts, each named by its rule: ``paper_rule_feasible`` / ``paper_rule_infeasible_segments``
+    (Algorithm 2, Eqs. 12-13, for every planner, flow-blind ones included), ``flyable`` /
+    ``unflyable_segments`` (every move flyable: finite ``travel_time_s``; null when there is no
+    current or no vmax to judge by); ``flow_rule`` the rule the planner itself obeyed (null for
+    a flow-blind planner) and ``clearance`` its clearance rule. A run without a path is neither
+    feasible nor flyable."""
+    found = result.path is not None
+    unflyable = getattr(result, "unflyable", None)
     return {
-        "feasible": bool(result.feasible),
+        "found": bool(found),
+        "paper_rule_feasible": bool(found and not result.paper_infeasible),
+        "flyable": None if unflyable is None else bool(found and not unflyable),
+        "flow_rule": getattr(result, "rule", None),
+        "clearance": getattr(result, "clearance", None),
         "path": None if result.path is None else np.asarray(result.path).tolist(),
         "length_m": round_sig(result.length_m),
         "inflections": None if result.inflections is None else int(result.inflections),
@@ -69,6 +109,7 @@ def path_record(result) -> dict:
         "fitness": round_sig(result.fitness),
         "history": [round_sig(h) for h in result.history],
         "fitness_history": [round_sig(h) for h in result.fitness_history],
-        "infeasible_segments": [int(i) for i in result.infeasible_segments],
+        "paper_rule_infeasible_segments": [int(i) for i in result.paper_infeasible],
+        "unflyable_segments": None if unflyable is None else [int(i) for i in unflyable],
         "travel_time_s": round_sig(result.travel_time_s),
     }

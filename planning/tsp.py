@@ -19,9 +19,10 @@ import numpy as np
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning.checks import check_task
+from planning.checks import DEFAULT_WEIGHTS, check_task
 from planning.exact import NoPath, format_cell, reachable
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
+from planning.gridgraph import DEFAULT_CLEARANCE, DEFAULT_RULE, check_clearance, check_rule
 from planning.orders import OrderResult, held_karp, solve_order
 from planning.scoring import path_record, round_sig, score_path
 
@@ -68,10 +69,11 @@ class TourStrategy:
 
     ``matrix``: "euclidean" (straight lines) or "legs" (a planned leg for every ordered pair);
     ``order``: the order solver, "tsp-gam", "tsp-ga" or "held-karp";
-    ``leg(gridmap, a, b, weights, vmax, threshold_deg, params, rng)``: plans one leg, ``rng()``
-    giving its generator (called only by legs that draw);
+    ``leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng)``: plans
+    one leg, ``rng()`` giving its generator (called only by legs that draw);
     ``leg_flow_aware``: whether the legs obey the flow rule (reachability is checked under it);
-    ``leg_cost``: the leg result's attribute the matrix holds; ``needs_vmax``: refused without.
+    ``leg_cost``: the leg result's attribute the matrix holds; ``needs_vmax``: refused without;
+    ``rule``: the flow rule the legs obey whatever the task says (None: the task's).
     """
 
     name: str
@@ -81,6 +83,7 @@ class TourStrategy:
     leg_flow_aware: bool
     leg_cost: str = "length_m"
     needs_vmax: bool = False
+    rule: str | None = None
 
 
 def _label(order) -> str:
@@ -116,6 +119,10 @@ class TourResult:
     infeasible_segments: list
     travel_time_s: float | None
     feasible: bool
+    paper_infeasible: list
+    unflyable: list | None
+    rule: str | None
+    clearance: str
 
     def to_dict(self) -> dict:
         """JSON-ready dict (byte-stable: floats to 10 significant digits, non-finite -> null)."""
@@ -152,14 +159,15 @@ def _check_targets(gridmap: GridMap, targets) -> list[tuple]:
     return cells
 
 
-def _check_reachable(gridmap, cells, vmax, threshold_deg):
+def _check_reachable(gridmap, cells, vmax, threshold_deg, clearance, rule):
     """UserError naming a target no other target reaches (or the start when it reaches none)."""
     for flow in (False, True):
         if flow and vmax is None:
             break
-        ok = reachable(gridmap, cells, vmax if flow else None, threshold_deg)
+        ok = reachable(gridmap, cells, vmax if flow else None, threshold_deg, clearance, rule)
         np.fill_diagonal(ok, False)
-        why = (f" under the flow rule (vmax {vmax:g} m/s, threshold {threshold_deg:g}°)"
+        why = ((f" under the physics rule (vmax {vmax:g} m/s)" if rule == "physics" else
+                f" under the flow rule (vmax {vmax:g} m/s, threshold {threshold_deg:g}°)")
                if flow else "")
         if not ok[0].any():
             raise UserError(f"the start P1 {format_cell(cells[0])} reaches no other target on this "
@@ -173,7 +181,7 @@ def _check_reachable(gridmap, cells, vmax, threshold_deg):
 def _leg_dict(i, j, result) -> dict:
     record = {"from": int(i), "to": int(j)}
     record.update(result.to_dict())
-    record["infeasible_count"] = len(result.infeasible_segments)
+    record["paper_rule_infeasible_count"] = len(result.paper_infeasible)
     return record
 
 
@@ -183,7 +191,8 @@ def _join(paths) -> np.ndarray:
 
 def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for,
               vmax: float | None = None, threshold_deg: float = DEFAULT_THRESHOLD_DEG,
-              weights=(1.0, 1.0), known_legs: dict | None = None) -> TourResult:
+              weights=DEFAULT_WEIGHTS, known_legs: dict | None = None,
+              clearance: str = DEFAULT_CLEARANCE, rule: str = DEFAULT_RULE) -> TourResult:
     """Plan an open tour over `targets` (the first is the start P1) with a combined strategy.
 
     - ``tsp-gam+gam``: GAM legs for every ordered pair (flow-aware with vmax) -> their lengths
@@ -200,17 +209,20 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
     workflow, with the same generators); they are used as given.
     """
     cells = _check_targets(gridmap, targets)
-    vmax = check_task(vmax, flow_map=gridmap)[0]
+    vmax, weights, threshold_deg = check_task(vmax, weights, threshold_deg, flow_map=gridmap)
+    clearance = check_clearance(clearance)
+    rule = check_rule(strategy.rule or rule)
     if strategy.needs_vmax and vmax is None:
         raise UserError(f"{strategy.name} needs vmax (the vehicle's maximum speed, m/s) and a "
                         f"flow map")
-    _check_reachable(gridmap, cells, vmax if strategy.leg_flow_aware else None, threshold_deg)
+    _check_reachable(gridmap, cells, vmax if strategy.leg_flow_aware else None, threshold_deg,
+                     clearance, rule)
 
     def plan_leg(i, j):
         if known_legs is not None and (i, j) in known_legs:
             return known_legs[(i, j)]
-        return strategy.leg(gridmap, cells[i], cells[j], weights, vmax, threshold_deg, params,
-                            lambda: rng_for(f"leg-P{i + 1}-P{j + 1}"))
+        return strategy.leg(gridmap, cells[i], cells[j], weights, vmax, threshold_deg,
+                            clearance, rule, params, lambda: rng_for(f"leg-P{i + 1}-P{j + 1}"))
 
     legs: dict = {}
     if strategy.matrix == "euclidean":
@@ -233,8 +245,11 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
         if (i, j) not in legs:
             legs[(i, j)] = plan_leg(i, j)
         flown.append(legs[(i, j)])
+    own_rule = rule if strategy.leg_flow_aware and vmax is not None and gridmap.has_flow \
+        else None
     return _tour_result(strategy.name, gridmap, cells, solved, pairs, flown, weights, vmax,
-                        threshold_deg, ga=strategy.order != "held-karp")
+                        threshold_deg, ga=strategy.order != "held-karp",
+                        clearance=clearance, rule=own_rule)
 
 
 def _summed(histories: list) -> list:
@@ -246,7 +261,7 @@ def _summed(histories: list) -> list:
 
 
 def _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax, threshold_deg,
-                 ga: bool) -> TourResult:
+                 ga: bool, clearance: str, rule: str | None) -> TourResult:
     leg_dicts = [_leg_dict(i, j, r) for (i, j), r in zip(pairs, flown)]
     converged = history = fitness_history = None
     if ga:
@@ -258,16 +273,19 @@ def _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax, 
               "order_cost": solved.cost, "legs": leg_dicts, "converged_iteration": converged,
               "history": history or [], "fitness_history": fitness_history or [],
               "order_converged_iteration": solved.converged_iteration,
-              "order_history": list(solved.history)}
+              "order_history": list(solved.history), "rule": rule, "clearance": clearance}
     if any(r.path is None for r in flown):
+        judged = vmax is not None and gridmap.has_flow
         return TourResult(path=None, length_m=None, inflections=None, smoothness=None,
                           fitness=None, infeasible_segments=[], travel_time_s=None,
-                          feasible=False, **common)
+                          feasible=False, paper_infeasible=[],
+                          unflyable=[] if judged else None, **common)
     path = _join([np.asarray(r.path, dtype=np.int64) for r in flown])
     score = score_path(gridmap, path, weights, vmax, threshold_deg)
+    own = (score.unflyable_segments or []) if rule == "physics" else score.infeasible_segments
     return TourResult(path=path, length_m=score.length_m, inflections=score.inflections,
                       smoothness=score.smoothness, fitness=score.fitness,
-                      infeasible_segments=score.infeasible_segments,
-                      travel_time_s=score.travel_time_s,
-                      feasible=score.flow_feasible and all(r.feasible for r in flown),
-                      **common)
+                      infeasible_segments=own, travel_time_s=score.travel_time_s,
+                      feasible=score.feasible_under(rule),
+                      paper_infeasible=score.infeasible_segments,
+                      unflyable=score.unflyable_segments, **common)

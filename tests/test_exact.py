@@ -67,7 +67,7 @@ def test_exact_fitness_hand_checked():
     # via (3, 2) costs S = 3 + 15 + 3, via the row y = 2 costs S = 3 + 0 + 3
     g = GridMap(np.zeros((5, 5), bool))
     g.obstacle[2, 0] = True
-    r = exact.fitness_optimal_path(g, (1, 1), (5, 1))
+    r = exact.fitness_optimal_path(g, (1, 1), (5, 1), weights=(1.0, 1.0))
     assert r.length_m == pytest.approx(2 + 2 * SQ2)
     assert r.smoothness == 6.0
     assert r.fitness == pytest.approx(2 + 2 * SQ2 + 6)

@@ -21,6 +21,7 @@ from pierpath import __version__
 from pierpath.app.settings import FLOW_DEFAULTS, GA_DEFAULTS, GRIDMAP_DEFAULTS, SCENARIO_DEFAULTS
 from pierpath.ground.errors import UserError
 from planning import registry
+from planning.gridgraph import CLEARANCES, RULES
 
 
 def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
@@ -163,12 +164,17 @@ def cmd_plan(args) -> int:
     from planning.checks import check_task
 
     gridmap = load_gridmap(args.map)
-    check_task(args.vmax, flow_map=gridmap, name="--vmax", where=f"{args.map}: ")
+    check_task(args.vmax, (args.w_length, args.w_smoothness), args.threshold, flow_map=gridmap,
+               name="--vmax", where=f"{args.map}: ")
+    if gridmap.has_flow and args.vmax is None:
+        sys.stderr.write(f"pierpath: note: {args.map} carries a current; without --vmax it is "
+                         f"ignored (no flow rule, no travel time)\n")
     if args.algorithm is None:
         args.algorithm = "tsp-gam+gam" if args.via else "gam"
     planner = registry.get(args.algorithm)
     common = {"vmax": args.vmax, "threshold_deg": args.threshold,
-              "weights": (args.w_length, args.w_smoothness)}
+              "weights": (args.w_length, args.w_smoothness), "clearance": args.clearance,
+              "rule": args.rule}
     if args.via:
         if args.goal is not None:
             raise UserError("a tour is --start X,Y with --via X,Y …; it has no --goal")
@@ -202,8 +208,18 @@ def _ga_params(args):
                     pm=args.pm)
 
 
+def _verdict(record: dict) -> str:
+    if not record["found"]:
+        return "no path"
+    paper = "feasible" if record["paper_rule_feasible"] else "NOT feasible"
+    if record["flyable"] is None:
+        return f"{paper} (no current judged)"
+    fly = "flyable" if record["flyable"] else "NOT flyable"
+    return f"{paper} under the paper's rule, {fly}"
+
+
 def _summary(record: dict) -> str:
-    lines = [f"{record['algorithm']}: {'feasible' if record['feasible'] else 'NOT feasible'}"]
+    lines = [f"{record['algorithm']}: {_verdict(record)}"]
     if record.get("order") is not None:
         lines.append("  order      " + " → ".join(f"P{i + 1}" for i in record["order"]))
     if record.get("path"):
@@ -213,7 +229,8 @@ def _summary(record: dict) -> str:
         lines.append(f"  converged  at iteration {record['converged_iteration']}")
     if record.get("travel_time_s") is not None:
         lines.append(f"  travel     {record['travel_time_s']:.1f} s in the current, "
-                     f"{len(record.get('infeasible_segments') or [])} infeasible segments")
+                     f"{len(record['paper_rule_infeasible_segments'])} segments infeasible "
+                     f"under the paper's rule")
     return "\n".join(lines)
 
 
@@ -311,10 +328,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help="random seed (default 0); the generator is seeded from (SEED, algorithm"
                         "[, sub-task]) like the workflow's (scenario, algorithm, trial)")
     p.add_argument("--vmax", type=float, metavar="V",
-                   help="vehicle speed in m/s: applies the paper's flow rule (map with flow)")
+                   help="vehicle speed in m/s: applies the flow rule (map with flow); without "
+                        "it a map's current is ignored (a note on stderr says so)")
+    p.add_argument("--rule", choices=RULES, default="physics",
+                   help="flow rule of the flow-aware planners (gam, exact, exact-fitness, "
+                        "tours): physics = every move flyable (the vehicle makes headway in "
+                        "both cells it touches), the verdict an operator can trust; paper = "
+                        "the paper's Algorithm 2 (angle ≥ threshold and current ≥ vmax), which "
+                        "lets through currents faster than the vehicle across a move; the "
+                        "workflow reproduces the paper with it (default %(default)s)")
     p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
                    metavar="DEG",
-                   help="flow rule angle between move and current, degrees (default %(default)s)")
+                   help="the paper's rule: angle between move and current, degrees in "
+                        "(0, 180] (default %(default)s)")
+    p.add_argument("--clearance", choices=CLEARANCES, default=SCENARIO_DEFAULTS["clearance"],
+                   help="diagonal moves: no-squeeze = a free staircase of axis moves between "
+                        "the two cells (never between two obstacles touching at a corner); "
+                        "corner-cut = any move between free cells (the paper's grid); "
+                        "no-corner-cut = every cell of the move's box free "
+                        "(default %(default)s)")
     p.add_argument("--population", type=int, default=GA_DEFAULTS["population"],
                    help="GA population (default %(default)s)")
     p.add_argument("--iterations", type=int, default=GA_DEFAULTS["iterations"],

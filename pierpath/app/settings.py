@@ -15,8 +15,9 @@ from pathlib import Path
 
 from cfd import geometry
 from pierpath.ground.errors import UserError
-from planning import registry
+from planning import gridgraph, registry
 from planning.algorithms import GAParams
+from planning.checks import DEFAULT_WEIGHTS
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -31,8 +32,10 @@ GA_DEFAULTS = {f.name: f.default for f in dataclasses.fields(GAParams)}
 SCENARIO_DEFAULTS = {
     "trials": 10,                # independent runs per planner (the paper: 10)
     "ga": GA_DEFAULTS,
-    "weights": {"length": 1.0, "smoothness": 0.05},    # ω1, ω2 of Eq. 5 (config/README.md)
+    "weights": dict(zip(("length", "smoothness"), DEFAULT_WEIGHTS)),  # ω1, ω2 of Eq. 5
     "threshold_deg": 90.0,       # the flow rule's angle
+    "clearance": gridgraph.DEFAULT_CLEARANCE,   # diagonal moves: no squeeze between obstacles
+    "rule": gridgraph.DEFAULT_RULE,             # flow rule of the flow-aware planners: paper
     "vmax": None,
     "table": None,
 }
@@ -83,8 +86,10 @@ def scenario_settings(config: dict, name: str) -> dict:
                 merged[key] = copy.deepcopy(value)
     merged["name"] = name
     merged.setdefault("title", name)
-    merged.setdefault("algorithms", list(TOUR_STRATEGIES if "targets" in merged
-                                         else STATIC_ALGORITHMS))
+    # planners with their own flow rule (beyond the paper) only where there is one to obey
+    merged.setdefault("algorithms", [
+        n for n in (TOUR_STRATEGIES if "targets" in merged else STATIC_ALGORITHMS)
+        if registry.get(n).rule is None or merged.get("vmax") is not None])
     if isinstance(merged.get("flow"), dict):
         flow = merged["flow"]
         merged["flow"] = {**copy.deepcopy(FLOW_DEFAULTS),

@@ -127,7 +127,8 @@ def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> Grid
 def _task(settings: dict) -> registry.Task:
     """The scenario's planning task: start and goal, or the tour's targets."""
     common = {"vmax": settings["vmax"], "threshold_deg": settings["threshold_deg"],
-              "weights": weights_of(settings)}
+              "weights": weights_of(settings), "clearance": settings["clearance"],
+              "rule": settings["rule"]}
     if "targets" in settings:
         return registry.Task(targets=tuple(tuple(t) for t in settings["targets"]), **common)
     return registry.Task(start=tuple(settings["start"]), goal=tuple(settings["goal"]), **common)
@@ -180,8 +181,10 @@ def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
         if task.is_tour or task.vmax is None:
             raise
         # unreachable even without the rule: an error
-        registry.plan("exact", gridmap, registry.Task(start=task.start, goal=task.goal))
-        record.update(feasible=False, path=None, reason=str(blocked))
+        registry.plan("exact", gridmap, registry.Task(start=task.start, goal=task.goal,
+                                                      clearance=task.clearance))
+        record.update(found=False, paper_rule_feasible=False, flyable=False, path=None,
+                      reason=str(blocked))
     write_json(out_json, record)
     return record
 
@@ -204,7 +207,8 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
     best = report.best_runs(runs)
     label = report.LABELS.get
     paths = {label(alg, alg): np.asarray(r["path"]) for alg, r in best.items() if r.get("path")}
-    infeasible = {label(alg, alg): r.get("infeasible_segments", []) for alg, r in best.items()}
+    infeasible = {label(alg, alg): r.get("paper_rule_infeasible_segments") or []
+                  for alg, r in best.items()}
     if exact and exact[0].get("path"):
         ref = exact[0]
         paths[label(ref["algorithm"], ref["algorithm"])] = np.asarray(ref["path"])

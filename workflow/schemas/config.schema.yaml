@@ -40,6 +40,8 @@ $defs:
       ga: {$ref: "#/$defs/ga"}
       weights: {$ref: "#/$defs/weights"}
       threshold_deg: {type: number, exclusiveMinimum: 0, maximum: 180}
+      clearance: {enum: [no-squeeze, corner-cut, no-corner-cut]}
+      rule: {enum: [paper, physics]}
   pier:
     type: array
     items: {type: number}
@@ -134,3 +136,5 @@ properties:
         ga: {$ref: "#/$defs/ga"}
         weights: {$ref: "#/$defs/weights"}
         threshold_deg: {type: number, exclusiveMinimum: 0, maximum: 180}
+        clearance: {enum: [no-squeeze, corner-cut, no-corner-cut]}
+        rule: {enum: [paper, physics]}
