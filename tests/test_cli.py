@@ -22,7 +22,7 @@ def test_plan_json_has_the_documented_fields(capsys):
     assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20", "--algorithm", "gam",
                  "--seed", "3", "--iterations", "10", "--json"]) == 0
     record = json.loads(capsys.readouterr().out)
-    for key in ("algorithm", "seed", "feasible", "path", "length_m", "inflections",
+    for key in ("algorithm", "seed", "paper_rule_feasible", "flyable", "path", "length_m", "inflections",
                 "converged_iteration"):
         assert key in record
     assert record["algorithm"] == "gam" and record["seed"] == 3
@@ -77,7 +77,7 @@ def test_ga_reports_infeasible_instead_of_crashing(tmp_path, capsys):
     walled.write_text("....#.\n....#.\n....#.\n....#.\n")
     assert main(["plan", str(walled), "--start", "1,1", "--goal", "6,4", "--iterations", "3",
                  "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["feasible"] is False
+    assert json.loads(capsys.readouterr().out)["paper_rule_feasible"] is False
 
 
 @pytest.mark.parametrize("content, message", [
@@ -112,7 +112,7 @@ def test_plan_a_tour_with_via(capsys):
     assert record["order"][0] == 0 and sorted(record["order"]) == [0, 1, 2]
     assert len(record["legs"]) == 2
     assert record["path"][0] == [1, 1]
-    for key in ("length_m", "inflections", "converged_iteration", "feasible"):
+    for key in ("length_m", "inflections", "converged_iteration", "paper_rule_feasible"):
         assert key in record
 
 

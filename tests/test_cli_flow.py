@@ -37,7 +37,7 @@ def test_flow_gridmap_plan_2d(field2d, tmp_path, capsys):
     assert main(["plan", str(npz), "--start", "19,8", "--goal", "1,8", "--vmax", "1.3",
                  "--iterations", "15", "--json"]) == 0
     record = json.loads(capsys.readouterr().out)
-    assert record["feasible"] and record["infeasible_segments"] == []
+    assert record["paper_rule_feasible"] and record["paper_rule_infeasible_segments"] == []
     assert record["travel_time_s"] > 0
     assert main(["plan", str(npz), "--start", "19,8", "--goal", "1,8", "--vmax", "1.3",
                  "--algorithm", "exact-time", "--json"]) == 0
@@ -53,7 +53,7 @@ def test_flow_gridmap_plan_3d(field3d, tmp_path, capsys):
     assert main(["plan", str(npz), "--start", "19,8,3", "--goal", "1,8,3", "--vmax", "1.4",
                  "--iterations", "10", "--json"]) == 0
     record = json.loads(capsys.readouterr().out)
-    assert len(record["path"][0]) == 3 and record["feasible"]
+    assert len(record["path"][0]) == 3 and record["flyable"]
 
 
 @pytest.mark.parametrize("args, message", [

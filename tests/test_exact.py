@@ -16,9 +16,10 @@ from pierpath.ground.gridmap import GridMap, parse_text_map
 from planning import costs, exact, flowrule, gridgraph, registry
 
 SQ2 = math.sqrt(2.0)
-RESULT_KEYS = {"algorithm", "feasible", "path", "length_m", "inflections", "smoothness",
-               "fitness", "converged_iteration", "history", "infeasible_segments",
-               "travel_time_s", "fitness_history"}
+RESULT_KEYS = {"algorithm", "found", "paper_rule_feasible", "flyable", "flow_rule",
+               "clearance", "path", "length_m", "inflections", "smoothness", "fitness",
+               "converged_iteration", "history", "paper_rule_infeasible_segments",
+               "unflyable_segments", "travel_time_s", "fitness_history"}
 
 
 def _continuous(gridmap, path):
@@ -123,10 +124,10 @@ def test_random_maps_exact_is_a_lower_bound(seed, nx_, ny):
         reference = nx.shortest_path_length(graph, start, goal, weight="weight")
     except (nx.NetworkXNoPath, nx.NodeNotFound):
         with pytest.raises(UserError, match=r"^no path from \(1, 1\)"):
-            exact.shortest_path(g, start, goal)
+            exact.shortest_path(g, start, goal, clearance="corner-cut")
         return
-    r = exact.shortest_path(g, start, goal)
-    f = exact.fitness_optimal_path(g, start, goal)
+    r = exact.shortest_path(g, start, goal, weights=(1.0, 1.0), clearance="corner-cut")
+    f = exact.fitness_optimal_path(g, start, goal, weights=(1.0, 1.0), clearance="corner-cut")
     assert r.length_m == pytest.approx(reference)
     assert _continuous(g, r.path) and _continuous(g, f.path)
     assert f.fitness <= r.fitness + 1e-9
@@ -230,7 +231,7 @@ def test_run_exact_and_to_dict():
         assert d["length_m"] == float(f"{r.length_m:.10g}")
         assert d["path"][0] == [1, 1] and d["path"][-1] == [12, 9]
     plain = registry.run_exact("exact", GridMap(np.zeros((3, 3), bool)), (1, 1), (3, 1)).to_dict()
-    assert plain["travel_time_s"] is None and plain["infeasible_segments"] == []
+    assert plain["travel_time_s"] is None and plain["paper_rule_infeasible_segments"] == []
     assert plain["fitness"] == 2.0
 
 

@@ -40,9 +40,10 @@ def test_each_algorithm_finds_a_valid_path(name):
     assert 0 <= result.converged_iteration <= SMALL.iterations
     assert result.infeasible_segments == [] and result.travel_time_s is None
     data = result.to_dict()
-    assert set(data) == {"algorithm", "feasible", "path", "length_m", "inflections",
+    assert set(data) == {"algorithm", "found", "paper_rule_feasible", "flyable", "flow_rule", "clearance",
+                         "unflyable_segments", "path", "length_m", "inflections",
                          "smoothness", "fitness", "converged_iteration", "history",
-                         "infeasible_segments", "travel_time_s", "fitness_history"}
+                         "paper_rule_infeasible_segments", "travel_time_s", "fitness_history"}
     json.dumps(data, allow_nan=False)
 
 

@@ -16,9 +16,10 @@ SMALL = GAParams(population=8, iterations=4)
 
 
 def test_names_and_kinds():
-    assert registry.names("ga") == ("ga", "improved-ga", "gam")
+    assert registry.names("ga") == ("ga", "improved-ga", "gam", "gam-physics")
     assert registry.names("exact") == ("exact", "exact-fitness", "exact-time")
-    assert registry.names("tour") == ("ga+ga", "ga+improved-ga", "tsp-gam+gam")
+    assert registry.names("tour") == ("ga+ga", "ga+improved-ga", "tsp-gam+gam",
+                                      "tsp-gam+gam-physics")
     assert {p.kind for p in registry.PLANNERS} == set(registry.KINDS)
     assert len(registry.BY_NAME) == len(registry.PLANNERS)
     assert registry.exact_references(tour=False, vmax=None) == ["exact", "exact-fitness"]
@@ -78,7 +79,7 @@ def test_clearance_hook_reaches_every_planner(monkeypatch):
     assert registry.plan("exact", g, registry.Task(start=(1, 1), goal=(3, 3)))["length_m"] \
         == pytest.approx(2 * 2 ** 0.5)
     monkeypatch.setattr(gridgraph, "clearance_ok",
-                        lambda free, cells, move: np.full(len(cells), np.abs(move).sum() == 1))
+                        lambda free, cells, move, clearance="no-squeeze": np.full(len(cells), np.abs(move).sum() == 1))
     assert not Grid(g.obstacle).valid_mask(diagonal, 0, 8).any()
     assert registry.plan("exact", g, registry.Task(start=(1, 1), goal=(3, 3)))["length_m"] \
         == pytest.approx(4.0)

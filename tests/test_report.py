@@ -10,11 +10,11 @@ def fake_runs(algorithm, n, rng, iteration_mean):
     runs = []
     for trial in range(n):
         length = 30 + rng.random()
-        runs.append({"algorithm": algorithm, "trial": trial, "feasible": True,
+        runs.append({"algorithm": algorithm, "trial": trial, "paper_rule_feasible": True,
                      "path": [[1, 1], [2, 2]], "length_m": length, "smoothness": 6.0,
                      "inflections": int(rng.integers(2, 9)),
                      "converged_iteration": float(rng.normal(iteration_mean, 3)),
-                     "infeasible_segments": [], "travel_time_s": None})
+                     "paper_rule_infeasible_segments": [], "travel_time_s": None})
     return runs
 
 
@@ -56,7 +56,7 @@ def test_statistics_with_30_trials():
 def test_an_exact_reference_without_a_feasible_path_is_shown_not_dropped():
     rng = np.random.default_rng(2)
     runs = fake_runs("ga", 3, rng, 20) + fake_runs("gam", 3, rng, 20)
-    blocked = [{"algorithm": "exact", "path": None, "feasible": False,
+    blocked = [{"algorithm": "exact", "path": None, "paper_rule_feasible": False,
                 "reason": "no path under the flow rule"}]
     table = report.scenario_table(SETTINGS, runs, blocked, report.load_paper_tables())
     assert "| exact shortest | no feasible path exists |" in table.to_markdown()

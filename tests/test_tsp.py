@@ -210,7 +210,7 @@ def test_exact_tour_is_the_best_order():
     timed = registry.plan_tour(g, TARGETS, "exact-time", SMALL, _rng_for(0), vmax=1.4)
     _check_tour(timed, g, TARGETS)
     assert timed.travel_time_s <= result.travel_time_s + 1e-9
-    assert result.fitness == pytest.approx(result.length_m + costs.smoothness(result.path))
+    assert result.fitness == pytest.approx(result.length_m + 0.05 * costs.smoothness(result.path))
 
 
 @pytest.mark.parametrize("strategy", ["ga+ga", "ga+improved-ga", "tsp-gam+gam"])
@@ -220,8 +220,8 @@ def test_ga_tours_are_continuous_and_reproducible(strategy):
     a = registry.plan_tour(g, targets, strategy, SMALL, _rng_for(1), vmax=1.4)
     _check_tour(a, g, targets)
     assert a.converged_iteration is not None and len(a.history) == SMALL.iterations
-    per_leg = sum(leg["infeasible_count"] for leg in a.legs)
-    assert per_leg == len(a.infeasible_segments)
+    per_leg = sum(leg["paper_rule_infeasible_count"] for leg in a.legs)
+    assert per_leg == len(a.paper_infeasible)
     b = registry.plan_tour(g, targets, strategy, SMALL, _rng_for(1), vmax=1.4)
     assert json.dumps(a.to_dict(), sort_keys=True) == json.dumps(b.to_dict(), sort_keys=True)
     if strategy == "tsp-gam+gam":

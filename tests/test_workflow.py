@@ -245,4 +245,4 @@ def test_exact_stage_returns_the_record_it_writes(tmp_path, vmax):
     settings = scenario_settings({"scenarios": {"t": task}}, "t")
     record = exact_stage(settings, tmp_path / "g.npz", "exact", tmp_path / "exact.json")
     assert json.loads((tmp_path / "exact.json").read_text()) == record
-    assert record["feasible"] == (vmax != 1.0) and (record["path"] is None) == (vmax == 1.0)
+    assert record["paper_rule_feasible"] == (vmax != 1.0) and (record["path"] is None) == (vmax == 1.0)

@@ -166,9 +166,6 @@ def cmd_plan(args) -> int:
     gridmap = load_gridmap(args.map)
     check_task(args.vmax, (args.w_length, args.w_smoothness), args.threshold, flow_map=gridmap,
                name="--vmax", where=f"{args.map}: ")
-    if gridmap.has_flow and args.vmax is None:
-        sys.stderr.write(f"pierpath: note: {args.map} carries a current; without --vmax it is "
-                         f"ignored (no flow rule, no travel time)\n")
     if args.algorithm is None:
         args.algorithm = "tsp-gam+gam" if args.via else "gam"
     planner = registry.get(args.algorithm)
@@ -194,6 +191,9 @@ def cmd_plan(args) -> int:
     record = {"algorithm": args.algorithm, "seed": args.seed,
               **registry.plan(args.algorithm, gridmap, task, _ga_params(args),
                               lambda *tag: rng_for(args.seed, args.algorithm, *tag))}
+    if gridmap.has_flow and args.vmax is None:
+        sys.stderr.write(f"pierpath: note: {args.map} carries a current; without --vmax it is "
+                         f"ignored (no flow rule, no travel time)\n")
     if args.json:
         sys.stdout.write(json.dumps(record, indent=2, sort_keys=True) + "\n")
     else:
