@@ -14,5 +14,6 @@ from planning.exact import shortest_path
 ])
 def test_exact_optimum_is_the_papers(name, n, straight, diagonal):
     gm = load_gridmap(f"config/maps/{name}.txt")
-    result = shortest_path(gm, (1, 1), (n, n))
+    result = shortest_path(gm, (1, 1), (n, n))            # the default clearance: no-squeeze
+    assert result.clearance == "no-squeeze"
     assert result.length_m == pytest.approx(straight + diagonal * math.sqrt(2), abs=1e-9)
