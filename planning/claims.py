@@ -95,5 +95,8 @@ def check(claim, summaries: dict) -> dict | None:
         return None
     expected = 1.0 if claim.succeeds else 0.0
     verdict = "yes" if rate == expected else ("partly" if 0 < rate < 1 else "no")
+    fly = ours[claim.planner].get("flyable_rate")
+    fly_text = "" if fly is None else f"; flyable in {100 * fly:.0f}%"
     return {"paper": "all trials" if claim.succeeds else "fails",
-            "ours": f"success in {100 * rate:.0f}% of trials", "supported": verdict}
+            "ours": f"success in {100 * rate:.0f}% of trials under the paper's rule{fly_text}",
+            "supported": verdict}

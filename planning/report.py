@@ -243,8 +243,8 @@ class ScenarioTable:
                  f"Paper = the published value; ours = this run ({counts}).", ""]
         beyond = [LABELS.get(a, a) for a in self.algorithms if a in BEYOND_PAPER]
         if beyond:
-            lines[-1:-1] = [f"{', '.join(beyond)}: beyond the paper (GAM obeying the physics "
-                            f"rule, every move flyable, instead of Algorithm 2).", ""]
+            lines += [f"{', '.join(beyond)}: beyond the paper (GAM obeying the physics "
+                      f"rule, every move flyable, instead of Algorithm 2).", ""]
         header = ["Metric"]
         for alg in self.algorithms:
             header += [f"{LABELS.get(alg, alg)} (paper)", f"{LABELS.get(alg, alg)} (ours)"]

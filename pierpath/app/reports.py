@@ -32,7 +32,31 @@ def folder_readme(settings: dict) -> str:
         flow_ref=", and the current per cell: speed colour, direction arrows" if flow else "",
         flow_row="| `flow.png` | the flow field's speed around the piers, with the planning "
                  "window |\n" if flow else "",
-        flow_fields=", infeasible segments, travel time" if flow else "")
+        flow_fields=(", both verdicts (the paper's rule: `paper_rule_feasible`, "
+                     "`paper_rule_infeasible_segments`; `flyable`, `unflyable_segments`), "
+                     "travel time") if flow else "")
+
+
+def _verdict_lines(summaries: dict, labels: dict) -> list[str]:
+    """report.md's section on the two verdicts: per flow scenario and planner, the success
+    rate under the paper's rule and the flyable one."""
+    rows = []
+    for name, summary in summaries.items():
+        for alg in summary["algorithms"]:
+            ours = summary["ours"][alg]
+            if "flyable_rate" in ours:
+                rows.append(f"| `{name}` | {labels.get(alg, alg)} | "
+                            f"{100 * ours['success_rate']:.0f}% | "
+                            f"{100 * ours['flyable_rate']:.0f}% |")
+    if not rows:
+        return []
+    return ["", "## Two verdicts: the paper's rule and flyable", "",
+            ("Success under the paper's rule (Algorithm 2: no move at ≥ threshold to a current "
+             "at least as fast as the vehicle) and flyable (every move has a positive ground "
+             "speed in both of its cells: a finite travel time), for every planner, flow-blind "
+             "ones included. Diagonal moves keep the scenario's clearance rule (default "
+             "no-squeeze: never between two obstacles touching at a corner)."), "",
+            "| scenario | planner | paper's rule | flyable |", "|---|---|---|---|", *rows]
 
 
 def tables_stage(summary_paths, table_dir, report_md) -> None:
@@ -70,6 +94,7 @@ def tables_stage(summary_paths, table_dir, report_md) -> None:
             continue
         lines.append(f"| {claim.text(report.LABELS)} | {result['paper']} | {result['ours']} "
                      f"| {result['supported']} |")
+    lines += _verdict_lines(summaries, report.LABELS)
     lines += ["", ("Outputs hold no clock times or library versions: a rerun gives the same "
               "bytes. The flow fields' own metadata (results/_work/flows/) records solver "
               "timings and is not part of the tables."), ""]
