@@ -44,7 +44,7 @@ def move_allowed(obstacle, a, b, clearance) -> bool:
     if clearance == "no-corner-cut":
         for mask in itertools.product((0, 1), repeat=len(axes)):
             corner = a.copy()
-            for ax, on in zip(axes, mask):
+            for ax, on in zip(axes, mask, strict=False):
                 corner[ax] += d[ax] * on
             if not _free(obstacle, corner):
                 return False
@@ -76,9 +76,10 @@ def reference_graph(obstacle, clearance, weight=None) -> nx.DiGraph:
 
 
 def reference_time(velocity, path, vmax) -> float:
-    """Travel time (s, cell size 1 m) integrated from the formula; inf when a half can't be flown."""
+    """Travel time (s, cell size 1 m) integrated from the formula; inf where a half can't be
+    flown."""
     total = 0.0
-    for a, b in zip(path[:-1], path[1:]):
+    for a, b in itertools.pairwise(path):
         a, b = np.asarray(a), np.asarray(b)
         step = b - a
         e = step / np.linalg.norm(step)
@@ -96,7 +97,7 @@ def reference_time(velocity, path, vmax) -> float:
 
 
 def _bad_moves(obstacle, path, clearance) -> int:
-    return sum(not move_allowed(obstacle, a, b, clearance) for a, b in zip(path[:-1], path[1:]))
+    return sum(not move_allowed(obstacle, a, b, clearance) for a, b in itertools.pairwise(path))
 
 
 # --- random maps ----------------------------------------------------------------------------
@@ -109,7 +110,7 @@ def _map(seed, shape, density=0.3, flow=False):
         return GridMap(obstacle)
     base = rng.uniform(-1.5, 1.5, size=len(shape))
     parts = [base[i] + rng.normal(0, 0.4, shape) for i in range(len(shape))]
-    keys = dict(zip(("u", "v", "w"), parts))
+    keys = dict(zip(("u", "v", "w"), parts, strict=False))
     return GridMap(obstacle, **keys)
 
 

@@ -22,7 +22,8 @@ def test_plan_json_has_the_documented_fields(capsys):
     assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20", "--algorithm", "gam",
                  "--seed", "3", "--iterations", "10", "--json"]) == 0
     record = json.loads(capsys.readouterr().out)
-    for key in ("algorithm", "seed", "paper_rule_feasible", "flyable", "path", "length_m", "inflections",
+    for key in ("algorithm", "seed", "paper_rule_feasible", "flyable", "path", "length_m",
+                "inflections",
                 "converged_iteration"):
         assert key in record
     assert record["algorithm"] == "gam" and record["seed"] == 3

@@ -79,7 +79,8 @@ def test_clearance_hook_reaches_every_planner(monkeypatch):
     assert registry.plan("exact", g, registry.Task(start=(1, 1), goal=(3, 3)))["length_m"] \
         == pytest.approx(2 * 2 ** 0.5)
     monkeypatch.setattr(gridgraph, "clearance_ok",
-                        lambda free, cells, move, clearance="no-squeeze": np.full(len(cells), np.abs(move).sum() == 1))
+                        lambda free, cells, move, clearance="no-squeeze":
+                        np.full(len(cells), np.abs(move).sum() == 1))
     assert not Grid(g.obstacle).valid_mask(diagonal, 0, 8).any()
     assert registry.plan("exact", g, registry.Task(start=(1, 1), goal=(3, 3)))["length_m"] \
         == pytest.approx(4.0)

@@ -32,7 +32,7 @@ GA_DEFAULTS = {f.name: f.default for f in dataclasses.fields(GAParams)}
 SCENARIO_DEFAULTS = {
     "trials": 10,                # independent runs per planner (the paper: 10)
     "ga": GA_DEFAULTS,
-    "weights": dict(zip(("length", "smoothness"), DEFAULT_WEIGHTS)),  # ω1, ω2 of Eq. 5
+    "weights": dict(zip(("length", "smoothness"), DEFAULT_WEIGHTS, strict=True)),  # Eq. 5
     "threshold_deg": 90.0,       # the flow rule's angle
     "clearance": gridgraph.DEFAULT_CLEARANCE,   # diagonal moves: no squeeze between obstacles
     "rule": gridgraph.DEFAULT_RULE,             # flow rule of the flow-aware planners: paper
