@@ -4,6 +4,7 @@
     pierpath flow     pier domain -> flow field (.vtu: vector U in m/s), builtin or OpenFOAM
     pierpath gridmap  flow field or CFD export -> planning grid (.npz or .csv)
     pierpath plan     grid map -> a planned path (JSON with --json)
+    pierpath fly      a planned path + another grid map -> flyable?, travel time, ground speeds
 
 A mistake in the input ends with one line on stderr and exit status 1; nothing is written.
 """
@@ -15,6 +16,8 @@ import json
 import logging
 import math
 import sys
+
+import numpy as np
 
 from cfd.exports import FORMATS
 from pierpath import __version__
@@ -203,6 +206,50 @@ def cmd_plan(args) -> int:
     return 0
 
 
+def cmd_fly(args) -> int:
+    from pierpath.ground.gridmap import load_gridmap
+    from planning.checks import check_task
+    from planning.flight import check_path_on, fly
+
+    try:
+        record = json.loads(args.plan.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as error:
+        raise UserError(f"{args.plan}: cannot read ({error.__class__.__name__})") from None
+    except json.JSONDecodeError as error:
+        raise UserError(f"{args.plan}: not JSON (line {error.lineno}); give the JSON "
+                        f"`pierpath plan --json` writes") from None
+    path = record.get("path") if isinstance(record, dict) else None
+    if path is None:
+        raise UserError(f"{args.plan}: no 'path' to fly (a record of `pierpath plan --json` "
+                        f"whose planner found a path)")
+    gridmap = load_gridmap(args.map)
+    check_task(args.vmax, None, args.threshold, flow_map=gridmap, name="--vmax",
+               where=f"{args.map}: ")
+    check_path_on(gridmap, path, where=f"{args.plan}: path on {args.map}")
+    flight = fly(gridmap, path, args.vmax, args.threshold)
+    if args.json:
+        sys.stdout.write(json.dumps(flight.to_dict(), sort_keys=True) + "\n")
+        return 0
+    n = len(flight.segment_time_s)
+    verdict = "flyable" if flight.flyable else "NOT flyable"
+    lines = [f"{args.plan} over {args.map} at vmax {args.vmax:g} m/s: {verdict}"]
+    if flight.flyable:
+        lines.append(f"  travel     {flight.travel_time_s:.1f} s over {n} segments")
+    else:
+        lines.append(f"  unflyable  {len(flight.unflyable_segments)} of {n} segments "
+                     f"(first: {flight.unflyable_segments[:5]})" if flight.unflyable_segments
+                     else f"  unflyable  0 of {n} segments")
+        if flight.obstacle_nodes:
+            lines.append(f"  obstacles  {len(flight.obstacle_nodes)} of the path's cells are "
+                         f"obstacles on this map (first node {flight.obstacle_nodes[0]})")
+    lines.append(f"  paper rule {len(flight.paper_rule_infeasible_segments)} infeasible segments")
+    finite = flight.ground_speed_m_s[np.isfinite(flight.ground_speed_m_s)]
+    if finite.size:
+        lines.append(f"  ground     {finite.min():.2f}–{finite.max():.2f} m/s along the path")
+    print("\n".join(lines))
+    return 0
+
+
 def _ga_params(args):
     from planning.algorithms import GAParams
 
@@ -364,6 +411,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ω2 of Eq. 5 (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("fly", help="fly a planned path over another grid map's current",
+                       description="Fly the path of a `pierpath plan --json` record over a grid "
+                                   "map of the same shape (for example one made from a better "
+                                   "flow field): whether every move can be flown, the travel "
+                                   "time, the paper's rule's infeasible segments, obstacles on "
+                                   "the path and the ground speed of every segment.")
+    p.add_argument("plan", type=pathlib.Path, metavar="PATH.json",
+                   help="the JSON `pierpath plan --json` wrote (its 'path' is flown)")
+    p.add_argument("map", type=pathlib.Path, metavar="MAP",
+                   help="grid map with a current (.npz or .csv from `pierpath gridmap`)")
+    p.add_argument("--vmax", type=float, required=True, metavar="V",
+                   help="vehicle speed through the water, m/s")
+    p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
+                   metavar="DEG", help="the paper's rule's angle, degrees (default %(default)s)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: flyable, travel_time_s, obstacle_nodes, "
+                        "paper_rule_infeasible_segments, unflyable_segments, ground_speed_m_s "
+                        "(both halves of each segment; null where no headway), segment_time_s")
+    p.set_defaults(func=cmd_fly)
     return parser
 
 

@@ -1,0 +1,102 @@
+"""Fly a planned path over a grid map: check a plan against another (better) flow field.
+
+A path planned on one grid map (say the builtin solver's) is judged on another of the same
+shape (say a RANS reference's): which of its cells are obstacles there, the paper's verdict
+(Algorithm 2, Eqs. 12-13), whether every move can be flown (`planning.flowrule`), the ground
+speed in both halves of every segment and the travel time. Beyond the paper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
+from planning import flowrule
+from planning.scoring import round_sig
+
+
+@dataclass(frozen=True)
+class Flight:
+    """What flying `path` over a grid map gives (segment i joins node i to node i+1).
+
+    ``ground_speed_m_s``: (segments, 2), the ground speed along the move in the segment's first
+    and second half (NaN where the vehicle makes no headway); ``segment_time_s``: inf where a
+    segment cannot be flown."""
+
+    path: np.ndarray
+    obstacle_nodes: list
+    paper_rule_infeasible_segments: list
+    unflyable_segments: list
+    ground_speed_m_s: np.ndarray
+    segment_time_s: np.ndarray
+
+    @property
+    def flyable(self) -> bool:
+        return not self.obstacle_nodes and not self.unflyable_segments
+
+    @property
+    def travel_time_s(self) -> float:
+        return float(self.segment_time_s.sum()) if self.flyable else float("inf")
+
+    def to_dict(self) -> dict:
+        """JSON-ready, floats rounded as in run records (unflyable numbers become null)."""
+        return {
+            "path": self.path.tolist(),
+            "flyable": self.flyable,
+            "travel_time_s": round_sig(self.travel_time_s),
+            "obstacle_nodes": self.obstacle_nodes,
+            "paper_rule_feasible": not self.paper_rule_infeasible_segments,
+            "paper_rule_infeasible_segments": self.paper_rule_infeasible_segments,
+            "unflyable_segments": self.unflyable_segments,
+            "ground_speed_m_s": [[round_sig(g) for g in pair] for pair in self.ground_speed_m_s],
+            "segment_time_s": [round_sig(t) for t in self.segment_time_s],
+        }
+
+
+def check_path_on(gridmap: GridMap, path, where: str = "path") -> np.ndarray:
+    """The path as (n, ndim) 1-based coordinates, checked against the map: the right number of
+    coordinates, inside the grid, consecutive cells neighbours (Eq. 2). UserError otherwise."""
+    try:
+        coords = np.asarray(path, dtype=np.int64)
+    except (TypeError, ValueError):
+        raise UserError(f"{where}: not a list of integer cells") from None
+    if coords.ndim != 2 or coords.shape[1] != gridmap.ndim or len(coords) < 2:
+        raise UserError(f"{where}: needs at least two cells of {gridmap.ndim} coordinates each "
+                        f"to fly on a {gridmap.ndim}D map")
+    outside = np.flatnonzero(np.any((coords < 1) | (coords > np.array(gridmap.shape)), axis=1))
+    if len(outside):
+        raise UserError(f"{where}: cell {tuple(coords[outside[0]].tolist())} is outside the "
+                        f"{'×'.join(map(str, gridmap.shape))} grid map")
+    jumps = np.flatnonzero(np.abs(np.diff(coords, axis=0)).max(axis=1) != 1)
+    if len(jumps):
+        i = int(jumps[0])
+        raise UserError(f"{where}: cells {tuple(coords[i].tolist())} and "
+                        f"{tuple(coords[i + 1].tolist())} are not neighbours")
+    return coords
+
+
+def fly(gridmap: GridMap, path, vmax: float,
+        threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> Flight:
+    """Fly `path` (1-based coordinates) over `gridmap`'s current at vehicle speed `vmax`."""
+    if not gridmap.has_flow:
+        raise UserError("the grid map carries no current to fly in (make it with "
+                        "`pierpath gridmap` from a flow field)")
+    coords = check_path_on(gridmap, path)
+    on_obstacle = gridmap.obstacle[tuple(coords.T - 1)]
+    steps = np.diff(coords, axis=0)
+    velocity = gridmap.velocity
+    current_a = velocity[tuple(coords[:-1].T - 1)]
+    current_b = velocity[tuple(coords[1:].T - 1)]
+    speeds = np.stack([flowrule.ground_speed(steps, current_a, vmax),
+                       flowrule.ground_speed(steps, current_b, vmax)], axis=1)
+    return Flight(
+        path=coords,
+        obstacle_nodes=[int(i) for i in np.flatnonzero(on_obstacle)],
+        paper_rule_infeasible_segments=[
+            int(i) for i in flowrule.infeasible_segments(gridmap, coords, vmax, threshold_deg)],
+        unflyable_segments=[int(i) for i in flowrule.unflyable_segments(gridmap, coords, vmax)],
+        ground_speed_m_s=speeds,
+        segment_time_s=flowrule.segment_times(gridmap, coords, vmax))

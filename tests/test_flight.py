@@ -1,0 +1,102 @@
+"""`pierpath fly` and planning.flight: a planned path flown over another grid map, checked
+against ground speeds worked out by hand for uniform currents."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
+from planning.flight import fly
+
+SHAPE = (6, 4)
+
+
+def uniform(u, v, obstacle=None):
+    obstacle = np.zeros(SHAPE, bool) if obstacle is None else obstacle
+    return GridMap(obstacle, u=np.full(SHAPE, float(u)), v=np.full(SHAPE, float(v)))
+
+
+def test_with_and_against_a_uniform_current():
+    path = [(1, 2), (2, 2), (3, 2), (4, 2)]
+    down = fly(uniform(0.5, 0.0), path, vmax=1.0)
+    assert down.flyable and down.unflyable_segments == [] and down.obstacle_nodes == []
+    assert np.allclose(down.ground_speed_m_s, 1.5)
+    assert math.isclose(down.travel_time_s, 3 / 1.5)
+    up = fly(uniform(0.5, 0.0), path[::-1], vmax=1.0)
+    assert np.allclose(up.ground_speed_m_s, 0.5)
+    assert math.isclose(up.travel_time_s, 3 / 0.5)
+    assert up.paper_rule_infeasible_segments == []  # current slower than the vehicle
+
+
+def test_a_diagonal_across_a_current_faster_than_the_vehicle_cannot_be_flown():
+    """The issue's cross-current case: (0, 1.5) m/s, vmax 1: the paper's rule sees 45°, lets it
+    through; |c|² − (c·e)² = 2.25 − 1.125 > 1, so no heading makes headway along the move."""
+    flight = fly(uniform(0.0, 1.5), [(1, 1), (2, 2), (3, 3)], vmax=1.0)
+    assert flight.paper_rule_infeasible_segments == []
+    assert flight.unflyable_segments == [0, 1] and not flight.flyable
+    assert math.isinf(flight.travel_time_s)
+    assert np.isnan(flight.ground_speed_m_s).all()
+    record = flight.to_dict()
+    assert record["flyable"] is False and record["travel_time_s"] is None
+    assert record["ground_speed_m_s"] == [[None, None], [None, None]]
+
+
+def test_a_cross_current_slower_than_the_vehicle():
+    """Crossing a 0.6 m/s current at vmax 1: the vehicle crabs, ground speed sqrt(1 − 0.36)."""
+    flight = fly(uniform(0.6, 0.0), [(2, 1), (2, 2), (2, 3)], vmax=1.0)
+    assert np.allclose(flight.ground_speed_m_s, 0.8)
+    assert math.isclose(flight.travel_time_s, 2 / 0.8)
+
+
+def test_obstacles_on_the_other_map_make_the_path_unflyable():
+    obstacle = np.zeros(SHAPE, bool)
+    obstacle[2, 1] = True  # cell (3, 2)
+    flight = fly(uniform(0.5, 0.0, obstacle), [(1, 2), (2, 2), (3, 2), (4, 2)], vmax=1.0)
+    assert flight.obstacle_nodes == [2] and not flight.flyable
+
+
+@pytest.mark.parametrize("path, message", [
+    ([(1, 1), (3, 1)], "not neighbours"),
+    ([(1, 1), (7, 1)], "outside"),
+    ([(1, 1)], "at least two cells"),
+    ([(1, 1, 1), (2, 1, 1)], "at least two cells"),
+])
+def test_paths_that_do_not_fit_the_map_are_refused(path, message):
+    with pytest.raises(UserError, match=message):
+        fly(uniform(0.5, 0.0), path, vmax=1.0)
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "pierpath", *map(str, args)],
+                          capture_output=True, text=True, check=False)
+
+
+def test_cli_plans_on_one_map_and_flies_on_another(tmp_path):
+    calm, strong = tmp_path / "calm.npz", tmp_path / "strong.npz"
+    uniform(0.3, 0.0).save(calm)
+    uniform(0.0, 1.5).save(strong)
+    plan = run_cli("plan", calm, "--start", "1,1", "--goal", "4,4", "--vmax", "1.0",
+                   "--algorithm", "exact-time", "--json")
+    assert plan.returncode == 0, plan.stderr
+    (tmp_path / "plan.json").write_text(plan.stdout)
+    same = run_cli("fly", tmp_path / "plan.json", calm, "--vmax", "1.0", "--json")
+    assert same.returncode == 0, same.stderr
+    assert json.loads(same.stdout)["travel_time_s"] == json.loads(plan.stdout)["travel_time_s"]
+    other = run_cli("fly", tmp_path / "plan.json", strong, "--vmax", "1.0")
+    assert other.returncode == 0 and "NOT flyable" in other.stdout
+
+
+def test_cli_mistakes_are_one_line(tmp_path):
+    calm = tmp_path / "calm.npz"
+    uniform(0.3, 0.0).save(calm)
+    (tmp_path / "bad.json").write_text("{")
+    (tmp_path / "none.json").write_text('{"path": null}')
+    for plan in ("bad.json", "none.json", "missing.json"):
+        proc = run_cli("fly", tmp_path / plan, calm, "--vmax", "1")
+        assert proc.returncode == 1 and proc.stdout == ""
+        assert proc.stderr.count("\n") == 1 and plan in proc.stderr, proc.stderr
