@@ -33,7 +33,7 @@ STRONG_COLOUR = "magenta"
 INFEASIBLE_COLOUR = "red"
 PATH_SPREAD = 0.12
 #: colours for a label the registry does not know (none of the registry's planners' colours)
-SPARE_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:cyan", "tab:red")
+SPARE_COLOURS = ("tab:brown", "tab:pink", "tab:olive", "tab:red")
 #: the gap floor of the convergence figure's log axis (%): smaller gaps are drawn on it
 GAP_FLOOR_PCT = 0.01
 #: Layer slices drawn at most by `plot_gridmap` for a 3D map (evenly spread, first and last;

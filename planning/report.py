@@ -11,9 +11,11 @@ can be flown), and carries the standard deviation over those trials (``± SD``):
   cost equals the run's final best), inflection points;
 - iterations to within 2% of the exact min E: the first iteration whose best path's E is at
   most 1.02·E*, mean over the trials that get there, with the share that never does;
-- success rate: share of trials whose path is obstacle-free and breaks no flow rule;
-- infeasible segments, travel time (over the trials that can be flown) and travel time over the
-  exact fastest path's (the fastest order, for a tour);
+- success rate against a named rule: the paper's (a path, obstacle-free, no segment the
+  paper's Algorithm 2 forbids) and, with a current and vmax, flyable (every move flyable,
+  finite travel time), for every planner, flow-blind ones included;
+- segments infeasible under the paper's rule, travel time (over the trials that can be
+  flown) and travel time over the exact fastest path's (the fastest order, for a tour);
 - length gap: (length − L*) / L*, %; fitness gap: (E − E*) / E*, %, with E = ω1·D + ω2·S
   recomputed with the scenario's weights. L* and E* are the optima under the rule the planner
   obeys: the flow rule for the flow-aware planners, none for the flow-blind GAs (their paths
@@ -32,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from planning.registry import BY_NAME, LABELS
+from planning.registry import BEYOND_PAPER, BY_NAME, LABELS
 
 PAPER_TABLES = Path(__file__).resolve().parent.parent / "config" / "paper_tables.csv"
 PAPER_COLUMN = {"ga": "conventional_ga", "improved-ga": "improved_ga", "gam": "gam",
@@ -49,8 +51,9 @@ METRIC_LABELS = {
     "first_at_best_length": "Iteration from which the best length holds",
     "first_at_best_cost": "First iteration at the final own cost",
     "iterations_to_2pct": "Iterations to within 2% of exact min E (never: share)",
-    "success_rate": "Success rate (no obstacle, no flow-rule breach)",
-    "infeasible_segments": "Infeasible segments",
+    "success_rate": "Success rate, paper's rule (no obstacle, no Algorithm 2 breach)",
+    "flyable_rate": "Success rate, flyable (every move flyable, finite travel time)",
+    "infeasible_segments": "Segments infeasible under the paper's rule",
     "travel_time_s": "Travel time in the current (s)",
     "travel_time_ratio": "Travel time ÷ exact fastest's (×)",
     "length_gap_pct": "Length gap to exact shortest under its rule (%)",
@@ -58,7 +61,7 @@ METRIC_LABELS = {
 }
 DECIMALS = {"optimal_path_length_m": 2, "average_path_length_m": 2, "average_iteration": 1,
             "inflection_points": 1, "first_at_best_length": 1, "first_at_best_cost": 1,
-            "iterations_to_2pct": 1, "success_rate": 2,
+            "iterations_to_2pct": 1, "success_rate": 2, "flyable_rate": 2,
             "infeasible_segments": 1, "travel_time_s": 2, "travel_time_ratio": 2,
             "length_gap_pct": 2, "fitness_gap_pct": 2}
 #: the closeness to the exact min E that counts as "there" (iterations_to_2pct)
@@ -217,6 +220,10 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
     ok = sum(feasible(r) for r in runs)
     out["success_rate"] = ok / n if runs else 0.0
     out["text"]["success_rate"] = f"{100 * out['success_rate']:.0f}% ({ok}/{n})"
+    if flow and runs:
+        fly = sum(r.get("flyable") is True for r in runs)
+        out["flyable_rate"] = fly / n
+        out["text"]["flyable_rate"] = f"{100 * out['flyable_rate']:.0f}% ({fly}/{n})"
     return out
 
 
@@ -281,9 +288,16 @@ def format_metric(metric: str, value) -> str:
         return "–"
     if isinstance(value, str):
         return value
-    if metric == "success_rate":
+    if metric in ("success_rate", "flyable_rate"):
         return f"{100 * value:.0f}%"
     return f"{value:.{DECIMALS.get(metric, 2)}f}"
+
+
+def _verdicts(rec: dict) -> str:
+    """A record's two verdicts as the tables print them."""
+    paper = "feasible" if rec.get("paper_rule_feasible") else "infeasible"
+    fly = rec.get("flyable")
+    return paper + ("" if fly is None else " · " + ("flyable" if fly else "not flyable"))
 
 
 @dataclass
@@ -309,9 +323,10 @@ class ScenarioTable:
         return [m for m in METRIC_LABELS if m in present]
 
     def _references(self):
-        """(label, record) of every exact reference, the flow-blind ones after."""
-        rows = [(LABELS.get(alg, alg), rec) for alg, rec in self.exact.items()]
-        rows += [(f"{LABELS.get(alg, alg)}, no flow rule", rec)
+        """(label, record, without the flow rule) of every exact reference, the flow-blind
+        ones after."""
+        rows = [(LABELS.get(alg, alg), rec, False) for alg, rec in self.exact.items()]
+        rows += [(f"{LABELS.get(alg, alg)}, no flow rule", rec, True)
                  for alg, rec in self.blind.items()]
         return rows
 
@@ -330,7 +345,7 @@ class ScenarioTable:
                     format_metric(metric, spread["min"]), format_metric(metric, spread["max"])]
                 writer.writerow([self.scenario, metric, alg, paper,
                                  format_metric(metric, summary.get(metric)), *extra])
-        for label, rec in self._references():
+        for label, rec, _ in self._references():
             name = label.replace(" ", "_").replace(",", "")
             writer.writerow([self.scenario, "exact_length_m", name, "",
                              f"{rec['length_m']:.2f}"])
@@ -353,7 +368,8 @@ class ScenarioTable:
 
     def summary(self) -> dict:
         """Machine-readable summary: our metrics per planner, the exact references, the text."""
-        keys = ("length_m", "fitness", "inflections", "travel_time_s", "order")
+        keys = ("length_m", "fitness", "inflections", "travel_time_s", "order",
+                "paper_rule_feasible", "flyable")
         exact = {alg: {k: rec.get(k) for k in keys} for alg, rec in self.exact.items()}
         blind = {alg: {k: rec.get(k) for k in keys} for alg, rec in self.blind.items()}
         return {"scenario": self.scenario, "title": self.title, "table": self.table_number,
@@ -369,6 +385,10 @@ class ScenarioTable:
                  (f"Paper = the published value; ours = this run ({counts}). Our means are "
                   f"over all of a planner's trials unless the cell says n=k of N; ± is the "
                   f"standard deviation over those trials."), ""]
+        beyond = [LABELS.get(a, a) for a in self.algorithms if a in BEYOND_PAPER]
+        if beyond:
+            lines += [f"{', '.join(beyond)}: beyond the paper (GAM obeying the physics "
+                      f"rule, every move flyable, instead of Algorithm 2).", ""]
         header = ["Metric"]
         for alg in self.algorithms:
             header += [f"{LABELS.get(alg, alg)} (paper)", f"{LABELS.get(alg, alg)} (ours)"]
@@ -406,18 +426,20 @@ class ScenarioTable:
         if self.exact or self.unsolved or self.blind:
             lines += ["", "Exact references (beyond the paper):", "",
                       ("| Reference | Path length (m) | E = ω1·D + ω2·S | Inflections | "
-                       "Travel time (s) | Order |"), "|---|---|---|---|---|---|"]
-            for label, rec in self._references():
+                       "Travel time (s) | Order | Paper's rule · flyable |"),
+                      "|---|---|---|---|---|---|---|"]
+            for label, rec, blind in self._references():
                 tt = rec.get("travel_time_s")
                 order = rec.get("order")
                 tt_text = "–" if tt is None else f"{tt:.2f}"
                 order_text = "–" if order is None else _order_label(order)
                 lines.append(f"| {label} | {rec['length_m']:.2f} | "
                              f"{rec['fitness']:.3f} | {rec['inflections']} | {tt_text} | "
-                             f"{order_text} |")
+                             f"{order_text} | "
+                             f"{'not judged (no flow rule)' if blind else _verdicts(rec)} |")
             for alg in self.unsolved:
                 lines.append(f"| {LABELS.get(alg, alg)} | no feasible path exists | – | – | – "
-                             f"| – |")
+                             f"| – | – |")
         if self.stats:
             proposed = next(a for a in PROPOSED if a in self.algorithms)
             lines += ["", (f"Statistics over the trials: mean ± 95% interval (t), and the "

@@ -36,4 +36,5 @@ def test_success_share_has_a_wilson_interval():
     claim = claims.SuccessClaim("x", "piers4", "ga+ga", False)
     result = claims.check(claim, {"piers4": {"ours": {"ga+ga": {"success_rate": 0.1,
                                                                   "trials": 10}}}})
-    assert result["ours"] == "success in 1 of 10 trials" and result["supported"] == "partly"
+    assert result["ours"] == "success in 1 of 10 trials under the paper's rule"
+    assert result["supported"] == "partly"

@@ -4,6 +4,7 @@
     pierpath flow     pier domain -> flow field (.vtu: vector U in m/s), builtin or OpenFOAM
     pierpath gridmap  flow field or CFD export -> planning grid (.npz or .csv)
     pierpath plan     grid map -> a planned path (JSON with --json)
+    pierpath fly      a planned path + another grid map -> flyable?, travel time, ground speeds
 
 A mistake in the input ends with one line on stderr and exit status 1; nothing is written.
 """
@@ -16,11 +17,14 @@ import logging
 import math
 import sys
 
+import numpy as np
+
 from cfd.exports import FORMATS
 from pierpath import __version__
 from pierpath.app.settings import FLOW_DEFAULTS, GA_DEFAULTS, GRIDMAP_DEFAULTS, SCENARIO_DEFAULTS
 from pierpath.ground.errors import UserError
 from planning import registry
+from planning.gridgraph import CLEARANCES, RULES
 
 
 def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
@@ -165,12 +169,14 @@ def cmd_plan(args) -> int:
     from planning.checks import check_task
 
     gridmap = load_gridmap(args.map)
-    check_task(args.vmax, flow_map=gridmap, name="--vmax", where=f"{args.map}: ")
+    check_task(args.vmax, (args.w_length, args.w_smoothness), args.threshold, flow_map=gridmap,
+               name="--vmax", where=f"{args.map}: ")
     if args.algorithm is None:
         args.algorithm = "tsp-gam+gam" if args.via else "gam"
     planner = registry.get(args.algorithm)
     common = {"vmax": args.vmax, "threshold_deg": args.threshold,
-              "weights": (args.w_length, args.w_smoothness)}
+              "weights": (args.w_length, args.w_smoothness), "clearance": args.clearance,
+              "rule": args.rule}
     if args.via:
         if args.goal is not None:
             raise UserError("a tour is --start X,Y with --via X,Y …; it has no --goal")
@@ -190,10 +196,57 @@ def cmd_plan(args) -> int:
     record = {"algorithm": args.algorithm, "seed": args.seed,
               **registry.plan(args.algorithm, gridmap, task, _ga_params(args),
                               lambda *tag: rng_for(args.seed, args.algorithm, *tag))}
+    if gridmap.has_flow and args.vmax is None:
+        sys.stderr.write(f"pierpath: note: {args.map} carries a current; without --vmax it is "
+                         f"ignored (no flow rule, no travel time)\n")
     if args.json:
         sys.stdout.write(json.dumps(record, indent=2, sort_keys=True) + "\n")
     else:
         print(_summary(record))
+    return 0
+
+
+def cmd_fly(args) -> int:
+    from pierpath.ground.gridmap import load_gridmap
+    from planning.checks import check_task
+    from planning.flight import check_path_on, fly
+
+    try:
+        record = json.loads(args.plan.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError) as error:
+        raise UserError(f"{args.plan}: cannot read ({error.__class__.__name__})") from None
+    except json.JSONDecodeError as error:
+        raise UserError(f"{args.plan}: not JSON (line {error.lineno}); give the JSON "
+                        f"`pierpath plan --json` writes") from None
+    path = record.get("path") if isinstance(record, dict) else None
+    if path is None:
+        raise UserError(f"{args.plan}: no 'path' to fly (a record of `pierpath plan --json` "
+                        f"whose planner found a path)")
+    gridmap = load_gridmap(args.map)
+    check_task(args.vmax, None, args.threshold, flow_map=gridmap, name="--vmax",
+               where=f"{args.map}: ")
+    check_path_on(gridmap, path, where=f"{args.plan}: path on {args.map}")
+    flight = fly(gridmap, path, args.vmax, args.threshold)
+    if args.json:
+        sys.stdout.write(json.dumps(flight.to_dict(), sort_keys=True) + "\n")
+        return 0
+    n = len(flight.segment_time_s)
+    verdict = "flyable" if flight.flyable else "NOT flyable"
+    lines = [f"{args.plan} over {args.map} at vmax {args.vmax:g} m/s: {verdict}"]
+    if flight.flyable:
+        lines.append(f"  travel     {flight.travel_time_s:.1f} s over {n} segments")
+    else:
+        lines.append(f"  unflyable  {len(flight.unflyable_segments)} of {n} segments "
+                     f"(first: {flight.unflyable_segments[:5]})" if flight.unflyable_segments
+                     else f"  unflyable  0 of {n} segments")
+        if flight.obstacle_nodes:
+            lines.append(f"  obstacles  {len(flight.obstacle_nodes)} of the path's cells are "
+                         f"obstacles on this map (first node {flight.obstacle_nodes[0]})")
+    lines.append(f"  paper rule {len(flight.paper_rule_infeasible_segments)} infeasible segments")
+    finite = flight.ground_speed_m_s[np.isfinite(flight.ground_speed_m_s)]
+    if finite.size:
+        lines.append(f"  ground     {finite.min():.2f}–{finite.max():.2f} m/s along the path")
+    print("\n".join(lines))
     return 0
 
 
@@ -204,8 +257,18 @@ def _ga_params(args):
                     pm=args.pm)
 
 
+def _verdict(record: dict) -> str:
+    if not record["found"]:
+        return "no path"
+    paper = "feasible" if record["paper_rule_feasible"] else "NOT feasible"
+    if record["flyable"] is None:
+        return f"{paper} (no current judged)"
+    fly = "flyable" if record["flyable"] else "NOT flyable"
+    return f"{paper} under the paper's rule, {fly}"
+
+
 def _summary(record: dict) -> str:
-    lines = [f"{record['algorithm']}: {'feasible' if record['feasible'] else 'NOT feasible'}"]
+    lines = [f"{record['algorithm']}: {_verdict(record)}"]
     if record.get("order") is not None:
         lines.append("  order      " + " → ".join(f"P{i + 1}" for i in record["order"]))
     if record.get("path"):
@@ -215,7 +278,8 @@ def _summary(record: dict) -> str:
         lines.append(f"  converged  at iteration {record['converged_iteration']}")
     if record.get("travel_time_s") is not None:
         lines.append(f"  travel     {record['travel_time_s']:.1f} s in the current, "
-                     f"{len(record.get('infeasible_segments') or [])} infeasible segments")
+                     f"{len(record['paper_rule_infeasible_segments'])} segments infeasible "
+                     f"under the paper's rule")
     return "\n".join(lines)
 
 
@@ -313,10 +377,25 @@ def build_parser() -> argparse.ArgumentParser:
                    help="random seed (default 0); the generator is seeded from (SEED, algorithm"
                         "[, sub-task]) like the workflow's (scenario, algorithm, trial)")
     p.add_argument("--vmax", type=float, metavar="V",
-                   help="vehicle speed in m/s: applies the paper's flow rule (map with flow)")
+                   help="vehicle speed in m/s: applies the flow rule (map with flow); without "
+                        "it a map's current is ignored (a note on stderr says so)")
+    p.add_argument("--rule", choices=RULES, default="physics",
+                   help="flow rule of the flow-aware planners (gam, exact, exact-fitness, "
+                        "tours): physics = every move flyable (the vehicle makes headway in "
+                        "both cells it touches), the verdict an operator can trust; paper = "
+                        "the paper's Algorithm 2 (angle ≥ threshold and current ≥ vmax), which "
+                        "lets through currents faster than the vehicle across a move; the "
+                        "workflow reproduces the paper with it (default %(default)s)")
     p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
                    metavar="DEG",
-                   help="flow rule angle between move and current, degrees (default %(default)s)")
+                   help="the paper's rule: angle between move and current, degrees in "
+                        "(0, 180] (default %(default)s)")
+    p.add_argument("--clearance", choices=CLEARANCES, default=SCENARIO_DEFAULTS["clearance"],
+                   help="diagonal moves: no-squeeze = a free staircase of axis moves between "
+                        "the two cells (never between two obstacles touching at a corner); "
+                        "corner-cut = any move between free cells (the paper's grid); "
+                        "no-corner-cut = every cell of the move's box free "
+                        "(default %(default)s)")
     p.add_argument("--population", type=int, default=GA_DEFAULTS["population"],
                    help="GA population (default %(default)s)")
     p.add_argument("--iterations", type=int, default=GA_DEFAULTS["iterations"],
@@ -332,6 +411,26 @@ def build_parser() -> argparse.ArgumentParser:
                    help="ω2 of Eq. 5 (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("fly", help="fly a planned path over another grid map's current",
+                       description="Fly the path of a `pierpath plan --json` record over a grid "
+                                   "map of the same shape (for example one made from a better "
+                                   "flow field): whether every move can be flown, the travel "
+                                   "time, the paper's rule's infeasible segments, obstacles on "
+                                   "the path and the ground speed of every segment.")
+    p.add_argument("plan", type=pathlib.Path, metavar="PATH.json",
+                   help="the JSON `pierpath plan --json` wrote (its 'path' is flown)")
+    p.add_argument("map", type=pathlib.Path, metavar="MAP",
+                   help="grid map with a current (.npz or .csv from `pierpath gridmap`)")
+    p.add_argument("--vmax", type=float, required=True, metavar="V",
+                   help="vehicle speed through the water, m/s")
+    p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
+                   metavar="DEG", help="the paper's rule's angle, degrees (default %(default)s)")
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: flyable, travel_time_s, obstacle_nodes, "
+                        "paper_rule_infeasible_segments, unflyable_segments, ground_speed_m_s "
+                        "(both halves of each segment; null where no headway), segment_time_s")
+    p.set_defaults(func=cmd_fly)
     return parser
 
 

@@ -128,7 +128,8 @@ def gridmap_stage(settings: dict, out_npz, out_png=None, flow_path=None) -> Grid
 def _task(settings: dict) -> registry.Task:
     """The scenario's planning task: start and goal, or the tour's targets."""
     common = {"vmax": settings["vmax"], "threshold_deg": settings["threshold_deg"],
-              "weights": weights_of(settings)}
+              "weights": weights_of(settings), "clearance": settings["clearance"],
+              "rule": settings["rule"]}
     if "targets" in settings:
         return registry.Task(targets=tuple(tuple(t) for t in settings["targets"]), **common)
     return registry.Task(start=tuple(settings["start"]), goal=tuple(settings["goal"]), **common)
@@ -181,8 +182,10 @@ def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
         if task.is_tour or task.vmax is None:
             raise
         # unreachable even without the rule: an error
-        registry.plan("exact", gridmap, registry.Task(start=task.start, goal=task.goal))
-        record.update(feasible=False, path=None, reason=str(blocked))
+        registry.plan("exact", gridmap, registry.Task(start=task.start, goal=task.goal,
+                                                      clearance=task.clearance))
+        record.update(found=False, paper_rule_feasible=False, flyable=False, path=None,
+                      reason=str(blocked))
     write_json(out_json, record)
     return record
 
