@@ -6,7 +6,7 @@ can be flown), and carries the standard deviation over those trials (``± SD``):
 
 - optimal path length: the shortest path any trial found (obstacle-free paths; as in the
   paper, a flow-blind path that crosses strong current still counts here, and the cell then
-  says it breaks the flow rule and gives the shortest rule-abiding one, if any);
+  says it breaks the paper's rule and gives the shortest rule-abiding one, if any);
 - average path length, average iteration (the convergence iteration: first iteration whose best
   cost equals the run's final best), inflection points;
 - iterations to within 2% of the exact min E: the first iteration whose best path's E is at
@@ -178,7 +178,7 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
         text = f"{shortest['length_m']:.2f}"
         if not feasible(shortest):
             ok = [r["length_m"] for r in with_path if feasible(r)]
-            text += " (breaks the flow rule; " + (f"shortest feasible {min(ok):.2f})" if ok
+            text += " (breaks the paper's rule; " + (f"shortest feasible {min(ok):.2f})" if ok
                                                   else "no trial feasible)")
         out["text"]["optimal_path_length_m"] = text
         mean_of("average_path_length_m", lengths)

@@ -114,7 +114,7 @@ def test_gaps_are_to_the_optimum_under_the_rule_each_planner_obeys():
     assert "Gaps of the flow-blind planners (Conventional GA)" in md
     # the shortest GA path breaks the rule, and the cell says so
     assert ga["text"]["optimal_path_length_m"] == \
-        "28.00 (breaks the flow rule; shortest feasible 31.00)"
+        "28.00 (breaks the paper's rule; shortest feasible 31.00)"
 
 
 def test_every_mean_has_its_spread_and_its_count():
