@@ -43,6 +43,14 @@ DEFAULT_LAYERS = 10
 TRIANGLE_AREA_FACTOR = 0.433
 #: Fewest points at which a Distance field samples the pier walls (more for fine wall sizes).
 MIN_WALL_SAMPLES = 100
+#: `mesh_domain` and `build_geometry` refuse a mesh estimated (`estimate_cells`) above this
+#: many cells (about 1 GB and minutes of gmsh); pass a larger `max_cells` (the CLI's
+#: ``--max-cells``) to go past.
+MAX_CELLS = 2_000_000
+#: Largest domain side (and mesh size) taken, metres: beyond it OpenCASCADE's tolerances fail.
+MAX_EXTENT = 1e7
+#: File formats `mesh_domain` writes (gmsh chooses by suffix).
+MSH_SUFFIX = ".msh"
 #: gmsh's 2D algorithm 5, "Delaunay": robust and fast with a background size field.
 PLANE_ALGORITHM = 5
 
@@ -74,14 +82,47 @@ def _per_pier(value, n: int, name: str) -> list:
     return values
 
 
+def estimate_cells(domain: Domain, mesh_size: float, per_pier, layers: int = 1) -> float:
+    """Cells gmsh will make: the plane's area over a triangle of `mesh_size`, plus each pier's
+    refinement ring (size growing linearly from near_size at the wall to mesh_size at
+    near_radius), times the extrusion layers. Within about 30 % of gmsh's count."""
+    h = float(mesh_size)
+    cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * h * h)
+    for p, (ns, nr) in zip(domain.piers, per_pier):
+        rho = np.linspace(p.r, p.r + nr, 200)
+        size = np.minimum(min(ns, h) + (h - min(ns, h)) * (rho - p.r) / nr, h)
+        ring = 2 * np.pi * rho * (1 / (TRIANGLE_AREA_FACTOR * size ** 2) -
+                                  1 / (TRIANGLE_AREA_FACTOR * h * h))
+        cells += float(np.sum((ring[1:] + ring[:-1]) / 2 * np.diff(rho)))
+    return cells * layers
+
+
+def _check_count(domain: Domain, mesh_size, per_pier, layers: int, max_cells) -> None:
+    limit = MAX_CELLS if max_cells is None else max_cells
+    cells = estimate_cells(domain, mesh_size, per_pier, layers)
+    if cells > limit:
+        raise UserError(f"mesh: about {cells:.3g} cells for a {domain.length:g} × "
+                        f"{domain.width:g} m domain at mesh size {float(mesh_size):g} m (limit "
+                        f"{limit:.3g}, ~{cells * 600 / 1e9:.2g} GB): use a coarser mesh size "
+                        f"or a smaller domain, or raise the limit (--max-cells)")
+
+
 def _check_sizes(domain: Domain, mesh_size, near_size, near_radius) -> list[tuple[float, float]]:
     """Validate the sizes; return (near_size, near_radius) per pier.
 
     `near_size` and `near_radius` are one value for all piers or one per pier (None: default).
     """
     domain.validate()
-    if mesh_size is None or not float(mesh_size) > 0:
-        raise UserError(f"mesh: mesh_size must be positive, got {mesh_size}")
+    try:
+        ok = mesh_size is not None and float(mesh_size) > 0 and math.isfinite(float(mesh_size))
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise UserError(f"mesh: mesh_size must be a positive finite size, got {mesh_size}")
+    sides = [domain.length, domain.width] + ([domain.height] if domain.height else [])
+    if max(sides + [float(mesh_size)]) > MAX_EXTENT:
+        raise UserError(f"mesh: a domain of {' × '.join(f'{v:g}' for v in sides)} m (mesh size "
+                        f"{float(mesh_size):g} m) exceeds {MAX_EXTENT:g} m; give metres")
     n = len(domain.piers)
     out = []
     for i, (p, ns, nr) in enumerate(zip(domain.piers, _per_pier(near_size, n, "near_size"),
@@ -99,7 +140,7 @@ def _check_sizes(domain: Domain, mesh_size, near_size, near_radius) -> list[tupl
 
 
 def build_geometry(domain: Domain, mesh_size: float, near_size: float | None = None,
-                   near_radius: float | None = None) -> dict:
+                   near_radius: float | None = None, max_cells: float | None = None) -> dict:
     """Build the 2D fluid surface, size fields and physical groups in the current gmsh model.
 
     Needs an initialized gmsh session with a current model; generates and writes nothing.
@@ -111,11 +152,18 @@ def build_geometry(domain: Domain, mesh_size: float, near_size: float | None = N
     import gmsh
 
     per_pier = _check_sizes(domain, mesh_size, near_size, near_radius)
+    if max_cells is not False:
+        _check_count(domain, mesh_size, per_pier, 1, max_cells)
     occ = gmsh.model.occ
-    rect = occ.addRectangle(0.0, 0.0, 0.0, domain.length, domain.width)
-    discs = [(2, occ.addDisk(p.x, p.y, 0.0, p.r, p.r)) for p in domain.piers]
-    out, _ = occ.cut([(2, rect)], discs)
-    occ.synchronize()
+    try:
+        rect = occ.addRectangle(0.0, 0.0, 0.0, domain.length, domain.width)
+        discs = [(2, occ.addDisk(p.x, p.y, 0.0, p.r, p.r)) for p in domain.piers]
+        out, _ = occ.cut([(2, rect)], discs)
+        occ.synchronize()
+    except Exception as exc:  # noqa: BLE001 - OpenCASCADE raises a bare Exception
+        raise UserError(f"mesh: OpenCASCADE cannot build the {domain.length:g} × "
+                        f"{domain.width:g} m domain with its piers "
+                        f"({' '.join(str(exc).split())[:100]})") from None
     surfaces = [t for d, t in out if d == 2]
     if len(surfaces) != 1:
         raise UserError(f"mesh: the fluid region splits into {len(surfaces)} parts; "
@@ -213,7 +261,8 @@ def cell_sizes(mesh) -> np.ndarray:
 def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None,
                 near_radius: float | None = None, msh_path=None, vtu_path=None,
                 layers: int | None = None, msh_version: float = 4.1, recombine: bool = False,
-                thickness: float | None = None, split: bool | None = None) -> MeshInfo:
+                thickness: float | None = None, split: bool | None = None,
+                max_cells: float | None = None) -> MeshInfo:
     """Mesh `domain` with gmsh; write `msh_path` (format `msh_version`) and `vtu_path`.
 
     2D domain: triangles (quads with `recombine`). A 2D domain with `thickness` gives the
@@ -225,12 +274,16 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
     `split`: generate at twice the sizes and let gmsh split every element in four
     (``gmsh.model.mesh.refine``, new wall nodes on the true circle). Same size distribution,
     several times faster for big meshes; default (None) splits a non-extruded mesh expected
-    to exceed SPLIT_ABOVE cells.
+    to exceed SPLIT_ABOVE cells. `max_cells`: the refusal limit (default MAX_CELLS) on the
+    estimated count, checked before gmsh starts. `msh_path` must end in ``.msh``.
     """
     import gmsh
 
     t0 = time.perf_counter()
     per_pier = _check_sizes(domain, mesh_size, near_size, near_radius)
+    if msh_path is not None and Path(msh_path).suffix.lower() != MSH_SUFFIX:
+        raise UserError(f"{msh_path}: a mesh is written as gmsh {MSH_SUFFIX} (the .vtu copy "
+                        f"goes beside it)")
     extrude_h = domain.height if domain.height is not None else thickness
     if thickness is not None and not float(thickness) > 0:
         raise UserError(f"mesh: thickness must be positive, got {thickness}")
@@ -239,6 +292,7 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
     if msh_version not in (2.2, 4.1):
         raise UserError(f"mesh: msh_version must be 2.2 or 4.1, got {msh_version}")
     nlayers = int(layers) if layers else (DEFAULT_LAYERS if domain.height is not None else 1)
+    _check_count(domain, mesh_size, per_pier, nlayers, max_cells)
     if split is None:
         walls = [min(ns, float(mesh_size)) / p.d for p, (ns, _) in zip(domain.piers, per_pier)]
         cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * float(mesh_size) ** 2)
@@ -254,7 +308,8 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         if split:
             near_size = [2 * ns for ns, _ in per_pier]
             near_radius = [nr for _, nr in per_pier]
-        info = build_geometry(domain, factor * float(mesh_size), near_size, near_radius)
+        info = build_geometry(domain, factor * float(mesh_size), near_size, near_radius,
+                              max_cells=False)
         if recombine:
             gmsh.model.mesh.setRecombine(2, info["surface"])
         dim = 2

@@ -72,12 +72,13 @@ def test_unreachable_goal_for_exact(tmp_path, capsys):
     assert "no path" in capsys.readouterr().err
 
 
-def test_ga_reports_infeasible_instead_of_crashing(tmp_path, capsys):
+def test_ga_refuses_an_unreachable_goal_like_exact(tmp_path, capsys):
     walled = tmp_path / "walled.txt"
     walled.write_text("....#.\n....#.\n....#.\n....#.\n")
     assert main(["plan", str(walled), "--start", "1,1", "--goal", "6,4", "--iterations", "3",
-                 "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["feasible"] is False
+                 "--json"]) == 1
+    err = capsys.readouterr().err
+    assert "no path" in err and err.count("\n") == 1
 
 
 @pytest.mark.parametrize("content, message", [
@@ -94,8 +95,8 @@ def test_bad_map_files(tmp_path, content, message):
 
 def test_unknown_algorithm_is_refused():
     proc = run_cli("plan", MAP20, "--start", "1,1", "--goal", "2,2", "--algorithm", "astar")
-    assert proc.returncode == 2
-    assert "invalid choice: 'astar'" in proc.stderr
+    assert proc.returncode == 1
+    assert "invalid choice: 'astar'" in proc.stderr and proc.stderr.count("\n") == 1
 
 
 def test_help_explains_units():
@@ -134,7 +135,7 @@ def test_tour_mistakes(args, message, capsys):
 ])
 def test_bad_numbers_are_one_line(args, message):
     proc = run_cli("plan", MAP20, *args)
-    assert proc.returncode in (1, 2)
+    assert proc.returncode == 1
     assert message in proc.stderr and "Traceback" not in proc.stderr
 
 

@@ -14,7 +14,11 @@ import argparse
 import json
 import logging
 import math
+import os
+import re
 import sys
+import tempfile
+from pathlib import Path
 
 from cfd.exports import FORMATS
 from pierpath import __version__
@@ -23,7 +27,43 @@ from pierpath.ground.errors import UserError
 from planning import registry
 
 
-def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
+class _Parser(argparse.ArgumentParser):
+    """argparse with the README's promise: a mistake is one line on stderr and exit status 1
+    (argparse itself prints the whole usage and exits 2)."""
+
+    def error(self, message):
+        self.exit(1, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
+#: A value that starts like a negative number (``-1,1``, ``-.5``, ``-inf``): argparse would
+#: read it as an option; `_join_negative_values` glues it to the option before it.
+_NEGATIVE = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _join_negative_values(argv: list[str], valued: set[str]) -> list[str]:
+    """``--start -1,1`` → ``--start=-1,1`` for the options in `valued` (those taking a value),
+    so a negative coordinate is read as the value it is meant to be."""
+    out: list[str] = []
+    for token in argv:
+        if out and out[-1] in valued and _NEGATIVE.match(token):
+            out[-1] = f"{out[-1]}={token}"
+        else:
+            out.append(token)
+    return out
+
+
+def _valued_options(parser: argparse.ArgumentParser) -> set[str]:
+    found = set()
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in action.choices.values():
+                found |= _valued_options(sub)
+        elif action.nargs != 0:
+            found.update(o for o in action.option_strings if o.startswith("--"))
+    return found
+
+
+def _floats(text: str, n: tuple[int, ...], what: str, finite: bool = True) -> tuple[float, ...]:
     try:
         values = tuple(float(v) for v in text.split(","))
     except ValueError:
@@ -31,11 +71,56 @@ def _floats(text: str, n: tuple[int, ...], what: str) -> tuple[float, ...]:
     if len(values) not in n:
         raise argparse.ArgumentTypeError(
             f"{what} takes {' or '.join(map(str, n))} numbers, got {text!r}")
+    if finite and not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"{what} must be finite numbers, got {text!r}")
     return values
 
 
+def _positive(text: str) -> float:
+    """A finite positive number (a speed, a size in metres)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}")
+    return value
+
+
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"a seed is a whole number >= 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"a seed is a whole number >= 0, got {text!r}")
+    return value
+
+
+def _check_output(path: Path, what: str, inputs=()) -> None:
+    """UserError unless `path` can be written (BEFORE any work): not a folder, not one of the
+    `inputs`, and a file can be created in its folder (nearest existing one: missing folders
+    are created on writing)."""
+    path = Path(path)
+    if path.is_dir():
+        raise UserError(f"{path}: is a folder; give a file name for {what}")
+    for source in inputs:
+        if source is not None and Path(source).exists() and path.exists() and \
+                os.path.samefile(path, source):
+            raise UserError(f"{path}: is the input file; write {what} to another file")
+    folder = path.absolute().parent
+    while not folder.exists() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".pierpath-probe-"):
+            pass
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write {what} in {folder} "
+                        f"({exc.strerror or type(exc).__name__})") from None
+
+
 def _cell(text: str) -> tuple[int, ...]:
-    values = _floats(text, (2, 3), "a cell")
+    values = _floats(text, (2, 3), "a cell", finite=False)
     if any(not math.isfinite(v) or v != int(v) for v in values):
         raise argparse.ArgumentTypeError(f"a cell is integer grid coordinates X,Y[,Z], got {text!r}")
     return tuple(int(v) for v in values)
@@ -63,13 +148,13 @@ def _add_domain_options(p: argparse.ArgumentParser) -> None:
                    help="channel size; a HEIGHT makes the domain 3D")
     g.add_argument("--pier", type=_pier, action="append", metavar="X,Y,D",
                    help="a pier centre and diameter (repeat for several piers)")
-    g.add_argument("--inlet", type=float, default=FLOW_DEFAULTS["inlet_speed"], metavar="U",
+    g.add_argument("--inlet", type=_positive, default=FLOW_DEFAULTS["inlet_speed"], metavar="U",
                    help="inlet speed in m/s (default %(default)s, the paper's)")
-    g.add_argument("--height", type=float, metavar="Z",
+    g.add_argument("--height", type=_positive, metavar="Z",
                    help="domain height in metres with --layout (3D; the paper's is 5D = 10 m)")
-    g.add_argument("--mesh-size", type=float, default=FLOW_DEFAULTS["mesh_size"], metavar="H",
+    g.add_argument("--mesh-size", type=_positive, default=FLOW_DEFAULTS["mesh_size"], metavar="H",
                    help="mesh size away from the piers in metres (default %(default)s)")
-    g.add_argument("--near-size", type=float, metavar="H",
+    g.add_argument("--near-size", type=_positive, metavar="H",
                    help="mesh size at the pier walls in metres (default D/20)")
 
 
@@ -89,15 +174,19 @@ def _domain_from(args):
 
 
 def cmd_mesh(args) -> int:
-    from cfd.mesh import mesh_domain
+    from cfd.mesh import MSH_SUFFIX, mesh_domain
 
+    if args.output.suffix.lower() != MSH_SUFFIX:
+        raise UserError(f"{args.output}: a mesh is written as gmsh {MSH_SUFFIX} (a .vtu copy "
+                        f"goes beside it); `pierpath flow --mesh` reads it")
     domain = _domain_from(args)
     if args.layers is not None and domain.height is None:
         raise UserError("--layers meshes the height of a 3D domain: give --height (or a "
                         "third --domain value) too")
-    vtu = args.output.with_suffix(".vtu") if str(args.output).endswith(".msh") else None
+    vtu = args.output.with_suffix(".vtu")
+    _check_output(args.output, "the mesh")
     info = mesh_domain(domain, args.mesh_size, near_size=args.near_size, msh_path=args.output,
-                       vtu_path=vtu, layers=args.layers)
+                       vtu_path=vtu, layers=args.layers, max_cells=args.max_cells)
     print(f"{args.output}: {info.n_cells} cells, {info.n_nodes} nodes")
     return 0
 
@@ -108,13 +197,30 @@ def cmd_flow(args) -> int:
     if not str(args.output).endswith(".vtu"):
         raise UserError(f"{args.output}: the flow field is written as .vtu")
     domain = _domain_from(args)
+    _check_output(args.output, "the flow field")
+    if args.png:
+        _check_output(args.png, "the figure")
     if args.solver == "builtin":
         from cfd.builtin import CALIBRATED_WAKE, WakeParams, solve_builtin
+        from cfd.mesh import _check_count, _check_sizes
 
+        if args.mesh is None:
+            _check_count(domain, args.mesh_size, _check_sizes(domain, args.mesh_size,
+                                                             args.near_size, None),
+                         1, args.max_cells)
+        elif not args.mesh.is_file():
+            raise UserError(f"{args.mesh}: no such mesh file (make one with `pierpath mesh`)")
         wake = {"calibrated": CALIBRATED_WAKE, "law": WakeParams(), "none": None}[args.wake]
-        flow = solve_builtin(domain, mesh_size=args.mesh_size, near_size=args.near_size,
-                             wake=wake, profile=args.profile)
+        flow = solve_builtin(domain, msh_path=args.mesh, mesh_size=args.mesh_size,
+                             near_size=args.near_size, wake=wake, profile=args.profile)
     else:
+        from cfd.mesh import _check_count, _check_sizes
+
+        if args.mesh is not None:
+            raise UserError("--mesh is for the builtin solver; OpenFOAM meshes its own case")
+        _check_count(domain, args.mesh_size, _check_sizes(domain, args.mesh_size,
+                                                         args.near_size, None),
+                     1, args.max_cells)
         import tempfile
 
         from cfd.openfoam import run_openfoam
@@ -125,6 +231,13 @@ def cmd_flow(args) -> int:
                                 iterations=args.iterations, average_last=args.average_last,
                                 threads=args.threads)
     write_flow(args.output, flow)
+    if args.png:
+        from cfd import figures
+
+        if flow.ndim == 3:
+            figures.plot_flow_depths(flow, args.png)
+        else:
+            figures.plot_flow_field(flow, args.png, title=f"{args.output.stem}: current speed")
     speed = flow.speed
     print(f"{args.output}: {len(speed)} samples, peak speed {speed.max():.3f} m/s "
           f"({args.solver})")
@@ -141,6 +254,9 @@ def cmd_gridmap(args) -> int:
     suffix = args.output.suffix.lower()
     if suffix not in (".npz", ".csv"):
         raise UserError(f"{args.output}: a grid map is written as .npz or .csv")
+    _check_output(args.output, "the grid map", inputs=[args.field])
+    if args.png:
+        _check_output(args.png, "the figure", inputs=[args.field])
     if args.format == "auto" and args.field.suffix.lower() == ".vtu":
         try:
             flow = read_flow(args.field)
@@ -150,11 +266,22 @@ def cmd_gridmap(args) -> int:
         flow = read_export(args.field, args.format)
     gridmap = flow_to_gridmap(flow, args.window, args.n, m=args.m, piers=args.pier,
                               inflate=args.inflate, near=args.near, k=args.k,
-                              file=str(args.field))
+                              file=str(args.field), max_cells=args.max_cells)
     gridmap.save(args.output)
+    if args.png:
+        from planning.figures import plot_gridmap
+
+        plot_gridmap(gridmap, args.png, title=args.output.stem, vmax=args.vmax)
     print(f"{args.output}: {'×'.join(map(str, gridmap.shape))} cells, "
           f"{int(gridmap.obstacle.sum())} obstacles")
     return 0
+
+
+def _check_reachable(gridmap, start, targets) -> None:
+    """NoPath (exit 1, as `exact` does) when a target cannot be reached from `start` at all,
+    flow rule aside: a GA would only report a hopeless 'not feasible'."""
+    for target in targets:
+        registry.plan("exact", gridmap, registry.Task(start=start, goal=target))
 
 
 def cmd_plan(args) -> int:
@@ -162,6 +289,8 @@ def cmd_plan(args) -> int:
     from pierpath.ground.seeding import rng_for
     from planning.checks import check_task
 
+    if args.png:
+        _check_output(args.png, "the figure", inputs=[args.map])
     gridmap = load_gridmap(args.map)
     check_task(args.vmax, flow_map=gridmap, name="--vmax", where=f"{args.map}: ")
     if args.algorithm is None:
@@ -183,16 +312,39 @@ def cmd_plan(args) -> int:
         if planner.kind == "tour":
             raise UserError(f"--algorithm {args.algorithm} plans a tour: give the targets "
                             f"with --via X,Y")
-        task = registry.Task(start=gridmap.check_cell(args.start, "start"),
-                             goal=gridmap.check_cell(args.goal, "goal"), **common)
+        start = gridmap.check_cell(args.start, "start")
+        goal = gridmap.check_cell(args.goal, "goal")
+        if tuple(start) == tuple(goal):
+            raise UserError(f"start and goal are the same cell {tuple(args.start)}")
+        task = registry.Task(start=start, goal=goal, **common)
+        if planner.kind != "exact":
+            _check_reachable(gridmap, start, [goal])
     record = {"algorithm": args.algorithm, "seed": args.seed,
               **registry.plan(args.algorithm, gridmap, task, _ga_params(args),
                               lambda *tag: rng_for(args.seed, args.algorithm, *tag))}
+    if args.png:
+        _plan_figure(gridmap, record, args)
     if args.json:
         sys.stdout.write(json.dumps(record, indent=2, sort_keys=True) + "\n")
     else:
         print(_summary(record))
     return 0
+
+
+def _plan_figure(gridmap, record: dict, args) -> None:
+    """The workflow's path figure (`planning.figures.plot_paths`) for this one path."""
+    import numpy as np
+
+    from planning.figures import plot_paths
+
+    paths = {args.algorithm: np.asarray(record["path"])} if record.get("path") else {}
+    infeasible = {args.algorithm: record.get("infeasible_segments") or []}
+    tour = bool(args.via)
+    plot_paths(gridmap, paths, args.png, title=Path(args.map).stem, infeasible=infeasible,
+               start=None if tour else tuple(args.start),
+               goal=None if tour else tuple(args.goal),
+               targets=[tuple(args.start)] + [tuple(v) for v in args.via] if tour else None,
+               vmax=args.vmax)
 
 
 def _ga_params(args):
@@ -203,22 +355,28 @@ def _ga_params(args):
 
 
 def _summary(record: dict) -> str:
-    lines = [f"{record['algorithm']}: {'feasible' if record['feasible'] else 'NOT feasible'}"]
+    bad = record.get("infeasible_segments") or []
+    verdict = "feasible" if record["feasible"] else "NOT feasible"
+    if not record["feasible"]:
+        why = (f"{len(bad)} segment{'s' if len(bad) != 1 else ''} against the current"
+               if bad else "no path found" if not record.get("path") else "")
+        verdict += f" ({why})" if why else ""
+    lines = [f"{record['algorithm']}: {verdict}"]
     if record.get("order") is not None:
         lines.append("  order      " + " → ".join(f"P{i + 1}" for i in record["order"]))
     if record.get("path"):
         lines.append(f"  length     {record['length_m']:.2f} m over {len(record['path'])} cells, "
-                     f"{record['inflections']} inflection points")
+                     f"{int(record['inflections'])} inflection points")
     if record.get("converged_iteration") is not None:
-        lines.append(f"  converged  at iteration {record['converged_iteration']}")
+        lines.append(f"  converged  at iteration {int(record['converged_iteration'])}")
     if record.get("travel_time_s") is not None:
         lines.append(f"  travel     {record['travel_time_s']:.1f} s in the current, "
-                     f"{len(record.get('infeasible_segments') or [])} infeasible segments")
+                     f"{len(bad)} infeasible segments")
     return "\n".join(lines)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog="pierpath",
         description="Plan an underwater vehicle's path through the current around bridge "
                     "piers: CFD flow field -> planning grid -> genetic algorithm with "
@@ -226,6 +384,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"pierpath {__version__}")
     parser.add_argument("-v", "--verbose", action="store_true", help="progress lines on stderr")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    verbose = argparse.ArgumentParser(add_help=False)       # -v after the command, too
+    verbose.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
+                         help="progress lines on stderr")
+    sub.add_parser = _with_parents(sub.add_parser, [verbose])
 
     import pathlib
 
@@ -235,6 +397,7 @@ def build_parser() -> argparse.ArgumentParser:
                                    "sides, piers.")
     _add_domain_options(p)
     p.add_argument("--layers", type=int, metavar="K", help="layers over the height (3D)")
+    _add_max_cells(p)
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MESH.msh",
                    help="the gmsh mesh (msh 4.1); a .vtu copy is written beside it")
     p.set_defaults(func=cmd_mesh)
@@ -262,6 +425,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--threads", type=int, default=FLOW_DEFAULTS["threads"],
                    help="openfoam: MPI ranks (default %(default)s)")
     p.add_argument("--case", metavar="DIR", help="openfoam: case directory (kept)")
+    p.add_argument("--mesh", type=pathlib.Path, metavar="MESH.msh",
+                   help="builtin: solve on this mesh from `pierpath mesh` (same domain options)")
+    _add_max_cells(p)
+    p.add_argument("--png", type=pathlib.Path, metavar="FIGURE.png",
+                   help="also draw the workflow's flow figure (speed map)")
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="FIELD.vtu",
                    help="the flow artifact: VTK unstructured grid with U (m/s) and speed")
     p.set_defaults(func=cmd_flow)
@@ -291,6 +459,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MAP.npz|MAP.csv",
                    help="the grid map; CSV columns ix,iy,x,y,u,v,speed,obstacle (x, y: cell "
                         "centre in m; u, v, speed in m/s)")
+    p.add_argument("--max-cells", type=int, metavar="N",
+                   help="refuse a grid (cells × samples) larger than N (default "
+                        "2,000,000, about 1 GB)")
+    p.add_argument("--png", type=pathlib.Path, metavar="FIGURE.png",
+                   help="also draw the workflow's grid map figure")
+    p.add_argument("--vmax", type=_positive, metavar="V",
+                   help="with --png: mark the cells whose current exceeds V m/s")
     p.set_defaults(func=cmd_gridmap)
 
     p = sub.add_parser("plan", help="plan a path (or a multi-target tour) on a grid map",
@@ -307,7 +482,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--algorithm", choices=registry.names(),
                    help="planner (default gam, or tsp-gam+gam with --via); exact = shortest "
                         "path, exact-fitness = minimum E, exact-time = fastest in the current")
-    p.add_argument("--seed", type=int, default=0,
+    p.add_argument("--seed", type=_seed, default=0,
                    help="random seed (default 0); the generator is seeded from (SEED, algorithm"
                         "[, sub-task]) like the workflow's (scenario, algorithm, trial)")
     p.add_argument("--vmax", type=float, metavar="V",
@@ -329,8 +504,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--w-smoothness", type=float, default=weights["smoothness"],
                    help="ω2 of Eq. 5 (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--png", type=pathlib.Path, metavar="FIGURE.png",
+                   help="also draw the workflow's path figure for this path")
     p.set_defaults(func=cmd_plan)
     return parser
+
+
+def _with_parents(add_parser, parents):
+    def add(name, **kwargs):
+        return add_parser(name, parents=parents, **kwargs)
+    return add
+
+
+def _add_max_cells(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--max-cells", type=int, metavar="N",
+                   help="refuse a mesh estimated above N cells (default 2,000,000, about "
+                        "1 GB); the estimate is checked before meshing")
 
 
 def quiet_vtk() -> None:
@@ -350,7 +539,8 @@ def quiet_vtk() -> None:
 
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    argv = sys.argv[1:] if argv is None else list(argv)
+    args = parser.parse_args(_join_negative_values(argv, _valued_options(parser)))
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="pierpath: %(message)s")
     quiet_vtk()
