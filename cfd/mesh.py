@@ -118,7 +118,7 @@ def _check_sizes(domain: Domain, mesh_size, near_size, near_radius) -> list[tupl
     except (TypeError, ValueError):
         ok = False
     if not ok:
-        raise UserError(f"mesh: mesh_size must be a positive finite size, got {mesh_size}")
+        raise UserError(f"mesh: mesh_size must be positive and finite, got {mesh_size}")
     sides = [domain.length, domain.width] + ([domain.height] if domain.height else [])
     if max(sides + [float(mesh_size)]) > MAX_EXTENT:
         raise UserError(f"mesh: a domain of {' × '.join(f'{v:g}' for v in sides)} m (mesh size "

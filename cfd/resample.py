@@ -46,8 +46,13 @@ CONTACT_TOL = 1e-9
 #: A point cloud is triangulated in the window plus max(3 cells, 10 % of the window's width):
 #: enough points beyond the edge cells that their hull does not cut the window.
 CLOUD_MARGIN_CELLS, CLOUD_MARGIN_FRACTION = 3, 0.1
-#: A window with more than this fraction of cells without flow data is a user mistake.
-MAX_NO_DATA_FRACTION = 0.5
+#: A window with more than this fraction of its cells without flow data (outside the data,
+#: NaN) is refused: those cells would silently become obstacles. Any such cell is reported
+#: on stderr (a warning with the count) below the limit.
+MAX_NO_DATA_FRACTION = 0.25
+#: `flow_to_gridmap` refuses a grid of more cells (n × ny × layers) than this (about 1 GB of
+#: queries and arrays); pass a larger `max_cells` (the CLI's ``--max-cells``) to go past.
+MAX_GRID_CELLS = 2_000_000
 
 
 class FlowSampler:
@@ -232,14 +237,16 @@ def _rect_distance(cx, cy, half, px, py):
 
 
 def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float = 0.0,
-                    near: float | None = None, k: int | None = None, file=None) -> GridMap:
+                    near: float | None = None, k: int | None = None, file=None,
+                    max_cells: int | None = None) -> GridMap:
     """Resample `flow` (a `cfd.artifact.FlowField`) onto an n × ny (× k) grid map (Fig. 10).
 
     `piers`: (x, y, d) triples (default: ``flow.metadata["piers"]``); `inflate`: metres added
     to each pier radius before the obstacle test; `near`: distance from a pier wall within
     which free cells take the strongest of m × m sub-samples (default: one pier diameter);
     `k`: number of layers of a 3D window (default: cubic cells). See the module docstring for
-    the rules. Raises UserError on a bad window, counts or a window mostly without data.
+    the rules. Raises UserError on a bad window, counts, a grid above `max_cells` (default
+    MAX_GRID_CELLS, checked before any array is made) or a window mostly without data.
     """
     where = _label(flow, file)
     if len(flow.points) == 0:
@@ -272,6 +279,12 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
                         f"({h:g} m) for n = {n}; widen it in y or use more cells")
     if nd == 3 and k is None:
         k = max(1, round(n * (hi[2] - lo[2]) / (hi[0] - lo[0])))
+    limit = MAX_GRID_CELLS if max_cells is None else max_cells
+    cells = n * ny * (k if nd == 3 else 1)
+    if cells > limit:
+        raise UserError(f"{where}: a {n} × {ny}{f' × {k}' if nd == 3 else ''} grid is {cells:.3g} "
+                        f"cells (limit {limit:.3g}, ~{cells * 500 / 1e9:.2g} GB): use a smaller "
+                        f"n, or raise the limit (--max-cells)")
     dz = (hi[2] - lo[2]) / k if nd == 3 else None
     grid_hi = lo + np.array([n * h, ny * h] + ([k * dz] if nd == 3 else []))
 
@@ -338,11 +351,14 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     vel = np.where(obstacle[..., None], 0.0, vel)
     n_cells = obstacle.size
     n_no_data = int(no_data.sum())
+    sides = _uncovered(lo, grid_hi, elo, ehi)
+    why = "; ".join(sides) if sides else "they lie outside the data's convex hull or mesh"
     if n_no_data > MAX_NO_DATA_FRACTION * n_cells:
-        sides = _uncovered(lo, grid_hi, elo, ehi)
-        why = "; ".join(sides) if sides else "they lie outside the data's convex hull or mesh"
         raise UserError(f"{where}: {n_no_data} of {n_cells} cells of the window have no flow "
-                        f"data: {why}")
+                        f"data (more than {MAX_NO_DATA_FRACTION:.0%}): {why}")
+    if n_no_data:
+        log.warning("%s: %d of %d cells of the window have no flow data and become "
+                    "obstacles (%s)", where, n_no_data, n_cells, why)
 
     source_file = file if file is not None else flow.metadata.get("file")
     provenance = {

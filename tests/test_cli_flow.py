@@ -111,7 +111,8 @@ def test_3d_map_refused_by_a_2d_only_format(map3d, tmp_path):
     (["--domain", "40,20", "--pier", "12,10,2", "--pier", "13,10,2"], "overlap"),
     (["--domain", "40,20", "--pier", "12,19.5,2"], "crosses the domain boundary"),
     (["--domain", "40,20", "--pier", "12,10,-1"], "diameter must be positive"),
-    (["--domain", "40,20", "--pier", "12,10,2", "--inlet", "0"], "inlet speed must be positive"),
+    (["--domain", "40,20", "--pier", "12,10,2", "--inlet", "0"],
+     "--inlet: expected a finite positive number"),
     (["--domain", "40,20"], "at least one --pier"),
 ])
 def test_flow_mistakes(tmp_path, capsys, args, message):

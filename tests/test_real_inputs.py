@@ -143,3 +143,10 @@ def test_plan_png_draws_the_path_figure(tmp_path):
     assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20", "--iterations", "3",
                  "--png", str(png)]) == 0
     assert png.read_bytes()[:4] == b"\x89PNG"
+
+
+def test_gridmap_n_is_bounded_with_an_estimate(tmp_path):
+    export = tmp_path / "export.csv"
+    export.write_text("x,y,u,v\n0,0,1,0\n1,0,1,0\n0,1,1,0\n1,1,1,0\n")
+    one_line_error(run_cli("gridmap", export, "--window", "0,0,1,1", "--n", "10000",
+                           "-o", tmp_path / "g.npz"), "1e+08 cells (limit 2e+06", "--max-cells")

@@ -146,12 +146,19 @@ def test_pier_on_a_grid_vertex_gives_the_squares_of_fig10():
     assert inflated.obstacle.sum() == 32 and inflated.obstacle[13:17, 13:17].all()
 
 
-def test_cells_outside_the_data_hull_are_counted_obstacles():
+def test_cells_outside_the_data_hull_are_counted_obstacles(caplog):
     flow = uniform_flow(x1=20.0, y1=30.0, step=0.5)
-    gm = flow_to_gridmap(flow, (0, 0, 30, 30), 30)
-    assert gm.provenance["n_no_data_cells"] == 300
+    gm = flow_to_gridmap(flow, (0, 0, 25, 25), 25)
+    assert gm.provenance["n_no_data_cells"] == 125
     assert gm.provenance["n_pier_cells"] == 0
     assert gm.obstacle[20:].all() and not gm.obstacle[:20].any()
+    assert "125 of 625 cells of the window have no flow data and become obstacles" in caplog.text
+
+
+def test_a_window_a_third_without_data_is_refused():
+    flow = uniform_flow(x1=20.0, y1=30.0, step=0.5)
+    with pytest.raises(UserError, match="300 of 900 cells .* no flow data .more than 25%"):
+        flow_to_gridmap(flow, (0, 0, 30, 30), 30)
 
 
 def test_a_uniform_field_gives_a_uniform_map(tmp_path):

@@ -540,7 +540,10 @@ def quiet_vtk() -> None:
 def main(argv=None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = parser.parse_args(_join_negative_values(argv, _valued_options(parser)))
+    try:
+        args = parser.parse_args(_join_negative_values(argv, _valued_options(parser)))
+    except SystemExit as done:          # --help, --version, or a one-line argument error
+        return done.code
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="pierpath: %(message)s")
     quiet_vtk()
