@@ -5,11 +5,14 @@ A VTK unstructured grid (``.vtu``) holding:
 - ``U``: the velocity, three components in m/s (w = 0 in 2D), and ``speed`` = |U|;
   as *cell data* when the source has a mesh (builtin solver, OpenFOAM: one value per cell,
   located at the cell centre) or as *point data* on a cloud of vertices (user exports);
-- field data ``pierpath``: one JSON string of metadata: ``source`` (builtin | openfoam | export),
+- field data ``pierpath``: the metadata as JSON, stored as its UTF-8 bytes (a UInt8 array:
+  meshio, pyvista and ParaView all read it; a VTK String array makes meshio 5.3 exit):
+  ``source`` (builtin | openfoam | export),
   ``ndim`` (2 | 3), ``inlet_speed`` (m/s), ``piers`` (list of {x, y, d}), ``domain`` (length,
   width[, height]) and whatever the source records (solver settings, residuals, file read, …).
 
-`read_flow` returns the data locations and velocities whichever way they were stored.
+`read_flow` returns the data locations and velocities whichever way they were stored (and
+still reads the metadata of files written with the former String array).
 """
 
 from __future__ import annotations
@@ -25,6 +28,10 @@ from pierpath.ground.errors import UserError
 from pierpath.ground.files import atomic_path
 
 METADATA_KEY = "pierpath"
+
+
+class NotAnArtifact(UserError):
+    """A readable VTK file without pierpath metadata: another tool's export, not ours."""
 
 
 @dataclass
@@ -85,30 +92,60 @@ def write_flow(path, flow: FlowField) -> None:
         grid = pv.PolyData(flow.points).cast_to_unstructured_grid()
         grid.point_data["U"] = flow.velocity
         grid.point_data["speed"] = flow.speed
-    grid.field_data[METADATA_KEY] = np.array([json.dumps(meta, sort_keys=True)])
+    grid.field_data[METADATA_KEY] = np.frombuffer(
+        json.dumps(meta, sort_keys=True).encode("utf-8"), dtype=np.uint8)
     with atomic_path(path) as tmp:
         grid.save(tmp, binary=True)
 
 
 def read_flow(path) -> FlowField:
-    """Read a canonical flow artifact written by `write_flow`."""
+    """Read a canonical flow artifact written by `write_flow`; UserError for any other file
+    (no pierpath metadata, metadata that is not a JSON object, NaN or infinite velocities)."""
+    import stat
+
     import pyvista as pv
 
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise UserError(f"{path}: no such flow file")
+    if not stat.S_ISREG(path.stat().st_mode):
+        raise UserError(f"{path}: not a regular file (a FIFO or a device), not a flow field")
     probe_vtk(path, path.suffix.lower())      # a malformed file can crash VTK's reader itself
     try:
         grid = pv.read(path)
     except Exception as exc:  # noqa: BLE001  (VTK raises many types for a bad file)
         raise UserError(f"{path}: not a readable VTK file ({exc})") from None
-    meta = {}
-    if METADATA_KEY in grid.field_data:
-        meta = json.loads(str(grid.field_data[METADATA_KEY][0]))
+    if METADATA_KEY not in grid.field_data:
+        raise NotAnArtifact(f"{path}: not a pierpath flow artifact (no '{METADATA_KEY}' metadata); "
+                        f"read other VTK files as exports (`cfd.exports.read_export`)")
+    meta = _metadata(path, grid.field_data[METADATA_KEY])
     if "U" in grid.cell_data:
-        return FlowField(np.asarray(grid.cell_centers().points), np.asarray(grid.cell_data["U"]),
-                         meta, mesh=grid)
-    if "U" in grid.point_data:
-        return FlowField(np.asarray(grid.points), np.asarray(grid.point_data["U"]), meta)
-    raise UserError(f"{path}: no velocity array 'U' in the file (arrays: "
-                    f"{', '.join(list(grid.point_data) + list(grid.cell_data)) or 'none'})")
+        flow = FlowField(np.asarray(grid.cell_centers().points),
+                         np.asarray(grid.cell_data["U"]), meta, mesh=grid)
+        where = "cell"
+    elif "U" in grid.point_data:
+        flow = FlowField(np.asarray(grid.points), np.asarray(grid.point_data["U"]), meta)
+        where = "point"
+    else:
+        raise UserError(f"{path}: no velocity array 'U' in the file (arrays: "
+                        f"{', '.join(list(grid.point_data) + list(grid.cell_data)) or 'none'})")
+    bad = ~np.isfinite(flow.velocity).all(axis=1)
+    if bad.any():
+        raise UserError(f"{path}: {int(bad.sum())} {where}(s) with NaN or infinite U, the first "
+                        f"at {where} {int(np.argmax(bad))}")
+    return flow
+
+
+def _metadata(path: Path, array) -> dict:
+    """The metadata dict from the field-data array (UInt8 JSON bytes, or a former String)."""
+    array = np.asarray(array)
+    try:
+        text = (bytes(array.astype(np.uint8)).decode("utf-8") if array.dtype.kind in "iu"
+                else str(array.ravel()[0]))
+        meta = json.loads(text)
+    except (ValueError, IndexError, UnicodeDecodeError):
+        raise UserError(f"{path}: its '{METADATA_KEY}' metadata is not JSON") from None
+    if not isinstance(meta, dict):
+        raise UserError(f"{path}: its '{METADATA_KEY}' metadata is a JSON "
+                        f"{type(meta).__name__}, not an object")
+    return meta

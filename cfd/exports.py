@@ -37,7 +37,9 @@ from cfd.vtkprobe import probe_vtk
 from pierpath.ground.errors import UserError
 
 FORMATS = ("auto", "fluent", "cfdpost", "paraview", "vtk", "openfoam")
-VTK_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vtm", ".vts", ".vtr", ".pvtu")
+VTK_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vtm", ".vts", ".vtr", ".pvtu", ".pvd")
+#: ParaView's JSON file series (``case.vtm.series``: files with their times).
+SERIES_SUFFIX = ".series"
 VECTOR_NAMES = ("U", "Velocity", "velocity", "UMean", "U_mean", "vel")
 
 #: Length and speed units as CFD-Post writes them (spaces removed), in SI.
@@ -72,20 +74,29 @@ DISPLAY = {
 }
 
 
-def read_export(path, fmt: str = "auto") -> FlowField:
-    """Read a user's CFD export into a FlowField (metadata: source export, file, format, ndim)."""
+def read_export(path, fmt: str = "auto", time: float | None = None) -> FlowField:
+    """Read a user's CFD export into a FlowField (metadata: source export, file, format, ndim).
+
+    `time`: the time to read from a time series (``.pvd``, ``.vtm.series``, an OpenFOAM case);
+    default the last one. A field without extent in x or y (a line, a vertical plane) is
+    refused: the planning grid is a horizontal x-y window.
+    """
     path = Path(path)
     if fmt not in FORMATS:
         raise UserError(f"{path}: unknown export format '{fmt}' (choose from "
                         f"{', '.join(FORMATS)})")
     if not path.exists():
         raise UserError(f"{path}: no such file or folder")
+    check_regular(path)
     if fmt == "auto":
         fmt = detect_format(path)
+    if time is not None and fmt not in ("vtk", "openfoam"):
+        raise UserError(f"{path}: a {fmt} export holds one time; a time ({time:g}) applies to "
+                        f"a .pvd / .vtm.series series or an OpenFOAM case")
     if fmt == "openfoam":
-        flow = _read_openfoam(path)
+        flow = _read_openfoam(path, time)
     elif fmt == "vtk":
-        flow = _read_vtk(path)
+        flow = _read_vtk(path, time)
     else:
         if path.is_dir():
             raise UserError(f"{path}: is a folder, not a {fmt} export file")
@@ -96,7 +107,43 @@ def read_export(path, fmt: str = "auto") -> FlowField:
         flow = _table_to_flow(path, fmt, names, rows, first_line)
     flow.metadata.update({"source": "export", "file": str(path), "format": fmt})
     flow.metadata.setdefault("ndim", flow.ndim)
+    _check_extent(path, flow)
     return flow
+
+
+def check_regular(path: Path) -> None:
+    """UserError unless `path` is a folder or a regular file: a FIFO would hang the reader and
+    a device such as /dev/zero never ends."""
+    import stat
+
+    try:
+        mode = path.stat().st_mode
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    if not (stat.S_ISREG(mode) or stat.S_ISDIR(mode)):
+        kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(mode) else
+                "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else
+                "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+        raise UserError(f"{path}: is {kind}, not an export file; save the export to a file")
+
+
+def _check_extent(path: Path, flow: FlowField) -> None:
+    """A line (centre-line samples) or a vertical plane cannot give an x-y planning grid."""
+    if flow.mesh is not None:
+        b = np.asarray(flow.mesh.bounds, dtype=float)
+        span = b[1::2] - b[0::2]
+    else:
+        span = np.ptp(flow.points, axis=0)
+    flat = [a for a in "xy" if not span["xyz".index(a)] > 0]
+    if len(flat) == 2 or (flat and not span[2] > 0):
+        along = next((a for a in "xyz" if span["xyz".index(a)] > 0), None)
+        raise UserError(f"{path}: the export is a line ({len(flow.points)} samples "
+                        f"{f'along {along}' if along else 'at one point'}), not a field: "
+                        f"export a plane (x-y) or a volume")
+    if flat:
+        raise UserError(f"{path}: the export is a surface with no extent in {flat[0]} (all "
+                        f"samples at {flat[0]} = {flow.points[0, 'xyz'.index(flat[0])]:g} m), "
+                        f"not a horizontal x-y plane: export a plane of constant z or a volume")
 
 
 def detect_format(path) -> str:
@@ -110,7 +157,8 @@ def detect_format(path) -> str:
             path.name == "controlDict" and path.parent.name == "system"):
         return "openfoam"
     try:
-        head = path.read_bytes()[:4096]
+        with path.open("rb") as stream:
+            head = stream.read(4096)
     except OSError as exc:
         raise UserError(f"{path}: cannot read the file ({exc.strerror})") from None
     if not head.strip():
@@ -118,7 +166,7 @@ def detect_format(path) -> str:
     text_head = head.lstrip()
     if text_head.startswith((b"# vtk DataFile", b"<?xml", b"<VTKFile")):
         return "vtk"
-    if path.suffix.lower() in VTK_SUFFIXES:
+    if path.suffix.lower() in VTK_SUFFIXES or path.name.lower().endswith(SERIES_SUFFIX):
         return "vtk"
     if b"\0" in head:
         raise UserError(f"{path}: a binary file of unknown format (expected a Fluent, CFD-Post "
@@ -138,8 +186,9 @@ def detect_format(path) -> str:
     header = [_normalize(c) for c in _split(nonblank[0])]
     if "x" in _roles(header) and "u" in _roles(header):
         return "paraview"
-    raise UserError(f"{path}: unknown export format (first line '{nonblank[0][:60]}'); "
-                    f"give the format explicitly, one of {', '.join(FORMATS[1:])}")
+    raise UserError(f"{path}: unknown export format (its first line is no Fluent, CFD-Post "
+                    f"or ParaView header with x and u columns); give the format explicitly, "
+                    f"one of {', '.join(FORMATS[1:])}")
 
 
 # ------------------------------------------------------------------------------ text formats
@@ -215,12 +264,14 @@ def _parse_fluent(path: Path, text: str):
         raise UserError(f"{path}: the file is empty")
     if not lines[idx].strip().lower().startswith(("nodenumber", "cellnumber")):
         raise UserError(f"{path}: not a Fluent ASCII export (the header should start with "
-                        f"'nodenumber' or 'cellnumber', found '{lines[idx].strip()[:40]}')")
+                        f"'nodenumber' or 'cellnumber')")
     names = _split(lines[idx])
     return names, list(_data_lines(text, idx + 1, False)), idx + 2
 
 
 def _parse_cfdpost(path: Path, text: str):
+    # a spreadsheet re-save pads every line with commas (`[Data],,,,,`, `1,2,3,`): drop them
+    text = "\n".join(_TRAILING_COMMAS.sub("", ln) for ln in text.splitlines())
     lines = text.splitlines()
     data_idx = next((i for i, ln in enumerate(lines) if ln.strip() == "[Data]"), None)
     if data_idx is None:
@@ -230,6 +281,9 @@ def _parse_cfdpost(path: Path, text: str):
         raise UserError(f"{path}: CFD-Post [Data] section has no header line (truncated file?)")
     names = _split(lines[hdr])
     return names, list(_data_lines(text, hdr + 1, True)), hdr + 2
+
+
+_TRAILING_COMMAS = re.compile(r"(\s*,)+\s*$")
 
 
 def _parse_paraview(path: Path, text: str):
@@ -259,8 +313,10 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int
     missing = [r for r in ("x", "y", "u", "v") if r not in roles]
     if missing:
         shown = ", ".join(f"'{DISPLAY[fmt][r]}'" for r in missing)
+        found = (f"columns found: {', '.join(n.strip() for n in names) or 'none'}" if roles
+                 else "no coordinate or velocity column in the header: not an export?")
         raise UserError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {shown} "
-                        f"(columns found: {', '.join(n.strip() for n in names) or 'none'})")
+                        f"({found})")
     if not rows:
         raise UserError(f"{path}: no data rows after the header (empty or truncated file)")
     ncol = len(names)
@@ -350,11 +406,16 @@ def _check_duplicates(path: Path, points: np.ndarray, where) -> None:
 
 # ---------------------------------------------------------------------------- VTK, OpenFOAM
 
-def _read_vtk(path: Path) -> FlowField:
+def _read_vtk(path: Path, time: float | None = None) -> FlowField:
     import pyvista as pv
 
     if path.is_dir():
         raise UserError(f"{path}: is a folder, not a VTK file")
+    if path.name.lower().endswith(SERIES_SUFFIX) or path.suffix.lower() == ".pvd":
+        return _read_vtk(_series_file(path, time), None)
+    if time is not None:
+        raise UserError(f"{path}: one VTK file holds one time; a time applies to a .pvd or "
+                        f".vtm.series")
     ext = path.suffix.lower() if path.suffix.lower() in VTK_SUFFIXES else _vtk_ext(path)
     probe_vtk(path, ext)
     try:
@@ -364,16 +425,122 @@ def _read_vtk(path: Path) -> FlowField:
     except Exception as exc:  # noqa: BLE001 - VTK raises many types for a bad file
         raise UserError(f"{path}: not a readable VTK file ({exc})") from None
     if isinstance(data, pv.MultiBlock):
-        data = data.combine(merge_points=True)
+        data = _main_block(path, data)
     if data is None or data.n_points == 0:
         raise UserError(f"{path}: the VTK file holds no points (empty or truncated file)")
     for name in VECTOR_NAMES:
-        for loc, arrays in (("point", data.point_data), ("cell", data.cell_data)):
-            if name in arrays:
+        for loc, arrays in (("cell", data.cell_data), ("point", data.point_data)):
+            if name in arrays and (loc == "point" or data.n_cells > 0):
                 return _vtk_flow(path, data, name, loc, np.asarray(arrays[name], dtype=float))
     names = list(data.point_data) + list(data.cell_data)
     raise UserError(f"{path}: missing velocity vector (one of {', '.join(VECTOR_NAMES)}) "
                     f"(arrays: {', '.join(names) or 'none'})")
+
+
+def _series_file(path: Path, time: float | None) -> Path:
+    """The file of a ``.vtm.series`` (JSON) or ``.pvd`` (XML) at `time` (default: the last).
+
+    OpenFOAM v1912's foamToVTK names ``case_30.vtm`` in its series without writing it; the
+    ``case_30/internal.vtu`` beside it is read then."""
+    try:
+        text = path.read_text(encoding="utf-8")
+        if path.suffix.lower() == ".pvd":
+            import xml.etree.ElementTree as ET
+
+            entries = [(float(e.get("timestep", 0)), e.get("file"))
+                       for e in ET.fromstring(text).iter("DataSet")]
+        else:
+            import json
+
+            entries = [(float(e.get("time", 0)), e["name"]) for e in json.loads(text)["files"]]
+    except Exception:  # noqa: BLE001 - broken JSON/XML, missing keys, odd values
+        raise UserError(f"{path}: not a readable {'.pvd' if path.suffix == '.pvd' else '.series'}"
+                        f" file (expected a list of files with their times)") from None
+    entries = [(t, f) for t, f in entries if f]
+    if not entries:
+        raise UserError(f"{path}: the series lists no file")
+    times = sorted({t for t, _ in entries})
+    if time is None:
+        chosen = times[-1]
+    else:
+        chosen = next((t for t in times if np.isclose(t, time, rtol=1e-9, atol=1e-12)), None)
+        if chosen is None:
+            raise UserError(f"{path}: no time {time:g} in the series (times: "
+                            f"{', '.join(f'{t:g}' for t in times)})")
+    name = [f for t, f in entries if t == chosen][-1]
+    target = path.parent / name
+    if not target.is_file():
+        fallback = target.with_suffix("") / "internal.vtu"
+        if fallback.is_file():
+            return fallback
+        raise UserError(f"{path}: its file for time {chosen:g}, {name}, does not exist")
+    return target
+
+
+def _main_block(path: Path, blocks):
+    """The flow part of a multiblock: its leaves of the highest cell dimension that carry a
+    velocity (foamToVTK's ``internal``, not the boundary patches), merged if several."""
+    leaves = []
+
+    def walk(block):
+        for item in block:
+            if item is None:
+                continue
+            if hasattr(item, "n_blocks"):
+                walk(item)
+            elif item.n_points:
+                leaves.append(item)
+
+    walk(blocks)
+    with_u = [b for b in leaves if any(n in b.point_data or n in b.cell_data
+                                       for n in VECTOR_NAMES)]
+    if not with_u:
+        return leaves[0] if leaves else None
+    dims = [_cell_dim(b) for b in with_u]
+    top = [b for b, d in zip(with_u, dims) if d == max(dims)]
+    if len(top) == 1:
+        return top[0]
+    import pyvista as pv
+
+    return pv.MultiBlock(top).combine(merge_points=True)
+
+
+def _cell_dim(data) -> int:
+    """The largest dimension of the cells (0 vertices, 1 lines, 2 faces, 3 volumes)."""
+    from vtkmodules.vtkCommonDataModel import vtkCellTypes
+
+    if data.n_cells == 0:
+        return 0
+    grid = data.cast_to_unstructured_grid() if hasattr(data, "cast_to_unstructured_grid") \
+        else data
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return max(vtkCellTypes.GetDimension(int(t)) for t in np.unique(grid.celltypes))
+
+
+def one_cell_thick(grid) -> bool:
+    """True for a 2D case's mesh: volume cells in one layer between two planes of constant z
+    (OpenFOAM's one-cell-thick 2D cases, written by foamToVTK or read from the case)."""
+    if grid.n_cells == 0 or _cell_dim(grid) != 3:
+        return False
+    z = np.asarray(grid.points)[:, 2]
+    lo, hi = z.min(), z.max()
+    if not hi > lo:
+        return False
+    tol = 1e-6 * (hi - lo)
+    return bool(np.all((np.abs(z - lo) <= tol) | (np.abs(z - hi) <= tol)))
+
+
+def cut_mid_depth(grid, name: str, loc: str):
+    """The one-cell-thick `grid` cut at mid-depth: polygons at z = 0 carrying `name` (w = 0),
+    exactly as `cfd.openfoam.results.read_foam_case` reads a 2D case."""
+    zmid = 0.5 * (grid.bounds[4] + grid.bounds[5])
+    mesh = grid.slice(normal="z", origin=(0.0, 0.0, zmid)).cast_to_unstructured_grid()
+    mesh.points[:, 2] = 0.0
+    arrays = mesh.cell_data if loc == "cell" else mesh.point_data
+    vel = np.asarray(arrays[name], dtype=float).copy()
+    vel[:, 2] = 0.0
+    return mesh, vel
 
 
 _XML_TYPES = {"UnstructuredGrid": ".vtu", "PUnstructuredGrid": ".pvtu", "PolyData": ".vtp",
@@ -399,23 +566,40 @@ def _vtk_flow(path: Path, data, name: str, loc: str, vel: np.ndarray) -> FlowFie
     if bad.any():
         raise UserError(f"{path}: {int(bad.sum())} {loc}(s) with NaN or infinite '{name}', the "
                         f"first at {loc} {int(np.argmax(bad))}")
+    has_cells = data.n_cells > 0 and _cell_dim(data) >= 2
+    mesh = None
+    if has_cells:
+        grid = data.cast_to_unstructured_grid() if hasattr(
+            data, "cast_to_unstructured_grid") else data
+        if vel.shape[1] == 2:
+            vel = np.column_stack([vel, np.zeros(len(vel))])
+        if one_cell_thick(grid):
+            grid = grid.copy(deep=False)
+            grid.clear_data()
+            (grid.cell_data if loc == "cell" else grid.point_data)[name] = vel
+            mesh, vel = cut_mid_depth(grid, name, loc)
+            mesh.clear_data()
+            points = np.asarray(mesh.cell_centers().points if loc == "cell" else mesh.points,
+                                dtype=float)
+            _check_samples(path, points, vel, lambda i: f"{loc} {i}", loc)
+            return FlowField(points, vel, {"ndim": 2, "array": name, "location": loc,
+                                           "cut": "one cell thick: cut at mid-depth"},
+                             mesh=mesh)
+        mesh = grid
     if loc == "cell":
         points = np.asarray(data.cell_centers().points, dtype=float)
-        mesh = data.cast_to_unstructured_grid() if hasattr(
-            data, "cast_to_unstructured_grid") else data
     else:
         points = np.asarray(data.points, dtype=float)
-        mesh = None
     if points.shape != (len(vel), 3):
         raise UserError(f"{path}: {len(points)} {loc}(s) but {len(vel)} '{name}' vectors")
     _check_samples(path, points, vel, lambda i: f"{loc} {i}", loc)
-    if loc == "point":
+    if loc == "point" and mesh is None:
         _check_duplicates(path, points, [f"point {i}" for i in range(len(points))])
     ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
     return FlowField(points, vel, {"ndim": ndim, "array": name, "location": loc}, mesh=mesh)
 
 
-def _read_openfoam(path: Path) -> FlowField:
+def _read_openfoam(path: Path, time: float | None = None) -> FlowField:
     case = path
     if path.is_file():
         if path.name == "controlDict":
@@ -425,9 +609,13 @@ def _read_openfoam(path: Path) -> FlowField:
         else:
             raise UserError(f"{path}: not an OpenFOAM case (give the case folder, its "
                             f"system/controlDict or a .foam file)")
+    decomposed = _decomposed(case)
     _check_foam_files(case)
+    for processor in sorted(case.glob("processor[0-9]*")) if decomposed else ():
+        _check_foam_files(processor, control=case / "system" / "controlDict")
     try:
-        points, vel, mesh, ndim, t = read_foam_case(case, "U")
+        points, vel, mesh, ndim, t = read_foam_case(case, "U", time_value=time,
+                                                    decomposed=decomposed)
     except (KeyError, IndexError, ValueError) as exc:
         # a mesh VTK reads but cannot cut at mid-depth (mangled points) leaves no cells or no U
         raise UserError(f"{case}: unreadable OpenFOAM case ({type(exc).__name__}: "
@@ -437,11 +625,32 @@ def _read_openfoam(path: Path) -> FlowField:
         raise UserError(f"{case}: {int(bad.sum())} cell(s) with NaN or infinite U at time "
                         f"{t:g}, the first at cell {int(np.argmax(bad))}")
     _check_samples(case, points, vel, lambda i: f"cell {i}", "cell")
-    return FlowField(points, vel, {"ndim": ndim, "time": t, "case": str(case)}, mesh=mesh)
+    meta = {"ndim": ndim, "time": t, "case": str(case)}
+    if decomposed:
+        meta["decomposed"] = len(list(case.glob("processor[0-9]*")))
+    return FlowField(points, vel, meta, mesh=mesh)
+
+
+def _times(folder: Path) -> list[float]:
+    out = []
+    for entry in folder.iterdir() if folder.is_dir() else ():
+        try:
+            value = float(entry.name)
+        except ValueError:
+            continue
+        if value > 0 and entry.is_dir():
+            out.append(value)
+    return out
+
+
+def _decomposed(case: Path) -> bool:
+    """True when the results are only in processor*/ (a parallel run not reconstructed)."""
+    processors = sorted(case.glob("processor[0-9]*"))
+    return bool(processors) and not _times(case) and bool(_times(processors[0]))
 
 
 
-def _check_foam_files(case: Path) -> None:
+def _check_foam_files(case: Path, control: Path | None = None) -> None:
     """UserError unless every file VTK's OpenFOAM reader will open parses (foamlib) and the
     boundary lists patches with nFaces and startFace: on a mangled dictionary (a missing brace,
     a broken boundary) VTK's reader crashes the interpreter with a segfault instead of failing.
@@ -452,7 +661,7 @@ def _check_foam_files(case: Path) -> None:
     from foamlib import FoamFile
 
     mesh = case / "constant" / "polyMesh"
-    files = [case / "system" / "controlDict"]
+    files = [control or case / "system" / "controlDict"]
     files += [mesh / n for n in ("boundary", "points", "faces", "owner", "neighbour")]
     times = []
     for entry in case.iterdir() if case.is_dir() else ():

@@ -219,8 +219,12 @@ def test_plain_csv_round_trip(tmp_path_factory, rows):
     path = tmp_path_factory.mktemp("csv") / "field.csv"
     path.write_text("x,y,u,v\n" + "".join(f"{x * 0.1!r},{y * 0.1!r},{u!r},{v!r}\n"
                                           for x, y, u, v in rows))
-    flow = read_export(path)
     expect = np.array(rows, dtype=float)
+    if np.ptp(expect[:, 0]) == 0 or np.ptp(expect[:, 1]) == 0:
+        with pytest.raises(UserError, match="the export is a (line|surface with no extent)"):
+            read_export(path)
+        return
+    flow = read_export(path)
     np.testing.assert_allclose(flow.points[:, :2], expect[:, :2] * 0.1)
     np.testing.assert_allclose(flow.velocity[:, :2], expect[:, 2:])
 

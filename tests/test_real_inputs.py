@@ -150,3 +150,288 @@ def test_gridmap_n_is_bounded_with_an_estimate(tmp_path):
     export.write_text("x,y,u,v\n0,0,1,0\n1,0,1,0\n0,1,1,0\n1,1,1,0\n")
     one_line_error(run_cli("gridmap", export, "--window", "0,0,1,1", "--n", "10000",
                            "-o", tmp_path / "g.npz"), "1e+08 cells (limit 2e+06", "--max-cells")
+
+
+# --- real files -------------------------------------------------------------------------------
+FOAM_VTK = DATA / "foamToVTK"
+INTERNAL = FOAM_VTK / "case_30" / "internal.vtu"
+WINDOW = "2,1,20,11"
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """The grid map of the decomposed OpenFOAM case (its pieces merged): every path must give
+    the same (foamToVTK of the reconstructed case, its multiblock and series)."""
+    from cfd.exports import read_export
+    from cfd.resample import flow_to_gridmap
+    from pierpath.app.settings import GRIDMAP_DEFAULTS
+
+    flow = read_export(DATA / "decomposed")
+    assert flow.ndim == 2 and flow.metadata["decomposed"] == 2 and len(flow.points) == 375
+    return flow_to_gridmap(flow, (2, 1, 20, 11), 18, m=GRIDMAP_DEFAULTS["m"],
+                           inflate=GRIDMAP_DEFAULTS["inflate"])
+
+
+@pytest.mark.parametrize("source, fmt", [
+    ("foamToVTK/case_30/internal.vtu", "auto"), ("foamToVTK/case_30/internal.vtu", "vtk"),
+    ("foamToVTK/case_30.vtm", "auto"), ("foamToVTK/case.vtm.series", "auto"),
+    ("decomposed", "auto"), ("decomposed", "openfoam"),
+])
+def test_every_path_reads_the_2d_case_the_same(tmp_path, reference, source, fmt):
+    import numpy as np
+
+    from pierpath.ground.gridmap import load_gridmap
+
+    out = tmp_path / "g.npz"
+    proc = run_cli("gridmap", DATA / source, "--format", fmt, "--window", WINDOW, "--n", "18",
+                   "-o", out, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert "8 of 180 cells of the window have no flow data" in proc.stderr   # the pier holes
+    got = load_gridmap(out)
+    np.testing.assert_array_equal(got.obstacle, reference.obstacle)
+    # the decomposed case orders its cells by processor: a probe on a shared edge may take the
+    # neighbour cell, within 1e-3 m/s
+    np.testing.assert_allclose(got.u, reference.u, atol=1e-3)
+    np.testing.assert_allclose(got.v, reference.v, atol=1e-3)
+
+
+def test_a_3d_window_on_the_2d_case_says_it_is_2d(tmp_path):
+    one_line_error(run_cli("gridmap", FOAM_VTK / "case_30.vtm", "--window", "2,1,0,20,11,1",
+                           "--n", "18", "-o", tmp_path / "g.npz", timeout=60), "this one is 2D")
+
+
+def test_point_data_only_one_cell_thick_is_2d_without_delaunay(tmp_path):
+    import pyvista as pv
+
+    from cfd.exports import read_export
+
+    grid = pv.read(INTERNAL)
+    grid.cell_data.clear()
+    path = tmp_path / "points_only.vtu"
+    grid.save(path)
+    flow = read_export(path)
+    assert flow.ndim == 2 and flow.metadata["location"] == "point"
+    assert flow.mesh is not None and flow.mesh.n_cells == 375      # the VTK cells, cut
+    assert abs(flow.points[:, 2]).max() == 0 and abs(flow.velocity[:, 2]).max() == 0
+
+
+def test_pvd_and_vtm_series_read_the_last_time_by_default_and_a_time_on_request(tmp_path):
+    import numpy as np
+    import pyvista as pv
+
+    from cfd.exports import read_export
+
+    grid = pv.read(INTERNAL)
+    entries = []
+    for t, scale in ((10, 0.5), (30, 1.0)):
+        g = grid.copy()
+        g.cell_data["U"] = np.asarray(grid.cell_data["U"]) * scale
+        g.point_data.clear()
+        g.save(tmp_path / f"f_{t}.vtu")
+        entries.append(f'<DataSet timestep="{t}" part="0" file="f_{t}.vtu"/>')
+    (tmp_path / "f.pvd").write_text('<?xml version="1.0"?>\n<VTKFile type="Collection" '
+                                    'version="0.1"><Collection>' + "".join(entries)
+                                    + "</Collection></VTKFile>\n")
+    (tmp_path / "f.vtu.series").write_text(json.dumps(
+        {"file-series-version": "1.0",
+         "files": [{"name": "f_10.vtu", "time": 10}, {"name": "f_30.vtu", "time": 30}]}))
+    full = read_export(INTERNAL).speed.max()
+    for name in ("f.pvd", "f.vtu.series"):
+        assert read_export(tmp_path / name).speed.max() == pytest.approx(full)
+        assert read_export(tmp_path / name, time=10).speed.max() == pytest.approx(full / 2)
+    one_line_error(run_cli("gridmap", tmp_path / "f.pvd", "--time", "20", "--window", WINDOW,
+                           "--n", "18", "-o", tmp_path / "g.npz"), "no time 20", "10, 30")
+    assert run_cli("gridmap", tmp_path / "f.pvd", "--time", "10", "--window", WINDOW,
+                   "--n", "18", "-o", tmp_path / "g.npz").returncode == 0
+
+
+def test_a_series_naming_a_missing_vtm_reads_the_folder_beside_it(tmp_path):
+    import shutil
+
+    from cfd.exports import read_export
+
+    shutil.copytree(FOAM_VTK, tmp_path / "VTK")
+    (tmp_path / "VTK" / "case_30.vtm").unlink()           # as OpenFOAM v1912 leaves it
+    assert read_export(tmp_path / "VTK" / "case.vtm.series").ndim == 2
+    shutil.rmtree(tmp_path / "VTK" / "case_30")
+    with pytest.raises(Exception, match="case_30.vtm, does not exist"):
+        read_export(tmp_path / "VTK" / "case.vtm.series")
+
+
+def test_a_pyvista_multiblock_is_read(tmp_path):
+    import pyvista as pv
+
+    from cfd.exports import read_export
+
+    blocks = pv.MultiBlock({"internal": pv.read(INTERNAL),
+                            "boundary": pv.read(FOAM_VTK / "case_30" / "boundary.vtm")})
+    blocks.save(tmp_path / "mine.vtm")
+    flow = read_export(tmp_path / "mine.vtm")
+    assert flow.ndim == 2 and len(flow.points) == 375
+
+
+CFDPOST = ("[Name],,,,,\r\nplane 1,,,,,\r\n,,,,,\r\n[Data],,,,,\r\n"
+           "X [ m ], Y [ m ], Z [ m ], Velocity u [ m s^-1 ], Velocity v [ m s^-1 ],\r\n")
+
+
+def test_cfdpost_csv_resaved_by_a_spreadsheet(tmp_path):
+    from cfd.exports import read_export
+
+    rows = "".join(f"{x},{y},0,1.5,0.1,\r\n" for x in range(4) for y in range(3))
+    path = tmp_path / "post.csv"
+    path.write_bytes((CFDPOST + rows + ",,,,,\r\n[Faces],,,,,\r\n0,1,2,,,\r\n").encode())
+    flow = read_export(path)
+    assert flow.metadata["format"] == "cfdpost" and len(flow.points) == 12
+    assert flow.velocity[:, 0].tolist() == [1.5] * 12
+
+
+@pytest.mark.parametrize("kind, fragment", [
+    ("line", "the export is a line (20 samples along x)"),
+    ("xz", "a surface with no extent in y"),
+])
+def test_line_and_surface_exports_say_so(tmp_path, kind, fragment):
+    path = tmp_path / f"{kind}.csv"
+    if kind == "line":
+        rows = "".join(f"{x},5,1,0\n" for x in range(20))
+        path.write_text("x,y,u,v\n" + rows)
+    else:
+        rows = "".join(f"{x},5,{z},1,0,0\n" for x in range(5) for z in range(4))
+        path.write_text("x,y,z,u,v,w\n" + rows)
+    one_line_error(run_cli("gridmap", path, "--window", "0,0,4,4", "--n", "4",
+                           "-o", tmp_path / "g.npz"), str(path), fragment)
+
+
+def test_a_line_export_in_workflow_mode_names_the_file(tmp_path):
+    from pierpath.app.settings import scenario_settings
+    from pierpath.app.stages import flow_stage
+
+    path = tmp_path / "centreline.csv"
+    path.write_text("x,y,u,v\n" + "".join(f"{x},5,1,0\n" for x in range(20)))
+    config = {"scenarios": {"s": {"flow": {"source": "export", "path": str(path)},
+                                  "gridmap": {"window": [0, 0, 19, 10], "n": 19},
+                                  "start": [1, 1], "goal": [2, 2]}}}
+    with pytest.raises(Exception, match=f"{path}: the export is a line"):
+        flow_stage(scenario_settings(config, "s"), tmp_path / "flow.vtu", tmp_path / "f.png")
+    assert not (tmp_path / "flow.vtu").exists()
+
+
+def test_a_streamline_export_with_gaps_is_reported_then_refused(tmp_path):
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    # samples along 5 streamlines: cells between them have no data
+    pts = [(x, y) for y in (1, 3, 5, 7, 9) for x in np.linspace(0, 12, 60)]
+    path = tmp_path / "streamlines.csv"
+    path.write_text("x,y,u,v\n" + "".join(f"{x:.4f},{y + 0.3 * rng.random():.4f},1,0\n"
+                                          for x, y in pts))
+    proc = run_cli("gridmap", path, "--window", "0,1,12,10", "--n", "12", "-o",
+                   tmp_path / "g.npz")
+    assert proc.returncode == 0 and "have no flow data and become obstacles" in proc.stderr
+    proc = run_cli("gridmap", path, "--window", "0,0,12,12", "--n", "12", "-o",
+                   tmp_path / "g2.npz")
+    one_line_error(proc, "no flow data (more than 25%)")
+
+
+# --- files that are not exports ---------------------------------------------------------------
+def test_passwd_is_not_quoted(tmp_path):
+    proc = run_cli("gridmap", "/etc/passwd", "--window", WINDOW, "--n", "4",
+                   "-o", tmp_path / "g.npz")
+    one_line_error(proc, "unknown export format")
+    assert "root" not in proc.stderr
+    proc = run_cli("gridmap", "/etc/passwd", "--format", "paraview", "--window", WINDOW,
+                   "--n", "4", "-o", tmp_path / "g.npz")
+    one_line_error(proc, "not an export")
+    assert "root" not in proc.stderr
+
+
+def test_dev_zero_and_a_fifo_are_refused_at_once(tmp_path):
+    one_line_error(run_cli("gridmap", "/dev/zero", "--window", WINDOW, "--n", "4",
+                           "-o", tmp_path / "g.npz", timeout=20), "is a device")
+    fifo = tmp_path / "field.txt"
+    os.mkfifo(fifo)
+    one_line_error(run_cli("gridmap", fifo, "--window", WINDOW, "--n", "4",
+                           "-o", tmp_path / "g.npz", timeout=20), "is a FIFO")
+    from cfd.artifact import read_flow
+
+    with pytest.raises(Exception, match="not a regular file"):
+        read_flow(Path("/dev/zero"))
+
+
+# --- the flow artifact ------------------------------------------------------------------------
+@pytest.fixture(scope="module")
+def artifact(tmp_path_factory):
+    from cfd.artifact import write_flow
+    from cfd.exports import read_export
+
+    path = tmp_path_factory.mktemp("artifact") / "flow.vtu"
+    flow = read_export(INTERNAL)
+    flow.metadata["piers"] = [{"x": 6.0, "y": 6.0, "d": 2.0}]
+    write_flow(path, flow)
+    return path
+
+
+def test_the_artifact_is_read_by_meshio_pyvista_and_vtk(artifact):
+    import meshio
+    import numpy as np
+    import pyvista as pv
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+
+    mesh = meshio.read(artifact)                       # meshio 5.3 exited on a String array
+    assert sum(len(c.data) for c in mesh.cells) == 375
+    meta = json.loads(bytes(mesh.field_data["pierpath"].astype(np.uint8)).decode())
+    assert meta["piers"][0]["d"] == 2.0
+    grid = pv.read(artifact)
+    assert grid.n_cells == 375 and "U" in grid.cell_data
+    reader = vtkXMLUnstructuredGridReader()            # ParaView's reader
+    reader.SetFileName(str(artifact))
+    reader.Update()
+    out = reader.GetOutput()
+    assert out.GetNumberOfCells() == 375
+    assert out.GetFieldData().GetArray("pierpath").GetNumberOfTuples() == len(
+        json.dumps(meta, sort_keys=True).encode())
+
+
+def test_read_flow_round_trip_and_old_string_metadata(artifact, tmp_path):
+    import numpy as np
+    import pyvista as pv
+
+    from cfd.artifact import read_flow
+
+    flow = read_flow(artifact)
+    assert flow.metadata["piers"][0]["x"] == 6.0 and flow.ndim == 2
+    grid = pv.read(artifact)
+    grid.field_data["pierpath"] = np.array([json.dumps(flow.metadata)])
+    grid.save(tmp_path / "old.vtu")
+    assert read_flow(tmp_path / "old.vtu").metadata == flow.metadata
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    ("not json", "metadata is not JSON"),
+    ("array", "metadata is a JSON list, not an object"),
+    ("nan", "with NaN or infinite U"),
+    ("none", "not a pierpath flow artifact"),
+])
+def test_bad_artifacts_are_one_line(artifact, tmp_path, edit, fragment):
+    import numpy as np
+    import pyvista as pv
+
+    grid = pv.read(artifact)
+    if edit == "not json":
+        grid.field_data["pierpath"] = np.frombuffer(b"{oops", dtype=np.uint8)
+    elif edit == "array":
+        grid.field_data["pierpath"] = np.frombuffer(b"[1, 2]", dtype=np.uint8)
+    elif edit == "nan":
+        u = np.asarray(grid.cell_data["U"]).copy()
+        u[3] = np.nan
+        grid.cell_data["U"] = u
+    else:
+        grid.field_data.clear()
+    path = tmp_path / "bad.vtu"
+    grid.save(path)
+    from cfd.artifact import read_flow
+
+    with pytest.raises(Exception, match=fragment):
+        read_flow(path)
+    if edit != "none":     # the CLI falls back to the export reader only without metadata
+        proc = run_cli("gridmap", path, "--window", WINDOW, "--n", "6", "-o", tmp_path / "g.npz")
+        assert proc.returncode == 1 and "Traceback" not in proc.stderr

@@ -63,12 +63,13 @@ def latest_time(case_dir: Path) -> Path:
 
 
 def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
-                   two_d: bool | None = None):
+                   two_d: bool | None = None, decomposed: bool = False):
     """Read `field` at the cell centres of an OpenFOAM case (latest time unless given).
 
     Returns (points, velocity, mesh, ndim, time). A 2D case (one cell thick, `empty`
     front/back; detected from the boundary file unless `two_d` is given) is cut at mid-depth:
-    its cells become polygons at z = 0 and w is set to 0.
+    its cells become polygons at z = 0 and w is set to 0. `decomposed`: read the results in
+    processor*/ (a parallel run not reconstructed) with VTK's parallel reader.
     """
     import pyvista as pv
 
@@ -76,14 +77,22 @@ def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
     control = case_dir / "system" / "controlDict"
     if not control.is_file():
         raise UserError(f"{case_dir}: not an OpenFOAM case (no system/controlDict)")
-    if not (case_dir / "constant" / "polyMesh" / "owner").is_file():
+    mesh_root = case_dir / "processor0" if decomposed else case_dir
+    if not (mesh_root / "constant" / "polyMesh" / "owner").is_file():
         raise UserError(f"{case_dir}: OpenFOAM case without a mesh (no constant/polyMesh)")
     try:
-        reader = pv.OpenFOAMReader(str(control))
+        if decomposed:
+            reader = pv.POpenFOAMReader(str(control))
+            reader.case_type = "decomposed"
+        else:
+            reader = pv.OpenFOAMReader(str(control))
         times = [t for t in reader.time_values if t > 0]
         if not times:
             raise UserError(f"{case_dir}: OpenFOAM case has no results (no time after 0)")
         t = times[-1] if time_value is None else float(time_value)
+        if time_value is not None and not np.isclose(times, t).any():
+            raise UserError(f"{case_dir}: no time {t:g} in the case (times: "
+                            f"{', '.join(f'{v:g}' for v in times)})")
         reader.set_active_time_value(t)
         reader.cell_to_point_creation = False
         reader.disable_all_patch_arrays()
@@ -95,6 +104,8 @@ def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
         raise UserError(f"{case_dir}: unreadable OpenFOAM case ({exc})") from None
     if grid is None or grid.n_cells == 0:
         raise UserError(f"{case_dir}: OpenFOAM case has no cells at time {t:g}")
+    if decomposed:                     # the processors' pieces share their boundary points
+        grid = grid.clean()
     if field not in grid.cell_data:
         raise UserError(f"{case_dir}: no field '{field}' at time {t:g} (fields: "
                         f"{', '.join(grid.cell_data) or 'none'})")
@@ -102,7 +113,7 @@ def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
     if vel.ndim != 2 or vel.shape[1] != 3:
         raise UserError(f"{case_dir}: field '{field}' is not a vector field")
     if two_d is None:
-        two_d = _has_empty_patch(case_dir)
+        two_d = _has_empty_patch(mesh_root)
     grid.clear_data()
     grid.cell_data[field] = vel
     if two_d:

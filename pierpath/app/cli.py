@@ -245,7 +245,7 @@ def cmd_flow(args) -> int:
 
 
 def cmd_gridmap(args) -> int:
-    from cfd.artifact import read_flow
+    from cfd.artifact import NotAnArtifact, read_flow
     from cfd.exports import read_export
     from cfd.resample import flow_to_gridmap
 
@@ -257,13 +257,13 @@ def cmd_gridmap(args) -> int:
     _check_output(args.output, "the grid map", inputs=[args.field])
     if args.png:
         _check_output(args.png, "the figure", inputs=[args.field])
-    if args.format == "auto" and args.field.suffix.lower() == ".vtu":
+    if args.format == "auto" and args.field.suffix.lower() == ".vtu" and args.time is None:
         try:
             flow = read_flow(args.field)
-        except UserError:
-            flow = read_export(args.field, "auto")
+        except NotAnArtifact:
+            flow = read_export(args.field, "auto", time=args.time)
     else:
-        flow = read_export(args.field, args.format)
+        flow = read_export(args.field, args.format, time=args.time)
     gridmap = flow_to_gridmap(flow, args.window, args.n, m=args.m, piers=args.pier,
                               inflate=args.inflate, near=args.near, k=args.k,
                               file=str(args.field), max_cells=args.max_cells)
@@ -456,6 +456,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--format", default=FLOW_DEFAULTS["format"],
                    choices=FORMATS,
                    help="the field's format (default: detected from the content)")
+    p.add_argument("--time", type=float, metavar="T",
+                   help="the time to read from a series (.pvd, .vtm.series) or an OpenFOAM "
+                        "case (default: the last)")
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MAP.npz|MAP.csv",
                    help="the grid map; CSV columns ix,iy,x,y,u,v,speed,obstacle (x, y: cell "
                         "centre in m; u, v, speed in m/s)")
