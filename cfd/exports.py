@@ -497,7 +497,7 @@ def _main_block(path: Path, blocks):
     if not with_u:
         return leaves[0] if leaves else None
     dims = [_cell_dim(b) for b in with_u]
-    top = [b for b, d in zip(with_u, dims) if d == max(dims)]
+    top = [b for b, d in zip(with_u, dims, strict=True) if d == max(dims)]
     if len(top) == 1:
         return top[0]
     import pyvista as pv

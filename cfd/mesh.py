@@ -88,7 +88,7 @@ def estimate_cells(domain: Domain, mesh_size: float, per_pier, layers: int = 1) 
     near_radius), times the extrusion layers. Within about 30 % of gmsh's count."""
     h = float(mesh_size)
     cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * h * h)
-    for p, (ns, nr) in zip(domain.piers, per_pier):
+    for p, (ns, nr) in zip(domain.piers, per_pier, strict=True):
         rho = np.linspace(p.r, p.r + nr, 200)
         size = np.minimum(min(ns, h) + (h - min(ns, h)) * (rho - p.r) / nr, h)
         ring = 2 * np.pi * rho * (1 / (TRIANGLE_AREA_FACTOR * size ** 2) -
@@ -120,7 +120,7 @@ def _check_sizes(domain: Domain, mesh_size, near_size, near_radius) -> list[tupl
     if not ok:
         raise UserError(f"mesh: mesh_size must be positive and finite, got {mesh_size}")
     sides = [domain.length, domain.width] + ([domain.height] if domain.height else [])
-    if max(sides + [float(mesh_size)]) > MAX_EXTENT:
+    if max([*sides, float(mesh_size)]) > MAX_EXTENT:
         raise UserError(f"mesh: a domain of {' × '.join(f'{v:g}' for v in sides)} m (mesh size "
                         f"{float(mesh_size):g} m) exceeds {MAX_EXTENT:g} m; give metres")
     n = len(domain.piers)

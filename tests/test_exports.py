@@ -221,7 +221,7 @@ def test_plain_csv_round_trip(tmp_path_factory, rows):
                                           for x, y, u, v in rows))
     expect = np.array(rows, dtype=float)
     if np.ptp(expect[:, 0]) == 0 or np.ptp(expect[:, 1]) == 0:
-        with pytest.raises(UserError, match="the export is a (line|surface with no extent)"):
+        with pytest.raises(UserError, match=r"the export is a (line|surface with no extent)"):
             read_export(path)
         return
     flow = read_export(path)

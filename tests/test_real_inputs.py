@@ -254,7 +254,7 @@ def test_a_series_naming_a_missing_vtm_reads_the_folder_beside_it(tmp_path):
     (tmp_path / "VTK" / "case_30.vtm").unlink()           # as OpenFOAM v1912 leaves it
     assert read_export(tmp_path / "VTK" / "case.vtm.series").ndim == 2
     shutil.rmtree(tmp_path / "VTK" / "case_30")
-    with pytest.raises(Exception, match="case_30.vtm, does not exist"):
+    with pytest.raises(Exception, match=r"case_30\.vtm, does not exist"):
         read_export(tmp_path / "VTK" / "case.vtm.series")
 
 

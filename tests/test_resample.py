@@ -157,7 +157,7 @@ def test_cells_outside_the_data_hull_are_counted_obstacles(caplog):
 
 def test_a_window_a_third_without_data_is_refused():
     flow = uniform_flow(x1=20.0, y1=30.0, step=0.5)
-    with pytest.raises(UserError, match="300 of 900 cells .* no flow data .more than 25%"):
+    with pytest.raises(UserError, match=r"300 of 900 cells .* no flow data .more than 25%"):
         flow_to_gridmap(flow, (0, 0, 30, 30), 30)
 
 
