@@ -7,6 +7,7 @@
 import sys
 
 from pierpath.app.config import expand_sweeps, sweep_scenarios, validate_config
+from pierpath.app.config import flow_case_name
 from pierpath.app.settings import crosscheck_settings, scenario_settings
 from pierpath.ground.errors import UserError
 
@@ -26,14 +27,19 @@ EXPANDED = expand_sweeps(config)
 SCENARIOS = list(EXPANDED["scenarios"])
 SETTINGS = {name: scenario_settings(EXPANDED, name) for name in SCENARIOS}
 WORK = "results/_work"
-# Scenarios with the same `flow` block share one mesh and flow field (a "flow case", named
-# after the first scenario that uses it): results/_work/flows/<case>/.
-FLOW_CASE = {}
-for _name, _s in SETTINGS.items():
-    if "flow" in _s:
-        FLOW_CASE[_name] = next(other for other in SCENARIOS
-                                if SETTINGS[other].get("flow") == _s["flow"])
+# Scenarios with the same `flow` block share one mesh and flow field, a "flow case" named by
+# its content (layout, source and a short hash of the block), not by the scenarios' order: an
+# override that reorders or changes another scenario leaves it alone. results/_work/flows/<case>/.
+FLOW_CASE = {_name: flow_case_name(_s["flow"]) for _name, _s in SETTINGS.items() if "flow" in _s}
 FLOW_CASES = sorted(set(FLOW_CASE.values()))
+# A case's settings: its flow block, and the window and title of its first user by name (the
+# flow figure's), so a rule's params do not change with unrelated keys of its scenarios.
+CASE_SETTINGS = {}
+for _name in sorted(FLOW_CASE):
+    _s = SETTINGS[_name]
+    CASE_SETTINGS.setdefault(FLOW_CASE[_name], {
+        "name": FLOW_CASE[_name], "title": _s["title"], "flow": _s["flow"],
+        "gridmap": {"window": _s["gridmap"]["window"]}})
 
 
 wildcard_constraints:

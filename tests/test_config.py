@@ -198,3 +198,49 @@ def test_no_literal_defaults_outside_the_owner():
              for i, line in enumerate(Path(f).read_text(encoding="utf-8").splitlines(), 1)
              if literal.search(line)]
     assert not found, found
+
+
+def test_flow_cases_are_named_by_content_not_order():
+    """Issue 15: reordering the scenarios or overriding one (as --configfile does) keeps the
+    shared flow case's name, so its mesh and flow are not recomputed."""
+    from pierpath.app.config import flow_case_name
+    from pierpath.app.settings import scenario_settings
+
+    flow = {"source": "builtin", "layout": "tandem"}
+    base = {"scenarios": {
+        "a": {"flow": flow, "gridmap": {"window": [0, 0, 10, 10], "n": 10},
+              "start": [1, 1], "goal": [2, 2]},
+        "b": {"flow": flow, "gridmap": {"window": [0, 0, 10, 10], "n": 10},
+              "start": [1, 1], "goal": [3, 3], "vmax": 1.0}}}
+    names = {n: flow_case_name(scenario_settings(base, n)["flow"]) for n in ("a", "b")}
+    assert names["a"] == names["b"] and names["a"].startswith("tandem-builtin-")
+    swapped = {"scenarios": {"b": {**base["scenarios"]["b"], "vmax": 2.0},
+                             "a": base["scenarios"]["a"]}}
+    assert flow_case_name(scenario_settings(swapped, "a")["flow"]) == names["a"]
+    other = {"scenarios": {"a": {**base["scenarios"]["a"],
+                                 "flow": {**flow, "inlet_speed": 2.0}}}}
+    assert flow_case_name(scenario_settings(other, "a")["flow"]) != names["a"]
+
+
+def test_config_overrides_are_typed_by_the_schema():
+    from pierpath.app.config import validate_config
+
+    config = {"defaults": {"trials": "5", "ga": {"population": "12", "pc": "0.8"}},
+              "scenarios": {"s": {"map": "config/maps/grid20.txt", "start": ["1", 1],
+                                  "goal": [20, 20], "title": "10"}}}
+    validate_config(config)
+    assert config["defaults"] == {"trials": 5, "ga": {"population": 12, "pc": 0.8}}
+    assert config["scenarios"]["s"]["start"] == [1, 1] and config["scenarios"]["s"]["title"] == "10"
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    ({"gridmap": {"window": [0, 0, 10, 10], "n": 100000}}, "gridmap.n: 100000 is greater"),
+    ({"flow": {"source": "builtin", "inlet_speed": float("inf")}}, "inlet_speed: inf is greater"),
+])
+def test_config_upper_bounds(edit, fragment):
+    from pierpath.app.config import validate_config
+
+    scenario = {"flow": {"source": "builtin"}, "gridmap": {"window": [0, 0, 10, 10], "n": 10},
+                "start": [1, 1], "goal": [2, 2], **edit}
+    with pytest.raises(UserError, match=fragment):
+        validate_config({"scenarios": {"s": scenario}})

@@ -247,3 +247,92 @@ def test_exact_stage_returns_the_record_it_writes(tmp_path, vmax):
     record = exact_stage(settings, tmp_path / "g.npz", "exact", tmp_path / "exact.json")
     assert json.loads((tmp_path / "exact.json").read_text()) == record
     assert record["feasible"] == (vmax != 1.0) and (record["path"] is None) == (vmax == 1.0)
+
+
+KILL_CONFIG = TINY_CONFIG.replace("trials: 2", "trials: 6").replace(
+    "ga: {population: 12, iterations: 6}", "ga: {population: 30, iterations: 30}")
+
+
+def _wait_for(predicate, seconds=180):
+    import time
+
+    deadline = time.monotonic() + seconds
+    while time.monotonic() < deadline:
+        found = predicate()
+        if found:
+            return found
+        time.sleep(0.02)
+    return None
+
+
+@pytest.mark.parametrize("how", ["main", "group", "report"])
+def test_kill_remove_snakemake_metadata_and_rerun(tmp_path, how):
+    """Issue 15: kill snakemake (its main process, its whole process group, or the report job)
+    midway, remove .snakemake so nothing remembers the interrupted jobs, rerun: the results are
+    complete and byte-identical to a clean run, and no temporary file is left behind."""
+    import os
+    import shutil
+    import signal
+
+    import psutil
+
+    workdir = make_workdir(tmp_path / "killed", KILL_CONFIG)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "-c1",
+         "results/tiny_static"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+        start_new_session=True)
+    work = workdir / "results" / "_work" / "tiny_static"
+    if how == "report":
+        ready = _wait_for(lambda: (work / "logs" / "report.log").exists())
+    else:       # a planner job has written some of its trials into its temporary folder
+        ready = _wait_for(lambda: any((work / "runs").glob(".*/trial1.json")))
+    assert ready, "the run never reached the stage to interrupt"
+    children = psutil.Process(proc.pid).children(recursive=True)
+    if how == "group":
+        os.killpg(proc.pid, signal.SIGKILL)
+    elif how == "main":
+        proc.kill()
+    else:
+        for child in children:
+            if any("run_stage" in part for part in child.cmdline()):
+                child.kill()
+    proc.wait(timeout=60)
+    psutil.wait_procs(children, timeout=120)        # an orphaned job may finish its output
+    # nothing partial is trusted: every trial folder present is complete
+    for runs in (work / "runs").glob("[!.]*"):
+        assert len(list(runs.glob("trial*.json"))) == 6, runs
+    shutil.rmtree(workdir / ".snakemake", ignore_errors=True)
+    rerun = snakemake(workdir, "results/tiny_static")
+    assert rerun.returncode == 0, rerun.stderr[-3000:]
+    left = [p for p in (workdir / "results").rglob(".*") if p.name != ".snakemake_timestamp"]
+    assert left == [], left
+    assert not list((workdir / "results").rglob("*.part.*"))
+    clean = make_workdir(tmp_path / "clean", KILL_CONFIG)
+    assert snakemake(clean, "results/tiny_static").returncode == 0
+    assert digests(workdir / "results" / "tiny_static") == digests(
+        clean / "results" / "tiny_static")
+    table = (workdir / "results" / "tiny_static" / "table.md").read_text()
+    assert "2 trials" not in table
+
+
+def test_a_yaml_typed_config_override_is_accepted(tmp_path):
+    workdir = make_workdir(tmp_path / "w")
+    proc = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "-c1",
+         "-n", "results/tiny_static", "--config", 'defaults={"trials": 3, "ga": '
+         '{"population": 12, "iterations": 6}}'], check=False, capture_output=True, text=True,
+        timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    bad = subprocess.run(
+        [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "-c1",
+         "-n", "--config", 'defaults={"trials": "many"}'], check=False, capture_output=True,
+        text=True, timeout=300)
+    assert bad.returncode != 0 and "defaults.trials: 'many' is not of type 'integer'" in \
+        bad.stderr and "Traceback" not in bad.stderr
+
+
+def test_config_upper_bounds_fail_on_start(tmp_path):
+    big = TINY_CONFIG.replace("population: 12", "population: 100000000")
+    proc = snakemake(make_workdir(tmp_path / "w", big), "-n", "results/tiny_static")
+    assert proc.returncode != 0 and "tiny_static.ga.population: 100000000 is above" in proc.stderr
+    assert "Traceback" not in proc.stderr

@@ -57,12 +57,50 @@ def _schema_message(error) -> str:
     return f"{where}: {error.message}"
 
 
+_JSON_TYPES = {"integer": int, "number": (int, float), "boolean": bool, "object": dict,
+               "array": list, "null": type(None)}
+
+
+def coerce_overrides(config: dict, validator) -> int:
+    """Type the strings of ``snakemake --config`` overrides in place: Snakemake reads
+    ``defaults={"trials": 5}`` with YAML's BaseLoader, so 5 arrives as '5'. A string where the
+    schema wants another type is replaced by its YAML value when that value has the type.
+    Returns how many values were typed."""
+    typed = 0
+    for _ in range(100):                         # nested strings appear once their parent is typed
+        fixes = []
+        for error in validator.iter_errors(config):
+            if error.validator != "type" or not isinstance(error.instance, str) or \
+                    not error.absolute_path:
+                continue
+            try:
+                value = yaml.safe_load(error.instance)
+            except yaml.YAMLError:
+                continue
+            wanted = error.validator_value
+            wanted = [wanted] if isinstance(wanted, str) else wanted
+            if any(isinstance(value, _JSON_TYPES[w]) and not (
+                    w in ("integer", "number") and isinstance(value, bool)) for w in wanted):
+                fixes.append((list(error.absolute_path), value))
+        if not fixes:
+            return typed
+        for path, value in fixes:
+            target = config
+            for key in path[:-1]:
+                target = target[key]
+            target[path[-1]] = value
+            typed += 1
+    return typed
+
+
 def validate_config(config: dict, source: str = "config") -> dict:
-    """Check `config` against the schema and the cross-key rules; UserError naming the key."""
+    """Check `config` against the schema and the cross-key rules; UserError naming the key.
+    Strings from ``--config`` overrides are typed first (`coerce_overrides`)."""
     import jsonschema
 
     schema = yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
     validator = jsonschema.Draft202012Validator(schema)
+    coerce_overrides(config, validator)
     errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
     if errors:
         best = jsonschema.exceptions.best_match(errors)
@@ -83,8 +121,28 @@ def validate_config(config: dict, source: str = "config") -> dict:
     return config
 
 
+#: Upper bounds on a scenario's GA, checked on start (GAParams takes any size; beyond these a
+#: job runs for hours or fills the memory): population, iterations, population × iterations.
+MAX_POPULATION, MAX_ITERATIONS, MAX_GA_WORK = 100_000, 1_000_000, 100_000_000
+
+
+def _check_ga_size(where: str, ga: dict) -> None:
+    population, iterations = ga.get("population"), ga.get("iterations")
+    if isinstance(population, int) and population > MAX_POPULATION:
+        raise UserError(f"{where}.ga.population: {population} is above the limit "
+                        f"{MAX_POPULATION}")
+    if isinstance(iterations, int) and iterations > MAX_ITERATIONS:
+        raise UserError(f"{where}.ga.iterations: {iterations} is above the limit "
+                        f"{MAX_ITERATIONS}")
+    if isinstance(population, int) and isinstance(iterations, int) and \
+            population * iterations > MAX_GA_WORK:
+        raise UserError(f"{where}.ga: population × iterations = {population * iterations:.3g} "
+                        f"is above the limit {MAX_GA_WORK:.3g} path evaluations per trial")
+
+
 def _check_scenario(name: str, s: dict, source: str) -> None:
     where = f"{source}: scenarios.{name}"
+    _check_ga_size(where, s.get("ga") or {})
     has_map, has_flow = "map" in s, "flow" in s
     if has_map == has_flow:
         raise UserError(f"{where}: give exactly one of 'map' (a static grid map) or 'flow' "
@@ -154,3 +212,13 @@ def expand_sweeps(config: dict, source: str = "config") -> dict:
             target[key] = int(value) if spec["parameter"] in INTEGER_PARAMETERS else value
             config["scenarios"][name] = derived
     return config
+
+
+def flow_case_name(flow: dict) -> str:
+    """The name of the flow case computed from a scenario's (defaulted) `flow` block:
+    ``<layout>-<source>-<first 10 hex digits of the SHA-256 of its sorted JSON>``."""
+    import hashlib
+    import json
+
+    digest = hashlib.sha256(json.dumps(flow, sort_keys=True, default=str).encode()).hexdigest()
+    return f"{flow.get('layout') or 'custom'}-{flow['source']}-{digest[:10]}"

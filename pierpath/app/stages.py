@@ -81,7 +81,8 @@ def flow_stage(settings: dict, out_vtu, out_png=None, msh_path=None, work_dir=No
     else:
         from cfd.exports import read_export
 
-        flow = read_export(resolve(flow_cfg["path"]), flow_cfg["format"])
+        flow = read_export(resolve(flow_cfg["path"]), flow_cfg["format"],
+                           time=flow_cfg.get("time"))
     write_flow(out_vtu, flow)
     if out_png:
         flow_figure(settings, flow, out_png)
@@ -148,17 +149,42 @@ def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json) ->
 
 
 def plan_trials_stage(settings: dict, gridmap_path, algorithm: str, out_dir) -> list[dict]:
-    """All trials of one planner: ``out_dir/trial<k>.json`` for k = 0 … trials − 1."""
+    """All trials of one planner: ``out_dir/trial<k>.json`` for k = 0 … trials − 1.
+
+    The trials are written into a temporary folder beside `out_dir`, renamed into place once
+    all are done: a killed run leaves no `out_dir` with some of the trials (which a rerun
+    without Snakemake's metadata would take as complete)."""
     out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     gridmap = load_gridmap(gridmap_path)
     records = []
-    for trial in range(settings["trials"]):
-        log.info("%s: %s trial %d of %d", settings["name"], algorithm, trial + 1,
-                 settings["trials"])
-        records.append(plan_stage(settings, gridmap, algorithm, trial,
-                                  out_dir / f"trial{trial}.json"))
+    with atomic_dir(out_dir) as tmp:
+        for trial in range(settings["trials"]):
+            log.info("%s: %s trial %d of %d", settings["name"], algorithm, trial + 1,
+                     settings["trials"])
+            records.append(plan_stage(settings, gridmap, algorithm, trial,
+                                      tmp / f"trial{trial}.json"))
     return records
+
+
+def clear_stale_parts(paths) -> list[Path]:
+    """Remove the temporary files and folders a killed job left beside its outputs `paths`
+    (the ``.<name>.*`` siblings of `pierpath.ground.files` atomic writes); returns them."""
+    import shutil
+
+    removed = []
+    for path in map(Path, paths):
+        if not path.parent.is_dir():
+            continue
+        patterns = [f".{path.name}.*"] if not path.suffix else [
+            f".{path.stem}.*{path.suffix}.part{path.suffix}"]
+        for pattern in patterns:
+            for stale in path.parent.glob(pattern):
+                if stale.is_dir():
+                    shutil.rmtree(stale, ignore_errors=True)
+                else:
+                    stale.unlink(missing_ok=True)
+                removed.append(stale)
+    return removed
 
 
 def run_paths(run_dirs) -> list[Path]:

@@ -21,12 +21,12 @@ rule mesh:
 
 
 def flow_inputs(wildcards):
-    source = SETTINGS[wildcards.case]["flow"]["source"]
+    source = CASE_SETTINGS[wildcards.case]["flow"]["source"]
     return {"msh": f"{FLOWS}/{wildcards.case}/mesh.msh"} if source == "builtin" else {}
 
 
 def flow_threads(wildcards):
-    return SETTINGS[wildcards.case]["flow"]["threads"]
+    return CASE_SETTINGS[wildcards.case]["flow"]["threads"]
 
 
 rule flow:

@@ -10,7 +10,7 @@ def settings(wildcards):
 
 
 def case_settings(wildcards):
-    return SETTINGS[wildcards.case]
+    return CASE_SETTINGS[wildcards.case]
 
 
 def has_flow(scenario):

@@ -36,7 +36,7 @@ $defs:
     type: object
     additionalProperties: false
     properties:
-      trials: {type: integer, minimum: 1}
+      trials: {type: integer, minimum: 1, maximum: 10000}
       ga: {$ref: "#/$defs/ga"}
       weights: {$ref: "#/$defs/weights"}
       threshold_deg: {type: number, exclusiveMinimum: 0, maximum: 180}
@@ -64,30 +64,39 @@ $defs:
     properties:
       source: {enum: [builtin, openfoam, export]}
       layout: {enum: [single, tandem, four, custom]}
-      diameter: {type: number, exclusiveMinimum: 0}
-      inlet_speed: {type: number, exclusiveMinimum: 0}
-      height: {type: number, exclusiveMinimum: 0}
-      layers: {type: integer, minimum: 1}
+      diameter: {type: number, exclusiveMinimum: 0, maximum: 10000}
+      inlet_speed: {type: number, exclusiveMinimum: 0, maximum: 100}
+      height: {type: number, exclusiveMinimum: 0, maximum: 10000000}
+      layers: {type: integer, minimum: 1, maximum: 10000}
       profile: {enum: [uniform, inverse-c]}
-      domain: {type: array, items: {type: number, exclusiveMinimum: 0}, minItems: 2, maxItems: 3}
+      domain:
+        type: array
+        items: {type: number, exclusiveMinimum: 0, maximum: 10000000}
+        minItems: 2
+        maxItems: 3
       piers: {type: array, items: {$ref: "#/$defs/pier"}, minItems: 1}
-      mesh_size: {type: number, exclusiveMinimum: 0}
-      near_size: {type: number, exclusiveMinimum: 0}
-      near_radius: {type: number, exclusiveMinimum: 0}
+      mesh_size: {type: number, exclusiveMinimum: 0, maximum: 10000000}
+      near_size: {type: number, exclusiveMinimum: 0, maximum: 10000000}
+      near_radius: {type: number, exclusiveMinimum: 0, maximum: 10000000}
       wake: {anyOf: [{$ref: "#/$defs/wake"}, {type: "null"}]}
       path: {type: string}
+      time: {type: number, minimum: 0, maximum: 1.0e+300}
       format: {enum: [auto, fluent, cfdpost, paraview, vtk, openfoam]}
       turbulence: {enum: [kOmegaSST, kOmega]}
-      iterations: {type: integer, minimum: 1}
+      iterations: {type: integer, minimum: 1, maximum: 10000000}
       average_last: {type: integer, minimum: 0}
-      threads: {type: integer, minimum: 1}
+      threads: {type: integer, minimum: 1, maximum: 1024}
   gridmap:
     type: object
     additionalProperties: false
     required: [window, n]
     properties:
-      window: {type: array, items: {type: number}, minItems: 4, maxItems: 6}
-      n: {type: integer, minimum: 1}
+      window:
+        type: array
+        items: {type: number, minimum: -10000000, maximum: 10000000}
+        minItems: 4
+        maxItems: 6
+      n: {type: integer, minimum: 1, maximum: 1000}
       m: {type: integer, minimum: 1}
       k: {type: integer, minimum: 1}
       inflate: {type: number, minimum: 0}
@@ -125,12 +134,12 @@ properties:
         map: {type: string}
         flow: {$ref: "#/$defs/flow"}
         gridmap: {$ref: "#/$defs/gridmap"}
-        vmax: {type: number, exclusiveMinimum: 0}
+        vmax: {type: number, exclusiveMinimum: 0, maximum: 100}
         start: {$ref: "#/$defs/cell"}
         goal: {$ref: "#/$defs/cell"}
         targets: {type: array, items: {$ref: "#/$defs/cell"}, minItems: 2}
         algorithms: {type: array, items: {type: string}, minItems: 1}
-        trials: {type: integer, minimum: 1}
+        trials: {type: integer, minimum: 1, maximum: 10000}
         ga: {$ref: "#/$defs/ga"}
         weights: {$ref: "#/$defs/weights"}
         threshold_deg: {type: number, exclusiveMinimum: 0, maximum: 180}

@@ -13,6 +13,8 @@ logging.basicConfig(filename=smk.log[0] if smk.log else None, level=logging.INFO
 quiet_vtk()
 settings = smk.params.settings
 stage = smk.params.stage
+for stale in stages.clear_stale_parts(smk.output):     # left by a killed run of this job
+    logging.info("removed %s, left by an interrupted run", stale)
 try:
     if stage == "mesh":
         stages.mesh_stage(settings, smk.output.msh, smk.output.vtu)
