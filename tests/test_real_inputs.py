@@ -435,3 +435,31 @@ def test_bad_artifacts_are_one_line(artifact, tmp_path, edit, fragment):
     if edit != "none":     # the CLI falls back to the export reader only without metadata
         proc = run_cli("gridmap", path, "--window", WINDOW, "--n", "6", "-o", tmp_path / "g.npz")
         assert proc.returncode == 1 and "Traceback" not in proc.stderr
+
+
+# --- progress of long OpenFOAM runs -----------------------------------------------------------
+def test_openfoam_progress_line_from_the_log(tmp_path, caplog):
+    import logging
+    import subprocess as sp
+
+    from cfd.openfoam import environment
+
+    text = ("Time = 1\n\nsmoothSolver:  Solving for Ux, Initial residual = 1, Final residual = "
+            "0.01, No Iterations 2\nGAMG:  Solving for p, Initial residual = 0.5, Final "
+            "residual = 0.001, No Iterations 7\nTime = 2\n\n")
+    assert environment.progress_line(text) == "iteration 1: Ux 1.00e+00, p 5.00e-01"
+    log = tmp_path / "log.simpleFoam"
+    script = f"printf '{text}' > {log}; sleep 2.5"
+    with open(tmp_path / "out", "w") as fh:
+        proc = sp.Popen(["sh", "-c", script], stdout=fh)
+        environment.PROGRESS_PERIOD, old = 0.0, environment.PROGRESS_PERIOD
+        try:
+            with caplog.at_level(logging.INFO, logger="cfd.openfoam.environment"):
+                environment.follow_log(proc, log, "simpleFoam")
+        finally:
+            environment.PROGRESS_PERIOD = old
+    assert "simpleFoam: iteration 1: Ux 1.00e+00, p 5.00e-01" in caplog.text
+    sleeper = sp.Popen(["sleep", "30"])
+    with pytest.raises(sp.TimeoutExpired):
+        environment.follow_log(sleeper, log, "simpleFoam", timeout=1.5)
+    assert sleeper.poll() is not None
