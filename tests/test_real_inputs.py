@@ -463,3 +463,26 @@ def test_openfoam_progress_line_from_the_log(tmp_path, caplog):
     with pytest.raises(sp.TimeoutExpired):
         environment.follow_log(sleeper, log, "simpleFoam", timeout=1.5)
     assert sleeper.poll() is not None
+
+
+def test_the_workflow_export_source_reads_foam_to_vtk_as_2d(tmp_path, reference):
+    """flow stage (artifact + flow figure, no Delaunay hang) then gridmap stage, as the
+    workflow runs them on `flow: {source: export, path: internal.vtu}`."""
+    import time
+
+    import numpy as np
+
+    from pierpath.app.settings import scenario_settings
+    from pierpath.app.stages import flow_stage, gridmap_stage
+
+    config = {"scenarios": {"s": {
+        "flow": {"source": "export", "path": str(INTERNAL)},
+        "gridmap": {"window": [2, 1, 20, 11], "n": 18}, "start": [1, 1], "goal": [2, 2]}}}
+    settings = scenario_settings(config, "s")
+    t0 = time.perf_counter()
+    flow_stage(settings, tmp_path / "flow.vtu", tmp_path / "flow.png")
+    grid = gridmap_stage(settings, tmp_path / "g.npz", tmp_path / "g.png",
+                         flow_path=tmp_path / "flow.vtu")
+    assert time.perf_counter() - t0 < 30
+    np.testing.assert_array_equal(grid.obstacle, reference.obstacle)
+    np.testing.assert_allclose(grid.u, reference.u, atol=1e-3)
