@@ -206,10 +206,10 @@ def test_openfoam_flow_source_through_the_workflow(tmp_path):
     workdir = make_workdir(tmp_path / "w", OPENFOAM_CONFIG)
     proc = snakemake(workdir, "results/rans")
     assert proc.returncode == 0, proc.stderr[-3000:]
-    import pyvista as pv
+    from cfd.artifact import read_flow
 
-    flow = pv.read(workdir / "results" / "_work" / "flows" / "rans" / "flow.vtu")
-    assert '"source": "openfoam"' in str(flow.field_data["pierpath"][0])
+    (case,) = (workdir / "results" / "_work" / "flows").glob("custom-openfoam-*")
+    assert read_flow(case / "flow.vtu").metadata["source"] == "openfoam"
     assert (workdir / "results" / "rans" / "table.md").is_file()
 
 
