@@ -227,8 +227,11 @@ def test_the_2x2_squeeze_is_refused_by_default(tmp_path, capsys):
                  "--algorithm", "exact"]) == 1
     assert "no path from (1, 1) to (2, 2)" in capsys.readouterr().err
     assert main(["plan", str(squeeze), "--start", "1,1", "--goal", "2,2", "--algorithm", "gam",
-                 "--json"]) == 0
-    assert json.loads(capsys.readouterr().out)["path"] is None
+                 "--json"]) == 1
+    assert "no path from (1, 1) to (2, 2)" in capsys.readouterr().err
+    assert main(["plan", str(squeeze), "--start", "1,1", "--goal", "2,2", "--algorithm", "gam",
+                 "--clearance", "corner-cut", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["length_m"] == pytest.approx(math.sqrt(2))
     assert main(["plan", str(squeeze), "--start", "1,1", "--goal", "2,2", "--algorithm",
                  "exact", "--clearance", "corner-cut", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["length_m"] == pytest.approx(math.sqrt(2))
