@@ -32,12 +32,16 @@ from pierpath.ground.gridmap import GridMap
 from planning import gridgraph
 from planning import operators as op
 from planning.checks import check_task
-from planning.evolution import Recipe, evolve
+from planning.evolution import Recipe, evolve, first_settled, first_within
 from planning.flowrepair import replan_flow
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
-from planning.paths import Grid, is_valid_path
-from planning.scoring import path_record, score_path
+from planning.paths import Grid
+from planning.scoring import path_record, round_sig, score_path
 from planning.selection import select_roulette
+
+
+#: what `RunResult.converged_iteration` may count (`GAParams.convergence_measure`)
+CONVERGENCE_MEASURES = ("length", "cost")
 
 
 @dataclass(frozen=True)
@@ -46,7 +50,20 @@ class GAParams:
 
     ``flow_penalty``: cost added per flow-rule-infeasible segment (GAM with vmax): 1000, far
     above any length/smoothness difference on the paper's maps, so feasibility comes first.
-    ``exact_repairs``: paths per iteration whose flow repair may fall back to the exact detour.
+
+    The departures from the paper's text, each a switch whose default is the paper's reading
+    (config/README.md quotes the sentence each reads; `OURS` holds our stronger variant):
+    ``adaptive_mutation`` (GAM's mutation at Pm·(1 + rank share), doubled when converged;
+    the paper: Eq. 11's plain elite-exempt mutation), ``elite_emigrates`` (the loop's elite
+    may donate in GAM's migration, Eq. 8's roulette over μ of Eq. 4; it is never altered),
+    ``baseline_loop_removal`` (GAM's remove-loops operator also in the conventional and
+    improved GA), ``shared_initialization`` (the baselines start from GAM's row-by-row
+    initialization instead of random waypoints), ``init_fallback`` (initial connections that
+    keep failing are joined on the grid graph by Dijkstra instead of redrawn),
+    ``exact_repairs`` (paths per iteration whose flow repair may fall back to the exact
+    detour; 0: the GA's own replanning only) and ``convergence_measure`` (what a run's
+    ``converged_iteration`` counts: ``length``, the first iteration from which the best path
+    has its final length, or ``cost``, the first at the planner's final own cost).
     """
 
     population: int = 50
@@ -59,7 +76,13 @@ class GAParams:
     bridge_attempts: int = 10
     elite_fraction: float = 0.2
     flow_penalty: float = 1000.0
-    exact_repairs: int = 2
+    exact_repairs: int = 0
+    adaptive_mutation: bool = False
+    elite_emigrates: bool = True
+    baseline_loop_removal: bool = False
+    shared_initialization: bool = False
+    init_fallback: bool = False
+    convergence_measure: str = "length"
 
     def __post_init__(self):
         checks = [("population", self.population >= 2, "an integer ≥ 2"),
@@ -70,6 +93,8 @@ class GAParams:
                   ("flow_penalty", self.flow_penalty >= 0, "≥ 0")]
         for name in ("pc", "pm", "migration_I", "migration_E", "elite_fraction"):
             checks.append((name, 0.0 <= getattr(self, name) <= 1.0, "in [0, 1]"))
+        checks.append(("convergence_measure", self.convergence_measure in CONVERGENCE_MEASURES,
+                       f"one of {', '.join(CONVERGENCE_MEASURES)}"))
         for name, ok, what in checks:
             if not ok:
                 raise UserError(f"GA parameters: {name} = {getattr(self, name)!r} must be {what}")
@@ -85,6 +110,12 @@ class GAParams:
         kwargs = {}
         for name, value in values.items():
             default = getattr(cls, name)
+            if isinstance(default, (bool, str)):
+                if type(value) is not type(default):
+                    kind = "true or false" if isinstance(default, bool) else "a string"
+                    raise UserError(f"{source}: GA parameter {name} = {value!r} must be {kind}")
+                kwargs[name] = value
+                continue
             try:
                 kwargs[name] = int(value) if isinstance(default, int) else float(value)
             except (TypeError, ValueError):
@@ -93,6 +124,12 @@ class GAParams:
             if isinstance(default, int) and kwargs[name] != value:
                 raise UserError(f"{source}: GA parameter {name} = {value!r} must be an integer")
         return cls(**kwargs)
+
+
+#: our stronger variant: every switch flipped from the paper's reading (config/README.md)
+OURS = {"adaptive_mutation": True, "elite_emigrates": False, "baseline_loop_removal": True,
+        "shared_initialization": True, "init_fallback": True, "exact_repairs": 2,
+        "convergence_measure": "cost"}
 
 
 class PathProblem:
@@ -251,17 +288,21 @@ def _evaluate_gam(paths, problem, params):
 
 
 CONVENTIONAL_GA = Recipe(
-    name="ga", initialize=op.initialize_paths, evaluate=_evaluate_length,
+    name="ga", initialize=op.initialize_baseline, evaluate=_evaluate_length,
     steps=(select_roulette, op.crossover_common, op.mutate))
 
 IMPROVED_GA = Recipe(
-    name="improved-ga", initialize=op.initialize_paths, evaluate=_evaluate_smooth,
+    name="improved-ga", initialize=op.initialize_baseline, evaluate=_evaluate_smooth,
     steps=(select_roulette, op.crossover_common, op.mutate))
 
 GAM = Recipe(
     name="gam", initialize=op.initialize_paths, evaluate=_evaluate_gam,
-    steps=(op.migrate, select_roulette, op.crossover_segmented, op.mutate_adaptive,
-           replan_flow))
+    steps=(op.migrate, select_roulette, op.crossover_segmented, op.mutate_gam, replan_flow))
+
+#: the recipes without GAM's remove-loops operator (unless ``params.baseline_loop_removal``)
+BASELINES = (CONVENTIONAL_GA.name, IMPROVED_GA.name)
+#: the convergence measure's "close to the optimum": E within this share of the exact min E
+WITHIN_SHARE = 0.02
 
 
 # --- results ----------------------------------------------------------------------------------
@@ -281,15 +322,47 @@ class RunResult:
     infeasible_segments: list = field(default_factory=list)
     travel_time_s: float | None = None
     fitness_history: list = field(default_factory=list)
+    convergence: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         """JSON-ready dict; floats rounded to 10 significant digits (byte-stable output).
-        Non-finite numbers (an unreachable travel time) become null. ``history`` is the
-        planner's own best cost per iteration (what it optimizes, convergence is judged on it);
-        ``fitness_history`` is E = ω1·D + ω2·S of that iteration's best path with the
-        problem's weights, the same measure for every planner (the convergence figures)."""
-        return {"algorithm": self.algorithm, **path_record(self),
+        Non-finite numbers (an unreachable travel time) become null. ``fitness_history`` is
+        E = ω1·D + ω2·S of each iteration's best path (best by the planner's own cost, which
+        `history` holds in memory) with the problem's weights, the same measure for every
+        planner. ``convergence``: the iteration measures (`convergence_record`);
+        ``converged_iteration`` is the one ``GAParams.convergence_measure`` names."""
+        conv = {k: round_sig(v) if isinstance(v, float) else v
+                for k, v in self.convergence.items()}
+        return {"algorithm": self.algorithm, **path_record(self), "convergence": conv,
                 "converged_iteration": int(self.converged_iteration)}
+
+
+def convergence_record(evolution, lengths: list, initial_length: float | None,
+                       initial_fitness: float | None, measure: str) -> dict:
+    """The convergence measures of one run (section 4.1.1's "average iteration", read as the
+    iteration at which the best solution is first reached):
+
+    - ``best_cost``: the first iteration whose best path has the planner's final own cost;
+    - ``best_length``: the first iteration from which the best path has its final length
+      (the paper's primary metric, section 3.1);
+    - ``initial_fitness``: E of the initial population's best path (iteration 0), from which
+      with ``fitness_history`` the iterations to within 2% of the exact min E follow
+      (`within_iteration`, added by the planning stage, which knows the exact reference).
+    """
+    by_length = (first_settled(lengths, initial_length, lengths[-1])
+                 if lengths and initial_length is not None else 0)
+    return {"best_cost": int(evolution.converged_iteration), "best_length": int(by_length),
+            "initial_fitness": initial_fitness, "measure": measure}
+
+
+def within_iteration(record: dict, exact_fitness: float | None,
+                     share: float = WITHIN_SHARE) -> int | None:
+    """Iterations until a run's best path is within `share` of the exact min E (0: the initial
+    population already is; None: never, or no reference)."""
+    if exact_fitness is None or not record.get("fitness_history"):
+        return None
+    initial = (record.get("convergence") or {}).get("initial_fitness")
+    return first_within(record["fitness_history"], initial, exact_fitness, share)
 
 
 def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
@@ -297,26 +370,48 @@ def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
     """Run one GA recipe of the family on a problem and measure its best path (by name:
     `planning.registry.run_planner`)."""
     algorithm = recipe.name
-    fitness_history = []
+    tables = problem.tables
+    if algorithm in BASELINES and not params.baseline_loop_removal:
+        tables = dataclasses.replace(tables, remove_loops=False)
+    fitness_history, lengths = [], []
+
+    def measure(best):
+        score = score_path(problem.gridmap, problem.grid.to_coords(best), problem.weights)
+        return score.fitness, score.length_m
 
     def report(iteration, cost, best):
-        coords = problem.grid.to_coords(best)
-        fitness_history.append(score_path(problem.gridmap, coords, problem.weights).fitness)
+        fitness, length = measure(best)
+        fitness_history.append(fitness)
+        lengths.append(length)
 
-    evolution = evolve(recipe, problem.tables, params, rng, on_iteration=report)
-    path = None if evolution.best is None else problem.grid.to_coords(evolution.best)
-    if path is None or not is_valid_path(path, problem.gridmap, problem.start, problem.goal):
+    evolution = evolve(recipe, tables, params, rng, on_iteration=report)
+    if evolution.best is None or not _valid(evolution.best, tables):
         return RunResult(algorithm=algorithm, path=None, feasible=False, length_m=None,
                          inflections=None, smoothness=None, fitness=None,
                          converged_iteration=0, history=[None] * int(params.iterations),
-                         fitness_history=[None] * int(params.iterations))
-    path = np.asarray(path, dtype=np.int64)
+                         fitness_history=[None] * int(params.iterations),
+                         convergence={"best_cost": None, "best_length": None,
+                                      "initial_fitness": None,
+                                      "measure": params.convergence_measure})
+    path = np.asarray(problem.grid.to_coords(evolution.best), dtype=np.int64)
     score = score_path(problem.gridmap, path, problem.weights, problem.vmax,
                        problem.threshold_deg)
+    initial_fitness, initial_length = measure(evolution.initial_best)
+    convergence = convergence_record(evolution, lengths, initial_length, initial_fitness,
+                                     params.convergence_measure)
+    converged = convergence["best_length" if params.convergence_measure == "length"
+                            else "best_cost"]
     return RunResult(algorithm=algorithm, path=path, feasible=score.flow_feasible,
                      length_m=score.length_m, inflections=score.inflections,
                      smoothness=score.smoothness, fitness=score.fitness,
-                     converged_iteration=evolution.converged_iteration,
-                     history=list(evolution.history),
+                     converged_iteration=converged, history=list(evolution.history),
                      infeasible_segments=score.infeasible_segments,
-                     travel_time_s=score.travel_time_s, fitness_history=fitness_history)
+                     travel_time_s=score.travel_time_s, fitness_history=fitness_history,
+                     convergence=convergence)
+
+
+def _valid(cells: np.ndarray, tables) -> bool:
+    """A final path is continuous, unblocked, start → goal, and loop-free unless the recipe
+    keeps loops (the baselines without remove-loops)."""
+    ok = bool(tables.grid.valid_mask([cells], tables.start_cell, tables.goal_cell)[0])
+    return ok and (not tables.remove_loops or len(np.unique(cells)) == len(cells))

@@ -16,6 +16,9 @@ Contract (read this if you write a recipe, e.g. TSP-GAM over permutations):
   array of the population's current costs (kept up to date by the loop between steps).
   Operators may change the population size only if the next steps cope with it.
 - ``params`` must have an integer ``iterations`` field; everything else in it is the recipe's.
+- An operator with the attribute ``sees_elite = True`` is also given the loop's elite as
+  ``elite=(individual, cost)`` (e.g. GAM's migration, where the elite may donate); it must
+  not put the elite into the population it returns.
 
 One iteration: evaluate → take the best individual out (elitism: it skips the operators) →
 apply ``steps`` in order to the rest → put the elite back → record the best cost. The
@@ -52,6 +55,7 @@ class Evolution:
     best_cost: float
     history: list[float]
     initial_best_cost: float
+    initial_best: Any = None
 
     @property
     def feasible(self) -> bool:
@@ -109,6 +113,7 @@ def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
     cache = _CostCache(recipe, problem, params)
     costs = cache.costs(population)
     initial_best = float(costs.min())
+    initial_individual = population[int(np.argmin(costs))]
     history: list[float] = []
     for iteration in range(1, iterations + 1):
         elite_index = int(np.argmin(costs))
@@ -118,7 +123,9 @@ def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
         for step in recipe.steps:
             if not rest:
                 break
-            rest = list(step(rest, rest_costs, problem, params, rng))
+            extra = {"elite": (elite, float(costs[elite_index]))} \
+                if getattr(step, "sees_elite", False) else {}
+            rest = list(step(rest, rest_costs, problem, params, rng, **extra))
             rest_costs = cache.costs(rest)
         population = [elite] + rest
         costs = cache.costs(population)
@@ -129,4 +136,26 @@ def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
             on_iteration(iteration, float(costs[best_index]), population[best_index])
     best_index = int(np.argmin(costs))
     return Evolution(best=population[best_index], best_cost=float(costs[best_index]),
-                     history=history, initial_best_cost=initial_best)
+                     history=history, initial_best_cost=initial_best,
+                     initial_best=initial_individual)
+
+
+def first_settled(series: Sequence[float], initial: float, final: float) -> int:
+    """First 1-based iteration from which every value of `series` equals `final` (relative
+    tolerance 1e-9); 0 when `initial` and every value do."""
+    tol = 1e-9 * max(1.0, abs(final))
+    last = max((i for i, v in enumerate(series) if abs(v - final) > tol), default=-1)
+    if last < 0:
+        return 0 if abs(initial - final) <= tol else 1
+    return min(last + 2, len(series))
+
+
+def first_within(series: Sequence[float | None], initial: float | None, target: float,
+                 share: float) -> int | None:
+    """First iteration (0: the initial population) whose value is at most target·(1 + share);
+    None when none is."""
+    limit = target * (1.0 + share) + 1e-9 * max(1.0, abs(target))
+    for i, value in enumerate([initial, *series]):
+        if value is not None and value <= limit:
+            return i
+    return None

@@ -34,6 +34,10 @@ from planning.selection import (
 #: rounds of interpolation (the failed connections' layer cells redrawn) before an initial
 #: connection falls back to a grid-graph connection (`_graph_pieces`)
 LAYER_ATTEMPTS = 3
+#: without the graph fallback ("through multiple iterations", section 3.1): rounds of
+#: redrawing both nodes of each failed connection, then of drawing the missing paths anew
+REDRAW_ATTEMPTS = 20
+INIT_ROUNDS = 10
 #: the initialization's graph fallback first searches up to this many times the gap
 GRAPH_LIMIT = 1.5
 #: ... plus this many cells (short gaps around an obstacle need a detour longer than 1.5×)
@@ -69,6 +73,8 @@ class PathTables:
     (`planning.gridgraph`). For the flow rule (``flow_aware``): ``flow_bad`` (cell, move code)
     → the move breaks it, ``strong_cells`` (current ≥ vmax), ``flow_grid`` (the grid with the
     strong cells blocked) and ``flow_graph()`` (the moves the rule allows).
+    ``remove_loops``: the operators cut loops out of their results (GAM's remove-loops
+    operator; off for the baselines unless ``GAParams.baseline_loop_removal``).
     """
 
     grid: object
@@ -84,16 +90,20 @@ class PathTables:
     flow_grid: object
     grid_graph: Callable[[], sparse.csr_matrix]
     flow_graph: Callable[[], sparse.csr_matrix]
+    remove_loops: bool = True
 
 
 # --- helpers ----------------------------------------------------------------------------------
 def finish_many(candidates, problem) -> list:
-    """Loop removal and validation of candidate paths (None entries stay None)."""
+    """Loop removal (when ``problem.remove_loops``) and validation of candidate paths (None
+    entries stay None)."""
     out = [None] * len(candidates)
     idx = [k for k, c in enumerate(candidates) if c is not None]
     if not idx:
         return out
-    clean = cut_loops_many([candidates[k] for k in idx], problem.grid.size)
+    clean = [candidates[k] for k in idx]
+    if problem.remove_loops:
+        clean = cut_loops_many(clean, problem.grid.size)
     ok = problem.grid.valid_mask(clean, problem.start_cell, problem.goal_cell)
     for k, path, good in zip(idx, clean, ok.tolist()):
         if good:
@@ -186,34 +196,78 @@ def _walk(pred, a: int, b: int):
 
 
 def initialize_paths(problem, params, rng) -> list:
-    """Section 3.1's initialization: one random free cell per layer between the start's and the
-    goal's layer (in order), consecutive nodes joined by mean-value interpolation (Eqs. 2-3),
-    loop removal.
+    """Section 3.1's initialization (GAM's): one random free cell per layer between the start's
+    and the goal's layer (in order), consecutive nodes joined by mean-value interpolation
+    (Eqs. 2-3), loop removal (see `_initialize`)."""
+    layers = problem.layer_cells
+
+    def draw(column, size):
+        cells = layers[column - 1]
+        return cells[rng.integers(len(cells), size=size)]
+
+    return _initialize(problem, params, rng, draw)
+
+
+def initialize_random(problem, params, rng) -> list:
+    """The conventional GA's initialization, "through pure randomness" (section 3.1): as many
+    intermediate nodes as `initialize_paths` has layers, each a uniformly random reachable
+    free cell, in the order drawn, joined by the same interpolation (see `_initialize`)."""
+    free = np.flatnonzero(~problem.grid.blocked)
+
+    def draw(column, size):
+        return free[rng.integers(len(free), size=size)]
+
+    return _initialize(problem, params, rng, draw)
+
+
+def initialize_baseline(problem, params, rng) -> list:
+    """The baselines' initialization: random (`initialize_random`), or GAM's row-by-row one
+    (`initialize_paths`) with ``params.shared_initialization``."""
+    if params.shared_initialization:
+        return initialize_paths(problem, params, rng)
+    return initialize_random(problem, params, rng)
+
+
+def _initialize(problem, params, rng, draw) -> list:
+    """N paths start → draw(1) → … → draw(L) → goal, consecutive nodes joined by Eq. 3.
 
     All connections of the population are interpolated in one batch; when a connection fails
-    the layer cell it leads to is redrawn and both of that cell's connections are redone
-    (`LAYER_ATTEMPTS` rounds in all); what still fails is joined on the grid graph
-    (`_graph_pieces`). Returns [] when the goal cannot be reached from the start.
+    the node it leads to is redrawn and both of that node's connections are redone
+    (`LAYER_ATTEMPTS` rounds in all; without the fallback also the node it leaves from,
+    `REDRAW_ATTEMPTS` rounds). With ``params.init_fallback`` what still fails is joined
+    on the grid graph (`_graph_pieces`); without it the path is dropped and a new one drawn,
+    up to `INIT_ROUNDS` rounds (the population may then be smaller than N). Returns [] when
+    the goal cannot be reached from the start (or no path could be drawn).
     """
     if not problem.goal_reachable:
         return []
-    n = int(params.population)
+    target = int(params.population)
+    paths: list = []
+    for _ in range(1 if params.init_fallback else INIT_ROUNDS):
+        paths += _draw_paths(target - len(paths), problem, params, rng, draw)
+        if len(paths) >= target:
+            break
+    return paths
+
+
+def _draw_paths(n, problem, params, rng, draw) -> list:
     columns = [np.full(n, problem.start_cell)]
-    for cells in problem.layer_cells:
-        columns.append(cells[rng.integers(len(cells), size=n)])
+    for column in range(1, len(problem.layer_cells) + 1):
+        columns.append(draw(column, n))
     columns.append(np.full(n, problem.goal_cell))
     nodes = np.stack(columns, axis=1)
     per = nodes.shape[1] - 1
     pieces = [None] * (n * per)
     pending = np.arange(n * per)
+    if not params.init_fallback:
+        return _draw_sequential(nodes, problem, rng, draw)
     for attempt in range(LAYER_ATTEMPTS):
         if attempt:
             # redraw the layer cell each failed connection leads to; its next one is redone
             row, col = np.divmod(pending, per)
             inner = col + 1 < per
             for i, c in zip(row[inner].tolist(), (col[inner] + 1).tolist()):
-                cells = problem.layer_cells[c - 1]
-                nodes[i, c] = cells[rng.integers(len(cells))]
+                nodes[i, c] = draw(c, None)
             redo = np.unique(np.concatenate([pending, (row * per + col + 1)[inner]]))
             for k in redo.tolist():
                 pieces[k] = None
@@ -225,7 +279,7 @@ def initialize_paths(problem, params, rng) -> list:
         pending = np.array([k for k in pending.tolist() if pieces[k] is None], dtype=np.int64)
         if not len(pending):
             break
-    if len(pending):
+    if len(pending) and params.init_fallback:
         row, col = np.divmod(pending, per)
         pairs = list(zip(nodes[row, col].tolist(), nodes[row, col + 1].tolist()))
         for k, piece in zip(pending.tolist(), _graph_pieces(pairs, problem, rng)):
@@ -237,6 +291,64 @@ def initialize_paths(problem, params, rng) -> list:
             candidates.append(None)
             continue
         candidates.append(np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]))
+    return [p for p in finish_many(candidates, problem) if p is not None]
+
+
+def _draw_sequential(nodes, problem, rng, draw) -> list:
+    """The initialization without the graph fallback: each path is built node by node from
+    the start; a connection that fails (Eq. 3) redraws the node it leads to, up to
+    `REDRAW_ATTEMPTS` times, the last connection (into the goal) redraws the node it leaves
+    from and both its connections; a path still broken is dropped."""
+    n, width = nodes.shape
+    per = width - 1
+    parts = [[] for _ in range(n)]
+    alive = np.ones(n, dtype=bool)
+
+    def connect(rows, col):
+        seeds = list(np.stack([nodes[rows, col], nodes[rows, col + 1]], axis=1))
+        return interpolate(seeds, problem.grid, rng)
+
+    for col in range(per - 1):
+        rows = np.flatnonzero(alive)
+        for _ in range(REDRAW_ATTEMPTS):
+            if not len(rows):
+                break
+            failed = []
+            for i, piece in zip(rows.tolist(), connect(rows, col)):
+                if piece is None:
+                    failed.append(i)
+                else:
+                    parts[i].append(piece)
+            rows = np.array(failed, dtype=np.int64)
+            for i in failed:
+                nodes[i, col + 1] = draw(col + 1, None)
+        alive[rows] = False
+    rows = np.flatnonzero(alive)
+    last = per - 1
+    for _ in range(REDRAW_ATTEMPTS):
+        if not len(rows):
+            break
+        failed = []
+        for i, piece in zip(rows.tolist(), connect(rows, last)):
+            if piece is None:
+                failed.append(i)
+            else:
+                parts[i].append(piece)
+        rows = np.array(failed, dtype=np.int64)
+        if last == 0 or not len(rows):
+            break
+        # redraw the last layer node and reconnect it from its predecessor
+        for i in failed:
+            nodes[i, last] = draw(last, None)
+        for i, piece in zip(failed, connect(rows, last - 1)):
+            if piece is None:
+                alive[i] = False
+            else:
+                parts[i][-1] = piece
+        rows = rows[alive[rows]]
+    alive[rows] = False
+    candidates = [np.concatenate([ps[0]] + [p[1:] for p in ps[1:]]) if alive[i] else None
+                  for i, ps in enumerate(parts)]
     return [p for p in finish_many(candidates, problem) if p is not None]
 
 
@@ -310,17 +422,27 @@ def change_path(immigrant: np.ndarray, emigrant: np.ndarray, problem, params, rn
     return _change_paths([(immigrant, emigrant)], problem, params, rng)[0]
 
 
-def migrate(population, costs, problem, params, rng):
+def migrate(population, costs, problem, params, rng, elite=None):
     """Migration (Eq. 8): each pair of `migration_pairs` grafts the emigrant's path onto the
-    immigrant's (change_path)."""
-    chosen = migration_pairs(costs, params, rng)
-    pairs = [(population[k], population[j]) for k, j in chosen]
+    immigrant's (change_path). ``elite`` (the loop's best path and its cost, see
+    `planning.evolution`) joins the emigrants when ``params.elite_emigrates``: its rank gives
+    it μ = E and λ = 0 (Eq. 4), so it donates and is never changed."""
+    pool, pool_costs = list(population), np.asarray(costs, dtype=float)
+    if elite is not None and params.elite_emigrates:
+        pool.append(elite[0])
+        pool_costs = np.append(pool_costs, elite[1])
+    n = len(population)
+    chosen = [(k, j) for k, j in migration_pairs(pool_costs, params, rng) if k < n]
+    pairs = [(population[k], pool[j]) for k, j in chosen]
     who = [k for k, _ in chosen]
     out = list(population)
     for k, child in zip(who, _change_paths(pairs, problem, params, rng)):
         if child is not None:
             out[k] = child
     return out
+
+
+migrate.sees_elite = True
 
 
 # --- crossover (Eq. 10) -----------------------------------------------------------------------
@@ -453,6 +575,22 @@ def mutate(population, costs, problem, params, rng):
     """Conventional mutation: every path undergoes path-segment replacement with probability
     Pm (no exempt top fifth; the loop's elite is kept out of the operators anyway)."""
     return _mutate_with(population, costs, problem, rng, np.full(len(costs), params.pm))
+
+
+def mutate_elite_exempt(population, costs, problem, params, rng):
+    """Eq. 11: the top `elite_fraction` (1/5) of the paths by cost are not mutated, every other
+    undergoes path-segment replacement with probability Pm."""
+    _, mutable = _mutable(costs, params)
+    probabilities = np.where(mutable, params.pm, 0.0)
+    return _mutate_with(population, costs, problem, rng, probabilities)
+
+
+def mutate_gam(population, costs, problem, params, rng):
+    """GAM's mutation: Eq. 11 (`mutate_elite_exempt`), or `mutate_adaptive` with
+    ``params.adaptive_mutation``."""
+    if params.adaptive_mutation:
+        return mutate_adaptive(population, costs, problem, params, rng)
+    return mutate_elite_exempt(population, costs, problem, params, rng)
 
 
 def mutate_adaptive(population, costs, problem, params, rng):

@@ -59,7 +59,8 @@ def score_path(gridmap: GridMap, path, weights, vmax: float | None = None,
 
 def path_record(result) -> dict:
     """The JSON fields every planner's result shares (GA run, exact reference, tour): the path
-    and its score, floats rounded with `round_sig`, histories included."""
+    and its score, floats rounded with `round_sig`, the fitness history included (the own-cost
+    history stays in memory)."""
     return {
         "feasible": bool(result.feasible),
         "path": None if result.path is None else np.asarray(result.path).tolist(),
@@ -67,7 +68,6 @@ def path_record(result) -> dict:
         "inflections": None if result.inflections is None else int(result.inflections),
         "smoothness": round_sig(result.smoothness),
         "fitness": round_sig(result.fitness),
-        "history": [round_sig(h) for h in result.history],
         "fitness_history": [round_sig(h) for h in result.fitness_history],
         "infeasible_segments": [int(i) for i in result.infeasible_segments],
         "travel_time_s": round_sig(result.travel_time_s),

@@ -17,7 +17,7 @@ from planning import costs, exact, flowrule, gridgraph, registry
 
 SQ2 = math.sqrt(2.0)
 RESULT_KEYS = {"algorithm", "feasible", "path", "length_m", "inflections", "smoothness",
-               "fitness", "converged_iteration", "history", "infeasible_segments",
+               "fitness", "converged_iteration", "infeasible_segments",
                "travel_time_s", "fitness_history"}
 
 

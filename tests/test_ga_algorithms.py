@@ -32,7 +32,10 @@ def test_each_algorithm_finds_a_valid_path(name):
     problem = PathProblem(gm, (1, 1), (20, 20))
     result = run_planner(problem, name, SMALL, np.random.default_rng(1))
     assert result.feasible
-    assert is_valid_path(result.path, gm, (1, 1), (20, 20))
+    cells = problem.grid.to_cells(result.path)
+    assert problem.grid.valid_mask([cells], problem.start_cell, problem.goal_cell)[0]
+    if name == "gam":   # the baselines keep loops unless baseline_loop_removal
+        assert is_valid_path(result.path, gm, (1, 1), (20, 20))
     assert len(result.history) == SMALL.iterations
     assert all(b <= a + 1e-12 for a, b in zip(result.history, result.history[1:]))
     assert result.length_m == pytest.approx(
@@ -41,8 +44,12 @@ def test_each_algorithm_finds_a_valid_path(name):
     assert result.infeasible_segments == [] and result.travel_time_s is None
     data = result.to_dict()
     assert set(data) == {"algorithm", "feasible", "path", "length_m", "inflections",
-                         "smoothness", "fitness", "converged_iteration", "history",
+                         "smoothness", "fitness", "converged_iteration", "convergence",
                          "infeasible_segments", "travel_time_s", "fitness_history"}
+    conv = data["convergence"]
+    assert data["converged_iteration"] == conv["best_length"]   # the default measure
+    assert 0 <= conv["best_length"] <= SMALL.iterations
+    assert 0 <= conv["best_cost"] <= SMALL.iterations
     json.dumps(data, allow_nan=False)
 
 
