@@ -68,7 +68,12 @@ def test_ga_schema_names_every_parameter_with_its_type():
     fields = {f.name: f.default for f in dataclasses.fields(GAParams)}
     assert set(_ga_schema()) == set(fields)
     for name, default in fields.items():
-        assert _ga_schema()[name]["type"] == ("integer" if isinstance(default, int) else "number")
+        if isinstance(default, str):
+            assert default in _ga_schema()[name]["enum"]
+        else:
+            kind = ("boolean" if isinstance(default, bool) else
+                    "integer" if isinstance(default, int) else "number")
+            assert _ga_schema()[name]["type"] == kind
         jsonschema.validate(default, _ga_schema()[name])     # the default is in range
 
 
@@ -76,6 +81,10 @@ def test_ga_schema_names_every_parameter_with_its_type():
 def test_ga_schema_bounds_are_the_library_bounds(name):
     """At each schema bound GAParams accepts the value; one step beyond both reject it."""
     spec = _ga_schema()[name]
+    if "type" not in spec:      # an enum (convergence_measure)
+        with pytest.raises(UserError, match=name):
+            GAParams(**{name: "other"})
+        return
     step = 1 if spec["type"] == "integer" else 1e-9
     for key, sign in (("minimum", -1), ("maximum", +1)):
         if key not in spec:

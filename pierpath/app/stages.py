@@ -28,14 +28,35 @@ from pierpath.ground.files import atomic_dir, write_text_atomic
 from pierpath.ground.gridmap import GridMap, load_gridmap
 from pierpath.ground.seeding import rng_for, seed_int
 from planning import registry
+from planning.algorithms import within_iteration
 from planning.exact import NoPath
 
 log = logging.getLogger("pierpath")
 
 
 def dump_json(data) -> str:
-    """The one JSON style of every output: sorted keys, two-space indent, final newline."""
-    return json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n"
+    """The one JSON style of every output: sorted keys, two-space indent, final newline; a
+    list of numbers (or of lists of numbers, e.g. a path) on one line."""
+    return _compact(data, 0) + "\n"
+
+
+def _flat(value) -> bool:
+    return not isinstance(value, (dict, list)) or (
+        isinstance(value, list) and all(not isinstance(v, (dict, list)) for v in value))
+
+
+def _compact(value, depth: int) -> str:
+    pad, inner = "  " * depth, "  " * (depth + 1)
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{inner}{json.dumps(str(k))}: {_compact(value[k], depth + 1)}"
+                 for k in sorted(value)]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(value, list) and value and not all(_flat(v) for v in value):
+        items = [f"{inner}{_compact(v, depth + 1)}" for v in value]
+        return "[\n" + ",\n".join(items) + "\n" + pad + "]"
+    return json.dumps(value, allow_nan=False)
 
 
 def write_json(path, data) -> None:
@@ -133,31 +154,49 @@ def _task(settings: dict) -> registry.Task:
     return registry.Task(start=tuple(settings["start"]), goal=tuple(settings["goal"]), **common)
 
 
-def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json) -> dict:
+def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json,
+               exact_fitness: float | None = None) -> dict:
     """One run of one planner (GA family or tour strategy) on the scenario's grid map (a
-    GridMap or its file); writes its JSON."""
+    GridMap or its file); writes its JSON. The seed is the scenario's (an ablation variant's
+    `base` scenario's, so its runs pair with the base's). With ``exact_fitness`` (the exact
+    min E) a GA run's ``convergence`` gets ``within_2pct_e``."""
     if not isinstance(gridmap, GridMap):
         gridmap = load_gridmap(gridmap)
     name = settings["name"]
+    seed_name = settings.get("base", name)
     record = {"scenario": name, "algorithm": algorithm, "trial": int(trial),
-              "seed": seed_int(name, algorithm, int(trial))}
+              "seed": seed_int(seed_name, algorithm, int(trial))}
     record.update(registry.plan(algorithm, gridmap, _task(settings), ga_params(settings),
-                                lambda *tag: rng_for(name, algorithm, int(trial), *tag)))
+                                lambda *tag: rng_for(seed_name, algorithm, int(trial), *tag)))
+    if "convergence" in record:
+        record["convergence"]["exact_fitness"] = exact_fitness
+        record["convergence"]["within_2pct_e"] = within_iteration(record, exact_fitness)
     write_json(out_json, record)
     return record
 
 
-def plan_trials_stage(settings: dict, gridmap_path, algorithm: str, out_dir) -> list[dict]:
-    """All trials of one planner: ``out_dir/trial<k>.json`` for k = 0 … trials − 1."""
+def reference_fitness(exact_json) -> float | None:
+    """The exact min E of an exact-fitness record (None: no file, or no path)."""
+    if not exact_json:
+        return None
+    record = json.loads(Path(exact_json).read_text(encoding="utf-8"))
+    return record.get("fitness") if record.get("path") else None
+
+
+def plan_trials_stage(settings: dict, gridmap_path, algorithm: str, out_dir,
+                      exact_json=None) -> list[dict]:
+    """All trials of one planner: ``out_dir/trial<k>.json`` for k = 0 … trials − 1;
+    ``exact_json``: the scenario's exact min-E reference (the within-2% measure)."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     gridmap = load_gridmap(gridmap_path)
+    exact_fitness = reference_fitness(exact_json)
     records = []
     for trial in range(settings["trials"]):
         log.info("%s: %s trial %d of %d", settings["name"], algorithm, trial + 1,
                  settings["trials"])
         records.append(plan_stage(settings, gridmap, algorithm, trial,
-                                  out_dir / f"trial{trial}.json"))
+                                  out_dir / f"trial{trial}.json", exact_fitness))
     return records
 
 

@@ -1,9 +1,20 @@
 # Planning: one job per planner (its trials, one JSON each), one per exact reference.
 
 
+def plan_inputs(wildcards):
+    """The grid map (an ablation variant's: its base scenario's) and, for a single-target
+    task, the exact min-E reference of the within-2% convergence measure."""
+    s = SETTINGS[wildcards.scenario]
+    base = s.get("base", wildcards.scenario)
+    out = {"gridmap": f"{WORK}/{base}/gridmap.npz"}
+    if "targets" not in s:
+        out["exact_fitness"] = f"{WORK}/{base}/exact/exact-fitness.json"
+    return out
+
+
 rule plan:
     input:
-        gridmap=f"{WORK}/{{scenario}}/gridmap.npz",
+        unpack(plan_inputs),
     output:
         runs=directory(f"{WORK}/{{scenario}}/runs/{{algorithm}}"),
     params:

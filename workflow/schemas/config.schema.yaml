@@ -26,6 +26,12 @@ $defs:
       elite_fraction: {type: number, minimum: 0, maximum: 1}
       flow_penalty: {type: number, minimum: 0}
       exact_repairs: {type: integer, minimum: 0}
+      adaptive_mutation: {type: boolean}
+      elite_emigrates: {type: boolean}
+      baseline_loop_removal: {type: boolean}
+      shared_initialization: {type: boolean}
+      init_fallback: {type: boolean}
+      convergence_measure: {enum: [length, cost]}
   weights:
     type: object
     additionalProperties: false

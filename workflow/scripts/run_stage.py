@@ -25,7 +25,7 @@ try:
                              flow_path=smk.input.get("flow"))
     elif stage == "plan":
         stages.plan_trials_stage(settings, smk.input.gridmap, smk.wildcards.algorithm,
-                                 smk.output.runs)
+                                 smk.output.runs, exact_json=smk.input.get("exact_fitness"))
     elif stage == "exact":
         stages.exact_stage(settings, smk.input.gridmap, smk.wildcards.algorithm, smk.output.json)
     elif stage == "report":
