@@ -3,10 +3,16 @@
 #   snakemake -c2 all                every scenario (the default target)
 #   snakemake -c2 crosscheck         builtin solver against OpenFOAM (needs OpenFOAM)
 #   snakemake -c2 sweeps             every parameter sweep of the config's `sweeps`
+#   snakemake -c2 ablation           each departure from the paper flipped alone (results/ablation)
 # The config is config/config.yaml (documented in config/README.md); it is validated on start.
 import sys
 
-from pierpath.app.config import expand_sweeps, sweep_scenarios, validate_config
+from pierpath.app.config import (
+    ablation_variants,
+    expand_sweeps,
+    sweep_scenarios,
+    validate_config,
+)
 from pierpath.app.settings import crosscheck_settings, scenario_settings
 from pierpath.ground.errors import UserError
 
@@ -23,6 +29,8 @@ except UserError as error:
 PAPER_SCENARIOS = list(config["scenarios"])
 SWEEPS = sweep_scenarios(config)
 EXPANDED = expand_sweeps(config)
+ABLATION = ablation_variants(config)
+EXPANDED["scenarios"].update(ABLATION)
 SCENARIOS = list(EXPANDED["scenarios"])
 SETTINGS = {name: scenario_settings(EXPANDED, name) for name in SCENARIOS}
 WORK = "results/_work"
@@ -49,6 +57,7 @@ include: "workflow/rules/plan.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/sweep.smk"
 include: "workflow/rules/crosscheck.smk"
+include: "workflow/rules/ablation.smk"
 
 
 rule all:

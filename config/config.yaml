@@ -100,6 +100,11 @@ crosscheck:
   iterations: 2000
   average_last: 500
 
+# The ablation (`snakemake -c2 ablation`): each `ga` switch flipped alone from the paper's
+# reading, trials per scenario (results/ablation/).
+ablation:
+  scenarios: {grid20: 30, grid30: 30, pier2_upstream: 30, piers4: 10}
+
 # Parameter sweeps (`snakemake -c2 sweeps`): one scenario per value, a summary per sweep.
 sweeps:
   vmax_upstream:

@@ -132,6 +132,15 @@ OURS = {"adaptive_mutation": True, "elite_emigrates": False, "baseline_loop_remo
         "convergence_measure": "cost"}
 
 
+#: the GA planners each switch changes (the ablation runs only those; `convergence_measure`
+#: changes none, every run records every measure)
+AFFECTS = {"adaptive_mutation": ("gam",), "elite_emigrates": ("gam",),
+           "baseline_loop_removal": ("ga", "improved-ga"),
+           "shared_initialization": ("ga", "improved-ga"),
+           "init_fallback": ("ga", "improved-ga", "gam"), "exact_repairs": ("gam",),
+           "convergence_measure": ()}
+
+
 class PathProblem:
     """One single-target planning task on a grid map (Eq. 5 weights, optional flow rule)."""
 

@@ -154,3 +154,38 @@ def expand_sweeps(config: dict, source: str = "config") -> dict:
             target[key] = int(value) if spec["parameter"] in INTEGER_PARAMETERS else value
             config["scenarios"][name] = derived
     return config
+
+
+#: the tour strategy that plans its legs with each GA (the ablation's tour rows)
+TOUR_OF = {"ga": "ga+ga", "improved-ga": "ga+improved-ga", "gam": "tsp-gam+gam"}
+
+
+def ablation_variants(config: dict) -> dict[str, dict]:
+    """The ablation's derived scenarios ('abl-<scenario>-<variant>'): the paper's reading
+    (`paper`), each switch of `planning.algorithms.OURS` flipped alone, and `ours` (all
+    flipped), each with the trials of `ablation.scenarios` and only the planners the switch
+    changes (`planning.algorithms.AFFECTS`); `base` names the scenario whose grid map, exact
+    references and seeds they share."""
+    from planning.algorithms import AFFECTS, OURS
+
+    out = {}
+    for base, trials in ((config.get("ablation") or {}).get("scenarios") or {}).items():
+        if base not in config["scenarios"]:
+            raise UserError(f"ablation.scenarios: unknown scenario {base!r}")
+        spec = config["scenarios"][base]
+        tour = "targets" in spec
+        variants = [("paper", {}, ("ga", "improved-ga", "gam"))]
+        for switch, planners in AFFECTS.items():
+            if planners and not (switch == "exact_repairs" and "flow" not in spec):
+                variants.append((switch, {switch: OURS[switch]}, planners))
+        variants.append(("ours", dict(OURS), ("ga", "improved-ga", "gam")))
+        for variant, ga, planners in variants:
+            derived = copy.deepcopy(spec)
+            derived.pop("table", None)
+            derived["ga"] = {**derived.get("ga", {}), **ga}
+            derived["trials"] = int(trials)
+            derived["algorithms"] = [TOUR_OF[p] if tour else p for p in planners]
+            derived["base"] = base
+            derived["variant"] = variant
+            out[f"abl-{base}-{variant.replace('_', '-')}"] = derived
+    return out

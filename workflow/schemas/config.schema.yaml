@@ -107,6 +107,13 @@ properties:
       scenarios: {type: array, items: {type: string}, minItems: 1}
       iterations: {type: integer, minimum: 1}
       average_last: {type: integer, minimum: 0}
+  ablation:
+    type: object
+    additionalProperties: false
+    properties:
+      scenarios:
+        type: object
+        additionalProperties: {type: integer, minimum: 1}
   sweeps:
     type: object
     propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]*$"}

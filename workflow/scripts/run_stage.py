@@ -38,6 +38,9 @@ try:
     elif stage == "crosscheck_case":
         stages.crosscheck_case_stage(settings, smk.params.crosscheck, smk.params.case,
                                      smk.output.json, smk.output.png, threads=smk.threads)
+    elif stage == "ablation":
+        reports.ablation_stage(smk.params.variants, smk.input.runs, smk.input.exact,
+                               smk.output[0])
     elif stage == "crosscheck":
         reports.crosscheck_report_stage(smk.input, smk.output[0])
     elif stage == "assemble":
