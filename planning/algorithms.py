@@ -81,7 +81,7 @@ class GAParams:
     elite_emigrates: bool = True
     baseline_loop_removal: bool = False
     shared_initialization: bool = False
-    init_fallback: bool = False
+    init_fallback: bool = True
     convergence_measure: str = "length"
 
     def __post_init__(self):
@@ -126,10 +126,15 @@ class GAParams:
         return cls(**kwargs)
 
 
-#: our stronger variant: every switch flipped from the paper's reading (config/README.md)
+#: our stronger variant: every switch at our value (config/README.md)
 OURS = {"adaptive_mutation": True, "elite_emigrates": False, "baseline_loop_removal": True,
         "shared_initialization": True, "init_fallback": True, "exact_repairs": 2,
         "convergence_measure": "cost"}
+#: the value the ablation flips each switch to from the default: ours, or for
+#: ``init_fallback`` (default and ours agree) the literal text's (no fallback)
+FLIPS = {"adaptive_mutation": True, "elite_emigrates": False, "baseline_loop_removal": True,
+         "shared_initialization": True, "init_fallback": False, "exact_repairs": 2,
+         "convergence_measure": "cost"}
 
 
 #: the GA planners each switch changes (the ablation runs only those; `convergence_measure`

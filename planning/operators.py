@@ -34,10 +34,11 @@ from planning.selection import (
 #: rounds of interpolation (the failed connections' layer cells redrawn) before an initial
 #: connection falls back to a grid-graph connection (`_graph_pieces`)
 LAYER_ATTEMPTS = 3
-#: without the graph fallback ("through multiple iterations", section 3.1): rounds of
-#: redrawing both nodes of each failed connection, then of drawing the missing paths anew
-REDRAW_ATTEMPTS = 20
-INIT_ROUNDS = 10
+#: without the graph fallback ("through multiple iterations", section 3.1): failures in a row
+#: before a path steps back a node, rounds per connection, rounds of drawing missing paths
+REDRAW_ATTEMPTS = 5
+REDRAW_ROUNDS = 4
+INIT_ROUNDS = 5
 #: the initialization's graph fallback first searches up to this many times the gap
 GRAPH_LIMIT = 1.5
 #: ... plus this many cells (short gaps around an obstacle need a detour longer than 1.5×)
@@ -233,8 +234,7 @@ def _initialize(problem, params, rng, draw) -> list:
 
     All connections of the population are interpolated in one batch; when a connection fails
     the node it leads to is redrawn and both of that node's connections are redone
-    (`LAYER_ATTEMPTS` rounds in all; without the fallback also the node it leaves from,
-    `REDRAW_ATTEMPTS` rounds). With ``params.init_fallback`` what still fails is joined
+    (`LAYER_ATTEMPTS` rounds in all; without the fallback node by node, `_draw_sequential`). With ``params.init_fallback`` what still fails is joined
     on the grid graph (`_graph_pieces`); without it the path is dropped and a new one drawn,
     up to `INIT_ROUNDS` rounds (the population may then be smaller than N). Returns [] when
     the goal cannot be reached from the start (or no path could be drawn).
@@ -296,59 +296,40 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
 
 def _draw_sequential(nodes, problem, rng, draw) -> list:
     """The initialization without the graph fallback: each path is built node by node from
-    the start; a connection that fails (Eq. 3) redraws the node it leads to, up to
-    `REDRAW_ATTEMPTS` times, the last connection (into the goal) redraws the node it leaves
-    from and both its connections; a path still broken is dropped."""
+    the start. A connection that fails (Eq. 3) redraws the node it leads to; after
+    `REDRAW_ATTEMPTS` failures in a row (at once when it leads into the goal) the path steps
+    back: the node it leaves from is redrawn and reconnected. All paths advance together, one
+    connection per round, for `REDRAW_ROUNDS` × the connections per path rounds; a path still
+    unfinished is dropped."""
     n, width = nodes.shape
     per = width - 1
     parts = [[] for _ in range(n)]
-    alive = np.ones(n, dtype=bool)
-
-    def connect(rows, col):
-        seeds = list(np.stack([nodes[rows, col], nodes[rows, col + 1]], axis=1))
-        return interpolate(seeds, problem.grid, rng)
-
-    for col in range(per - 1):
-        rows = np.flatnonzero(alive)
-        for _ in range(REDRAW_ATTEMPTS):
-            if not len(rows):
-                break
-            failed = []
-            for i, piece in zip(rows.tolist(), connect(rows, col)):
-                if piece is None:
-                    failed.append(i)
-                else:
-                    parts[i].append(piece)
-            rows = np.array(failed, dtype=np.int64)
-            for i in failed:
-                nodes[i, col + 1] = draw(col + 1, None)
-        alive[rows] = False
-    rows = np.flatnonzero(alive)
-    last = per - 1
-    for _ in range(REDRAW_ATTEMPTS):
+    front = np.zeros(n, dtype=np.int64)      # connections done per path
+    fails = np.zeros(n, dtype=np.int64)
+    for _ in range(REDRAW_ROUNDS * per):
+        rows = np.flatnonzero(front < per)
         if not len(rows):
             break
-        failed = []
-        for i, piece in zip(rows.tolist(), connect(rows, last)):
-            if piece is None:
-                failed.append(i)
-            else:
+        col = front[rows]
+        seeds = list(np.stack([nodes[rows, col], nodes[rows, col + 1]], axis=1))
+        for i, c, piece in zip(rows.tolist(), col.tolist(),
+                               interpolate(seeds, problem.grid, rng)):
+            if piece is not None:
                 parts[i].append(piece)
-        rows = np.array(failed, dtype=np.int64)
-        if last == 0 or not len(rows):
-            break
-        # redraw the last layer node and reconnect it from its predecessor
-        for i in failed:
-            nodes[i, last] = draw(last, None)
-        for i, piece in zip(failed, connect(rows, last - 1)):
-            if piece is None:
-                alive[i] = False
-            else:
-                parts[i][-1] = piece
-        rows = rows[alive[rows]]
-    alive[rows] = False
-    candidates = [np.concatenate([ps[0]] + [p[1:] for p in ps[1:]]) if alive[i] else None
-                  for i, ps in enumerate(parts)]
+                front[i] += 1
+                fails[i] = 0
+                continue
+            fails[i] += 1
+            if c + 1 < per and fails[i] < REDRAW_ATTEMPTS:
+                nodes[i, c + 1] = draw(c + 1, None)
+            elif c > 0:
+                # step back: redraw the node this connection leaves from
+                nodes[i, c] = draw(c, None)
+                parts[i].pop()
+                front[i] -= 1
+                fails[i] = 0
+    candidates = [np.concatenate([ps[0]] + [p[1:] for p in ps[1:]]) if front[i] == per
+                  else None for i, ps in enumerate(parts)]
     return [p for p in finish_many(candidates, problem) if p is not None]
 
 

@@ -162,11 +162,11 @@ TOUR_OF = {"ga": "ga+ga", "improved-ga": "ga+improved-ga", "gam": "tsp-gam+gam"}
 
 def ablation_variants(config: dict) -> dict[str, dict]:
     """The ablation's derived scenarios ('abl-<scenario>-<variant>'): the paper's reading
-    (`paper`), each switch of `planning.algorithms.OURS` flipped alone, and `ours` (all
-    flipped), each with the trials of `ablation.scenarios` and only the planners the switch
+    (`paper`), each switch flipped alone (`planning.algorithms.FLIPS`), and `ours`
+    (`planning.algorithms.OURS`), each with the trials of `ablation.scenarios` and only the planners the switch
     changes (`planning.algorithms.AFFECTS`); `base` names the scenario whose grid map, exact
     references and seeds they share."""
-    from planning.algorithms import AFFECTS, OURS
+    from planning.algorithms import AFFECTS, FLIPS, OURS
 
     out = {}
     for base, trials in ((config.get("ablation") or {}).get("scenarios") or {}).items():
@@ -177,7 +177,7 @@ def ablation_variants(config: dict) -> dict[str, dict]:
         variants = [("paper", {}, ("ga", "improved-ga", "gam"))]
         for switch, planners in AFFECTS.items():
             if planners and not (switch == "exact_repairs" and "flow" not in spec):
-                variants.append((switch, {switch: OURS[switch]}, planners))
+                variants.append((switch, {switch: FLIPS[switch]}, planners))
         variants.append(("ours", dict(OURS), ("ga", "improved-ga", "gam")))
         for variant, ga, planners in variants:
             derived = copy.deepcopy(spec)
