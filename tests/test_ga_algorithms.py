@@ -181,3 +181,33 @@ def test_fitness_history_scores_every_planner_alike():
         assert run.fitness_history[-1] == pytest.approx(run.fitness)   # E of the final best
     ga = run_planner(problem, "ga", GAParams(iterations=8), np.random.default_rng(1))
     assert ga.history[-1] == pytest.approx(ga.length_m)   # its own cost: length only
+
+
+def test_convergence_measures_by_hand():
+    from planning.evolution import first_settled, first_within
+
+    assert first_settled([5, 4, 4, 3, 3], 6, 3) == 4
+    assert first_settled([3, 3], 3, 3) == 0
+    assert first_settled([3, 3], 4, 3) == 1
+    assert first_settled([3, 4, 3], 5, 3) == 3      # settled, not first visited
+    assert first_within([10.3, 10.1], 11.0, 10.0, 0.02) == 2
+    assert first_within([10.3, 10.25], 10.1, 10.0, 0.02) == 0
+    assert first_within([10.3, 10.25], 11.0, 10.0, 0.02) is None
+
+
+@pytest.mark.parametrize("name, value, message", [
+    ("adaptive_mutation", 1, "true or false"), ("convergence_measure", "fast", "one of"),
+    ("convergence_measure", 3, "a string")])
+def test_switches_are_checked(name, value, message):
+    with pytest.raises(UserError, match=message):
+        GAParams.from_mapping({name: value})
+
+
+def test_baselines_keep_loops_unless_switched():
+    gm = block_map(3)
+    problem = PathProblem(gm, (1, 1), (20, 20))
+    for seed in range(3):
+        on = run_planner(problem, "ga", GAParams(population=20, iterations=10,
+                                                 baseline_loop_removal=True),
+                         np.random.default_rng(seed))
+        assert is_valid_path(on.path, gm, (1, 1), (20, 20))

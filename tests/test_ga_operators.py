@@ -157,14 +157,17 @@ def test_roulette_follows_weights():
     assert abs(counts[2] - 0.75) < 0.02
 
 
+@pytest.mark.parametrize("adaptive", [False, True])
 @pytest.mark.parametrize("elite_fraction, exempt", [(0.2, 4), (0.5, 10)])
-def test_gam_mutation_exempts_the_top_fraction_and_mutates_the_rest(elite_fraction, exempt):
+def test_gam_mutation_exempts_the_top_fraction_and_mutates_the_rest(elite_fraction, exempt,
+                                                                    adaptive):
     problem = random_problem(1, (12, 12), 0.1)
-    params = GAParams(population=20, pm=1.0, elite_fraction=elite_fraction)
+    params = GAParams(population=20, pm=1.0, elite_fraction=elite_fraction,
+                      adaptive_mutation=adaptive)
     rng = np.random.default_rng(0)
     population = op.initialize_paths(problem.tables, params, rng)
     costs = op.path_costs(population, problem.tables, problem.weights)
-    out = op.mutate_adaptive(population, costs, problem.tables, params, rng)
+    out = op.mutate_gam(population, costs, problem.tables, params, rng)
     order = np.argsort(costs, kind="stable")
     assert all(out[k] is population[k] for k in order[:exempt])
     changed = sum(not np.array_equal(out[k], population[k]) for k in order[exempt:])
@@ -273,3 +276,67 @@ def test_flow_table_matches_flow_rule():
     _, _, bad = op.path_terms(population, problem.tables, flow=True)
     for path, count in zip(population, bad):
         assert count == len(infeasible_segments(gm, gm.coords(path), 1.3))
+
+
+def test_plain_mutation_rate_is_pm_outside_the_exempt_top(monkeypatch):
+    """Eq. 11 (the default): every non-exempt path is mutated with probability Pm, whatever
+    its rank (the adaptive one would mutate the worst twice as often)."""
+    problem = random_problem(3, (14, 14), 0.05)
+    params = GAParams(population=40, pm=0.3)
+    rng = np.random.default_rng(5)
+    population = op.initialize_paths(problem.tables, params, rng)
+    costs = op.path_costs(population, problem.tables, problem.weights)
+    calls = []
+    monkeypatch.setattr(op, "_replace_segments",
+                        lambda paths, p, r: calls.append(len(paths)) or [None] * len(paths))
+    for _ in range(400):
+        op.mutate_elite_exempt(population, costs, problem.tables, params, rng)
+    exempt = math.ceil(0.2 * len(population))
+    assert abs(sum(calls) / (400 * (len(population) - exempt)) - 0.3) < 0.02
+
+
+def _two_paths_problem():
+    problem = PathProblem(GridMap(obstacle=np.zeros((10, 10), dtype=bool)), (1, 1), (10, 10))
+    t = problem.tables
+    g = problem.grid
+    straight = g.to_cells(np.array([(i, i) for i in range(1, 11)]))
+    detour = g.to_cells(np.array([(1, 1)] + [(i, 2) for i in range(2, 10)] + [(10, 3)]
+                                 + [(10, j) for j in range(4, 11)]))
+    return t, straight, detour
+
+
+@pytest.mark.parametrize("emigrates", [True, False])
+def test_the_elite_donates_in_migration_only_when_it_emigrates(emigrates):
+    t, straight, detour = _two_paths_problem()
+    params = GAParams(population=10, elite_emigrates=emigrates)
+    population = [detour] * 9
+    costs = op.path_costs(population, t, t.weights)
+    elite = (straight, float(op.path_costs([straight], t, t.weights)[0]))
+    learned = 0
+    for seed in range(20):
+        out = op.migrate(population, costs, t, params, np.random.default_rng(seed), elite=elite)
+        assert len(out) == 9 and all(p is not straight for p in out)
+        learned += sum(not np.array_equal(p, detour) for p in out)
+    assert (learned > 0) == emigrates
+
+
+def test_random_initialization_gives_valid_paths_and_the_baselines_keep_loops():
+    problem = random_problem(2, (12, 12), 0.15)
+    params = GAParams(population=20)
+    paths = op.initialize_random(problem.tables, params, np.random.default_rng(0))
+    assert 0 < len(paths) <= 20
+    assert_valid(paths, problem)           # the shared tables remove loops
+    import dataclasses
+    keep = dataclasses.replace(problem.tables, remove_loops=False)
+    raw = op.initialize_random(keep, params, np.random.default_rng(0))
+    assert problem.grid.valid_mask(raw, problem.start_cell, problem.goal_cell).all()
+    assert any(len(np.unique(p)) < len(p) for p in raw)    # random waypoints wander back
+
+
+def test_initialization_without_fallback_is_valid_and_may_be_short():
+    problem = random_problem(4, (12, 12), 0.25)
+    params = GAParams(population=20, init_fallback=False)
+    paths = op.initialize_paths(problem.tables, params, np.random.default_rng(0))
+    if problem.goal_reachable:
+        assert len(paths) <= 20
+        assert_valid(paths, problem)
