@@ -39,7 +39,6 @@ from planning.paths import Grid
 from planning.scoring import path_record, round_sig, score_path
 from planning.selection import select_roulette
 
-
 #: what `RunResult.converged_iteration` may count (`GAParams.convergence_measure`)
 CONVERGENCE_MEASURES = ("length", "cost")
 

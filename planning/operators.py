@@ -234,9 +234,10 @@ def _initialize(problem, params, rng, draw) -> list:
 
     All connections of the population are interpolated in one batch; when a connection fails
     the node it leads to is redrawn and both of that node's connections are redone
-    (`LAYER_ATTEMPTS` rounds in all; without the fallback node by node, `_draw_sequential`). With ``params.init_fallback`` what still fails is joined
-    on the grid graph (`_graph_pieces`); without it the path is dropped and a new one drawn,
-    up to `INIT_ROUNDS` rounds (the population may then be smaller than N). Returns [] when
+    (`LAYER_ATTEMPTS` rounds in all; without the fallback node by node, `_draw_sequential`).
+    With ``params.init_fallback`` what still fails is joined on the grid graph
+    (`_graph_pieces`); without it the path is dropped and a new one drawn, up to `INIT_ROUNDS`
+    rounds (the population may then be smaller than N). Returns [] when
     the goal cannot be reached from the start (or no path could be drawn).
     """
     if not problem.goal_reachable:
@@ -313,7 +314,7 @@ def _draw_sequential(nodes, problem, rng, draw) -> list:
         col = front[rows]
         seeds = list(np.stack([nodes[rows, col], nodes[rows, col + 1]], axis=1))
         for i, c, piece in zip(rows.tolist(), col.tolist(),
-                               interpolate(seeds, problem.grid, rng)):
+                               interpolate(seeds, problem.grid, rng), strict=True):
             if piece is not None:
                 parts[i].append(piece)
                 front[i] += 1

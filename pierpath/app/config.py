@@ -163,9 +163,9 @@ TOUR_OF = {"ga": "ga+ga", "improved-ga": "ga+improved-ga", "gam": "tsp-gam+gam"}
 def ablation_variants(config: dict) -> dict[str, dict]:
     """The ablation's derived scenarios ('abl-<scenario>-<variant>'): the paper's reading
     (`paper`), each switch flipped alone (`planning.algorithms.FLIPS`), and `ours`
-    (`planning.algorithms.OURS`), each with the trials of `ablation.scenarios` and only the planners the switch
-    changes (`planning.algorithms.AFFECTS`); `base` names the scenario whose grid map, exact
-    references and seeds they share."""
+    (`planning.algorithms.OURS`), each with the trials of `ablation.scenarios` and only the
+    planners the switch changes (`planning.algorithms.AFFECTS`); `base` names the scenario
+    whose grid map, exact references and seeds they share."""
     from planning.algorithms import AFFECTS, FLIPS, OURS
 
     out = {}
