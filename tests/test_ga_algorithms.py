@@ -44,9 +44,11 @@ def test_each_algorithm_finds_a_valid_path(name):
     assert 0 <= result.converged_iteration <= SMALL.iterations
     assert result.infeasible_segments == [] and result.travel_time_s is None
     data = result.to_dict()
-    assert set(data) == {"algorithm", "feasible", "path", "length_m", "inflections",
-                         "smoothness", "fitness", "converged_iteration", "convergence",
-                         "infeasible_segments", "travel_time_s", "fitness_history"}
+    assert set(data) == {"algorithm", "found", "paper_rule_feasible", "flyable", "flow_rule",
+                         "clearance", "convergence",
+                         "unflyable_segments", "path", "length_m", "inflections",
+                         "smoothness", "fitness", "converged_iteration",
+                         "paper_rule_infeasible_segments", "travel_time_s", "fitness_history"}
     conv = data["convergence"]
     assert data["converged_iteration"] == conv["best_length"]   # the default measure
     assert 0 <= conv["best_length"] <= SMALL.iterations

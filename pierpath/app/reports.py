@@ -36,7 +36,31 @@ def folder_readme(settings: dict) -> str:
         flow_ref=", and the current per cell: speed colour, direction arrows" if flow else "",
         flow_row="| `flow.png` | the flow field's speed around the piers, with the planning "
                  "window |\n" if flow else "",
-        flow_fields=", infeasible segments, travel time" if flow else "")
+        flow_fields=(", both verdicts (the paper's rule: `paper_rule_feasible`, "
+                     "`paper_rule_infeasible_segments`; `flyable`, `unflyable_segments`), "
+                     "travel time") if flow else "")
+
+
+def _verdict_lines(summaries: dict, labels: dict) -> list[str]:
+    """report.md's section on the two verdicts: per flow scenario and planner, the success
+    rate under the paper's rule and the flyable one."""
+    rows = []
+    for name, summary in summaries.items():
+        for alg in summary["algorithms"]:
+            ours = summary["ours"][alg]
+            if "flyable_rate" in ours:
+                rows.append(f"| `{name}` | {labels.get(alg, alg)} | "
+                            f"{100 * ours['success_rate']:.0f}% | "
+                            f"{100 * ours['flyable_rate']:.0f}% |")
+    if not rows:
+        return []
+    return ["", "## Two verdicts: the paper's rule and flyable", "",
+            ("Success under the paper's rule (Algorithm 2: no move at ≥ threshold to a current "
+             "at least as fast as the vehicle) and flyable (every move has a positive ground "
+             "speed in both of its cells: a finite travel time), for every planner, flow-blind "
+             "ones included. Diagonal moves keep the scenario's clearance rule (default "
+             "no-squeeze: never between two obstacles touching at a corner)."), "",
+            "| scenario | planner | paper's rule | flyable |", "|---|---|---|---|", *rows]
 
 
 def tables_stage(summary_paths, table_dir, report_md) -> None:
@@ -74,6 +98,7 @@ def tables_stage(summary_paths, table_dir, report_md) -> None:
             continue
         lines.append(f"| {claim.text(report.LABELS)} | {result['paper']} | {result['ours']} "
                      f"| {result['supported']} |")
+    lines += _verdict_lines(summaries, report.LABELS)
     lines += ["", ("Outputs hold no clock times or library versions: a rerun gives the same "
               "bytes. The flow fields' own metadata (results/_work/flows/) records solver "
               "timings and is not part of the tables."), ""]
@@ -146,7 +171,8 @@ def crosscheck_report_stage(json_paths, out_dir) -> None:
             shutil.copyfile(path.with_suffix(".png"), tmp / path.with_suffix(".png").name)
 
 
-ABLATION_COLUMNS = ("scenario", "variant", "planner", "trials", "success", "iter_length",
+ABLATION_COLUMNS = ("scenario", "variant", "planner", "trials", "success", "flyable",
+                    "iter_length",
                     "iter_cost", "iter_within_2pct", "never_within_2pct", "length_gap_pct",
                     "e_gap_pct", "inflections")
 
@@ -204,10 +230,14 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict) -> list[dict]:
             ok = [r for r in group if r.get("path")]
             conv = [r.get("convergence") or {} for r in ok]
             within = [c.get("within_2pct_e") for c in conv]
-            share = _share_ci(sum(bool(r.get("feasible")) for r in ok), len(group))
+            share = _share_ci(sum(bool(r.get("paper_rule_feasible", r.get("feasible")))
+                                  for r in ok), len(group))
+            flyable = [r.get("flyable") for r in ok]
+            fly = (None, None, None) if any(f is None for f in flyable) or not group \
+                else _share_ci(sum(bool(f) for f in flyable), len(group))
             rows.append({
                 "scenario": base, "variant": spec["variant"], "planner": planner,
-                "trials": len(group), "success": share,
+                "trials": len(group), "success": share, "flyable": fly,
                 "iter_length": _mean_ci([c.get("best_length", r.get("converged_iteration"))
                                          for c, r in zip(conv, ok, strict=True)]),
                 "iter_cost": _mean_ci([c.get("best_cost") for c in conv]),
@@ -224,10 +254,12 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict) -> list[dict]:
 
 
 def _cells(row) -> list[str]:
-    s = row["success"]
-    success = "–" if s[0] is None else f"{100 * s[0]:.0f}% [{100 * s[1]:.0f}, {100 * s[2]:.0f}]"
+    def share(s):
+        return "–" if s[0] is None else f"{100 * s[0]:.0f}% [{100 * s[1]:.0f}, {100 * s[2]:.0f}]"
+
     never = row["never_within_2pct"]
-    return [row["scenario"], row["variant"], row["planner"], str(row["trials"]), success,
+    return [row["scenario"], row["variant"], row["planner"], str(row["trials"]),
+            share(row["success"]), share(row["flyable"]),
             _fmt(*row["iter_length"]), _fmt(*row["iter_cost"]), _fmt(*row["iter_within_2pct"]),
             "–" if never is None else f"{100 * never:.0f}%",
             _fmt(*row["length_gap_pct"], digits=2, suffix="%"),
@@ -239,8 +271,9 @@ ABLATION_HEADER = """# Ablation: each departure from the paper flipped alone
 Generated by `snakemake -c2 ablation`. `paper` is the reproduction's default (the paper's
 reading of every `ga` switch, config/README.md); each other variant flips one switch to our
 value (`ours`: all of them), and runs only the planners it changes, with the same seeds as
-`paper`. Success: the share of trials with a path that obeys the task's flow rule (the
-paper's rule), with its 95% Wilson interval. The other columns: mean ± the 95% t half-width
+`paper`. Success: the share of trials with a path that obeys the paper's flow rule
+(Algorithm 2), and flyable: every move flyable (– without a current), each with its 95%
+Wilson interval. The other columns: mean ± the 95% t half-width
 over the trials with a path, rule-breaking ones included (a flow-blind planner's on a flow
 task). Iterations: `length`, the first iteration from which the best path has its final
 length (the default measure), `cost`, the first at the planner's final own cost, `≤2% E`,
@@ -248,9 +281,9 @@ the first iteration whose best path is within 2% of the exact min E (over the tr
 there; `never`: the share that never does). Gaps: to the exact shortest path and the exact min
 E under the task's rule: a rule-breaking path may lie below them (a negative gap).
 
-""" + ("| scenario | variant | planner | trials | success | iter. length | iter. cost "
-       "| iter. ≤2% E | never ≤2% | length gap | E gap | inflections |\n") \
-    + "|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+""" + ("| scenario | variant | planner | trials | success (paper rule) | flyable "
+       "| iter. length | iter. cost | iter. ≤2% E | never ≤2% | length gap | E gap "
+       "| inflections |\n") + "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
 
 
 def ablation_stage(variants: dict, run_dirs, exact_paths, out_dir) -> None:
