@@ -86,7 +86,8 @@ def verdicts(score: PathScore | None) -> dict:
 
 def path_record(result) -> dict:
     """The JSON fields every planner's result shares (GA run, exact reference, tour): the path
-    and its score, floats rounded with `round_sig`, histories included.
+    and its score, floats rounded with `round_sig`, the fitness history included (the own-cost
+    history stays in memory).
 
     Verdicts, each named by its rule: ``paper_rule_feasible`` / ``paper_rule_infeasible_segments``
     (Algorithm 2, Eqs. 12-13, for every planner, flow-blind ones included), ``flyable`` /
@@ -107,7 +108,6 @@ def path_record(result) -> dict:
         "inflections": None if result.inflections is None else int(result.inflections),
         "smoothness": round_sig(result.smoothness),
         "fitness": round_sig(result.fitness),
-        "history": [round_sig(h) for h in result.history],
         "fitness_history": [round_sig(h) for h in result.fitness_history],
         "paper_rule_infeasible_segments": [int(i) for i in result.paper_infeasible],
         "unflyable_segments": None if unflyable is None else [int(i) for i in unflyable],

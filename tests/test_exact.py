@@ -18,7 +18,7 @@ from planning import costs, exact, flowrule, gridgraph, registry
 SQ2 = math.sqrt(2.0)
 RESULT_KEYS = {"algorithm", "found", "paper_rule_feasible", "flyable", "flow_rule",
                "clearance", "path", "length_m", "inflections", "smoothness", "fitness",
-               "converged_iteration", "history", "paper_rule_infeasible_segments",
+               "converged_iteration", "paper_rule_infeasible_segments",
                "unflyable_segments", "travel_time_s", "fitness_history"}
 
 

@@ -4,6 +4,7 @@ summary, the CFD cross-check's report."""
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 from pierpath.ground.files import atomic_dir, write_text_atomic
@@ -25,7 +26,7 @@ iteration, log axis (mean over trials, min–max band; infeasible or unflyable r
 crossed at the end) |
 | `gridmap.png`, `gridmap.npz` | the planning grid (obstacles{flow_ref}) |
 {flow_row}| `runs/<planner>/trial<k>.json` | one record per run: path, length, inflections, \
-convergence iteration, history{flow_fields} |
+convergence iteration and measures (`convergence`), fitness history{flow_fields} |
 | `exact/<reference>.json` | the exact reference planners' paths |
 """
 
@@ -229,3 +230,174 @@ def crosscheck_report_stage(json_paths, out_dir) -> None:
             path = Path(path)
             shutil.copyfile(path, tmp / path.name)
             shutil.copyfile(path.with_suffix(".png"), tmp / path.with_suffix(".png").name)
+
+
+ABLATION_COLUMNS = ("scenario", "variant", "planner", "trials", "success", "flyable",
+                    "iter_length",
+                    "iter_cost", "iter_within_2pct", "never_within_2pct", "length_gap_pct",
+                    "e_gap_pct", "inflections")
+
+
+def _mean_ci(values):
+    """Mean and the half-width of its 95% t interval (None for no values)."""
+    import numpy as np
+    from scipy import stats
+
+    values = [float(v) for v in values if v is not None]
+    if not values:
+        return None, None
+    mean = float(np.mean(values))
+    if len(values) < 2:
+        return mean, None
+    half = float(stats.t.ppf(0.975, len(values) - 1) * np.std(values, ddof=1)
+                 / np.sqrt(len(values)))
+    return mean, half
+
+
+def _share_ci(k: int, n: int):
+    """Share k/n and its 95% Wilson score interval."""
+    from scipy import stats
+
+    if n == 0:
+        return None, None, None
+    z = float(stats.norm.ppf(0.975))
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return p, max(0.0, centre - half), min(1.0, centre + half)
+
+
+def _fmt(mean, half, digits=1, suffix=""):
+    if mean is None:
+        return "–"
+    text = f"{mean:.{digits}f}{suffix}"
+    return text if half is None else f"{text} ± {half:.{digits}f}"
+
+
+def ablation_rows(variants: dict, runs: list[dict], exact: dict) -> list[dict]:
+    """One row per (scenario, variant, planner): trials, success with its Wilson interval,
+    iterations under every measure, gaps to the exact optima and inflections (mean ± 95% t
+    half-width). ``exact``: base scenario → {reference: record}."""
+    by = {}
+    for r in runs:
+        by.setdefault((r["scenario"], r["algorithm"]), []).append(r)
+    rows = []
+    for name, spec in variants.items():
+        base = spec["base"]
+        shortest = (exact.get(base, {}).get("exact") or {}).get("length_m")
+        min_e = (exact.get(base, {}).get("exact-fitness") or {}).get("fitness")
+        for planner in spec["algorithms"]:
+            group = by.get((name, planner), [])
+            ok = [r for r in group if r.get("path")]
+            conv = [r.get("convergence") or {} for r in ok]
+            within = [c.get("within_2pct_e") for c in conv]
+            share = _share_ci(sum(bool(r.get("paper_rule_feasible", r.get("feasible")))
+                                  for r in ok), len(group))
+            flyable = [r.get("flyable") for r in ok]
+            fly = (None, None, None) if any(f is None for f in flyable) or not group \
+                else _share_ci(sum(bool(f) for f in flyable), len(group))
+            rows.append({
+                "scenario": base, "variant": spec["variant"], "planner": planner,
+                "trials": len(group), "success": share, "flyable": fly,
+                "iter_length": _mean_ci([c.get("best_length", r.get("converged_iteration"))
+                                         for c, r in zip(conv, ok, strict=True)]),
+                "iter_cost": _mean_ci([c.get("best_cost") for c in conv]),
+                "iter_within_2pct": _mean_ci([w for w in within if w is not None]),
+                "never_within_2pct": (sum(w is None for w in within) / len(within)
+                                      if within and min_e is not None else None),
+                "length_gap_pct": _mean_ci([100 * (r["length_m"] / shortest - 1) for r in ok]
+                                           if shortest else []),
+                "e_gap_pct": _mean_ci([100 * (r["fitness"] / min_e - 1) for r in ok]
+                                      if min_e else []),
+                "inflections": _mean_ci([r.get("inflections") for r in ok]),
+            })
+    return rows
+
+
+def _cells(row) -> list[str]:
+    def share(s):
+        return "–" if s[0] is None else f"{100 * s[0]:.0f}% [{100 * s[1]:.0f}, {100 * s[2]:.0f}]"
+
+    never = row["never_within_2pct"]
+    return [row["scenario"], row["variant"], row["planner"], str(row["trials"]),
+            share(row["success"]), share(row["flyable"]),
+            _fmt(*row["iter_length"]), _fmt(*row["iter_cost"]), _fmt(*row["iter_within_2pct"]),
+            "–" if never is None else f"{100 * never:.0f}%",
+            _fmt(*row["length_gap_pct"], digits=2, suffix="%"),
+            _fmt(*row["e_gap_pct"], digits=2, suffix="%"), _fmt(*row["inflections"])]
+
+
+ABLATION_HEADER = """# Ablation: each departure from the paper flipped alone
+
+Generated by `snakemake -c2 ablation`. `paper` is the reproduction's default (the paper's
+reading of every `ga` switch, config/README.md); each other variant flips one switch to our
+value (`ours`: all of them), and runs only the planners it changes, with the same seeds as
+`paper`. Success: the share of trials with a path that obeys the paper's flow rule
+(Algorithm 2), and flyable: every move flyable (– without a current), each with its 95%
+Wilson interval. The other columns: mean ± the 95% t half-width
+over the trials with a path, rule-breaking ones included (a flow-blind planner's on a flow
+task). Iterations: `length`, the first iteration from which the best path has its final
+length (the default measure), `cost`, the first at the planner's final own cost, `≤2% E`,
+the first iteration whose best path is within 2% of the exact min E (over the trials that get
+there; `never`: the share that never does). Gaps: to the exact shortest path and the exact min
+E under the task's rule: a rule-breaking path may lie below them (a negative gap).
+
+""" + ("| scenario | variant | planner | trials | success (paper rule) | flyable "
+       "| iter. length | iter. cost | iter. ≤2% E | never ≤2% | length gap | E gap "
+       "| inflections |\n") + "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
+
+
+def ablation_stage(variants: dict, run_dirs, exact_paths, out_dir) -> None:
+    """results/ablation/: table.md, table.csv and ablation.png."""
+    import csv
+    import io
+
+    from pierpath.app.stages import read_runs, run_paths
+
+    runs = read_runs(run_paths(run_dirs))
+    exact = {}
+    for record in read_runs(exact_paths):
+        exact.setdefault(record["scenario"], {})[record["algorithm"]] = record
+    rows = ablation_rows(variants, runs, exact)
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(ABLATION_COLUMNS)
+    md = [ABLATION_HEADER.rstrip("\n")]
+    for row in rows:
+        cells = _cells(row)
+        writer.writerow(cells)
+        md.append("| " + " | ".join(cells) + " |")
+    with atomic_dir(out_dir) as tmp:
+        (tmp / "table.csv").write_text(buf.getvalue(), encoding="utf-8")
+        (tmp / "table.md").write_text("\n".join(md) + "\n", encoding="utf-8")
+        _plot_ablation(rows, tmp / "ablation.png")
+
+
+def _plot_ablation(rows, out_png) -> None:
+    """Mean iterations (length measure, 95% interval) per variant, one panel per scenario."""
+    import matplotlib.pyplot as plt
+
+    bases = list(dict.fromkeys(r["scenario"] for r in rows))
+    planners = list(dict.fromkeys(r["planner"] for r in rows))
+    colors = {p: f"C{k}" for k, p in enumerate(planners)}
+    fig, axes = plt.subplots(1, len(bases), figsize=(4.5 * len(bases), 4.5), squeeze=False)
+    for ax, base in zip(axes[0], bases, strict=True):
+        mine = [r for r in rows if r["scenario"] == base]
+        labels = list(dict.fromkeys(r["variant"] for r in mine))
+        for r in mine:
+            mean, half = r["iter_length"]
+            if mean is None:
+                continue
+            y = labels.index(r["variant"]) + 0.25 * (planners.index(r["planner"]) - 1)
+            ax.errorbar(mean, y, xerr=half or 0, fmt="o", color=colors[r["planner"]],
+                        label=r["planner"])
+        ax.set_yticks(range(len(labels)), labels)
+        ax.invert_yaxis()
+        ax.set_title(base)
+        ax.set_xlabel("iterations to the final length (mean, 95% CI)")
+    handles, names = axes[0][0].get_legend_handles_labels()
+    unique = dict(zip(names, handles, strict=True))
+    fig.legend(unique.values(), unique.keys(), loc="lower center", ncol=len(unique))
+    fig.tight_layout(rect=(0, 0.06, 1, 1))
+    fig.savefig(out_png, dpi=110, metadata={"Software": None})
+    plt.close(fig)

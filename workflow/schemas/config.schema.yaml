@@ -26,6 +26,12 @@ $defs:
       elite_fraction: {type: number, minimum: 0, maximum: 1}
       flow_penalty: {type: number, minimum: 0}
       exact_repairs: {type: integer, minimum: 0}
+      adaptive_mutation: {type: boolean}
+      elite_emigrates: {type: boolean}
+      baseline_loop_removal: {type: boolean}
+      shared_initialization: {type: boolean}
+      init_fallback: {type: boolean}
+      convergence_measure: {enum: [length, cost]}
   weights:
     type: object
     additionalProperties: false
@@ -112,6 +118,13 @@ properties:
       scenarios: {type: array, items: {type: string}, minItems: 1}
       iterations: {type: integer, minimum: 1}
       average_last: {type: integer, minimum: 0}
+  ablation:
+    type: object
+    additionalProperties: false
+    properties:
+      scenarios:
+        type: object
+        additionalProperties: {type: integer, minimum: 1}
   sweeps:
     type: object
     propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]*$"}

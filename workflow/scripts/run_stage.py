@@ -27,7 +27,7 @@ try:
                              flow_path=smk.input.get("flow"))
     elif stage == "plan":
         stages.plan_trials_stage(settings, smk.input.gridmap, smk.wildcards.algorithm,
-                                 smk.output.runs)
+                                 smk.output.runs, exact_json=smk.input.get("exact_fitness"))
     elif stage == "exact":
         stages.exact_stage(settings, smk.input.gridmap, smk.wildcards.algorithm, smk.output.json)
     elif stage == "report":
@@ -40,6 +40,9 @@ try:
     elif stage == "crosscheck_case":
         stages.crosscheck_case_stage(settings, smk.params.crosscheck, smk.params.case,
                                      smk.output.json, smk.output.png, threads=smk.threads)
+    elif stage == "ablation":
+        reports.ablation_stage(smk.params.variants, smk.input.runs, smk.input.exact,
+                               smk.output[0])
     elif stage == "crosscheck":
         reports.crosscheck_report_stage(smk.input, smk.output[0])
     elif stage == "assemble":
