@@ -1,0 +1,287 @@
+"""The reference flows and the protocol cross-check: the builtin solver against stored RANS
+references, judged by what planning does with it.
+
+`crosscheck_stage` reads every layout of `cfd.references.LAYOUTS` from ``data/references/``,
+solves the builtin on the reference's own mesh (regenerated with the same gmsh settings and
+checked cell for cell count), and compares both on the layout's planning grids:
+
+- strong cells (free, speed ≥ vmax): IoU at vmax and its minimum over vmax·(1 ± 4 %);
+- velocity RMSE over the free cells;
+- plan on the builtin, fly on the reference: for a fixed set of start/goal pairs across the
+  window against the current (`PAIR_ROWS`), the `exact-time` path planned on the builtin
+  grid is flown on the reference grid (`planning.flowrule.travel_time`): share flyable, and
+  its travel time against the reference's own exact-time optimum.
+
+This module imports both `cfd` and `planning`, so it lives in the application layer.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pierpath.ground.errors import UserError
+from pierpath.ground.files import atomic_dir, write_text_atomic
+
+log = logging.getLogger("pierpath")
+
+#: The committed reference folder (relative to the repository root).
+REFERENCES = "data/references"
+#: The mesh study's levels on the tandem layout: (name, mesh_size, near_size) in metres.
+MESH_LEVELS = (("coarse", 1.4, 0.14), ("medium", 1.0, 0.10), ("fine", 0.7, 0.07))
+
+
+def wake():
+    """The builtin wake the cross-check judges (the calibrated constants)."""
+    from cfd.builtin import CALIBRATED_WAKE
+
+    return CALIBRATED_WAKE
+
+
+def mesh_study_stage(work_dir, out_json, layout_name: str = "tandem_3d") -> dict:
+    """Steady simpleFoam and the builtin on the same meshes at three levels
+    (`cfd.crosscheck.mesh_study`), written as JSON."""
+    from cfd.crosscheck import mesh_study
+    from cfd.references import layout
+
+    lay = layout(layout_name)
+    out = mesh_study(lay.domain(), MESH_LEVELS, lay.window(), lay.vmax, work_dir, wake())
+    out["layout"] = layout_name
+    write_text_atomic(out_json, json.dumps(out, indent=1, sort_keys=True) + "\n")
+    return out
+
+
+#: Rows (1-based) of the start (column n − 1, downstream) and goal (column 2, upstream) cells:
+#: every start row with every goal row, 25 pairs across the window against the current.
+PAIR_ROWS = (3, 9, 15, 21, 27)
+
+
+def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
+                    near_size: float = 0.1, transient: float | None = None,
+                    periods: int | None = None, timeout: float | None = None) -> dict:
+    """Run the URANS reference of layout `name` (`cfd.openfoam.urans.run_urans`) and store it
+    on its planning grids with its provenance in `out_dir` (`cfd.references`)."""
+    import hashlib
+
+    from cfd.crosscheck import compare_grids
+    from cfd.openfoam import urans
+    from cfd.references import layout, planning_grids, raster, write_reference
+
+    lay = layout(name)
+    kw = {k: v for k, v in (("transient", transient), ("periods", periods)) if v is not None}
+    flow = urans.run_urans(lay.domain(), case_dir, mesh_size, near_size, timeout=timeout, **kw)
+    halves = flow.metadata.pop("halves")
+    grids = planning_grids(flow, lay)
+    agree = {}
+    parts = [planning_grids(type(flow)(flow.points, h, flow.metadata, mesh=flow.mesh), lay)
+             for h in halves]
+    for key in grids:
+        r = compare_grids(parts[0][key], parts[1][key], lay.vmax)
+        agree[key] = {"iou": r["iou"], "rmse": r["rmse"]}
+    md = flow.metadata
+    msh = Path(case_dir) / "mesh.msh"
+    prov = {k: md[k] for k in (
+        "solver", "kind", "turbulence", "openfoam_version", "openfoam_build", "nu",
+        "inlet_intensity", "inlet_k", "inlet_omega", "inlet_length_scale", "start", "max_co",
+        "schemes", "time_steps", "transient_end", "averaging_window", "period_transient",
+        "period", "averaged_periods", "strouhal", "cd_mean", "cl_rms",
+        "cl_amplitude_first_period", "cl_amplitude_last_period", "final_residuals",
+        "literature", "seconds")}
+    prov.update({
+        "layout": name, "role": lay.role, "note": lay.note, "domain": lay.domain().to_dict(),
+        "mirror_symmetric": lay.mirror_symmetric, "window": list(lay.window()), "n": 30,
+        "vmax": lay.vmax, "raster_spacing": 0.25,
+        "mesh": {"mesh_size": mesh_size, "near_size": near_size, "cells": md["cells"],
+                 "thickness": md["thickness"],
+                 "builder": "cfd.mesh.build_geometry extruded one layer (cfd.openfoam); "
+                            "cfd.mesh.mesh_domain(thickness=D/2) gives the same cells",
+                 "msh_sha256": hashlib.sha256(msh.read_bytes()).hexdigest()
+                 if msh.is_file() else None},
+        "halves_agreement": agree,
+    })
+    write_reference(out_dir, name, grids, raster(flow, lay), prov)
+    return prov
+
+
+def reference_pairs(n: int = 30) -> list[tuple[tuple[int, int], tuple[int, int]]]:
+    return [((n - 1, a), (2, b)) for a in PAIR_ROWS for b in PAIR_ROWS]
+
+
+def fly_on_reference(plan_grid, ref_grid, vmax: float, pairs=None,
+                     threshold_deg: float = 90.0) -> dict:
+    """Plan `exact-time` on `plan_grid`, fly each path on `ref_grid` (see the module docstring).
+
+    Returns {"pairs": [...per pair...], "share_flyable", "mean_time_ratio", "max_time_ratio",
+    "n_pairs", "n_flyable"}. A pair whose reference optimum does not exist is left out.
+    """
+    from planning.exact import NoPath, time_optimal_path
+    from planning.flowrule import infeasible_segments, travel_time
+
+    pairs = reference_pairs(ref_grid.shape[0]) if pairs is None else pairs
+    recs = []
+    for start, goal in pairs:
+        if any(ref_grid.obstacle[c[0] - 1, c[1] - 1] or plan_grid.obstacle[c[0] - 1, c[1] - 1]
+               for c in (start, goal)):
+            continue
+        try:
+            best = time_optimal_path(ref_grid, start, goal, vmax).travel_time_s
+        except NoPath:
+            continue
+        rec = {"start": list(start), "goal": list(goal), "reference_optimum_s": best}
+        try:
+            plan = time_optimal_path(plan_grid, start, goal, vmax)
+        except NoPath:
+            rec.update(planned=False, flyable=False, time_s=None, ratio=None)
+            recs.append(rec)
+            continue
+        t = travel_time(ref_grid, plan.path, vmax)
+        ok = bool(np.isfinite(t))
+        rec.update(planned=True, flyable=ok, time_s=t if ok else None,
+                   ratio=t / best if ok else None,
+                   paper_rule_breaks=int(len(infeasible_segments(ref_grid, plan.path, vmax,
+                                                                 threshold_deg))))
+        recs.append(rec)
+    ratios = [r["ratio"] for r in recs if r["ratio"] is not None]
+    n_fly = sum(r["flyable"] for r in recs)
+    return {"pairs": recs, "n_pairs": len(recs), "n_flyable": n_fly,
+            "share_flyable": n_fly / len(recs) if recs else None,
+            "mean_time_ratio": float(np.mean(ratios)) if ratios else None,
+            "max_time_ratio": float(np.max(ratios)) if ratios else None}
+
+
+def band_iou(g_ref, g_cand, vmax: float, band) -> dict:
+    """Strong-cell IoU at vmax·(1 + b) for every b of `band`, and its minimum."""
+    from cfd.crosscheck import compare_grids
+
+    values = [compare_grids(g_ref, g_cand, vmax * (1.0 + b))["iou"] for b in band]
+    return {"values": values, "min": float(min(values))}
+
+
+def reference_mesh(lay, prov: dict, msh_path) -> Path:
+    """The reference's gmsh mesh, regenerated (same settings), checked by its cell count."""
+    from cfd.mesh import mesh_domain
+
+    mesh = prov["mesh"]
+    dom = lay.domain()
+    info = mesh_domain(dom, mesh["mesh_size"], near_size=mesh["near_size"],
+                       thickness=max(p.d for p in dom.piers) / 2.0, msh_path=msh_path,
+                       msh_version=2.2)
+    if info.n_cells != mesh["cells"]:
+        raise UserError(f"reference {lay.name}: the regenerated mesh has {info.n_cells} cells, "
+                        f"the reference's {mesh['cells']} (another gmsh version?)")
+    return Path(msh_path)
+
+
+def crosscheck_layout(name: str, ref_dir, wake, work_dir, out_png=None) -> dict:
+    """Builtin (`wake`) against the stored reference `name` on its planning grids."""
+    from cfd.builtin import solve_builtin
+    from cfd.crosscheck import compare_grids, plot_comparison
+    from cfd.references import BAND, layout, planning_grids, read_reference
+
+    lay = layout(name)
+    refs, fine, prov = read_reference(ref_dir, name, symmetrize=True)
+    raw, _, _ = read_reference(ref_dir, name, symmetrize=False)
+    work_dir = Path(work_dir)
+    work_dir.mkdir(parents=True, exist_ok=True)
+    t0 = time.perf_counter()
+    msh = reference_mesh(lay, prov, work_dir / f"{name}.msh")
+    t_mesh = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    flow = solve_builtin(lay.domain(), msh_path=msh, wake=wake)
+    t_solve = time.perf_counter() - t0
+    cand = planning_grids(flow, lay)
+    vmax = lay.vmax
+    out = {"layout": name, "role": lay.role, "note": lay.note, "vmax": vmax,
+           "reference": {k: prov.get(k) for k in (
+               "solver", "kind", "turbulence", "mesh", "averaging_window", "averaged_periods",
+               "strouhal_lift", "cd_mean", "mirror_symmetric", "seconds")},
+           "builtin_cells": int(flow.metadata["n_plane_cells"]),
+           "builtin_seconds": t_mesh + t_solve, "builtin_solve_seconds": t_solve,
+           "grids": {}}
+    ref_seconds = (prov.get("seconds") or {}).get("wall")
+    out["speed_ratio"] = ref_seconds / (t_mesh + t_solve) if ref_seconds else None
+    for key in refs:
+        r = compare_grids(refs[key], cand[key], vmax)
+        b = band_iou(refs[key], cand[key], vmax, BAND)
+        entry = {"iou": r["iou"], "iou_band_min": b["min"], "iou_band": b["values"],
+                 "rmse": r["rmse"], "speed_rmse": r["speed_rmse"], "speed_bias": r["speed_bias"],
+                 "strong_reference": r["strong_reference"],
+                 "strong_candidate": r["strong_candidate"], "strong_both": r["strong_both"],
+                 "iou_raw_reference": compare_grids(raw[key], cand[key], vmax)["iou"]}
+        if key == "m5":
+            entry["fly"] = fly_on_reference(cand[key], refs[key], vmax)
+        out["grids"][key] = entry
+    if out_png is not None:
+        plot_comparison(_raster_flow(fine, lay.window(), flow.metadata["piers"]), flow,
+                        refs["m5"], cand["m5"], out_png, vmax, titles=("reference", "builtin"))
+    return out
+
+
+def _raster_flow(fine, window, piers):
+    """A FlowField of the reference's stored raster (cell centres of its h-spaced grid)."""
+    from cfd.artifact import FlowField
+
+    nx, ny = fine.shape[:2]
+    x0, y0, x1, y1 = window
+    xs = x0 + (np.arange(nx) + 0.5) * (x1 - x0) / nx
+    ys = y0 + (np.arange(ny) + 0.5) * (y1 - y0) / ny
+    gx, gy = np.meshgrid(xs, ys, indexing="ij")
+    vel = fine.reshape(-1, 2).astype(float)
+    ok = np.all(np.isfinite(vel), axis=1)
+    pts = np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)])[ok]
+    return FlowField(pts, np.column_stack([vel[ok], np.zeros(ok.sum())]),
+                     {"piers": piers, "ndim": 2, "source": "reference"})
+
+
+def _row(r: dict) -> str:
+    g5, g1 = r["grids"]["m5"], r["grids"]["m1"]
+    fly = g5["fly"]
+    ratio = "—" if fly["mean_time_ratio"] is None else f"{fly['mean_time_ratio']:.3f}"
+    sp = "—" if r["speed_ratio"] is None else f"{r['speed_ratio']:.0f}×"
+    return (f"| {r['layout']} | {r['vmax']:.3f} | {g5['iou']:.3f} | {g5['iou_band_min']:.3f} | "
+            f"{g1['iou']:.3f} | {g1['iou_band_min']:.3f} | {g5['rmse']:.3f} | "
+            f"{g5['strong_reference']} / {g5['strong_candidate']} | "
+            f"{fly['n_flyable']}/{fly['n_pairs']} | {ratio} | {r['builtin_seconds']:.1f} | {sp} |")
+
+
+HEADER = ("| layout | vmax (m/s) | IoU m5 | min IoU m5 ±4 % | IoU m1 | min IoU m1 ±4 % | "
+          "RMSE m5 (m/s) | strong ref / builtin (m5) | flyable | time ratio | builtin s | "
+          "speed-up |")
+
+
+def crosscheck_stage(ref_dir, out_dir, wake, work_dir, names=None) -> list[dict]:
+    """results/crosscheck/: report.md (training and validation tables), JSON, figures."""
+    from cfd.references import LAYOUTS
+
+    names = list(LAYOUTS) if names is None else names
+    rows = []
+    work_dir = Path(work_dir)
+    with atomic_dir(out_dir) as tmp:
+        for name in names:
+            r = crosscheck_layout(name, ref_dir, wake, work_dir, out_png=tmp / f"{name}.png")
+            (tmp / f"{name}.json").write_text(json.dumps(r, indent=1, sort_keys=True,
+                                                         default=float) + "\n")
+            rows.append(r)
+        lines = ["# Builtin solver against the RANS references", "",
+                 "Reference: time-averaged pimpleFoam URANS (k-ω SST), see data/references/ "
+                 "(provenance per layout). Both solvers on the same gmsh mesh. m5: the "
+                 "scenarios' planning grid (30 × 30 cells of 1 m, 5 × 5 sub-samples within 2 m "
+                 "of a pier); m1: plain cell centres. Mirror-symmetric layouts are compared with "
+                 "the mirror average of the reference (its symmetric mean). Fly: exact-time "
+                 "paths planned on the builtin grid and flown on the reference, 25 start/goal "
+                 "pairs across the window against the current; time ratio = flown time / the "
+                 "reference's own optimum (flyable pairs).", ""]
+        for role in ("training", "validation"):
+            sel = [r for r in rows if r["role"] == role]
+            if not sel:
+                continue
+            lines += [f"## {role.capitalize()} layouts", "", HEADER,
+                      "|" + "---|" * (HEADER.count("|") - 1)]
+            lines += [_row(r) for r in sel]
+            lines.append("")
+        (tmp / "report.md").write_text("\n".join(lines), encoding="utf-8")
+    return rows
