@@ -7,8 +7,10 @@ The references are the stored time-averaged URANS fields of `cfd.references.LAYO
    near_length; follow_flow on and off) is fitted on the TRAINING layouts only, by
    Nelder–Mead from the previous constants, maximizing the mean over the training layouts of
 
-       0.6·(IoU + min IoU over vmax ±4 %)/2 on the m5 grid
-       + 0.4·(IoU + min IoU over vmax ±4 %)/2 on the m1 grid − 0.5·RMSE/U∞,
+       0.25·(IoU + min IoU over vmax ±4 %) on the m5 grid
+       + 0.1·(IoU + min IoU over vmax ±4 %) on the m1 grid − 0.5·RMSE/U∞
+       + 0.5·(share of builtin-planned paths flyable on the reference)
+       − (mean travel-time ratio − 1),
 
    each builtin solve on the reference's own mesh (`cfd.builtin.BuiltinSolver`: meshing, FV
    geometry and LU once per layout). Prints the constants for `CALIBRATED_WAKE`.
@@ -34,7 +36,8 @@ from scipy.optimize import minimize
 from cfd.builtin import CALIBRATED_WAKE, BuiltinSolver, WakeParams
 from cfd.crosscheck import compare_grids
 from cfd.references import BAND, LAYOUTS, planning_grids, read_reference
-from pierpath.app.references import REFERENCES, crosscheck_layout, reference_mesh
+from pierpath.app.references import (REFERENCES, crosscheck_layout, fly_on_reference,
+                                     reference_mesh)
 from pierpath.ground.files import write_text_atomic
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -72,6 +75,9 @@ class Training:
             lay = LAYOUTS[name]
             grids = planning_grids(self.solvers[name].solve(wake), lay)
             out[name] = {k: _metrics(self.refs[name][k], grids[k], lay.vmax) for k in grids}
+            fly = fly_on_reference(grids["m5"], self.refs[name]["m5"], lay.vmax)
+            out[name]["fly"] = {"share_flyable": fly["share_flyable"],
+                                "mean_time_ratio": fly["mean_time_ratio"]}
         return out
 
 
@@ -80,8 +86,11 @@ def score(results) -> float:
     vals = []
     for name, r in results.items():
         u = LAYOUTS[name].inlet_speed
-        vals.append(0.3 * (r["m5"]["iou"] + r["m5"]["band_min"])
-                    + 0.2 * (r["m1"]["iou"] + r["m1"]["band_min"]) - 0.5 * r["m1"]["rmse"] / u)
+        fly = r["fly"]
+        ratio = fly["mean_time_ratio"] if fly["mean_time_ratio"] is not None else 2.0
+        vals.append(0.25 * (r["m5"]["iou"] + r["m5"]["band_min"])
+                    + 0.1 * (r["m1"]["iou"] + r["m1"]["band_min"]) - 0.5 * r["m1"]["rmse"] / u
+                    + 0.5 * fly["share_flyable"] - (ratio - 1.0))
     return float(np.mean(vals))
 
 

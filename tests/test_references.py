@@ -49,7 +49,7 @@ def test_every_layout_has_a_stored_reference_with_provenance(name):
     t0, t1 = prov["averaging_window"]
     assert t1 > t0 >= prov["transient_end"] - 1e-6
     assert prov["averaged_periods"] >= 2.5
-    assert 0.1 < prov["strouhal_lift"] < 0.6 and prov["cd_mean"] > 0
+    assert 0.1 < prov["strouhal"] < 0.6 and prov["cd_mean"] > 0
     assert prov["mesh"]["cells"] > 1000
     for key in GRIDS:
         g = grids[key]

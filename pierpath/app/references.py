@@ -88,7 +88,7 @@ def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
         "solver", "kind", "turbulence", "openfoam_version", "openfoam_build", "nu",
         "inlet_intensity", "inlet_k", "inlet_omega", "inlet_length_scale", "start", "max_co",
         "schemes", "time_steps", "transient_end", "averaging_window", "period_transient",
-        "period", "averaged_periods", "strouhal", "cd_mean", "cl_rms",
+        "period", "averaged_periods", "whole_periods", "strouhal", "strouhal_signal", "cd_mean", "cl_rms",
         "cl_amplitude_first_period", "cl_amplitude_last_period", "final_residuals",
         "literature", "seconds")}
     prov.update({
@@ -187,23 +187,30 @@ def crosscheck_layout(name: str, ref_dir, wake, work_dir, out_png=None) -> dict:
     raw, _, _ = read_reference(ref_dir, name, symmetrize=False)
     work_dir = Path(work_dir)
     work_dir.mkdir(parents=True, exist_ok=True)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     msh = reference_mesh(lay, prov, work_dir / f"{name}.msh")
-    t_mesh = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t_mesh, c_mesh = time.perf_counter() - t0, time.process_time() - c0
+    t0, c0 = time.perf_counter(), time.process_time()
     flow = solve_builtin(lay.domain(), msh_path=msh, wake=wake)
-    t_solve = time.perf_counter() - t0
+    t_solve, c_solve = time.perf_counter() - t0, time.process_time() - c0
     cand = planning_grids(flow, lay)
     vmax = lay.vmax
     out = {"layout": name, "role": lay.role, "note": lay.note, "vmax": vmax,
            "reference": {k: prov.get(k) for k in (
                "solver", "kind", "turbulence", "mesh", "averaging_window", "averaged_periods",
-               "strouhal_lift", "cd_mean", "mirror_symmetric", "seconds")},
+               "strouhal", "cd_mean", "mirror_symmetric", "seconds")},
            "builtin_cells": int(flow.metadata["n_plane_cells"]),
            "builtin_seconds": t_mesh + t_solve, "builtin_solve_seconds": t_solve,
            "grids": {}}
-    ref_seconds = (prov.get("seconds") or {}).get("wall")
-    out["speed_ratio"] = ref_seconds / (t_mesh + t_solve) if ref_seconds else None
+    ref_seconds = prov.get("seconds") or {}
+    out["builtin_cpu_seconds"] = c_mesh + c_solve
+    out["builtin_solve_cpu_seconds"] = c_solve
+    # wall times with meshing on both sides (this machine's load varies), and the solvers'
+    # own CPU times (pimpleFoam's ExecutionTime against the builtin's solve from the .msh)
+    out["speed_ratio"] = (ref_seconds["wall"] / (t_mesh + t_solve)
+                          if ref_seconds.get("wall") else None)
+    out["speed_ratio_cpu"] = (ref_seconds["cpu_pimpleFoam"] / c_solve
+                              if ref_seconds.get("cpu_pimpleFoam") else None)
     for key in refs:
         r = compare_grids(refs[key], cand[key], vmax)
         b = band_iou(refs[key], cand[key], vmax, BAND)
@@ -242,15 +249,17 @@ def _row(r: dict) -> str:
     fly = g5["fly"]
     ratio = "—" if fly["mean_time_ratio"] is None else f"{fly['mean_time_ratio']:.3f}"
     sp = "—" if r["speed_ratio"] is None else f"{r['speed_ratio']:.0f}×"
+    cpu = "—" if r.get("speed_ratio_cpu") is None else f"{r['speed_ratio_cpu']:.0f}×"
     return (f"| {r['layout']} | {r['vmax']:.3f} | {g5['iou']:.3f} | {g5['iou_band_min']:.3f} | "
             f"{g1['iou']:.3f} | {g1['iou_band_min']:.3f} | {g5['rmse']:.3f} | "
             f"{g5['strong_reference']} / {g5['strong_candidate']} | "
-            f"{fly['n_flyable']}/{fly['n_pairs']} | {ratio} | {r['builtin_seconds']:.1f} | {sp} |")
+            f"{fly['n_flyable']}/{fly['n_pairs']} | {ratio} | {r['builtin_seconds']:.1f} | {sp} | "
+            f"{cpu} |")
 
 
 HEADER = ("| layout | vmax (m/s) | IoU m5 | min IoU m5 ±4 % | IoU m1 | min IoU m1 ±4 % | "
           "RMSE m5 (m/s) | strong ref / builtin (m5) | flyable | time ratio | builtin s | "
-          "speed-up |")
+          "speed-up (wall) | speed-up (CPU, solvers) |")
 
 
 def crosscheck_stage(ref_dir, out_dir, wake, work_dir, names=None) -> list[dict]:
@@ -283,5 +292,69 @@ def crosscheck_stage(ref_dir, out_dir, wake, work_dir, names=None) -> list[dict]
                       "|" + "---|" * (HEADER.count("|") - 1)]
             lines += [_row(r) for r in sel]
             lines.append("")
+        lines += _targets(rows) + _reference_table(names, ref_dir)
         (tmp / "report.md").write_text("\n".join(lines), encoding="utf-8")
     return rows
+
+
+#: The targets of issue 14 on the validation layouts.
+TARGETS = {"iou": 0.85, "iou_band_min": 0.75, "share_flyable": 0.95, "mean_time_ratio": 1.05,
+           "speed_ratio": 50.0}
+
+
+def _targets(rows) -> list[str]:
+    val = [r for r in rows if r["role"] == "validation"]
+    if not val:
+        return []
+    g5 = [r["grids"]["m5"] for r in val]
+    n_pairs = sum(g["fly"]["n_pairs"] for g in g5)
+    n_fly = sum(g["fly"]["n_flyable"] for g in g5)
+    ratios = [p["ratio"] for g in g5 for p in g["fly"]["pairs"] if p["ratio"] is not None]
+    speed = [r["speed_ratio_cpu"] for r in val if r.get("speed_ratio_cpu")]
+    checks = [
+        (f"strong-cell IoU (m5) ≥ {TARGETS['iou']} on each",
+         ", ".join(f"{g['iou']:.2f}" for g in g5), all(g["iou"] >= TARGETS["iou"] for g in g5)),
+        (f"its minimum over vmax ±4 % ≥ {TARGETS['iou_band_min']}",
+         ", ".join(f"{g['iou_band_min']:.2f}" for g in g5),
+         all(g["iou_band_min"] >= TARGETS["iou_band_min"] for g in g5)),
+        (f"builtin-planned paths flyable on the reference ≥ {TARGETS['share_flyable']:.0%}",
+         f"{n_fly}/{n_pairs}", n_pairs > 0 and n_fly / n_pairs >= TARGETS["share_flyable"]),
+        (f"mean travel-time ratio ≤ {TARGETS['mean_time_ratio']}",
+         f"{np.mean(ratios):.3f}" if ratios else "—",
+         bool(ratios) and float(np.mean(ratios)) <= TARGETS["mean_time_ratio"]),
+        (f"builtin ≥ {TARGETS['speed_ratio']:.0f}× faster (CPU, same mesh)",
+         ", ".join(f"{v:.0f}×" for v in speed),
+         bool(speed) and min(speed) >= TARGETS["speed_ratio"]),
+    ]
+    out = ["## Targets on the validation layouts", "", "| target | value | met |",
+           "|---|---|---|"]
+    out += [f"| {t} | {v} | {'yes' if ok else 'no'} |" for t, v, ok in checks]
+    return out + [""]
+
+
+def _reference_table(names, ref_dir) -> list[str]:
+    from cfd.references import read_reference
+
+    out = ["## The references", "",
+           "Time-averaged pimpleFoam (k-ω SST) from a uniform start; the steady simpleFoam "
+           "runs never reach their residual targets at this Reynolds number (data/references/"
+           "README.md). Halves: RMSE between the means of the window's two halves on the m5 "
+           "grid (statistical convergence); mirror IoU: the raw mean's strong cells (m5) "
+           "against their mirror image (symmetric layouts).", "",
+           "| layout | cells | St | Cd | periods averaged | whole periods | halves RMSE (m/s) | "
+           "mirror IoU (raw) | pimpleFoam CPU s |", "|---|---|---|---|---|---|---|---|---|"]
+    for name in names:
+        grids, _, prov = read_reference(ref_dir, name)
+        mirror = "—"
+        if prov.get("mirror_symmetric"):
+            g = grids["m5"]
+            strong = ~g.obstacle & (g.speed >= prov["vmax"])
+            union = int((strong | strong[:, ::-1]).sum())
+            mirror = f"{(strong & strong[:, ::-1]).sum() / union:.2f}" if union else "1.00"
+        st = prov.get("strouhal")
+        out.append(f"| {name} | {prov['mesh']['cells']} | "
+                   f"{'—' if st is None else f'{st:.3f}'} | {prov['cd_mean']:.3f} | "
+                   f"{prov['averaged_periods']:.1f} | {'yes' if prov.get('whole_periods') else 'no'}"
+                   f" | {prov['halves_agreement']['m5']['rmse']:.4f} | {mirror} | "
+                   f"{prov['seconds'].get('cpu_pimpleFoam', float('nan')):.0f} |")
+    return out + [""]
