@@ -8,9 +8,9 @@
 - ``gam``: Algorithm 1: E = ω1·D + ω2·S, migration (Eqs. 4, 8), roulette selection (Eq. 9),
   segmented crossover (Eq. 10), adaptive mutation (Eq. 11: the top ``elite_fraction`` = 1/5
   exempt, the others at Pm·(1 + rank share), doubled when the population has converged), loop
-  removal; with
-  ``problem.vmax`` set (and a map with flow) also the flow rule of section 3.2 (Algorithm 2):
-  a penalty ``params.flow_penalty`` per infeasible segment in the cost and a replanning step.
+  removal (inside every operator, `planning.operators`); with ``problem.vmax`` set (and a map
+  with flow) also the flow rule of section 3.2 (Algorithm 2): a penalty
+  ``params.flow_penalty`` per infeasible segment in the cost and a replanning step.
 
 All three keep the best path out of the operators (elitism, `planning.evolution.evolve`).
 The conventional and improved GA are flow-blind, as in the paper. `RunResult.fitness` is E of
@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -30,15 +29,15 @@ from scipy import ndimage, sparse
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
+from planning import gridgraph
 from planning import operators as op
-from planning.costs import moves
+from planning.checks import check_task
 from planning.evolution import Recipe, evolve
-from planning.flowrule import (
-    DEFAULT_THRESHOLD_DEG,
-    infeasible_steps,
-)
+from planning.flowrepair import replan_flow
+from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.paths import Grid, is_valid_path
 from planning.scoring import path_record, score_path
+from planning.selection import select_roulette
 
 
 @dataclass(frozen=True)
@@ -107,18 +106,8 @@ class PathProblem:
         self.goal = gridmap.check_cell(goal, "goal")
         if self.start == self.goal:
             raise UserError(f"start and goal are the same cell {self.start}")
-        weights = tuple(float(w) for w in weights)
-        if (len(weights) != 2 or not all(math.isfinite(w) for w in weights)
-                or not weights[0] > 0 or weights[1] < 0):
-            raise UserError(f"weights {weights} must be ω1 > 0 (per metre) and ω2 ≥ 0 (per "
-                            f"unit of smoothness cost), both finite")
-        self.weights = weights
-        if vmax is not None and not float(vmax) > 0:
-            raise UserError(f"vmax = {vmax} must be a positive speed in m/s")
-        self.vmax = None if vmax is None else float(vmax)
-        self.threshold_deg = float(threshold_deg)
-        if not 0 < self.threshold_deg <= 180:
-            raise UserError(f"threshold_deg = {threshold_deg} must be in (0, 180]")
+        # vmax on a map without flow is accepted: the problem is then flow-blind
+        self.vmax, self.weights, self.threshold_deg = check_task(vmax, weights, threshold_deg)
 
     @property
     def ndim(self) -> int:
@@ -196,24 +185,31 @@ class PathProblem:
         return Grid(self.blocked | self.strong)
 
     @functools.cached_property
+    def tables(self) -> op.PathTables:
+        """The tables the operators use (`planning.operators.PathTables`), built once."""
+        flow = self.flow_aware
+        return op.PathTables(
+            grid=self.grid, start_cell=self.start_cell, goal_cell=self.goal_cell,
+            goal_reachable=self.goal_reachable, layer_cells=tuple(self.layer_cells),
+            cell_size=float(self.gridmap.cell_size), weights=self.weights, flow_aware=flow,
+            flow_bad=self.flow_bad, strong_cells=self.strong_cells,
+            flow_grid=self.flow_grid if flow else None,
+            grid_graph=lambda: self.grid_graph, flow_graph=lambda: self.flow_graph)
+
+    @functools.cached_property
     def flow_bad(self) -> np.ndarray:
         """(n_cells, 3**ndim) bool: the move of that code from that cell breaks the flow rule
-        (Eqs. 12-13, judged in both end cells as `infeasible_segments` does)."""
+        (`planning.gridgraph.flow_bad_table`); all False when flow-blind."""
         grid = self.grid
-        table = np.zeros((grid.size, 3 ** self.ndim), dtype=bool)
         if not self.flow_aware:
-            return table
-        velocity = self.gridmap.velocity[tuple(grid.coords.T - 1)]
-        for m, code in zip(grid.moves, grid.code(grid.moves).tolist()):
-            dest = grid.coords + m
-            inside = np.all((dest >= 1) & (dest <= grid.hi), axis=1)
-            src = np.flatnonzero(inside)
-            dst = grid.number(dest[inside])
-            direction = np.broadcast_to(m, (len(src), self.ndim))
-            table[src, code] = (
-                infeasible_steps(direction, velocity[src], self.vmax, self.threshold_deg)
-                | infeasible_steps(direction, velocity[dst], self.vmax, self.threshold_deg))
-        return table
+            return np.zeros((grid.size, 3 ** self.ndim), dtype=bool)
+        return gridgraph.flow_bad_table(grid.coords, grid.hi, self._cell_velocity, self.vmax,
+                                        self.threshold_deg)
+
+    @functools.cached_property
+    def _cell_velocity(self) -> np.ndarray:
+        """(n_cells, ndim) current by cell number."""
+        return self.gridmap.velocity[tuple(self.grid.coords.T - 1)]
 
     @functools.cached_property
     def strong(self) -> np.ndarray:
@@ -234,31 +230,11 @@ class PathProblem:
         return self._graph(False)
 
     def _graph(self, with_flow: bool) -> sparse.csr_matrix:
-        gm = self.gridmap
-        shape = np.array(gm.shape)
-        ok = self._component
-        velocity = gm.velocity if with_flow else None
-        cells = np.argwhere(ok)
-        rows, cols, weights = [], [], []
-        for m in moves(self.ndim):
-            dest = cells + m
-            inside = np.all((dest >= 0) & (dest < shape), axis=1)
-            src, dst = cells[inside], dest[inside]
-            keep = ok[tuple(dst.T)]
-            src, dst = src[keep], dst[keep]
-            direction = np.broadcast_to(m, src.shape)
-            if with_flow:
-                bad = (infeasible_steps(direction, velocity[tuple(src.T)], self.vmax,
-                                        self.threshold_deg)
-                       | infeasible_steps(direction, velocity[tuple(dst.T)], self.vmax,
-                                          self.threshold_deg))
-                src, dst = src[~bad], dst[~bad]
-            rows.append(gm.number(src + 1))
-            cols.append(gm.number(dst + 1))
-            weights.append(np.full(len(src), float(np.linalg.norm(m))))
-        n = gm.n_cells
-        return sparse.csr_matrix((np.concatenate(weights), (np.concatenate(rows),
-                                                            np.concatenate(cols))), shape=(n, n))
+        edges = gridgraph.grid_edges(self._component)
+        if with_flow:
+            edges = edges.subset(gridgraph.flow_allowed(edges, self._cell_velocity, self.vmax,
+                                                        self.threshold_deg))
+        return edges.graph()
 
 
 # --- recipes ----------------------------------------------------------------------------------
@@ -276,19 +252,16 @@ def _evaluate_gam(paths, problem, params):
 
 CONVENTIONAL_GA = Recipe(
     name="ga", initialize=op.initialize_paths, evaluate=_evaluate_length,
-    steps=(op.select_roulette, op.crossover_common, op.mutate, op.remove_all_loops))
+    steps=(select_roulette, op.crossover_common, op.mutate))
 
 IMPROVED_GA = Recipe(
     name="improved-ga", initialize=op.initialize_paths, evaluate=_evaluate_smooth,
-    steps=(op.select_roulette, op.crossover_common, op.mutate, op.remove_all_loops))
+    steps=(select_roulette, op.crossover_common, op.mutate))
 
 GAM = Recipe(
     name="gam", initialize=op.initialize_paths, evaluate=_evaluate_gam,
-    steps=(op.migrate, op.select_roulette, op.crossover_segmented, op.mutate_adaptive,
-           op.remove_all_loops, op.replan_flow))
-
-#: algorithm name -> Recipe
-ALGORITHMS = {"ga": CONVENTIONAL_GA, "improved-ga": IMPROVED_GA, "gam": GAM}
+    steps=(op.migrate, select_roulette, op.crossover_segmented, op.mutate_adaptive,
+           replan_flow))
 
 
 # --- results ----------------------------------------------------------------------------------
@@ -319,28 +292,18 @@ class RunResult:
                 "converged_iteration": int(self.converged_iteration)}
 
 
-def get_recipe(algorithm: str) -> Recipe:
-    """The recipe of a GA name; UserError listing the known names otherwise."""
-    try:
-        return ALGORITHMS[algorithm]
-    except (KeyError, TypeError):
-        raise UserError(f"unknown algorithm {algorithm!r}; known: "
-                        f"{', '.join(sorted(ALGORITHMS))}") from None
-
-
-def run_planner(problem: PathProblem, algorithm: str, params: GAParams,
-                rng: np.random.Generator, on_iteration=None) -> RunResult:
-    """Run one GA of the family on a problem and measure its best path."""
-    recipe = get_recipe(algorithm)
+def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
+                rng: np.random.Generator) -> RunResult:
+    """Run one GA recipe of the family on a problem and measure its best path (by name:
+    `planning.registry.run_planner`)."""
+    algorithm = recipe.name
     fitness_history = []
 
     def report(iteration, cost, best):
         coords = problem.grid.to_coords(best)
         fitness_history.append(score_path(problem.gridmap, coords, problem.weights).fitness)
-        if on_iteration is not None:
-            on_iteration(iteration, cost, coords)
 
-    evolution = evolve(recipe, problem, params, rng, on_iteration=report)
+    evolution = evolve(recipe, problem.tables, params, rng, on_iteration=report)
     path = None if evolution.best is None else problem.grid.to_coords(evolution.best)
     if path is None or not is_valid_path(path, problem.gridmap, problem.start, problem.goal):
         return RunResult(algorithm=algorithm, path=None, feasible=False, length_m=None,
