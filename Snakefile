@@ -1,7 +1,8 @@
 # pierpath workflow: flow field around bridge piers -> planning grid -> GA path plans -> tables.
 #   snakemake -c2 results/piers4     one scenario (its folder under results/)
 #   snakemake -c2 all                every scenario (the default target)
-#   snakemake -c2 crosscheck         builtin solver against OpenFOAM (needs OpenFOAM)
+#   snakemake -c2 crosscheck         builtin solver against the stored RANS references
+#   snakemake -c2 references         the URANS references and the mesh study (needs OpenFOAM)
 #   snakemake -c2 sweeps             every parameter sweep of the config's `sweeps`
 # The config is config/config.yaml (documented in config/README.md); it is validated on start.
 import sys
@@ -48,6 +49,7 @@ include: "workflow/rules/cfd.smk"
 include: "workflow/rules/plan.smk"
 include: "workflow/rules/report.smk"
 include: "workflow/rules/sweep.smk"
+include: "workflow/rules/references.smk"
 include: "workflow/rules/crosscheck.smk"
 
 

@@ -4,7 +4,7 @@ The references are the stored time-averaged URANS fields of `cfd.references.LAYO
 (data/references/, `snakemake -c2 references` makes them). The protocol:
 
 1. ``fit``: every knob of `cfd.builtin.WakeParams` (cd, k_width, x_origin, near_factor,
-   near_length; follow_flow on and off) is fitted on the TRAINING layouts only, by
+   near_length, ambient_nu; follow_flow on and off) is fitted on the TRAINING layouts only, by
    Nelder–Mead from the previous constants, maximizing the mean over the training layouts of
 
        0.25·(IoU + min IoU over vmax ±4 %) on the m5 grid
@@ -42,9 +42,9 @@ from pierpath.ground.files import write_text_atomic
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = Path(__file__).resolve().parent / "out"
-KNOBS = ("cd", "k_width", "x_origin", "near_factor", "near_length")
-LOWER = np.array([0.02, 0.05, 0.25, 0.2, 0.1])
-UPPER = np.array([1.5, 1.0, 8.0, 8.0, 6.0])
+KNOBS = ("cd", "k_width", "x_origin", "near_factor", "near_length", "ambient_nu")
+LOWER = np.array([0.02, 0.05, 0.25, 0.2, 0.1, 0.0])
+UPPER = np.array([1.5, 1.0, 8.0, 8.0, 6.0, 0.1])
 #: Targets on the validation layouts (issue 14).
 TARGETS = {"iou": 0.85, "iou_band_min": 0.75, "share_flyable": 0.95, "mean_time_ratio": 1.05,
            "speed_ratio": 50.0}
@@ -110,8 +110,9 @@ def fit(args):
     train = Training(names, OUT / "meshes")
     summary = {"training": names, "runs": []}
     best_all = None
+    start = CALIBRATED_WAKE if args.start is None else WakeParams(**json.loads(args.start))
     for follow in (False, True):
-        base = replace(CALIBRATED_WAKE, follow_flow=follow)
+        base = replace(start, follow_flow=follow)
         best = [score(train.evaluate(base)), base]
 
         def objective(z):
@@ -176,6 +177,8 @@ def main():
     sub = ap.add_subparsers(dest="command", required=True)
     f = sub.add_parser("fit", help="fit the wake knobs on the training layouts")
     f.add_argument("--evals", type=int, default=150, help="Nelder-Mead evaluations per run")
+    f.add_argument("--start", help="WakeParams fields as JSON to start from (default: "
+                   "CALIBRATED_WAKE)")
     r = sub.add_parser("report", help="every layout's metrics for one wake")
     r.add_argument("--wake", choices=("calibrated", "textbook", "potential"),
                    default="calibrated")

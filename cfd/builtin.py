@@ -99,6 +99,15 @@ class WakeParams:
         1 + (near_factor − 1)·exp(−(x − x_pier)/(near_length·D)). 1.0 (default) keeps the
         pure similarity law; about 4 (with x_origin 4) widens the fast band beside the
         piers at the cost of a ~2 % slow-down 3D upstream. A calibration knob, not a law.
+    follow_flow: centre each wake on the streamline of the wake-free potential flow that
+        leaves the pier's rear (`wake_centrelines`) instead of the straight line y = y_pier:
+        a wake is carried by the mean flow, so in a staggered group or near a wall it bends
+        with the outer stream (one more potential solve per mesh).
+    ambient_nu: eddy viscosity of the surrounding flow (m²/s). A wake in a turbulent stream
+        spreads faster than in a quiet one: its Gaussian's variance grows by 2·ν_a·t
+        (t = (x − x_pier)/U∞), b² = b_law² + 4·ln2·ν_a·t, at the same momentum deficit, so
+        the far wake recovers sooner (0: the similarity law alone). The inlet turbulence of
+        the OpenFOAM cases (5 %, mixing length 0.07 D) carries ν_t ≈ 5e-3 m²/s.
     """
 
     cd: float = 0.7
@@ -109,6 +118,8 @@ class WakeParams:
     conserve_mass: bool = True
     near_factor: float = 1.0
     near_length: float = 3.0
+    follow_flow: bool = False
+    ambient_nu: float = 0.0
 
     def __post_init__(self):
         for name in ("cd", "k_width", "max_deficit"):
@@ -117,6 +128,8 @@ class WakeParams:
         if not self.near_factor > 0 or not self.near_length > 0:
             raise UserError(f"wake: near_factor and near_length must be positive, got "
                             f"{self.near_factor}, {self.near_length}")
+        if not self.ambient_nu >= 0:
+            raise UserError(f"wake: ambient_nu must be non-negative, got {self.ambient_nu}")
         if not self.x_origin > 0:
             raise UserError(f"wake: x_origin must be positive (in D), got {self.x_origin}")
 
@@ -131,8 +144,9 @@ CALIBRATED_WAKE = WakeParams(cd=0.3, k_width=0.275, x_origin=4.0, max_deficit=1.
 
 
 # ------------------------------------------------------------------------------------- wake
-def pier_drag_coefficients(domain: Domain, wake: WakeParams) -> np.ndarray:
-    """Effective C_D of every pier: C_D·a² with a the approach speed left by upstream wakes."""
+def pier_drag_coefficients(domain: Domain, wake: WakeParams, lines=None) -> np.ndarray:
+    """Effective C_D of every pier: C_D·a² with a the approach speed left by upstream wakes
+    (`lines`: the wake centrelines of `wake_centrelines`, None for straight wakes)."""
     piers = domain.piers
     cd = np.full(len(piers), wake.cd)
     if not wake.shelter:
@@ -141,35 +155,69 @@ def pier_drag_coefficients(domain: Domain, wake: WakeParams) -> np.ndarray:
         p = piers[i]
         front = np.array([[p.x - p.r, p.y]])
         upstream = [j for j in range(len(piers)) if piers[j].x < p.x - 1e-9]
-        deficit = sum(_single_wake(front, piers[j], cd[j], wake, domain.inlet_speed)[0]
+        deficit = sum(_single_wake(front, piers[j], cd[j], wake, domain.inlet_speed,
+                                   None if lines is None else lines[j])[0]
                       for j in upstream) if upstream else 0.0
         a = float(np.clip(1.0 - deficit / domain.inlet_speed, 0.0, 1.0))
         cd[i] = wake.cd * a * a
     return cd
 
 
-def _single_wake(xy: np.ndarray, p, cd: float, wake: WakeParams, u_inf: float) -> np.ndarray:
+def _single_wake(xy: np.ndarray, p, cd: float, wake: WakeParams, u_inf: float,
+                 line=None) -> np.ndarray:
+    yc = p.y if line is None else np.interp(xy[:, 0], line[0], line[1])
     xi = xy[:, 0] - p.x + wake.x_origin * p.d
     xi = np.maximum(xi, 1e-12)
     b = wake.k_width * np.sqrt(cd * p.d * xi)
+    if wake.ambient_nu > 0:
+        # the ambient eddy viscosity spreads the Gaussian (variance 2·ν_a·t, t = x / U∞)
+        b = np.sqrt(b * b + 4.0 * math.log(2.0) * wake.ambient_nu
+                    * np.maximum(xy[:, 0] - p.x, 0.0) / u_inf)
     us = u_inf * cd * p.d / (2.0 * b * _GAUSS)
     t = np.clip((xy[:, 0] - p.x) / p.r, 0.0, 1.0)
     ramp = t * t * (3.0 - 2.0 * t)
     if wake.near_factor != 1.0:
         ramp = ramp * (1.0 + (wake.near_factor - 1.0)
                        * np.exp(-np.maximum(xy[:, 0] - p.x, 0.0) / (wake.near_length * p.d)))
-    return ramp * us * np.exp(-math.log(2.0) * ((xy[:, 1] - p.y) / b) ** 2)
+    return ramp * us * np.exp(-math.log(2.0) * ((xy[:, 1] - yc) / b) ** 2)
 
 
-def wake_deficit(xy, domain: Domain, wake: WakeParams) -> np.ndarray:
-    """Streamwise velocity deficit u_d (m/s) of all pier wakes at the points `xy` (N, 2)."""
+def wake_deficit(xy, domain: Domain, wake: WakeParams, lines=None) -> np.ndarray:
+    """Streamwise velocity deficit u_d (m/s) of all pier wakes at the points `xy` (N, 2).
+
+    `lines`: per pier the wake centreline (xs, ys) of `wake_centrelines`; None: straight.
+    """
     xy = np.asarray(xy, dtype=float)[:, :2]
-    cds = pier_drag_coefficients(domain, wake)
+    cds = pier_drag_coefficients(domain, wake, lines)
     total = np.zeros(len(xy))
-    for p, cd in zip(domain.piers, cds):
+    for i, (p, cd) in enumerate(zip(domain.piers, cds)):
         if cd > 0:
-            total += _single_wake(xy, p, cd, wake, domain.inlet_speed)
+            total += _single_wake(xy, p, cd, wake, domain.inlet_speed,
+                                  None if lines is None else lines[i])
     return np.minimum(total, wake.max_deficit * domain.inlet_speed)
+
+
+def wake_centrelines(centroids: np.ndarray, velocity: np.ndarray, domain: Domain,
+                     step: float = 0.25) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Per pier the streamline (xs, ys) of `velocity` (cell values at `centroids`) from the
+    pier's rear point to the outlet: dy/dx = v/u (explicit steps of `step` m, the velocity the
+    mean of the 4 nearest cells, the slope limited to ±1). x < x_pier keeps y = y_pier."""
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(centroids)
+    lines = []
+    for p in domain.piers:
+        xs = np.arange(p.x + p.r, domain.length, step)
+        ys = np.empty_like(xs)
+        y = p.y
+        for k, x in enumerate(xs):
+            ys[k] = y
+            _, idx = tree.query([x, y], k=4)
+            u, v = velocity[idx, :2].mean(axis=0)
+            y = float(np.clip(y + step * np.clip(v / max(u, 1e-6), -1.0, 1.0), 0.0,
+                              domain.width))
+        lines.append((np.r_[p.x, xs], np.r_[p.y, ys]))
+    return lines
 
 
 def inverse_c_factor(z, height: float, a: float = INVERSE_C_A) -> np.ndarray:
@@ -297,97 +345,119 @@ def _lsq_gradient(m: _FVMesh):
     return G[0], G[1], Nq[0], Nq[1]
 
 
-def _solve_potential(m: _FVMesh, u_inf: float, ud_face: np.ndarray):
-    """Solve for φ; return its cell gradient (N, 2), the total face fluxes and solver info."""
-    n, nf = len(m.area), len(m.owner)
-    inner = m.neigh >= 0
-    P, N = m.owner, m.neigh
-    fi = np.flatnonzero(inner)
-    fd = np.flatnonzero(m.kind == OUTLET)
-    fid = np.concatenate([fi, fd])
-    xo = np.where(inner[:, None], m.centroid[np.maximum(N, 0)], m.mid)
-    d = xo - m.centroid[P]
-    dS = (d * m.S).sum(axis=1)
-    if np.any(dS[fid] <= 0):
-        raise UserError("builtin: the mesh has inverted or badly skewed cells (centroid "
-                        "line crosses a face backwards)")
-    S2 = (m.S * m.S).sum(axis=1)
-    coef = S2 / dS                          # over-relaxed orthogonal part |S|²/(d·S)
-    T = m.S - coef[:, None] * d             # non-orthogonal remainder
-    lam = np.where(inner, ((xo - m.mid) * d).sum(axis=1) / (d * d).sum(axis=1), 1.0)
-    Sx = m.S[:, 0]
-    # Neumann data: ∇φ·n on inlet (total inflow U∞), sides and walls (no total flux)
-    neu = (~inner) & (m.kind != OUTLET)
-    Slen = np.sqrt(S2)
-    f_neu = np.where(m.kind == INLET, -u_inf * Slen, 0.0)   # prescribed total flux u·S
-    q = np.where(neu, f_neu / Slen + ud_face * Sx / Slen, 0.0)  # ∇φ·n = u·n + u_d n_x
-    Gx, Gy, Nx, Ny = _lsq_gradient(m)
-    g0x, g0y = Nx @ q, Ny @ q
-    nid = len(fid)
-    ri = np.arange(nid)
-    # face flux operator F = C·φ + Tcorr·(interp of G·φ + g0)  on interior + outlet faces
-    C = sp.csr_matrix((np.concatenate([-coef[fid], coef[fi]]),
-                       (np.concatenate([ri, ri[:len(fi)]]), np.concatenate([P[fid], N[fi]]))),
-                      shape=(nid, n))
-    Ix = sp.csr_matrix((np.concatenate([lam[fid], 1.0 - lam[fi]]),
-                        (np.concatenate([ri, ri[:len(fi)]]), np.concatenate([P[fid], N[fi]]))),
-                       shape=(nid, n))
-    Tx, Ty = sp.diags(T[fid, 0]), sp.diags(T[fid, 1])
-    K = Tx @ Ix @ Gx + Ty @ Ix @ Gy
-    k0 = T[fid, 0] * (Ix @ g0x) + T[fid, 1] * (Ix @ g0y)
-    Dv = sp.csr_matrix((np.concatenate([np.ones(nid), -np.ones(len(fi))]),
-                        (np.concatenate([P[fid], N[fi]]), np.concatenate([ri, ri[:len(fi)]]))),
-                       shape=(n, nid))
-    A0 = (Dv @ C).tocsc()
-    A = (A0 + Dv @ K).tocsr()
-    neu_flux = np.zeros(n)
-    np.add.at(neu_flux, P[neu], f_neu[neu])
-    wake_src = Dv @ (ud_face[fid] * Sx[fid])
-    b = wake_src - neu_flux - Dv @ k0
-    t0 = time.perf_counter()
-    perm = reverse_cuthill_mckee(A0.tocsr(), symmetric_mode=True)
-    lu = spla.splu(A0[perm][:, perm].tocsc(), permc_spec="MMD_AT_PLUS_A",
-                   options={"SymmetricMode": True})
+class _Potential:
+    """∇²φ = ∂u_d/∂x on one mesh: the operators and the LU preconditioner are built once
+    (they do not depend on the wake), `solve` takes the wake deficit on the faces."""
 
-    def precondition(r):
+    def __init__(self, m: _FVMesh, u_inf: float):
+        n = len(m.area)
+        inner = m.neigh >= 0
+        P, N = m.owner, m.neigh
+        fi = np.flatnonzero(inner)
+        fd = np.flatnonzero(m.kind == OUTLET)
+        fid = np.concatenate([fi, fd])
+        xo = np.where(inner[:, None], m.centroid[np.maximum(N, 0)], m.mid)
+        d = xo - m.centroid[P]
+        dS = (d * m.S).sum(axis=1)
+        if np.any(dS[fid] <= 0):
+            raise UserError("builtin: the mesh has inverted or badly skewed cells (centroid "
+                            "line crosses a face backwards)")
+        S2 = (m.S * m.S).sum(axis=1)
+        coef = S2 / dS                          # over-relaxed orthogonal part |S|²/(d·S)
+        T = m.S - coef[:, None] * d             # non-orthogonal remainder
+        lam = np.where(inner, ((xo - m.mid) * d).sum(axis=1) / (d * d).sum(axis=1), 1.0)
+        # Neumann data: ∇φ·n on inlet (total inflow U∞), sides and walls (no total flux)
+        self.neu = (~inner) & (m.kind != OUTLET)
+        self.Slen = np.sqrt(S2)
+        self.f_neu = np.where(m.kind == INLET, -u_inf * self.Slen, 0.0)  # total flux u·S
+        self.Sx, self.T, self.fid, self.fi, self.m = m.S[:, 0], T, fid, fi, m
+        self.Gx, self.Gy, self.Nx, self.Ny = _lsq_gradient(m)
+        nid = len(fid)
+        ri = np.arange(nid)
+        rows = np.concatenate([ri, ri[:len(fi)]])
+        cols = np.concatenate([P[fid], N[fi]])
+        # face flux F = C·φ + Tcorr·(interp of G·φ + g0) on interior + outlet faces
+        self.C = sp.csr_matrix((np.concatenate([-coef[fid], coef[fi]]), (rows, cols)),
+                               shape=(nid, n))
+        self.Ix = sp.csr_matrix((np.concatenate([lam[fid], 1.0 - lam[fi]]), (rows, cols)),
+                                shape=(nid, n))
+        Tx, Ty = sp.diags(T[fid, 0]), sp.diags(T[fid, 1])
+        self.K = (Tx @ self.Ix @ self.Gx + Ty @ self.Ix @ self.Gy).tocsr()
+        self.Dv = sp.csr_matrix((np.concatenate([np.ones(nid), -np.ones(len(fi))]),
+                                 (cols, rows)), shape=(n, nid))
+        A0 = (self.Dv @ self.C).tocsc()
+        self.A = (A0 + self.Dv @ self.K).tocsr()
+        self.neu_flux = np.zeros(n)
+        np.add.at(self.neu_flux, P[self.neu], self.f_neu[self.neu])
+        t0 = time.perf_counter()
+        self.perm = reverse_cuthill_mckee(A0.tocsr(), symmetric_mode=True)
+        self.lu = spla.splu(A0[self.perm][:, self.perm].tocsc(), permc_spec="MMD_AT_PLUS_A",
+                            options={"SymmetricMode": True})
+        self.setup_seconds = time.perf_counter() - t0
+        self._phi = None
+        self._lines = None
+
+    def free_streamlines(self, domain: Domain):
+        """`wake_centrelines` of the wake-free potential flow (computed once, then kept)."""
+        if self._lines is None:
+            _, grad0, _, _ = self.solve(np.zeros(len(self.m.owner)))
+            self._lines = wake_centrelines(self.m.centroid, grad0, domain)
+        return self._lines
+
+    def _precondition(self, r):
         out = np.empty_like(r)
-        out[perm] = lu.solve(r[perm])
+        out[self.perm] = self.lu.solve(r[self.perm])
         return out
 
-    M = spla.LinearOperator(A.shape, precondition)
-    iters = [0]
+    def solve(self, ud_face: np.ndarray):
+        """(φ, cell gradient (N, 2), face total flux, solver info) for the face deficit."""
+        fid, fi, T = self.fid, self.fi, self.T
+        q = np.where(self.neu, self.f_neu / self.Slen + ud_face * self.Sx / self.Slen, 0.0)
+        g0x, g0y = self.Nx @ q, self.Ny @ q   # ∇φ·n = u·n + u_d n_x on Neumann faces
+        k0 = T[fid, 0] * (self.Ix @ g0x) + T[fid, 1] * (self.Ix @ g0y)
+        b = self.Dv @ (ud_face[fid] * self.Sx[fid]) - self.neu_flux - self.Dv @ k0
+        t0 = time.perf_counter()
+        M = spla.LinearOperator(self.A.shape, self._precondition)
+        iters = [0]
 
-    def count(_):
-        iters[0] += 1
+        def count(_):
+            iters[0] += 1
 
-    phi, status = spla.gmres(A, b, M=M, rtol=GMRES_RTOL, atol=0.0, restart=GMRES_RESTART,
-                             maxiter=GMRES_MAXITER, callback=count, callback_type="pr_norm")
-    if status != 0:
-        raise RuntimeError(f"builtin: GMRES did not converge (status {status})")
-    res = float(np.linalg.norm(A @ phi - b) / max(np.linalg.norm(b), 1e-300))
-    solve_s = time.perf_counter() - t0
-    gx = Gx @ phi + g0x
-    gy = Gy @ phi + g0y
-    flux = np.zeros(nf)
-    flux[fid] = C @ phi + K @ phi + k0 - ud_face[fid] * Sx[fid]
-    flux[neu] = f_neu[neu]
-    info = {"linear_solver": LINEAR_SOLVER,
-            "gmres_iterations": iters[0], "relative_residual": res,
-            "solve_seconds": round(solve_s, 3)}
-    return np.column_stack([gx, gy]), flux, info
+        phi, status = spla.gmres(self.A, b, x0=self._phi, M=M, rtol=GMRES_RTOL, atol=0.0,
+                                 restart=GMRES_RESTART, maxiter=GMRES_MAXITER,
+                                 callback=count, callback_type="pr_norm")
+        if status != 0:
+            raise RuntimeError(f"builtin: GMRES did not converge (status {status})")
+        self._phi = phi
+        res = float(np.linalg.norm(self.A @ phi - b) / max(np.linalg.norm(b), 1e-300))
+        flux = np.zeros(len(self.m.owner))
+        flux[fid] = self.C @ phi + self.K @ phi + k0 - ud_face[fid] * self.Sx[fid]
+        flux[self.neu] = self.f_neu[self.neu]
+        info = {"linear_solver": LINEAR_SOLVER,
+                "gmres_iterations": iters[0], "relative_residual": res,
+                "solve_seconds": round(self.setup_seconds + time.perf_counter() - t0, 3)}
+        return phi, np.column_stack([self.Gx @ phi + g0x, self.Gy @ phi + g0y]), flux, info
 
 
-def solve_plane(m: _FVMesh, domain: Domain, wake: WakeParams | None):
-    """The 2D field at the cell centroids: velocity (N, 2) and solver info."""
+def solve_plane(m: _FVMesh, domain: Domain, wake: WakeParams | None,
+                potential: _Potential | None = None):
+    """The 2D field at the cell centroids: velocity (N, 2) and solver info.
+
+    `potential`: the mesh's `_Potential` when reused across wakes (built here otherwise).
+    """
     u_inf = domain.inlet_speed
+    pot = potential or _Potential(m, u_inf)
+    lines = None
     if wake is None:
         ud_face = np.zeros(len(m.owner))
         ud_cell = np.zeros(len(m.area))
     else:
-        ud_face = wake_deficit(m.mid, domain, wake)
-        ud_cell = wake_deficit(m.centroid, domain, wake)
+        if wake.follow_flow:
+            lines = pot.free_streamlines(domain)
+        ud_face = wake_deficit(m.mid, domain, wake, lines)
+        ud_cell = wake_deficit(m.centroid, domain, wake, lines)
     src = ud_face if (wake is not None and wake.conserve_mass) else np.zeros_like(ud_face)
-    grad, flux, info = _solve_potential(m, u_inf, src)
+    _, grad, flux, info = pot.solve(src)
     vel = grad.copy()
     vel[:, 0] -= ud_cell
     inflow = -flux[m.kind == INLET].sum()
@@ -400,6 +470,9 @@ def solve_plane(m: _FVMesh, domain: Domain, wake: WakeParams | None):
         n_hat = m.S[walls] / np.linalg.norm(m.S[walls], axis=1)[:, None]
         un = np.abs((vel[m.owner[walls]] * n_hat).sum(axis=1))
         info["wall_normal_velocity_max"] = float(un.max() / u_inf)
+    if lines is not None:
+        info["wake_centreline_max_offsets"] = [round(float(ys[np.argmax(np.abs(ys - ys[0]))]
+                                                       - ys[0]), 4) for _, ys in lines]
     return vel, info
 
 
@@ -488,6 +561,83 @@ def _centroids_of(grid) -> np.ndarray:
 
 
 # ------------------------------------------------------------------------------------- API
+def _check_options(profile: str, profile_a: float, wake, domain: Domain) -> None:
+    if profile not in PROFILES:
+        raise UserError(f"builtin: profile must be one of {', '.join(PROFILES)}, got "
+                        f"{profile!r}")
+    if profile == "inverse-c" and domain.height is None:
+        raise UserError("builtin: profile 'inverse-c' needs a 3D domain (a height)")
+    if profile == "inverse-c" and not 0 <= profile_a < 1:
+        raise UserError(f"builtin: profile_a must be in [0, 1), got {profile_a}")
+    if wake is not None and not isinstance(wake, WakeParams):
+        raise UserError(f"builtin: wake must be WakeParams or None, got {type(wake).__name__}")
+
+
+class BuiltinSolver:
+    """The builtin solver on one mesh, for many wakes: the mesh is read, its FV geometry
+    and the potential's operators and LU built once (`solve_builtin` is one solve of it;
+    the wake calibration solves hundreds). Arguments as `solve_builtin`."""
+
+    def __init__(self, domain: Domain, msh_path=None, mesh_size: float | None = None,
+                 near_size: float | None = None, progress=None):
+        t0 = time.perf_counter()
+        say = progress or (lambda _msg: None)
+        self.domain = domain.validate()
+        self.msh_path, self.mesh_size, self.near_size = msh_path, mesh_size, near_size
+        say("mesh")
+        pts, blocks, where = _read_cells(domain, msh_path, mesh_size, near_size)
+        xy, plane, column = _plane_blocks(pts, blocks)
+        say("geometry")
+        self.m = _fv_mesh(xy, plane, domain, where)
+        if column is not None and domain.height is None:  # a one-cell slab for a 2D domain
+            column = None
+            pts = np.column_stack([xy, np.zeros(len(xy))])
+            blocks = [("triangle" if c.shape[1] == 3 else "quad", c) for c in plane]
+        self.column = column
+        self.grid = _grid(pts, blocks)
+        self.potential = _Potential(self.m, domain.inlet_speed)
+        self.setup_seconds = time.perf_counter() - t0
+
+    def solve(self, wake: WakeParams | None = CALIBRATED_WAKE, profile: str = "uniform",
+              profile_a: float = INVERSE_C_A, progress=None) -> FlowField:
+        """The flow field for `wake` (see `solve_builtin`)."""
+        t0 = time.perf_counter()
+        say = progress or (lambda _msg: None)
+        domain, m, grid, column = self.domain, self.m, self.grid, self.column
+        _check_options(profile, profile_a, wake, domain)
+        say("solve")
+        vel2, info = solve_plane(m, domain, wake, self.potential)
+        if column is None:
+            vel = np.column_stack([vel2, np.zeros(len(vel2))])
+        else:
+            z = _centroids_of(grid)[:, 2]
+            f = (inverse_c_factor(z, domain.height, profile_a) if profile == "inverse-c"
+                 else np.ones(len(z)))
+            vel = np.column_stack([vel2[column] * f[:, None], np.zeros(len(z))])
+        points = _centroids_of(grid)
+        if column is None:
+            points[:, :2] = m.centroid
+        dom = {"length": domain.length, "width": domain.width}
+        if domain.height is not None:
+            dom["height"] = domain.height
+        meta = {
+            "source": "builtin", "ndim": domain.ndim, "inlet_speed": domain.inlet_speed,
+            "piers": [{"x": p.x, "y": p.y, "d": p.d} for p in domain.piers], "domain": dom,
+            "layout": domain.layout, "wake": None if wake is None else asdict(wake),
+            "wake_cd_effective": None if wake is None else
+            [round(float(c), 6) for c in pier_drag_coefficients(domain, wake)],
+            "profile": profile, "profile_a": profile_a if profile == "inverse-c" else None,
+            "n_cells": int(grid.n_cells), "n_plane_cells": len(m.area),
+            "mesh": None if self.msh_path is None else str(self.msh_path),
+            "mesh_size": self.mesh_size, "near_size": self.near_size,
+            **info, "seconds": round(self.setup_seconds + time.perf_counter() - t0, 3),
+        }
+        say("done")
+        log.info("builtin: %d cells, mass balance %.2e, %.2f s", grid.n_cells,
+                 info["mass_balance_error"], meta["seconds"])
+        return FlowField(points, vel, meta, mesh=grid)
+
+
 def solve_builtin(domain: Domain, msh_path=None, mesh_size: float | None = None,
                   near_size: float | None = None, wake: WakeParams | None = CALIBRATED_WAKE,
                   profile: str = "uniform", progress=None,
@@ -501,57 +651,8 @@ def solve_builtin(domain: Domain, msh_path=None, mesh_size: float | None = None,
     `progress`, if given, is called with a short message per stage. Returns the canonical
     FlowField: velocity as cell data on the mesh cells (w = 0).
     """
-    t0 = time.perf_counter()
-    say = progress or (lambda _msg: None)
+
     domain.validate()
-    if profile not in PROFILES:
-        raise UserError(f"builtin: profile must be one of {', '.join(PROFILES)}, got "
-                        f"{profile!r}")
-    if profile == "inverse-c" and domain.height is None:
-        raise UserError("builtin: profile 'inverse-c' needs a 3D domain (a height)")
-    if profile == "inverse-c" and not 0 <= profile_a < 1:
-        raise UserError(f"builtin: profile_a must be in [0, 1), got {profile_a}")
-    if wake is not None and not isinstance(wake, WakeParams):
-        raise UserError(f"builtin: wake must be WakeParams or None, got {type(wake).__name__}")
-    say("mesh")
-    pts, blocks, where = _read_cells(domain, msh_path, mesh_size, near_size)
-    xy, plane, column = _plane_blocks(pts, blocks)
-    say("geometry")
-    m = _fv_mesh(xy, plane, domain, where)
-    say("solve")
-    vel2, info = solve_plane(m, domain, wake)
-    if column is not None and domain.height is None:  # a one-cell slab read for a 2D domain
-        column = None
-        plane_pts = np.column_stack([xy, np.zeros(len(xy))])
-        blocks = [("triangle" if c.shape[1] == 3 else "quad", c) for c in plane]
-        pts = plane_pts
-    grid = _grid(pts, blocks)
-    if column is None:
-        vel = np.column_stack([vel2, np.zeros(len(vel2))])
-    else:
-        z = _centroids_of(grid)[:, 2]
-        f = (inverse_c_factor(z, domain.height, profile_a) if profile == "inverse-c"
-             else np.ones(len(z)))
-        vel = np.column_stack([vel2[column] * f[:, None], np.zeros(len(z))])
-    points = _centroids_of(grid)
-    if column is None:
-        points[:, :2] = m.centroid
-    dom = {"length": domain.length, "width": domain.width}
-    if domain.height is not None:
-        dom["height"] = domain.height
-    meta = {
-        "source": "builtin", "ndim": domain.ndim, "inlet_speed": domain.inlet_speed,
-        "piers": [{"x": p.x, "y": p.y, "d": p.d} for p in domain.piers], "domain": dom,
-        "layout": domain.layout, "wake": None if wake is None else asdict(wake),
-        "wake_cd_effective": None if wake is None else
-        [round(float(c), 6) for c in pier_drag_coefficients(domain, wake)],
-        "profile": profile, "profile_a": profile_a if profile == "inverse-c" else None,
-        "n_cells": int(grid.n_cells), "n_plane_cells": len(m.area),
-        "mesh": None if msh_path is None else str(msh_path),
-        "mesh_size": mesh_size, "near_size": near_size,
-        **info, "seconds": round(time.perf_counter() - t0, 3),
-    }
-    say("done")
-    log.info("builtin: %d cells, mass balance %.2e, %.2f s", grid.n_cells,
-             info["mass_balance_error"], meta["seconds"])
-    return FlowField(points, vel, meta, mesh=grid)
+    _check_options(profile, profile_a, wake, domain)
+    solver = BuiltinSolver(domain, msh_path, mesh_size, near_size, progress=progress)
+    return solver.solve(wake, profile=profile, profile_a=profile_a, progress=progress)

@@ -13,8 +13,10 @@ sub-sampling rule, and compared cell by cell:
   neither has a strong cell) and the fraction of free cells on whose class (strong or not)
   both agree, with the 1-based coordinates of the cells where they differ.
 
-`crosscheck` runs both solvers on the same gmsh mesh size (OpenFOAM's one-cell-thick
-extrusion of the same `cfd.mesh.build_geometry` plane mesh) and adds their wall times.
+`crosscheck` runs both solvers on the same gmsh mesh (the builtin reads the OpenFOAM case's
+``mesh.msh``, the one-cell-thick extrusion of `cfd.mesh.build_geometry`'s plane mesh, so both
+have the same cells) and adds their wall times. `mesh_study` does so at several mesh levels
+and reports how the planning-grid metrics change between them.
 """
 
 from __future__ import annotations
@@ -228,18 +230,18 @@ def crosscheck(domain, mesh_size: float, window, n: int, vmax: float, case_dir, 
                m: int = 1, near: float | None = None, turbulence: str = "kOmegaSST",
                threads: int = 1, out_png=None) -> dict:
     """Run OpenFOAM (reference) and the builtin solver (candidate, `wake` constants) on the
-    same gmsh mesh size and compare them on the planning grid (`compare_flows`).
+    same gmsh mesh (the case's mesh.msh) and compare them on the planning grid.
 
-    Adds the wall time of each (meshing included: OpenFOAM's gmsh + gmshToFoam + simpleFoam +
-    conversion; the builtin's in-memory gmsh mesh + solve) and their ratio, the cell counts,
-    and writes `plot_comparison` to `out_png` if given. Returns a JSON-ready dict.
+    Adds the wall time of each (OpenFOAM: gmsh + gmshToFoam + simpleFoam + conversion; the
+    builtin: reading the same mesh + solving) and their ratio, the cell counts (equal), and
+    writes `plot_comparison` to `out_png` if given. Returns a JSON-ready dict.
     """
     t0 = time.perf_counter()
     ref = run_openfoam(domain, case_dir, mesh_size, near_size=near_size, turbulence=turbulence,
                        iterations=iterations, average_last=average_last, threads=threads)
     t_of = time.perf_counter() - t0
     t0 = time.perf_counter()
-    cand = solve_builtin(domain, mesh_size=mesh_size, near_size=near_size, wake=wake)
+    cand = solve_builtin(domain, msh_path=Path(case_dir) / "mesh.msh", wake=wake)
     t_b = time.perf_counter() - t0
     g_ref, g_cand = resample_pair(ref, cand, window, n, m=m, near=near)
     out = _compare(ref, cand, g_ref, g_cand, window, n, vmax, m, near)
@@ -258,3 +260,65 @@ def crosscheck(domain, mesh_size: float, window, n: int, vmax: float, case_dir, 
     log.info("crosscheck: IoU %.3f, RMSE %.3f m/s, OpenFOAM %.1f s, builtin %.2f s",
              out["iou"], out["rmse"], t_of, t_b)
     return out
+
+
+# ------------------------------------------------------------------------------ mesh study
+def mesh_study(domain, levels, window, vmax: float, work_dir, wake, n: int = 30,
+               iterations: int = 1500, average_last: int = 500, band=None) -> dict:
+    """Steady simpleFoam (the existing backend) and the builtin solver on the SAME gmsh mesh
+    (the builtin reads the OpenFOAM case's mesh.msh) at each level (name, mesh_size,
+    near_size), both on the planning grids (m = 1 and m = 5 within 2 m of a pier), and the
+    change of the planning-grid metrics between consecutive levels and to the finest.
+    """
+    band = (-0.04, -0.02, 0.0, 0.02, 0.04) if band is None else band
+    grids_of = {"m1": {"m": 1, "near": None}, "m5": {"m": 5, "near": 2.0}}
+    work_dir = Path(work_dir)
+    out = {"levels": {}, "changes": {}, "window": list(window), "vmax": vmax,
+           "iterations": iterations, "average_last": average_last}
+    grids = {}
+    for name, ms, ns in levels:
+        t0 = time.perf_counter()
+        ref = run_openfoam(domain, work_dir / name, ms, near_size=ns, iterations=iterations,
+                           average_last=average_last)
+        t_of = time.perf_counter() - t0
+        t0 = time.perf_counter()
+        cand = solve_builtin(domain, msh_path=work_dir / name / "mesh.msh", wake=wake)
+        t_b = time.perf_counter() - t0
+        g = {}
+        for key, kw in grids_of.items():
+            g[key] = resample_pair(ref, cand, window, n, **kw)
+        grids[name] = g
+        md = ref.metadata
+        out["levels"][name] = {
+            "mesh_size": ms, "near_size": ns, "cells": md["cells"],
+            "builtin_cells": cand.metadata["n_plane_cells"], "openfoam_seconds": t_of,
+            "builtin_seconds": t_b, "converged": md["converged"],
+            "final_residuals": md["final_residuals"], "field": md["field"],
+            "peak_openfoam": float(ref.speed.max()), "peak_builtin": float(cand.speed.max()),
+            "builtin_vs_openfoam": {k: _pair_metrics(*g[k], vmax, band) for k in g},
+            "mirror_iou_openfoam": {k: mirror_iou(g[k][0], vmax) for k in g},
+        }
+    names = [lv[0] for lv in levels]
+    pairs = list(zip(names[:-1], names[1:])) + [(names[0], names[-1])]
+    for a, b in pairs:
+        out["changes"][f"{a}->{b}"] = {
+            solver: {k: _pair_metrics(grids[b][k][i], grids[a][k][i], vmax, band)
+                     for k in grids_of}
+            for i, solver in enumerate(("openfoam", "builtin"))}
+    return out
+
+
+def _pair_metrics(g_ref, g_cand, vmax, band) -> dict:
+    r = compare_grids(g_ref, g_cand, vmax)
+    values = [compare_grids(g_ref, g_cand, vmax * (1.0 + b))["iou"] for b in band]
+    return {"iou": r["iou"], "iou_band_min": float(min(values)), "rmse": r["rmse"],
+            "speed_rmse": r["speed_rmse"], "strong_reference": r["strong_reference"],
+            "strong_candidate": r["strong_candidate"]}
+
+
+def mirror_iou(grid: GridMap, vmax: float) -> float:
+    """IoU of the strong-cell set with its mirror image about the window's mid-line (y)."""
+    s = ~grid.obstacle & (grid.speed >= vmax)
+    m = s[:, ::-1]
+    union = int((s | m).sum())
+    return 1.0 if union == 0 else float((s & m).sum() / union)

@@ -229,3 +229,30 @@ def test_bad_solver_input(tmp_path):
     with pytest.raises(UserError, match="does not match the domain"):
         solve_builtin(moved, msh_path=msh)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["other.msh"]
+
+
+def test_one_solver_many_wakes_equals_fresh_solves():
+    """BuiltinSolver reuses the mesh and LU: every wake gives what solve_builtin gives."""
+    from cfd.builtin import BuiltinSolver
+
+    dom = custom_piers(30.0, 20.0, [(8.0, 10.0, 1.0), (11.0, 10.5, 1.0)], inlet_speed=U)
+    solver = BuiltinSolver(dom, mesh_size=0.6, near_size=0.1)
+    for wake in (None, WakeParams(), CALIBRATED_WAKE, WakeParams(cd=0.5, follow_flow=True)):
+        once = solve_builtin(dom, mesh_size=0.6, near_size=0.1, wake=wake)
+        again = solver.solve(wake)
+        assert np.allclose(once.velocity, again.velocity, atol=1e-6)
+
+
+def test_wakes_follow_the_flow_past_a_downstream_pier():
+    """follow_flow: a wake behind a pier that sits beside the axis of a downstream pier
+    bends around that pier (the potential streamline); a lone pier's wake stays straight."""
+    from cfd.builtin import BuiltinSolver
+
+    lone = custom_piers(30.0, 20.0, [(8.0, 10.0, 1.0)], inlet_speed=U)
+    f = BuiltinSolver(lone, mesh_size=0.6, near_size=0.1).solve(WakeParams(follow_flow=True))
+    assert abs(f.metadata["wake_centreline_max_offsets"][0]) < 0.15   # tracing noise < 0.15 D
+    pair = custom_piers(30.0, 20.0, [(8.0, 10.0, 1.0), (11.0, 10.6, 1.0)], inlet_speed=U)
+    f = BuiltinSolver(pair, mesh_size=0.6, near_size=0.1).solve(WakeParams(follow_flow=True))
+    assert f.metadata["wake_centreline_max_offsets"][0] < -0.2   # passes below pier 2
+    straight = solve_builtin(pair, mesh_size=0.6, near_size=0.1, wake=WakeParams())
+    assert "wake_centreline_max_offsets" not in straight.metadata

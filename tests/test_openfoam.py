@@ -216,3 +216,49 @@ def test_converged_run_would_take_u_not_umean(tandem_run, short_tandem):
     np.testing.assert_allclose(inst.points, flow.points)
     assert not np.allclose(inst.velocity, flow.velocity)
     assert np.abs(inst.speed - flow.speed).mean() < 0.1 * U0
+
+
+@pytest.fixture(scope="module")
+def urans_run(tmp_path_factory):
+    """The URANS reference procedure on a small single-pier case (Lu 5D, Ld 10D, W 10D)."""
+    from cfd.geometry import single_pier
+    from cfd.openfoam import urans
+
+    dom = single_pier(lu=5, ld=10, w=10, inlet_speed=U0)
+    case = tmp_path_factory.mktemp("urans") / "case"
+    return dom, urans.run_urans(dom, case, mesh_size=1.0, near_size=0.2, transient=20.0,
+                                periods=2), case
+
+
+@needs_openfoam
+@pytest.mark.openfoam
+def test_urans_mean_over_whole_periods(urans_run):
+    dom, flow, case = urans_run
+    md = flow.metadata
+    assert md["solver"] == "pimpleFoam" and md["turbulence"] == "kOmegaSST"
+    assert (case / "log.pimpleFoam.transient").is_file()
+    t0, t1 = md["averaging_window"]
+    assert t0 >= md["transient_end"] - 1e-9 and t1 > t0
+    if md["whole_periods"]:
+        # the window spans whole periods of the shedding signal (ends snapped to P/8)
+        n = md["averaged_periods"]
+        assert abs(n - round(n)) < 0.3 and round(n) >= 1
+        assert 0.1 < md["strouhal"] < 0.8
+    assert np.all(np.isfinite(flow.velocity))
+    assert len(flow.velocity) == md["cells"]
+    a, b = md["halves"]
+    assert a.shape == b.shape == flow.velocity.shape
+    # the upstream flow is the inlet's: mean speed 2 D ahead of the pier within 5 %
+    p = dom.piers[0]
+    ahead = (np.abs(flow.points[:, 0] - (p.x - 2 * p.d)) < 0.5) & (np.abs(flow.points[:, 1] - p.y) > 3 * p.d)
+    assert abs(np.linalg.norm(flow.velocity[ahead], axis=1).mean() / U0 - 1) < 0.05
+
+
+@needs_openfoam
+@pytest.mark.openfoam
+def test_urans_bad_settings(tmp_path):
+    from cfd.geometry import single_pier
+    from cfd.openfoam import urans
+
+    with pytest.raises(UserError, match="must be positive"):
+        urans.run_urans(single_pier(), tmp_path / "c", 1.0, transient=0.0)

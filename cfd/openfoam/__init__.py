@@ -17,7 +17,9 @@ did not converge, U when it did. The metadata records which.
 
 Modules, by job: `environment` (finding the installation, its environment, running a
 utility), `case` (the gmsh mesh extruded and converted, the dictionaries), `results` (log
-parsing, reading the velocity, the mass balance), `backend` (`run_openfoam`, all in a row).
+parsing, reading the velocity, the mass balance), `backend` (`run_openfoam`, all in a row),
+`urans` (`run_urans`: the time-averaged pimpleFoam run, the cross-check's reference; the
+steady runs above do not converge at this Reynolds number).
 """
 
 from cfd.openfoam.backend import run_openfoam
@@ -34,6 +36,7 @@ from cfd.openfoam.case import (
 )
 from cfd.openfoam.environment import DEFAULT_SHARE, foam_env, openfoam_available, openfoam_version
 from cfd.openfoam.results import parse_log, read_foam_case
+from cfd.openfoam.urans import run_urans
 
 __all__ = [
     "CASE_MARKER",
@@ -52,4 +55,5 @@ __all__ = [
     "parse_log",
     "read_foam_case",
     "run_openfoam",
+    "run_urans",
 ]

@@ -1,5 +1,31 @@
-# CFD cross-check: the builtin solver against OpenFOAM on each listed scenario's grid.
+# CFD cross-checks.
+# `snakemake -c2 crosscheck`: the builtin solver against the stored RANS references of
+# data/references/ (no OpenFOAM needed) on every layout of the training / validation protocol
+# (cfd.references.LAYOUTS), on the planning grid and by flying builtin-planned paths on the
+# reference; results/crosscheck/report.md has one table per role.
+# `snakemake -c2 crosscheck_steady` (needs OpenFOAM): the builtin against a steady simpleFoam
+# run on the same mesh, on each listed scenario's grid (results/crosscheck_steady/).
 CROSSCHECK = crosscheck_settings(config)
+
+
+rule crosscheck:
+    input:
+        expand(f"{REFERENCES}/{{layout}}.{{ext}}", layout=LAYOUTS, ext=("npz", "json")),
+    output:
+        directory("results/crosscheck"),
+    params:
+        stage="crosscheck",
+        work=f"{WORK}/crosscheck/protocol",
+    log:
+        f"{WORK}/crosscheck/logs/protocol.log",
+    benchmark:
+        f"{WORK}/crosscheck/benchmarks/protocol.tsv"
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=30,
+    script:
+        "../scripts/run_reference.py"
 
 
 rule crosscheck_case:
@@ -23,11 +49,11 @@ rule crosscheck_case:
         "../scripts/run_stage.py"
 
 
-rule crosscheck:
+rule crosscheck_steady:
     input:
         expand(f"{WORK}/crosscheck/{{scenario}}.json", scenario=CROSSCHECK["scenarios"]),
     output:
-        directory("results/crosscheck"),
+        directory("results/crosscheck_steady"),
     params:
         stage="crosscheck",
         settings={"name": "crosscheck"},
