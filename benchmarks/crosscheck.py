@@ -4,8 +4,9 @@ The references are the stored time-averaged URANS fields of `cfd.references.LAYO
 (data/references/, `snakemake -c2 references` makes them). The protocol:
 
 1. ``fit``: every knob of `cfd.builtin.WakeParams` (cd, k_width, x_origin, near_factor,
-   near_length, ambient_nu; follow_flow on and off) is fitted on the TRAINING layouts only, by
-   Nelder–Mead from the previous constants, maximizing the mean over the training layouts of
+   near_length, ambient_nu, follow_flow) is fitted on the TRAINING layouts only: potential
+   flow and a coarse grid (`GRID`), then Nelder–Mead from the best grid point, maximizing the
+   mean over the training layouts of
 
        0.25·(IoU + min IoU over vmax ±4 %) on the m5 grid
        + 0.1·(IoU + min IoU over vmax ±4 %) on the m1 grid − 0.5·RMSE/U∞
@@ -25,6 +26,7 @@ The references are the stored time-averaged URANS fields of `cfd.references.LAYO
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import time
 from dataclasses import asdict, replace
@@ -105,13 +107,32 @@ def _from_z(z, base):
     return replace(base, **{k: float(round(v, 4)) for k, v in zip(KNOBS, x)})
 
 
+#: The coarse grid of the fit's first stage (the other knobs at the start's values).
+GRID = {"cd": (0.03, 0.06, 0.1), "near_factor": (1.0, 2.5, 4.0), "ambient_nu": (0.002, 0.01),
+        "follow_flow": (False, True)}
+
+
 def fit(args):
     names = [n for n, lay in LAYOUTS.items() if lay.role == "training"]
     train = Training(names, OUT / "meshes")
-    summary = {"training": names, "runs": []}
-    best_all = None
+    summary = {"training": names, "runs": [], "grid": []}
     start = CALIBRATED_WAKE if args.start is None else WakeParams(**json.loads(args.start))
-    for follow in (False, True):
+    # stage 1: potential flow and a coarse grid of wake strengths, training layouts only
+    s0 = score(train.evaluate(None))
+    summary["grid"].append({"wake": None, "score": s0})
+    print(f"potential flow: score {s0:.4f}", flush=True)
+    best_all = [s0, None]
+    for values in itertools.product(*GRID.values()):
+        w = replace(start, **dict(zip(GRID, values)))
+        s = score(train.evaluate(w))
+        summary["grid"].append({"wake": asdict(w), "score": s})
+        print(f"grid {dict(zip(GRID, values))}: score {s:.4f}", flush=True)
+        if s > best_all[0]:
+            best_all = [s, w]
+    print(f"grid best: {best_all[0]:.4f} {best_all[1]}", flush=True)
+    follows = () if best_all[1] is None or args.evals == 0 else (best_all[1].follow_flow,)
+    start = best_all[1]
+    for follow in follows:
         base = replace(start, follow_flow=follow)
         best = [score(train.evaluate(base)), base]
 
@@ -120,6 +141,7 @@ def fit(args):
             s = score(train.evaluate(w))
             if s > best[0]:
                 best[:] = [s, w]
+                print(f"  evaluation {train.evaluations}: score {s:.4f} {w}", flush=True)
             return -s
 
         t0 = time.perf_counter()
@@ -132,7 +154,7 @@ def fit(args):
         summary["runs"].append(run)
         if best_all is None or best[0] > best_all[0]:
             best_all = best
-    summary["best"] = asdict(best_all[1])
+    summary["best"] = None if best_all[1] is None else asdict(best_all[1])
     summary["evaluations"] = train.evaluations
     for name, r in train.evaluate(best_all[1]).items():
         print(f"  {name:<16} m5 IoU {r['m5']['iou']:.3f} min±4% {r['m5']['band_min']:.3f} | "

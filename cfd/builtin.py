@@ -34,6 +34,12 @@ fast zones beside the piers and the slow wake behind them.
    beside the wake and the rear pier, as RANS does; the upstream field changes by about
    Q/(2πr) only (≈1 % at 3D ahead of the pier). `near_factor` adds the larger displacement
    of the separated near wake (a calibration knob, off by default; see WakeParams).
+   Two more pieces of physics, both off in the textbook law: `ambient_nu`, the faster
+   spreading (and recovery) of a wake in a turbulent stream, and `follow_flow`, wakes carried
+   along the wake-free potential streamlines instead of straight lines (staggered groups).
+   `CALIBRATED_WAKE` holds the constants fitted on the training layouts of
+   `cfd.references` (benchmarks/crosscheck.py); `BuiltinSolver` keeps a mesh's operators
+   and LU for many wakes (the fit's hundreds of solves).
 
 3. 3D (`domain.height` set) is layered 2D: the plane solution scaled per layer by the
    paper's inverse-C profile (section 4.2: largest at mid-depth, symmetric about it),

@@ -111,11 +111,36 @@ def test_small_real_crosscheck(tmp_path):
     r = crosscheck(domain, 1.0, (4.0, 2.0, 24.0, 18.0), 20, 1.3, tmp_path / "case",
                    WakeParams(), iterations=300, average_last=100, out_png=tmp_path / "c.png")
     assert r["n_free"] == 20 * 16 - 8
-    # the same gmsh size fields; the extruded mesh differs from the plane one by a few cells
-    assert r["openfoam_cells"] == pytest.approx(r["builtin_cells"], rel=0.02)
+    # both solvers on the same mesh: the builtin reads the OpenFOAM case's mesh.msh
+    assert r["openfoam_cells"] == r["builtin_cells"]
     assert r["openfoam_seconds"] > r["builtin_seconds"] > 0
     assert r["speed_ratio"] == pytest.approx(r["openfoam_seconds"] / r["builtin_seconds"])
     assert 1.3 < r["peak_raw_reference"] < 3.0 and 1.3 < r["peak_raw_candidate"] < 3.0
     assert r["strong_reference"] > 0 and r["strong_candidate"] > 0
     assert 0.0 < r["rmse"] < 0.6 and 0.0 < r["iou"] <= 1.0
     assert (tmp_path / "c.png").stat().st_size > 10_000
+
+
+def test_small_mesh_study(tmp_path):
+    """Two levels of the mesh study: both solvers on each level's one mesh, the change of the
+    planning-grid metrics between levels, the mirror symmetry of the steady field."""
+    _need_openfoam()
+    from cfd.builtin import WakeParams
+    from cfd.crosscheck import mesh_study
+    from cfd.geometry import single_pier
+
+    domain = single_pier(lu=5, ld=10, w=10)           # 30 m × 20 m, the pier at (10, 10)
+    levels = (("coarse", 1.4, 0.3), ("fine", 1.0, 0.2))
+    r = mesh_study(domain, levels, (2.0, 2.0, 18.0, 18.0), 1.3, tmp_path, WakeParams(),
+                   n=16, iterations=150, average_last=50)
+    lv = r["levels"]
+    assert lv["fine"]["cells"] > lv["coarse"]["cells"]
+    for level in lv.values():
+        assert level["cells"] == level["builtin_cells"]
+        assert not level["converged"] or level["field"] == "U"
+        assert 0.0 <= level["mirror_iou_openfoam"]["m5"] <= 1.0
+        assert 0.0 < level["builtin_vs_openfoam"]["m5"]["rmse"] < 0.6
+    change = r["changes"]["coarse->fine"]
+    assert set(change) == {"openfoam", "builtin"}
+    # the builtin changes less between meshes than its distance to OpenFOAM
+    assert change["builtin"]["m5"]["rmse"] < lv["fine"]["builtin_vs_openfoam"]["m5"]["rmse"]

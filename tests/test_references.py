@@ -135,3 +135,19 @@ def test_planning_grids_of_a_uniform_flow_have_no_strong_cell():
                                           for p in lay.domain().piers]})
     for grid in planning_grids(flow, lay).values():
         assert not np.any(~grid.obstacle & (grid.speed >= lay.vmax))
+
+
+def test_crosscheck_layout_reports_planning_metrics(tmp_path):
+    from pierpath.app.references import crosscheck_layout
+
+    r = crosscheck_layout("single_u1.2", REFS, None, tmp_path, out_png=tmp_path / "c.png")
+    assert r["role"] == "training" and r["builtin_cells"] == r["reference"]["mesh"]["cells"]
+    for key in GRIDS:
+        g = r["grids"][key]
+        assert 0.0 <= g["iou_band_min"] <= g["iou"] <= 1.0   # the band includes vmax itself
+        assert len(g["iou_band"]) == 9 and min(g["iou_band"]) == g["iou_band_min"]
+        assert 0.0 < g["rmse"] < 0.2
+    fly = r["grids"]["m5"]["fly"]
+    assert fly["n_pairs"] == 25 and 0 <= fly["n_flyable"] <= 25
+    assert fly["mean_time_ratio"] is None or fly["mean_time_ratio"] >= 1.0 - 1e-9
+    assert (tmp_path / "c.png").stat().st_size > 10_000

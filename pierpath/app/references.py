@@ -92,7 +92,7 @@ def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
         "cl_amplitude_first_period", "cl_amplitude_last_period", "final_residuals",
         "literature", "seconds")}
     prov.update({
-        "layout": name, "role": lay.role, "note": lay.note, "domain": lay.domain().to_dict(),
+        "layout": name, "role": lay.role, "note": lay.note, "domain": _domain_dict(lay.domain()),
         "mirror_symmetric": lay.mirror_symmetric, "window": list(lay.window()), "n": 30,
         "vmax": lay.vmax, "raster_spacing": 0.25,
         "mesh": {"mesh_size": mesh_size, "near_size": near_size, "cells": md["cells"],
@@ -105,6 +105,11 @@ def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
     })
     write_reference(out_dir, name, grids, raster(flow, lay), prov)
     return prov
+
+
+def _domain_dict(domain) -> dict:
+    return {"length": domain.length, "width": domain.width, "inlet_speed": domain.inlet_speed,
+            "piers": [{"x": p.x, "y": p.y, "d": p.d} for p in domain.piers]}
 
 
 def reference_pairs(n: int = 30) -> list[tuple[tuple[int, int], tuple[int, int]]]:
