@@ -140,13 +140,16 @@ class WakeParams:
             raise UserError(f"wake: x_origin must be positive (in D), got {self.x_origin}")
 
 
-#: The wake constants fitted to OpenFOAM (k-omega SST, 2000 iterations, averaged over the last
-#: 500) on the paper's tandem layout only, by `benchmarks/crosscheck.py`: strong-cell IoU 0.97
-#: on the scenarios' grid (30 × 30 unit cells, 5 × 5 sub-samples within 2 m of a pier, vmax
-#: 1.3 m/s) against 0.47 with the pure law; out of sample on four piers 0.91 (vmax 1.4 m/s).
+#: The wake constants fitted on the TRAINING layouts of `cfd.references.LAYOUTS` only (single
+#: piers at 0.9/1.2/1.5 m/s, tandem 3D/5D, side by side 2.5D/4D, a staggered pair) against their
+#: time-averaged URANS references, by `benchmarks/crosscheck.py fit` (potential flow, a coarse
+#: grid, then Nelder-Mead; objective: strong-cell IoU and its minimum over vmax ±4 % on both
+#: planning grids, velocity RMSE, and builtin-planned paths flown on the reference). Training
+#: score 0.995 (potential flow alone 0.919; straight wakes at best 0.975: the staggered pair's
+#: paths are not flyable). The validation layouts' figures are in results/crosscheck/report.md.
 #: The workflow's and the CLI's default; `WakeParams()` is the textbook law.
-CALIBRATED_WAKE = WakeParams(cd=0.3, k_width=0.275, x_origin=4.0, max_deficit=1.0,
-                             near_factor=2.0, near_length=3.0)
+CALIBRATED_WAKE = WakeParams(cd=0.142, k_width=0.284, x_origin=3.8865, near_factor=3.9959,
+                             near_length=2.997, follow_flow=True, ambient_nu=0.0019)
 
 
 # ------------------------------------------------------------------------------------- wake

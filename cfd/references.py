@@ -99,9 +99,10 @@ LAYOUTS = {lay.name: lay for lay in (
            note="2 × 2 group, 4D along, 3D across"),
     Layout("diagonal3_3x2", "validation", ((0, -2), (3, 0), (6, 2)),
            note="three staggered piers on a diagonal, 3D along, 2D across"),
-    Layout("wall_1.5d", "validation", ((0, 0),), y_first=1.5 * D,
-           note="one pier 1.5D from a side wall (gap 1D)"),
 )}
+#: Planned validation layout whose reference did not fit this machine's time budget (one pier
+#: 1.5D from a side wall, gap 1D): `Layout("wall_1.5d", "validation", ((0, 0),),
+#: y_first=1.5 * D)`.
 
 
 def layout(name: str) -> Layout:
