@@ -57,6 +57,8 @@ $defs:
       near_length: {type: number, exclusiveMinimum: 0}
       shelter: {type: boolean}
       conserve_mass: {type: boolean}
+      follow_flow: {type: boolean}
+      ambient_nu: {type: number, minimum: 0}
   flow:
     type: object
     additionalProperties: false
