@@ -97,11 +97,12 @@ LAYOUTS = {lay.name: lay for lay in (
     Layout("row3_4d", "validation", ((0, 0), (4, 0), (8, 0)), note="three in a row, 4D apart"),
     Layout("grid2x2_4x3", "validation", ((0, 0), (4, 0), (0, 3), (4, 3)),
            note="2 × 2 group, 4D along, 3D across"),
+    Layout("diagonal3_3x2", "validation", ((0, -2), (3, 0), (6, 2)),
+           note="three staggered piers on a diagonal, 3D along, 2D across"),
 )}
-#: Planned validation layouts whose references did not fit this run's time budget (add them
-#: here and run `snakemake -c2 references`): three staggered piers on a diagonal,
-#: `Layout("diagonal3_3x2", "validation", ((0, -2), (3, 0), (6, 2)))`, and one pier 1.5D
-#: from a side wall, `Layout("wall_1.5d", "validation", ((0, 0),), y_first=1.5 * D)`.
+#: A planned validation layout whose reference did not fit this run's time budget (add it
+#: here and run `snakemake -c2 references`): one pier 1.5D from a side wall (gap 1D),
+#: `Layout("wall_1.5d", "validation", ((0, 0),), y_first=1.5 * D)`.
 
 
 def layout(name: str) -> Layout:

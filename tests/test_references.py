@@ -36,6 +36,7 @@ def test_protocol_has_disjoint_training_and_validation_layouts():
 def test_mirror_symmetry_of_the_layouts():
     assert LAYOUTS["single_u1.2"].mirror_symmetric and LAYOUTS["side_4d"].mirror_symmetric
     assert not LAYOUTS["stagger_3x1.5"].mirror_symmetric
+    assert not LAYOUTS["diagonal3_3x2"].mirror_symmetric
 
 
 @pytest.mark.parametrize("name", list(LAYOUTS))
