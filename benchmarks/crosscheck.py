@@ -38,8 +38,7 @@ from scipy.optimize import minimize
 from cfd.builtin import CALIBRATED_WAKE, BuiltinSolver, WakeParams
 from cfd.crosscheck import compare_grids
 from cfd.references import BAND, LAYOUTS, planning_grids, read_reference
-from pierpath.app.references import (REFERENCES, crosscheck_layout, fly_on_reference,
-                                     reference_mesh)
+from pierpath.app.references import REFERENCES, crosscheck_layout, fly_on_reference, reference_mesh
 from pierpath.ground.files import write_text_atomic
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -104,7 +103,7 @@ def _to_z(wake):
 
 def _from_z(z, base):
     x = LOWER + (UPPER - LOWER) / (1 + np.exp(-z))
-    return replace(base, **{k: float(round(v, 4)) for k, v in zip(KNOBS, x)})
+    return replace(base, **{k: float(round(v, 4)) for k, v in zip(KNOBS, x, strict=True)})
 
 
 #: The coarse grid of the fit's first stage (the other knobs at the start's values).
@@ -123,10 +122,10 @@ def fit(args):
     print(f"potential flow: score {s0:.4f}", flush=True)
     best_all = [s0, None]
     for values in itertools.product(*GRID.values()):
-        w = replace(start, **dict(zip(GRID, values)))
+        w = replace(start, **dict(zip(GRID, values, strict=True)))
         s = score(train.evaluate(w))
         summary["grid"].append({"wake": asdict(w), "score": s})
-        print(f"grid {dict(zip(GRID, values))}: score {s:.4f}", flush=True)
+        print(f"grid {dict(zip(GRID, values, strict=True))}: score {s:.4f}", flush=True)
         if s > best_all[0]:
             best_all = [s, w]
     print(f"grid best: {best_all[0]:.4f} {best_all[1]}", flush=True)
@@ -136,7 +135,7 @@ def fit(args):
         base = replace(start, follow_flow=follow)
         best = [score(train.evaluate(base)), base]
 
-        def objective(z):
+        def objective(z, base=base, best=best):
             w = _from_z(z, base)
             s = score(train.evaluate(w))
             if s > best[0]:

@@ -420,7 +420,7 @@ class _Potential:
 
     def solve(self, ud_face: np.ndarray):
         """(φ, cell gradient (N, 2), face total flux, solver info) for the face deficit."""
-        fid, fi, T = self.fid, self.fi, self.T
+        fid, T = self.fid, self.T
         q = np.where(self.neu, self.f_neu / self.Slen + ud_face * self.Sx / self.Slen, 0.0)
         g0x, g0y = self.Nx @ q, self.Ny @ q   # ∇φ·n = u·n + u_d n_x on Neumann faces
         k0 = T[fid, 0] * (self.Ix @ g0x) + T[fid, 1] * (self.Ix @ g0y)

@@ -21,6 +21,7 @@ and reports how the planning-grid metrics change between them.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import time
@@ -300,7 +301,7 @@ def mesh_study(domain, levels, window, vmax: float, work_dir, wake, n: int = 30,
             "mirror_iou_openfoam": {k: mirror_iou(g[k][0], vmax) for k in g},
         }
     names = [lv[0] for lv in levels]
-    pairs = list(zip(names[:-1], names[1:])) + [(names[0], names[-1])]
+    pairs = [*itertools.pairwise(names), (names[0], names[-1])]
     for a, b in pairs:
         out["changes"][f"{a}->{b}"] = {
             solver: {k: _pair_metrics(grids[b][k][i], grids[a][k][i], vmax, band)

@@ -152,9 +152,8 @@ def write_reference(folder, name: str, grids: dict[str, GridMap], fine: np.ndarr
     if fine is not None:
         arrays["raster"] = fine.astype(np.float32)
     npz, js = folder / f"{name}.npz", folder / f"{name}.json"
-    with atomic_path(npz) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
+    with atomic_path(npz) as tmp, open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **arrays)
     write_text_atomic(js, json.dumps(provenance, indent=1, sort_keys=True, default=_jsonable)
                       + "\n")
     return npz, js

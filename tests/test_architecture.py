@@ -32,3 +32,11 @@ def test_a_forbidden_import_is_caught(tmp_path):
                           env={"PYTHONPATH": str(tmp_path), "PATH": "/usr/bin:/bin"})
     assert proc.returncode != 0
     assert "pierpath.ground.errors -> planning.costs" in proc.stdout
+
+
+def test_ruff_is_clean_under_the_project_rules():
+    """The rule set in pyproject.toml ([tool.ruff.lint]) holds for the whole tree."""
+    exe = shutil.which("ruff") or str(Path(sys.executable).parent / "ruff")
+    proc = subprocess.run([exe, "check", "--output-format", "concise", str(ROOT)], cwd=ROOT,
+                          capture_output=True, text=True, check=False)
+    assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-1000:]

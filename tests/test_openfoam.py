@@ -250,7 +250,8 @@ def test_urans_mean_over_whole_periods(urans_run):
     assert a.shape == b.shape == flow.velocity.shape
     # the upstream flow is the inlet's: mean speed 2 D ahead of the pier within 5 %
     p = dom.piers[0]
-    ahead = (np.abs(flow.points[:, 0] - (p.x - 2 * p.d)) < 0.5) & (np.abs(flow.points[:, 1] - p.y) > 3 * p.d)
+    ahead = ((np.abs(flow.points[:, 0] - (p.x - 2 * p.d)) < 0.5)
+             & (np.abs(flow.points[:, 1] - p.y) > 3 * p.d))
     assert abs(np.linalg.norm(flow.velocity[ahead], axis=1).mean() / U0 - 1) < 0.05
 
 

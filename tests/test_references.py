@@ -11,8 +11,14 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from cfd.references import (GRIDS, LAYOUTS, mirror_average, planning_grids, read_reference,
-                            write_reference)
+from cfd.references import (
+    GRIDS,
+    LAYOUTS,
+    mirror_average,
+    planning_grids,
+    read_reference,
+    write_reference,
+)
 from pierpath.app.references import fly_on_reference, reference_mesh, reference_pairs
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap

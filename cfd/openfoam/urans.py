@@ -13,8 +13,9 @@ a vehicle meets is the time average of the unsteady flow, so the reference is th
    diameters behind every pier (probes);
 3. the shedding period P1 from the zero up-crossings of the transverse velocity at the probe
    that oscillates most (`shedding_probe`; the piers' total lift cancels for a pair shedding
-   in antiphase), in the second half of the transient; a restart for `periods` + 1 periods that averages U (fieldAverage,
-   time-weighted from the restart) and writes the running mean UMean every P1/8;
+   in antiphase), in the second half of the transient; a restart for `periods` + 1 periods
+   that averages U (fieldAverage, time-weighted from the restart) and writes the running
+   mean UMean every P1/8;
 4. the window: from the first up-crossing after the restart to the last one, i.e. whole
    periods of the developed signal (its period P2 may differ from P1), each end snapped to the
    nearest written time; the mean over [t_s, t_e] from the running means,

@@ -89,7 +89,8 @@ def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
         "solver", "kind", "turbulence", "openfoam_version", "openfoam_build", "nu",
         "inlet_intensity", "inlet_k", "inlet_omega", "inlet_length_scale", "start", "max_co",
         "schemes", "time_steps", "transient_end", "averaging_window", "period_transient",
-        "period", "averaged_periods", "whole_periods", "strouhal", "strouhal_signal", "cd_mean", "cl_rms",
+        "period", "averaged_periods", "whole_periods", "strouhal", "strouhal_signal", "cd_mean",
+        "cl_rms",
         "cl_amplitude_first_period", "cl_amplitude_last_period", "final_residuals",
         "literature", "seconds")}
     prov.update({
@@ -334,7 +335,7 @@ def _targets(rows) -> list[str]:
     out = ["## Targets on the validation layouts", "", "| target | value | met |",
            "|---|---|---|"]
     out += [f"| {t} | {v} | {'yes' if ok else 'no'} |" for t, v, ok in checks]
-    return out + [""]
+    return [*out, ""]
 
 
 def _reference_table(names, ref_dir) -> list[str]:
@@ -359,7 +360,8 @@ def _reference_table(names, ref_dir) -> list[str]:
         st = prov.get("strouhal")
         out.append(f"| {name} | {prov['mesh']['cells']} | "
                    f"{'—' if st is None else f'{st:.3f}'} | {prov['cd_mean']:.3f} | "
-                   f"{prov['averaged_periods']:.1f} | {'yes' if prov.get('whole_periods') else 'no'}"
+                   f"{prov['averaged_periods']:.1f} | "
+                   f"{'yes' if prov.get('whole_periods') else 'no'}"
                    f" | {prov['halves_agreement']['m5']['rmse']:.4f} | {mirror} | "
                    f"{prov['seconds'].get('cpu_pimpleFoam', float('nan')):.0f} |")
-    return out + [""]
+    return [*out, ""]
