@@ -120,7 +120,12 @@ class Grid:
 
     # --- vectorized checks -------------------------------------------------------------------
     def valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
-        """Per path: continuous (Eq. 2), unblocked, from `start` to `goal` (loops not checked)."""
+        """Per path: continuous (Eq. 2), unblocked, from `start` to `goal` (loops not checked);
+        paths checked in chunks of about `PATH_CHUNK` nodes."""
+        parts = [self._valid_mask(paths[a:b], start, goal) for a, b in path_chunks(paths)]
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
+
+    def _valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
         count = len(paths)
         sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
         ok = sizes >= 2
@@ -204,9 +209,36 @@ def grid_of(blocked: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Grid:
 
 
 # --- loop removal ------------------------------------------------------------------------------
+#: nodes of the paths checked or cut in one vectorized pass (`Grid.valid_mask`, `cut_loops_many`)
+PATH_CHUNK = 1 << 20
+
+
+def path_chunks(paths, budget: int = PATH_CHUNK) -> list[tuple[int, int]]:
+    """Index ranges [a, b) of consecutive paths of about `budget` nodes in all (at least one
+    path each)."""
+    out, a, total = [], 0, 0
+    for b, path in enumerate(paths):
+        if total and total + len(path) > budget:
+            out.append((a, b))
+            a, total = b, 0
+        total += len(path)
+    if a < len(paths):
+        out.append((a, len(paths)))
+    return out
+
+
 def cut_loops_many(paths, size: int) -> list:
     """Loop removal for many cell-number paths: where a cell repeats, jump from its first to its
-    last visit (every cycle cut). Paths without a repeated cell are returned as they are."""
+    last visit (every cycle cut). Paths without a repeated cell are returned as they are.
+    Paths are cut in chunks of about `PATH_CHUNK` nodes."""
+    paths = list(paths)
+    out = []
+    for a, b in path_chunks(paths):
+        out += _cut_loops(paths[a:b], size)
+    return out
+
+
+def _cut_loops(paths, size: int) -> list:
     count = len(paths)
     if count == 0:
         return []
@@ -314,7 +346,27 @@ def _window_tables(ndim: int, low: int, top: int, pad_strides: tuple):
 
 
 def _around_depth(mid, p, q, avoid, depth, low: int, top: int, grid: Grid, rng):
-    offsets, radius, pad_off = _window_tables(grid.ndim, low, top, tuple(grid.pad_strides))
+    """`free_around`'s pick for midpoints whose depth is in [low, top], over the window of
+    rings low .. top + 1, in chunks of rows of about `_AROUND_ELEMENTS` candidates (the rows'
+    random keys are drawn chunk after chunk, the same stream as one draw for all rows)."""
+    tables = _window_tables(grid.ndim, low, top, tuple(grid.pad_strides))
+    rows = max(1, _AROUND_ELEMENTS // len(tables[0]))
+    if len(mid) <= rows:
+        return _around_rows(mid, p, q, avoid, depth, tables, grid, rng)
+    out = np.empty(len(mid), dtype=np.int64)
+    for s in range(0, len(mid), rows):
+        part = slice(s, s + rows)
+        out[part] = _around_rows(mid[part], p[part], q[part], avoid[part], depth[part],
+                                 tables, grid, rng)
+    return out
+
+
+#: candidate cells (midpoints × window offsets) per chunk of `_around_depth`
+_AROUND_ELEMENTS = 1 << 18
+
+
+def _around_rows(mid, p, q, avoid, depth, tables, grid: Grid, rng):
+    offsets, radius, pad_off = tables
     pnum = grid.to_pad[mid][:, None] + pad_off[None]
     cnum = grid.from_pad[pnum]
     ring = radius[None] - depth[:, None]
