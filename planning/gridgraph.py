@@ -100,16 +100,25 @@ def clearance_ok(free: np.ndarray, cells: np.ndarray, move: np.ndarray,
     clearance rule from the blocked cells (`free` False); cells outside the grid count as
     blocked. Axis moves are always allowed."""
     check_clearance(clearance)
+    return _clearance_ok(_padded(free), cells, move, clearance)
+
+
+def _padded(free: np.ndarray) -> np.ndarray:
+    return np.pad(np.asarray(free, dtype=bool), 1, constant_values=False)
+
+
+def _clearance_ok(padded: np.ndarray, cells, move, clearance: str) -> np.ndarray:
+    """`clearance_ok` on the mask padded by one blocked cell on every side (`_padded`)."""
+    ndim = padded.ndim
     move = np.asarray(move, dtype=np.int64)
-    cells = np.asarray(cells, dtype=np.int64).reshape(-1, free.ndim)
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, ndim)
     if clearance == "corner-cut" or np.count_nonzero(move) < 2:
         return np.ones(len(cells), dtype=bool)
-    padded = np.pad(np.asarray(free, dtype=bool), 1, constant_values=False)
 
     def is_free(offsets):
         at = cells[:, None, :] + 1 + offsets[None, :, :]
         at = np.clip(at, 0, np.array(padded.shape) - 1)
-        return padded[tuple(at[..., a] for a in range(free.ndim))].all(axis=1)
+        return padded[tuple(at[..., a] for a in range(ndim))].all(axis=1)
 
     if clearance == "no-corner-cut":
         return is_free(box_corners(move))
@@ -119,21 +128,34 @@ def clearance_ok(free: np.ndarray, cells: np.ndarray, move: np.ndarray,
     return ok
 
 
+#: cells per pass of `grid_edges` and `clearance_table` (their (cells × moves) work arrays)
+EDGE_CHUNK = 1 << 18
+
+
+def _cell_chunks(nums: np.ndarray, shape) -> list:
+    """(cell numbers, 0-based coordinates) of consecutive chunks of `EDGE_CHUNK` cells."""
+    return [(part, np.stack(np.unravel_index(part, shape, order="F"), axis=1))
+            for part in (nums[a:a + EDGE_CHUNK] for a in range(0, len(nums), EDGE_CHUNK))]
+
+
 def clearance_table(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> np.ndarray | None:
     """(n_cells, 3**ndim) bool by cell number and move code: `clearance_ok` for every move
     from every cell (for the GA's path checks, `planning.paths.Grid`); None when every move
     is allowed."""
+    check_clearance(clearance)
     free = np.asarray(free, dtype=bool)
     ndim = free.ndim
-    cells = np.stack(np.unravel_index(np.arange(free.size), free.shape, order="F"), axis=1)
     steps = moves(ndim)
-    allowed = [clearance_ok(free, cells, step, clearance) for step in steps]
-    if all(a.all() for a in allowed):
+    if clearance == "corner-cut":
         return None
-    table = np.ones((free.size, 3 ** ndim), dtype=bool)
+    padded = _padded(free)
     codes = (steps + 1) @ (3 ** np.arange(ndim, dtype=np.int64))
-    for code, ok in zip(codes.tolist(), allowed, strict=True):
-        table[:, code] = ok
+    table = np.ones((free.size, 3 ** ndim), dtype=bool)
+    for nums, cells in _cell_chunks(np.arange(free.size), free.shape):
+        for code, step in zip(codes.tolist(), steps, strict=True):
+            table[nums, code] = _clearance_ok(padded, cells, step, clearance)
+    if table.all():
+        return None
     return table
 
 
@@ -187,23 +209,30 @@ class Edges:
 
 def grid_edges(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Edges:
     """Every move between cells of the mask `free` (grid shape; cell numbers in Fortran order
-    as `GridMap.number`) the clearance rule allows, vectorized over cells and moves."""
+    as `GridMap.number`) the clearance rule allows, vectorized over moves and over cells in
+    chunks of `EDGE_CHUNK`."""
+    check_clearance(clearance)
     free = np.asarray(free, dtype=bool)
     shape = np.array(free.shape)
     ndim = free.ndim
     steps = moves(ndim)
     flat = free.ravel(order="F")
-    free_num = np.flatnonzero(flat)
-    cells = np.stack(np.unravel_index(free_num, free.shape, order="F"), axis=1)
+    padded = _padded(free)
     strides = np.cumprod((1, *free.shape[:-1])).astype(np.int64)
-    dst = cells[:, None, :] + steps[None, :, :]
-    inside = np.all((dst >= 0) & (dst < shape), axis=-1)
-    dst_num = np.where(inside[..., None], dst, 0) @ strides
-    ok = inside & flat[dst_num]
-    for k, step in enumerate(steps):
-        ok[:, k] &= clearance_ok(free, cells, step, clearance)
-    cell_idx, k = np.nonzero(ok)
-    return Edges(src=free_num[cell_idx], dst=dst_num[cell_idx, k], k=k,
+    src, dst, ks = ([np.zeros(0, dtype=np.int64)] for _ in range(3))
+    for nums, cells in _cell_chunks(np.flatnonzero(flat), free.shape):
+        to = cells[:, None, :] + steps[None, :, :]
+        inside = np.all((to >= 0) & (to < shape), axis=-1)
+        to_num = np.where(inside[..., None], to, 0) @ strides
+        ok = inside & flat[to_num]
+        for k, step in enumerate(steps):
+            ok[:, k] &= _clearance_ok(padded, cells, step, clearance)
+        cell_idx, k = np.nonzero(ok)
+        src.append(nums[cell_idx])
+        dst.append(to_num[cell_idx, k])
+        ks.append(k)
+    k = np.concatenate(ks)
+    return Edges(src=np.concatenate(src), dst=np.concatenate(dst), k=k,
                  length=move_lengths(ndim)[k], n_cells=int(free.size))
 
 

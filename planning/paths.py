@@ -218,7 +218,7 @@ def path_chunks(paths, budget: int = PATH_CHUNK) -> list[tuple[int, int]]:
     path each)."""
     out, a, total = [], 0, 0
     for b, path in enumerate(paths):
-        if total and total + len(path) > budget:
+        if b > a and total + len(path) > budget:
             out.append((a, b))
             a, total = b, 0
         total += len(path)
@@ -405,24 +405,28 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     if count == 0:
         return []
     sizes = np.fromiter((len(s) for s in seeds), dtype=np.int64, count=count)
+    # compact dtypes (cell numbers, owners, coordinates) for the level arrays, which grow with
+    # the connections' lengths
+    cell_t = np.int32 if grid.size < 2**31 else np.int64
+    own_t = np.int32 if count < 2**31 else np.int64
     nodes = np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds])
-    owner = np.repeat(np.arange(count), sizes)
+    owner = np.repeat(np.arange(count, dtype=own_t), sizes)
     key = (np.arange(len(nodes)) - np.repeat(np.cumsum(sizes) - sizes, sizes)).astype(float)
-    c = grid.coords[nodes]
+    c = grid.coords32[nodes]
     gap = np.abs(np.diff(c, axis=0)).max(axis=1)
     gap[owner[1:] != owner[:-1]] = 0
     open_ = np.flatnonzero(gap > 1)
     if budgets is None:
-        per_gap = np.where(gap > 1, 8 + max(grid.shape) // 2 + 2 * gap, 0)
+        per_gap = np.where(gap > 1, 8 + max(grid.shape) // 2 + 2 * gap.astype(np.int64), 0)
         budgets = np.bincount(owner[1:], weights=per_gap, minlength=count)
     budgets = np.asarray(budgets)
     p, q = c[open_], c[open_ + 1]
     who, lo = owner[open_], key[open_]
-    avoid = np.full(len(who), -1, dtype=np.int64)
+    avoid = np.full(len(who), -1, dtype=cell_t)
     hi = lo + 1.0
     alive = np.ones(count, dtype=bool)
     inserted = np.zeros(count, dtype=np.int64)
-    new_nodes, new_owner, new_key = [nodes], [owner], [key]
+    new_nodes, new_owner, new_key = [nodes.astype(cell_t)], [owner], [key]
     levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
     for _ in range(levels):
         if not len(who):
@@ -434,24 +438,33 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
             rep, found = free_around(mid[hit], p[hit], q[hit], grid, rng, avoid[hit])
             alive[who[hit[~found]]] = False
             mid[hit] = rep
-            mc[hit[found]] = grid.coords[rep[found]]
+            mc[hit[found]] = grid.coords32[rep[found]]
         inserted += np.bincount(who, minlength=count)
         alive &= inserted <= budgets
         mk = 0.5 * (lo + hi)
-        new_nodes.append(mid)
+        new_nodes.append(mid.astype(cell_t))
         new_owner.append(who)
         new_key.append(mk)
-        avoid = np.concatenate([(q - 1) @ grid.strides, (p - 1) @ grid.strides])
-        p = np.concatenate([p, mc])
-        q = np.concatenate([mc, q])
-        who = np.concatenate([who, who])
-        lo, hi = np.concatenate([lo, mk]), np.concatenate([mk, hi])
-        keep = (np.abs(q - p).max(axis=1) > 1) & alive[who]
-        p, q, who, lo, hi, avoid = p[keep], q[keep], who[keep], lo[keep], hi[keep], avoid[keep]
+        # the two halves p→mc and mc→q of every gap, those still open and of live seeds kept
+        live = alive[who]
+        first = (np.abs(mc - p).max(axis=1) > 1) & live
+        second = (np.abs(q - mc).max(axis=1) > 1) & live
+        avoid = np.concatenate([((q[first] - 1) @ grid.strides).astype(cell_t),
+                                ((p[second] - 1) @ grid.strides).astype(cell_t)])
+        p, q = np.concatenate([p[first], mc[second]]), np.concatenate([mc[first], q[second]])
+        who = np.concatenate([who[first], who[second]])
+        lo, hi = np.concatenate([lo[first], mk[second]]), np.concatenate([mk[first], hi[second]])
     alive[who] = False
-    nodes, owner, key = (np.concatenate(a) for a in (new_nodes, new_owner, new_key))
+    owner = np.concatenate(new_owner)
+    new_owner.clear()
+    live = alive[owner]
+    owner = owner[live]
+    key = np.concatenate(new_key)[live]
+    new_key.clear()
     order = np.lexsort((key, owner))
-    nodes = nodes[order]
+    del key
+    nodes = np.concatenate(new_nodes)[live][order]
+    new_nodes.clear()
     ends = np.cumsum(np.bincount(owner, minlength=count))
     pieces = np.split(nodes, ends[:-1])
     return [grid.unsqueeze(as_path(piece)) if ok else None
