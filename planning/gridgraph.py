@@ -202,9 +202,17 @@ class Edges:
                      self.n_cells)
 
     def graph(self, weight: np.ndarray | None = None) -> csr_matrix:
-        """The sparse (n_cells, n_cells) graph for scipy.sparse.csgraph; weight: length."""
+        """The sparse (n_cells, n_cells) graph for scipy.sparse.csgraph; weight: length.
+        Built from the edges' order by source (no coordinate-format copy), then put in
+        canonical form as scipy's (data, (row, col)) constructor does."""
         weight = self.length if weight is None else weight
-        return csr_matrix((weight, (self.src, self.dst)), shape=(self.n_cells,) * 2)
+        index_t = np.int32 if max(self.n_cells, len(self.src)) < 2**31 else np.int64
+        indptr = np.zeros(self.n_cells + 1, dtype=index_t)
+        np.cumsum(np.bincount(self.src, minlength=self.n_cells), out=indptr[1:])
+        graph = csr_matrix((np.asarray(weight), self.dst.astype(index_t), indptr),
+                           shape=(self.n_cells,) * 2)
+        graph.sum_duplicates()
+        return graph
 
 
 def grid_edges(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Edges:

@@ -376,15 +376,22 @@ def _around_rows(mid, p, q, avoid, depth, tables, grid: Grid, rng):
     rings = np.where(ok, ring, 2)
     ok &= rings == rings.min(axis=1, keepdims=True)
     mc = grid.coords32[mid]
-    to_p = (mc - p.astype(np.int32))[:, None, :] + offsets[None]
-    to_q = (mc - q.astype(np.int32))[:, None, :] + offsets[None]
-    detour = np.abs(to_p).max(-1) + np.abs(to_q).max(-1)
+    detour = _chebyshev(mc - p.astype(np.int32), offsets) + _chebyshev(
+        mc - q.astype(np.int32), offsets)
     detour = np.where(ok, detour, 1 << 30)
     ok &= detour <= detour.min(axis=1, keepdims=True) + 1
     key = np.where(ok, rng.random(ok.shape), -1.0)
     rows = np.arange(len(mid))
     pick = key.argmax(axis=1)
     return np.where(ok[rows, pick], cnum[rows, pick], -1)
+
+
+def _chebyshev(delta: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(rows, offsets) Chebyshev norm of delta[row] + offsets[k], one axis at a time."""
+    out = np.abs(delta[:, :1] + offsets[None, :, 0])
+    for a in range(1, delta.shape[1]):
+        np.maximum(out, np.abs(delta[:, a:a + 1] + offsets[None, :, a]), out=out)
+    return out
 
 
 def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> list:

@@ -3,6 +3,7 @@
 import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
+from scipy.sparse import csr_matrix
 
 from pierpath.ground.gridmap import GridMap
 from planning import gridgraph, paths
@@ -77,3 +78,17 @@ def test_path_chunks_cover_the_paths_in_order_within_the_budget(sizes, budget):
     for a, b in ranges:
         assert b > a
         assert b - a == 1 or sum(sizes[a:b]) <= budget
+
+
+def test_graph_equals_scipys_coordinate_construction():
+    rng = np.random.default_rng(5)
+    for free in (~block_problem(4, 30).gridmap.obstacle, rng.random((7, 6, 4)) > 0.3):
+        for clearance in gridgraph.CLEARANCES:
+            edges = gridgraph.grid_edges(free, clearance)
+            edges = edges.subset(rng.random(len(edges.src)) < 0.8)
+            weight = rng.random(len(edges.src))
+            reference = csr_matrix((weight, (edges.src, edges.dst)), shape=(edges.n_cells,) * 2)
+            graph = edges.graph(weight)
+            for name in ("indptr", "indices", "data"):
+                got, want = getattr(graph, name), getattr(reference, name)
+                assert got.dtype == want.dtype and np.array_equal(got, want), name
