@@ -257,16 +257,23 @@ def _cut_loops(paths, size: int) -> list:
     group_of = np.repeat(np.arange(len(group_end)), np.diff(np.r_[-1, group_end]))
     last = np.empty(len(cat), dtype=np.int64)
     last[order] = order[group_end[group_of]]
-    jump = (last + 1).tolist()
+    # positions whose cell is visited again later: from each the walk jumps past its last
+    # visit; in between it keeps every position
+    again = np.flatnonzero(last != np.arange(len(cat)))
     ends = np.cumsum(sizes)
     starts = ends - sizes
     for k in np.unique(owner[order[1:][repeat]]).tolist():
         i, end = int(starts[k]), int(ends[k])
-        keep = []
+        runs = []
         while i < end:
-            keep.append(i)
-            i = jump[i]
-        out[k] = as_path(cat[keep])
+            s = int(np.searchsorted(again, i))
+            p = int(again[s]) if s < len(again) else end
+            if p >= end:
+                runs.append(cat[i:end])
+                break
+            runs.append(cat[i:p + 1])
+            i = int(last[p]) + 1
+        out[k] = as_path(np.concatenate(runs))
     return out
 
 
