@@ -422,11 +422,12 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     # compact dtypes (cell numbers, owners, coordinates) for the level arrays, which grow with
     # the connections' lengths
     cell_t = np.int32 if grid.size < 2**31 else np.int64
+    coord_t = np.int16 if max(grid.shape) < 2**14 else np.int32
     own_t = np.int32 if count < 2**31 else np.int64
     nodes = np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds])
     owner = np.repeat(np.arange(count, dtype=own_t), sizes)
     key = (np.arange(len(nodes)) - np.repeat(np.cumsum(sizes) - sizes, sizes)).astype(float)
-    c = grid.coords32[nodes]
+    c = grid.coords32[nodes].astype(coord_t)
     gap = np.abs(np.diff(c, axis=0)).max(axis=1)
     gap[owner[1:] != owner[:-1]] = 0
     open_ = np.flatnonzero(gap > 1)
@@ -437,7 +438,8 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     p, q = c[open_], c[open_ + 1]
     who, lo = owner[open_], key[open_]
     avoid = np.full(len(who), -1, dtype=cell_t)
-    hi = lo + 1.0
+    # every gap open at a level spans the same key width (1, then halved per level; exact)
+    width = 1.0
     alive = np.ones(count, dtype=bool)
     inserted = np.zeros(count, dtype=np.int64)
     new_nodes, new_owner, new_key = [nodes.astype(cell_t)], [owner], [key]
@@ -455,7 +457,8 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
             mc[hit[found]] = grid.coords32[rep[found]]
         inserted += np.bincount(who, minlength=count)
         alive &= inserted <= budgets
-        mk = 0.5 * (lo + hi)
+        mk = 0.5 * (lo + (lo + width))
+        width *= 0.5
         new_nodes.append(mid.astype(cell_t))
         new_owner.append(who)
         new_key.append(mk)
@@ -467,7 +470,7 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
                                 ((p[second] - 1) @ grid.strides).astype(cell_t)])
         p, q = np.concatenate([p[first], mc[second]]), np.concatenate([mc[first], q[second]])
         who = np.concatenate([who[first], who[second]])
-        lo, hi = np.concatenate([lo[first], mk[second]]), np.concatenate([mk[first], hi[second]])
+        lo = np.concatenate([lo[first], mk[second]])
     alive[who] = False
     owner = np.concatenate(new_owner)
     new_owner.clear()
