@@ -100,25 +100,16 @@ def clearance_ok(free: np.ndarray, cells: np.ndarray, move: np.ndarray,
     clearance rule from the blocked cells (`free` False); cells outside the grid count as
     blocked. Axis moves are always allowed."""
     check_clearance(clearance)
-    return _clearance_ok(_padded(free), cells, move, clearance)
-
-
-def _padded(free: np.ndarray) -> np.ndarray:
-    return np.pad(np.asarray(free, dtype=bool), 1, constant_values=False)
-
-
-def _clearance_ok(padded: np.ndarray, cells, move, clearance: str) -> np.ndarray:
-    """`clearance_ok` on the mask padded by one blocked cell on every side (`_padded`)."""
-    ndim = padded.ndim
     move = np.asarray(move, dtype=np.int64)
-    cells = np.asarray(cells, dtype=np.int64).reshape(-1, ndim)
+    cells = np.asarray(cells, dtype=np.int64).reshape(-1, free.ndim)
     if clearance == "corner-cut" or np.count_nonzero(move) < 2:
         return np.ones(len(cells), dtype=bool)
+    padded = np.pad(np.asarray(free, dtype=bool), 1, constant_values=False)
 
     def is_free(offsets):
         at = cells[:, None, :] + 1 + offsets[None, :, :]
         at = np.clip(at, 0, np.array(padded.shape) - 1)
-        return padded[tuple(at[..., a] for a in range(ndim))].all(axis=1)
+        return padded[tuple(at[..., a] for a in range(free.ndim))].all(axis=1)
 
     if clearance == "no-corner-cut":
         return is_free(box_corners(move))
@@ -146,14 +137,11 @@ def clearance_table(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> np.
     free = np.asarray(free, dtype=bool)
     ndim = free.ndim
     steps = moves(ndim)
-    if clearance == "corner-cut":
-        return None
-    padded = _padded(free)
     codes = (steps + 1) @ (3 ** np.arange(ndim, dtype=np.int64))
     table = np.ones((free.size, 3 ** ndim), dtype=bool)
     for nums, cells in _cell_chunks(np.arange(free.size), free.shape):
         for code, step in zip(codes.tolist(), steps, strict=True):
-            table[nums, code] = _clearance_ok(padded, cells, step, clearance)
+            table[nums, code] = clearance_ok(free, cells, step, clearance)
     if table.all():
         return None
     return table
@@ -225,7 +213,6 @@ def grid_edges(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Edges:
     ndim = free.ndim
     steps = moves(ndim)
     flat = free.ravel(order="F")
-    padded = _padded(free)
     strides = np.cumprod((1, *free.shape[:-1])).astype(np.int64)
     src, dst, ks = ([np.zeros(0, dtype=np.int64)] for _ in range(3))
     for nums, cells in _cell_chunks(np.flatnonzero(flat), free.shape):
@@ -234,7 +221,7 @@ def grid_edges(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Edges:
         to_num = np.where(inside[..., None], to, 0) @ strides
         ok = inside & flat[to_num]
         for k, step in enumerate(steps):
-            ok[:, k] &= _clearance_ok(padded, cells, step, clearance)
+            ok[:, k] &= clearance_ok(free, cells, step, clearance)
         cell_idx, k = np.nonzero(ok)
         src.append(nums[cell_idx])
         dst.append(to_num[cell_idx, k])
