@@ -120,7 +120,12 @@ class Grid:
 
     # --- vectorized checks -------------------------------------------------------------------
     def valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
-        """Per path: continuous (Eq. 2), unblocked, from `start` to `goal` (loops not checked)."""
+        """Per path: continuous (Eq. 2), unblocked, from `start` to `goal` (loops not checked);
+        paths checked in chunks of about `PATH_CHUNK` nodes."""
+        parts = [self._valid_mask(paths[a:b], start, goal) for a, b in path_chunks(paths)]
+        return np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
+
+    def _valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
         count = len(paths)
         sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
         ok = sizes >= 2
@@ -204,9 +209,36 @@ def grid_of(blocked: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Grid:
 
 
 # --- loop removal ------------------------------------------------------------------------------
+#: nodes of the paths checked or cut in one vectorized pass (`Grid.valid_mask`, `cut_loops_many`)
+PATH_CHUNK = 1 << 20
+
+
+def path_chunks(paths, budget: int = PATH_CHUNK) -> list[tuple[int, int]]:
+    """Index ranges [a, b) of consecutive paths of about `budget` nodes in all (at least one
+    path each)."""
+    out, a, total = [], 0, 0
+    for b, path in enumerate(paths):
+        if b > a and total + len(path) > budget:
+            out.append((a, b))
+            a, total = b, 0
+        total += len(path)
+    if a < len(paths):
+        out.append((a, len(paths)))
+    return out
+
+
 def cut_loops_many(paths, size: int) -> list:
     """Loop removal for many cell-number paths: where a cell repeats, jump from its first to its
-    last visit (every cycle cut). Paths without a repeated cell are returned as they are."""
+    last visit (every cycle cut). Paths without a repeated cell are returned as they are.
+    Paths are cut in chunks of about `PATH_CHUNK` nodes."""
+    paths = list(paths)
+    out = []
+    for a, b in path_chunks(paths):
+        out += _cut_loops(paths[a:b], size)
+    return out
+
+
+def _cut_loops(paths, size: int) -> list:
     count = len(paths)
     if count == 0:
         return []
@@ -225,16 +257,23 @@ def cut_loops_many(paths, size: int) -> list:
     group_of = np.repeat(np.arange(len(group_end)), np.diff(np.r_[-1, group_end]))
     last = np.empty(len(cat), dtype=np.int64)
     last[order] = order[group_end[group_of]]
-    jump = (last + 1).tolist()
+    # positions whose cell is visited again later: from each the walk jumps past its last
+    # visit; in between it keeps every position
+    again = np.flatnonzero(last != np.arange(len(cat)))
     ends = np.cumsum(sizes)
     starts = ends - sizes
     for k in np.unique(owner[order[1:][repeat]]).tolist():
         i, end = int(starts[k]), int(ends[k])
-        keep = []
+        runs = []
         while i < end:
-            keep.append(i)
-            i = jump[i]
-        out[k] = as_path(cat[keep])
+            s = int(np.searchsorted(again, i))
+            p = int(again[s]) if s < len(again) else end
+            if p >= end:
+                runs.append(cat[i:end])
+                break
+            runs.append(cat[i:p + 1])
+            i = int(last[p]) + 1
+        out[k] = as_path(np.concatenate(runs))
     return out
 
 
@@ -314,7 +353,27 @@ def _window_tables(ndim: int, low: int, top: int, pad_strides: tuple):
 
 
 def _around_depth(mid, p, q, avoid, depth, low: int, top: int, grid: Grid, rng):
-    offsets, radius, pad_off = _window_tables(grid.ndim, low, top, tuple(grid.pad_strides))
+    """`free_around`'s pick for midpoints whose depth is in [low, top], over the window of
+    rings low .. top + 1, in chunks of rows of about `_AROUND_ELEMENTS` candidates (the rows'
+    random keys are drawn chunk after chunk, the same stream as one draw for all rows)."""
+    tables = _window_tables(grid.ndim, low, top, tuple(grid.pad_strides))
+    rows = max(1, _AROUND_ELEMENTS // len(tables[0]))
+    if len(mid) <= rows:
+        return _around_rows(mid, p, q, avoid, depth, tables, grid, rng)
+    out = np.empty(len(mid), dtype=np.int64)
+    for s in range(0, len(mid), rows):
+        part = slice(s, s + rows)
+        out[part] = _around_rows(mid[part], p[part], q[part], avoid[part], depth[part],
+                                 tables, grid, rng)
+    return out
+
+
+#: candidate cells (midpoints × window offsets) per chunk of `_around_depth`
+_AROUND_ELEMENTS = 1 << 18
+
+
+def _around_rows(mid, p, q, avoid, depth, tables, grid: Grid, rng):
+    offsets, radius, pad_off = tables
     pnum = grid.to_pad[mid][:, None] + pad_off[None]
     cnum = grid.from_pad[pnum]
     ring = radius[None] - depth[:, None]
@@ -324,15 +383,22 @@ def _around_depth(mid, p, q, avoid, depth, low: int, top: int, grid: Grid, rng):
     rings = np.where(ok, ring, 2)
     ok &= rings == rings.min(axis=1, keepdims=True)
     mc = grid.coords32[mid]
-    to_p = (mc - p.astype(np.int32))[:, None, :] + offsets[None]
-    to_q = (mc - q.astype(np.int32))[:, None, :] + offsets[None]
-    detour = np.abs(to_p).max(-1) + np.abs(to_q).max(-1)
+    detour = _chebyshev(mc - p.astype(np.int32), offsets) + _chebyshev(
+        mc - q.astype(np.int32), offsets)
     detour = np.where(ok, detour, 1 << 30)
     ok &= detour <= detour.min(axis=1, keepdims=True) + 1
     key = np.where(ok, rng.random(ok.shape), -1.0)
     rows = np.arange(len(mid))
     pick = key.argmax(axis=1)
     return np.where(ok[rows, pick], cnum[rows, pick], -1)
+
+
+def _chebyshev(delta: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(rows, offsets) Chebyshev norm of delta[row] + offsets[k], one axis at a time."""
+    out = np.abs(delta[:, :1] + offsets[None, :, 0])
+    for a in range(1, delta.shape[1]):
+        np.maximum(out, np.abs(delta[:, a:a + 1] + offsets[None, :, a]), out=out)
+    return out
 
 
 def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> list:
@@ -353,24 +419,30 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     if count == 0:
         return []
     sizes = np.fromiter((len(s) for s in seeds), dtype=np.int64, count=count)
+    # compact dtypes (cell numbers, owners, coordinates) for the level arrays, which grow with
+    # the connections' lengths
+    cell_t = np.int32 if grid.size < 2**31 else np.int64
+    coord_t = np.int16 if max(grid.shape) < 2**14 else np.int32
+    own_t = np.int32 if count < 2**31 else np.int64
     nodes = np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds])
-    owner = np.repeat(np.arange(count), sizes)
+    owner = np.repeat(np.arange(count, dtype=own_t), sizes)
     key = (np.arange(len(nodes)) - np.repeat(np.cumsum(sizes) - sizes, sizes)).astype(float)
-    c = grid.coords[nodes]
+    c = grid.coords32[nodes].astype(coord_t)
     gap = np.abs(np.diff(c, axis=0)).max(axis=1)
     gap[owner[1:] != owner[:-1]] = 0
     open_ = np.flatnonzero(gap > 1)
     if budgets is None:
-        per_gap = np.where(gap > 1, 8 + max(grid.shape) // 2 + 2 * gap, 0)
+        per_gap = np.where(gap > 1, 8 + max(grid.shape) // 2 + 2 * gap.astype(np.int64), 0)
         budgets = np.bincount(owner[1:], weights=per_gap, minlength=count)
     budgets = np.asarray(budgets)
     p, q = c[open_], c[open_ + 1]
     who, lo = owner[open_], key[open_]
-    avoid = np.full(len(who), -1, dtype=np.int64)
-    hi = lo + 1.0
+    avoid = np.full(len(who), -1, dtype=cell_t)
+    # every gap open at a level spans the same key width (1, then halved per level; exact)
+    width = 1.0
     alive = np.ones(count, dtype=bool)
     inserted = np.zeros(count, dtype=np.int64)
-    new_nodes, new_owner, new_key = [nodes], [owner], [key]
+    new_nodes, new_owner, new_key = [nodes.astype(cell_t)], [owner], [key]
     levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
     for _ in range(levels):
         if not len(who):
@@ -382,24 +454,34 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
             rep, found = free_around(mid[hit], p[hit], q[hit], grid, rng, avoid[hit])
             alive[who[hit[~found]]] = False
             mid[hit] = rep
-            mc[hit[found]] = grid.coords[rep[found]]
+            mc[hit[found]] = grid.coords32[rep[found]]
         inserted += np.bincount(who, minlength=count)
         alive &= inserted <= budgets
-        mk = 0.5 * (lo + hi)
-        new_nodes.append(mid)
+        mk = 0.5 * (lo + (lo + width))
+        width *= 0.5
+        new_nodes.append(mid.astype(cell_t))
         new_owner.append(who)
         new_key.append(mk)
-        avoid = np.concatenate([(q - 1) @ grid.strides, (p - 1) @ grid.strides])
-        p = np.concatenate([p, mc])
-        q = np.concatenate([mc, q])
-        who = np.concatenate([who, who])
-        lo, hi = np.concatenate([lo, mk]), np.concatenate([mk, hi])
-        keep = (np.abs(q - p).max(axis=1) > 1) & alive[who]
-        p, q, who, lo, hi, avoid = p[keep], q[keep], who[keep], lo[keep], hi[keep], avoid[keep]
+        # the two halves p→mc and mc→q of every gap, those still open and of live seeds kept
+        live = alive[who]
+        first = (np.abs(mc - p).max(axis=1) > 1) & live
+        second = (np.abs(q - mc).max(axis=1) > 1) & live
+        avoid = np.concatenate([((q[first] - 1) @ grid.strides).astype(cell_t),
+                                ((p[second] - 1) @ grid.strides).astype(cell_t)])
+        p, q = np.concatenate([p[first], mc[second]]), np.concatenate([mc[first], q[second]])
+        who = np.concatenate([who[first], who[second]])
+        lo = np.concatenate([lo[first], mk[second]])
     alive[who] = False
-    nodes, owner, key = (np.concatenate(a) for a in (new_nodes, new_owner, new_key))
+    owner = np.concatenate(new_owner)
+    new_owner.clear()
+    live = alive[owner]
+    owner = owner[live]
+    key = np.concatenate(new_key)[live]
+    new_key.clear()
     order = np.lexsort((key, owner))
-    nodes = nodes[order]
+    del key
+    nodes = np.concatenate(new_nodes)[live][order]
+    new_nodes.clear()
     ends = np.cumsum(np.bincount(owner, minlength=count))
     pieces = np.split(nodes, ends[:-1])
     return [grid.unsqueeze(as_path(piece)) if ok else None
