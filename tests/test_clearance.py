@@ -241,8 +241,8 @@ def test_a_cross_current_faster_than_the_vehicle_is_not_flyable():
     shape = (8, 8)
     g = GridMap(np.zeros(shape, bool), u=np.zeros(shape), v=np.full(shape, 1.5))
     paper = registry.Task(start=(1, 1), goal=(6, 6), vmax=1.0, rule="paper")
-    for name in ("exact", "gam"):
-        record = registry.plan(name, g, paper, TINY, lambda *tag: np.random.default_rng(0))
+    for name in ("exact", "gam"):   # the paper's GA parameters: GAM finds the diagonal
+        record = registry.plan(name, g, paper, GAParams(), lambda *tag: np.random.default_rng(0))
         assert record["paper_rule_feasible"] and not record["flyable"]
         assert record["travel_time_s"] is None and record["unflyable_segments"]
         assert "feasible" not in record
