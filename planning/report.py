@@ -403,8 +403,11 @@ class ScenarioTable:
         measure = next((r.get("measure") for r in self.measures if r.get("measure")), None)
         notes = [("Average iteration: the paper's row, counted by the GA parameters' "
                   "convergence measure" + (f" (`{measure}`; config/README.md)" if measure else
-                                           " (the first iteration at the run's final best "
-                                           "cost)") + "; the rows below give every measure. "
+                                           " (a tour: the order GA's convergence iteration "
+                                           "plus the mean of its legs', each leg counted by "
+                                           "the GA parameters' `convergence_measure`; "
+                                           "config/README.md)") + "; the rows below give "
+                  "every measure a record carries. "
                   "Iterations to within 2%: the first iteration (0: the initial population) "
                   "whose best path's E ≤ 1.02·E*, averaged over the trials that get there.")]
         if self.blind:
