@@ -59,6 +59,14 @@ def _speed_norm(gridmap: GridMap) -> Normalize:
     return Normalize(vmin=0.0, vmax=top)
 
 
+def _hatch_cells(ax, cells: np.ndarray, linewidth: float) -> None:
+    """Hatch the True cells of a 2D mask (strong current: speed ≥ vmax) on grid axes."""
+    rects = [Rectangle((ia + 0.5, ib + 0.5), 1, 1) for ia, ib in np.argwhere(cells)]
+    if rects:
+        ax.add_collection(PatchCollection(rects, facecolor="none", edgecolor=STRONG_COLOUR,
+                                          hatch="///", linewidth=linewidth))
+
+
 def _layer(gridmap: GridMap, array: np.ndarray, layer: int | None) -> np.ndarray:
     return array if layer is None else array[:, :, layer]
 
@@ -96,11 +104,7 @@ def _draw_layer(ax, gridmap: GridMap, layer: int | None, norm: Normalize, vmax: 
         ax.quiver(gx[keep], gy[keep], u[keep], v[keep], angles="xy", scale_units="xy",
                   scale=top / (0.85 * step), width=0.003, color="black", pivot="middle")
     if gridmap.has_flow and vmax is not None:
-        strong = (_layer(gridmap, gridmap.speed, layer) >= vmax) & ~obstacle
-        rects = [Rectangle((ix + 0.5, iy + 0.5), 1, 1) for ix, iy in np.argwhere(strong)]
-        if rects:
-            ax.add_collection(PatchCollection(rects, facecolor="none", edgecolor=STRONG_COLOUR,
-                                              hatch="///", linewidth=0.8))
+        _hatch_cells(ax, (_layer(gridmap, gridmap.speed, layer) >= vmax) & ~obstacle, 0.8)
     ax.set_xlim(0.5, nx + 0.5)
     ax.set_ylim(0.5, ny + 0.5)
     ax.set_aspect("equal")
@@ -298,11 +302,7 @@ def _projection(ax, gridmap, axis: int, vmax):
     ax.imshow(np.ma.masked_where(share == 0, shade).T, origin="lower", extent=extent,
               cmap="Greys", vmin=0.0, vmax=1.0, interpolation="nearest", aspect="equal")
     if gridmap.has_flow and vmax is not None:
-        strong = ((gridmap.speed >= vmax) & ~gridmap.obstacle).any(axis=axis)
-        rects = [Rectangle((ia + 0.5, ib + 0.5), 1, 1) for ia, ib in np.argwhere(strong)]
-        if rects:
-            ax.add_collection(PatchCollection(rects, facecolor="none", edgecolor=STRONG_COLOUR,
-                                              hatch="///", linewidth=0.6))
+        _hatch_cells(ax, ((gridmap.speed >= vmax) & ~gridmap.obstacle).any(axis=axis), 0.6)
     ax.set_xlim(0.5, na + 0.5)
     ax.set_ylim(0.5, nb + 0.5)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True, nbins=8))
