@@ -274,6 +274,17 @@ def _fmt(mean, half, digits=1, suffix=""):
     return text if half is None else f"{text} ± {half:.{digits}f}"
 
 
+def _tour_or_path_e(record: dict | None) -> float | None:
+    """E of a run or reference record: a tour's is the sum of its legs' E (as the tables count
+    it, `planning.report.cost_of`), a path's its own ``fitness``; None without a record."""
+    if not record or record.get("fitness") is None:
+        return None
+    legs = record.get("legs")
+    if legs and all(leg.get("fitness") is not None for leg in legs):
+        return float(sum(leg["fitness"] for leg in legs))
+    return float(record["fitness"])
+
+
 def ablation_rows(variants: dict, runs: list[dict], exact: dict) -> list[dict]:
     """One row per (scenario, variant, planner): trials, success with its Wilson interval,
     iterations under every measure, gaps to the exact optima and inflections (mean ± 95% t
@@ -285,7 +296,7 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict) -> list[dict]:
     for name, spec in variants.items():
         base = spec["base"]
         shortest = (exact.get(base, {}).get("exact") or {}).get("length_m")
-        min_e = (exact.get(base, {}).get("exact-fitness") or {}).get("fitness")
+        min_e = _tour_or_path_e(exact.get(base, {}).get("exact-fitness"))
         for planner in spec["algorithms"]:
             group = by.get((name, planner), [])
             ok = [r for r in group if r.get("path")]
@@ -304,10 +315,11 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict) -> list[dict]:
                 "iter_cost": _mean_ci([c.get("best_cost") for c in conv]),
                 "iter_within_2pct": _mean_ci([w for w in within if w is not None]),
                 "never_within_2pct": (sum(w is None for w in within) / len(within)
-                                      if within and min_e is not None else None),
+                                      if within and min_e is not None
+                                      and any("within_2pct_e" in c for c in conv) else None),
                 "length_gap_pct": _mean_ci([100 * (r["length_m"] / shortest - 1) for r in ok]
                                            if shortest else []),
-                "e_gap_pct": _mean_ci([100 * (r["fitness"] / min_e - 1) for r in ok]
+                "e_gap_pct": _mean_ci([100 * (_tour_or_path_e(r) / min_e - 1) for r in ok]
                                       if min_e else []),
                 "inflections": _mean_ci([r.get("inflections") for r in ok]),
             })
