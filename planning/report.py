@@ -87,15 +87,13 @@ def cost_of(record: dict, weights) -> float:
 
 
 def feasible(record: dict) -> bool:
-    """A record's verdict under the paper's rule (``paper_rule_feasible``; older records:
-    ``feasible``)."""
-    return bool(record.get("paper_rule_feasible", record.get("feasible")))
+    """A record's verdict under the paper's rule (``paper_rule_feasible``)."""
+    return bool(record.get("paper_rule_feasible"))
 
 
 def infeasible_segments(record: dict) -> list:
     """The segments the paper's rule forbids in a record's path."""
-    return list(record.get("paper_rule_infeasible_segments",
-                           record.get("infeasible_segments")) or [])
+    return list(record.get("paper_rule_infeasible_segments") or [])
 
 
 def marked(record: dict) -> bool:

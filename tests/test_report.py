@@ -72,15 +72,16 @@ def flow_runs():
     feasible, flyable."""
     runs = []
     for trial in range(4):
-        runs.append({"algorithm": "ga", "trial": trial, "feasible": trial == 3,
+        runs.append({"algorithm": "ga", "trial": trial, "paper_rule_feasible": trial == 3,
                      "path": [[1, 1], [2, 2]], "length_m": 28.0 + trial, "smoothness": 4.0,
                      "inflections": 2, "converged_iteration": 10 + trial,
-                     "infeasible_segments": [] if trial == 3 else [0],
+                     "paper_rule_infeasible_segments": [] if trial == 3 else [0],
                      "travel_time_s": 50.0 if trial == 3 else None,
                      "fitness_history": [40.0, 32.0, 30.0 + trial]})
-        runs.append({"algorithm": "gam", "trial": trial, "feasible": True,
+        runs.append({"algorithm": "gam", "trial": trial, "paper_rule_feasible": True,
                      "path": [[1, 1], [2, 2]], "length_m": 31.0, "smoothness": 6.0,
-                     "inflections": 3, "converged_iteration": 20, "infeasible_segments": [],
+                     "inflections": 3, "converged_iteration": 20,
+                     "paper_rule_infeasible_segments": [],
                      "travel_time_s": 100.0 + trial, "fitness_history": [40.0, 31.3, 31.3]})
     return runs
 
@@ -157,9 +158,6 @@ def test_every_convergence_measure_has_its_row():
     for r in runs:
         r["convergence"] = {"best_length": 5 + r["trial"], "best_cost": 9, "measure": "length",
                             "initial_fitness": 45.0}
-        # the newer records name the verdict by its rule
-        r["paper_rule_feasible"] = r.pop("feasible")
-        r["paper_rule_infeasible_segments"] = r.pop("infeasible_segments")
     table = report.scenario_table(FLOW_SETTINGS, runs, FLOW_EXACT, report.load_paper_tables(),
                                   BLIND)
     gam = table.ours["gam"]

@@ -302,7 +302,7 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict) -> list[dict]:
             ok = [r for r in group if r.get("path")]
             conv = [r.get("convergence") or {} for r in ok]
             within = [c.get("within_2pct_e") for c in conv]
-            share = _share_ci(sum(bool(r.get("paper_rule_feasible", r.get("feasible")))
+            share = _share_ci(sum(bool(r.get("paper_rule_feasible"))
                                   for r in ok), len(group))
             flyable = [r.get("flyable") for r in ok]
             fly = (None, None, None) if any(f is None for f in flyable) or not group \
