@@ -28,3 +28,21 @@ def test_a_tour_gap_is_on_the_sum_of_its_legs_and_a_path_gap_on_its_own_e():
     assert rows["tsp-gam+gam"]["never_within_2pct"] is None             # tours record no measure
     assert rows["gam"]["e_gap_pct"][0] == pytest.approx(5.0)
     assert rows["gam"]["never_within_2pct"] == 1.0
+
+
+def test_a_flow_blind_planner_is_measured_against_the_optimum_it_obeys():
+    """On a flow task, GA (flow-blind) gets its gaps against the no-rule optimum and GAM against
+    the rule-abiding one, as the scenario tables do, so neither gap is negative."""
+    variants = {"abl-f-paper": {"base": "f", "variant": "paper", "algorithms": ["ga", "gam"]}}
+    ga = {"scenario": "abl-f-paper", "algorithm": "ga", "path": [[1, 1]], "fitness": 9.9,
+          "length_m": 9.0, "inflections": 2, "paper_rule_feasible": False, "flyable": False}
+    gam = {"scenario": "abl-f-paper", "algorithm": "gam", "path": [[1, 1]], "fitness": 12.6,
+           "length_m": 12.0, "inflections": 2, "paper_rule_feasible": True, "flyable": True}
+    exact = {"f": {"exact": {"length_m": 12.0}, "exact-fitness": {"fitness": 12.0}}}
+    blind = {"f": {"exact": {"length_m": 9.0}, "exact-fitness": {"fitness": 9.0}}}
+    rows = {r["planner"]: r for r in ablation_rows(variants, [ga, gam], exact, blind)}
+    assert rows["ga"]["length_gap_pct"][0] == pytest.approx(0.0)
+    assert rows["ga"]["e_gap_pct"][0] == pytest.approx(10.0)
+    assert rows["gam"]["e_gap_pct"][0] == pytest.approx(5.0)
+    without = {r["planner"]: r for r in ablation_rows(variants, [ga, gam], exact)}
+    assert without["ga"]["length_gap_pct"][0] == pytest.approx(-25.0)

@@ -285,19 +285,25 @@ def _tour_or_path_e(record: dict | None) -> float | None:
     return float(record["fitness"])
 
 
-def ablation_rows(variants: dict, runs: list[dict], exact: dict) -> list[dict]:
+def ablation_rows(variants: dict, runs: list[dict], exact: dict,
+                  blind: dict | None = None) -> list[dict]:
     """One row per (scenario, variant, planner): trials, success with its Wilson interval,
     iterations under every measure, gaps to the exact optima and inflections (mean ± 95% t
-    half-width). ``exact``: base scenario → {reference: record}."""
+    half-width). ``exact``: base scenario → {reference: record}; ``blind``: the same without
+    the flow rule, for a flow task's flow-blind planners, whose gaps are taken against the
+    optimum they obey (as in the scenario tables, planning.report), so no gap is negative."""
+    from planning.report import references_for
+
     by = {}
     for r in runs:
         by.setdefault((r["scenario"], r["algorithm"]), []).append(r)
     rows = []
     for name, spec in variants.items():
         base = spec["base"]
-        shortest = (exact.get(base, {}).get("exact") or {}).get("length_m")
-        min_e = _tour_or_path_e(exact.get(base, {}).get("exact-fitness"))
         for planner in spec["algorithms"]:
+            refs = references_for(planner, exact.get(base, {}), (blind or {}).get(base))
+            shortest = (refs.get("exact") or {}).get("length_m")
+            min_e = _tour_or_path_e(refs.get("exact-fitness"))
             group = by.get((name, planner), [])
             ok = [r for r in group if r.get("path")]
             conv = [r.get("convergence") or {} for r in ok]
@@ -352,25 +358,33 @@ task). Iterations: `length`, the first iteration from which the best path has it
 length (the default measure), `cost`, the first at the planner's final own cost, `≤2% E`,
 the first iteration whose best path is within 2% of the exact min E (over the trials that get
 there; `never`: the share that never does). Gaps: to the exact shortest path and the exact min
-E under the task's rule: a rule-breaking path may lie below them (a negative gap).
+E under the rule the planner obeys: the task's flow rule for the flow-aware planners, none for
+the flow-blind ones (as in the scenario tables), so no gap is negative.
 
 """ + ("| scenario | variant | planner | trials | success (paper rule) | flyable "
        "| iter. length | iter. cost | iter. ≤2% E | never ≤2% | length gap | E gap "
        "| inflections |\n") + "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n"
 
 
-def ablation_stage(variants: dict, run_dirs, exact_paths, out_dir) -> None:
-    """results/ablation/: table.md, table.csv and ablation.png."""
+def ablation_stage(variants: dict, run_dirs, exact_paths, out_dir,
+                   bases: dict | None = None) -> None:
+    """results/ablation/: table.md, table.csv and ablation.png. ``bases``: base scenario →
+    (its settings, its grid map file), for the flow-blind planners' references."""
     import csv
     import io
 
-    from pierpath.app.stages import read_runs, run_paths
+    from pierpath.app.stages import blind_references, load_gridmap, read_runs, run_paths
 
     runs = read_runs(run_paths(run_dirs))
     exact = {}
     for record in read_runs(exact_paths):
         exact.setdefault(record["scenario"], {})[record["algorithm"]] = record
-    rows = ablation_rows(variants, runs, exact)
+    blind = {}
+    for base, (settings, gridmap_path) in (bases or {}).items():
+        records = blind_references(settings, load_gridmap(gridmap_path))
+        if records:
+            blind[base] = {r["algorithm"]: r for r in records}
+    rows = ablation_rows(variants, runs, exact, blind)
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(ABLATION_COLUMNS)

@@ -10,12 +10,14 @@ rule ablation:
     input:
         runs=[d for name in ABLATION for d in run_dirs(name)],
         exact=[f for base in ablation_bases() for f in exact_files(base)],
+        gridmaps=[f"{WORK}/{base}/gridmap.npz" for base in ablation_bases()],
     output:
         directory("results/ablation"),
     params:
         stage="ablation",
         settings={"name": "ablation"},
         variants=ABLATION,
+        bases={base: SETTINGS[base] for base in ablation_bases()},
     log:
         f"{WORK}/logs/ablation.log",
     threads: 1

@@ -41,8 +41,10 @@ try:
         stages.crosscheck_case_stage(settings, smk.params.crosscheck, smk.params.case,
                                      smk.output.json, smk.output.png, threads=smk.threads)
     elif stage == "ablation":
+        bases = {base: (smk.params.bases[base], path)
+                 for base, path in zip(smk.params.bases, smk.input.gridmaps, strict=True)}
         reports.ablation_stage(smk.params.variants, smk.input.runs, smk.input.exact,
-                               smk.output[0])
+                               smk.output[0], bases)
     elif stage == "crosscheck":
         reports.crosscheck_report_stage(smk.input, smk.output[0])
     elif stage == "assemble":
