@@ -99,12 +99,10 @@ LAYOUTS = {lay.name: lay for lay in (
            note="2 × 2 group, 4D along, 3D across"),
     Layout("diagonal3_3x2", "validation", ((0, -2), (3, 0), (6, 2)),
            note="three staggered piers on a diagonal, 3D along, 2D across"),
+    Layout("wall_1.5d", "validation", ((0, 0),), y_first=1.5 * D,
+           note="one pier 1.5D from the channel's side (a slip wall: the symmetry plane "
+                "'sides'), gap 1D"),
 )}
-#: A planned validation layout whose reference did not fit this run's time budget (add it
-#: here and run `snakemake -c2 references`): one pier 1.5D from a side wall (gap 1D),
-#: `Layout("wall_1.5d", "validation", ((0, 0),), y_first=1.5 * D)`.
-
-
 def layout(name: str) -> Layout:
     if name not in LAYOUTS:
         raise UserError(f"references: unknown layout '{name}' (known: {', '.join(LAYOUTS)})")
