@@ -4,7 +4,9 @@ Each run (one planner, one map size) is its own subprocess, so each peak RSS is 
 child builds the random block map (`bench_planning.block_map`, ~25 % obstacles, start (1, 1),
 goal (n, n)), runs the planner once (GAM: population 50, 50 iterations, weights (1, 0.05),
 seed 0; exact: `planning.exact` shortest path) and reports wall seconds for the map and for the
-planner, and its peak RSS (``ru_maxrss``, map included). ``--profile DIR`` also writes a
+planner, its peak RSS (``ru_maxrss``, the map's making included: "peak GB") and the peak of
+the planner run alone, the map in memory ("plan GB"; Linux, where the peak can be reset once
+the map is made). ``--profile DIR`` also writes a
 cProfile of each planner run to DIR, ``--limit-gb`` caps each child's address space so a run
 that would exhaust the machine fails instead (reported as such).
 
@@ -37,6 +39,7 @@ def child(planner: str, n: int, seed: int, profile: str | None) -> dict:
     gm = block_map((n, n), np.random.default_rng(seed), keep=((1, 1), (n, n)))
     map_s = time.perf_counter() - t0
     map_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    reset = _reset_peak()
 
     def run():
         if planner == "exact":
@@ -56,7 +59,26 @@ def child(planner: str, n: int, seed: int, profile: str | None) -> dict:
     seconds = time.perf_counter() - t0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     return {"planner": planner, "n": n, "map_s": map_s, "map_rss_gb": map_rss,
-            "seconds": seconds, "peak_rss_gb": rss, "length_m": float(length)}
+            "seconds": seconds, "peak_rss_gb": rss, "length_m": float(length),
+            "plan_peak_gb": _peak_gb() if reset else None}
+
+
+def _reset_peak() -> bool:
+    """Reset the process's peak RSS (Linux: /proc/self/clear_refs), so that `_peak_gb` after
+    the planner is the planner's peak (the map still in memory) without the map's making."""
+    try:
+        Path("/proc/self/clear_refs").write_text("5")
+    except OSError:
+        return False
+    return True
+
+
+def _peak_gb() -> float | None:
+    """The peak RSS since `_reset_peak` (VmHWM of /proc/self/status), GB."""
+    for line in Path("/proc/self/status").read_text().splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 2**20
+    return None
 
 
 def main():
@@ -77,7 +99,7 @@ def main():
     if args.profile:
         Path(args.profile).mkdir(parents=True, exist_ok=True)
     print(f"{'planner':<7} {'grid':>10} {'map s':>7} {'plan s':>8} {'peak GB':>8} "
-          f"{'map GB':>7} {'length m':>10}")
+          f"{'map GB':>7} {'plan GB':>8} {'length m':>10}")
     for n in args.sizes:
         for planner in args.planners:
             cmd = [sys.executable, __file__, "--child", planner, str(n), "--seed", str(args.seed)]
@@ -91,9 +113,10 @@ def main():
                 print(f"{planner:<7} {f'{n}x{n}':>10}   failed: {last}", flush=True)
                 continue
             r = json.loads(done.stdout.strip().splitlines()[-1])
+            plan_gb = "-" if r["plan_peak_gb"] is None else f"{r['plan_peak_gb']:.2f}"
             print(f"{planner:<7} {f'{n}x{n}':>10} {r['map_s']:>7.1f} {r['seconds']:>8.1f} "
-                  f"{r['peak_rss_gb']:>8.2f} {r['map_rss_gb']:>7.2f} {r['length_m']:>10.1f}",
-                  flush=True)
+                  f"{r['peak_rss_gb']:>8.2f} {r['map_rss_gb']:>7.2f} {plan_gb:>8} "
+                  f"{r['length_m']:>10.1f}", flush=True)
 
 
 if __name__ == "__main__":

@@ -25,8 +25,7 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import sparse
-from scipy.sparse.csgraph import connected_components
+from scipy import ndimage, sparse
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
@@ -146,6 +145,78 @@ AFFECTS = {"adaptive_mutation": ("gam",), "elite_emigrates": ("gam",),
            "convergence_measure": ()}
 
 
+def reach_component(free: np.ndarray, start: int, clearance: str) -> np.ndarray:
+    """The cells of `free` connected to cell number `start` (Fortran order, as
+    `GridMap.number`) by the moves of `planning.gridgraph.grid_edges` under `clearance`
+    (empty when the start is not free).
+
+    Labelled with `scipy.ndimage.label` instead of building the grid graph: every move
+    between free cells is allowed under ``corner-cut`` (the full 3**ndim − 1 neighbourhood),
+    while under ``no-squeeze`` and ``no-corner-cut`` a diagonal needs free intermediate cells
+    that join its ends by axis moves, so the components are those of the axis neighbourhood."""
+    free = np.asarray(free, dtype=bool)
+    connectivity = free.ndim if gridgraph.check_clearance(clearance) == "corner-cut" else 1
+    structure = ndimage.generate_binary_structure(free.ndim, connectivity)
+    labels, _ = ndimage.label(free, structure=structure)
+    label = labels.ravel(order="F")[int(start)]
+    if label == 0:
+        return np.zeros_like(free)
+    return labels == label
+
+
+def mask_graph(free: np.ndarray, clearance: str) -> sparse.csr_matrix:
+    """The graph ``planning.gridgraph.grid_edges(free, clearance).graph()`` (the same CSR
+    arrays), built move by move from shifted masks: memory of the order of its own entries
+    (int32 column, float64 length) instead of the edge list's four int64/float64 columns.
+
+    A row's entries are in the order of its columns when the moves go by increasing cell-
+    number offset (Fortran order), so the matrix is built in canonical form."""
+    free = np.asarray(free, dtype=bool)
+    ndim, size = free.ndim, free.size
+    clearance = gridgraph.check_clearance(clearance)
+    steps = gridgraph.moves(ndim)
+    lengths = gridgraph.move_lengths(ndim)
+    strides = np.cumprod((1, *free.shape[:-1])).astype(np.int64)
+    offsets = steps @ strides
+    padded = np.pad(free, 1, constant_values=False)
+
+    def shifted(offset) -> np.ndarray:
+        """free at cell + offset, for every cell (False outside the grid)."""
+        return padded[tuple(slice(1 + d, 1 + d + n) for d, n in zip(offset, free.shape,
+                                                                    strict=True))]
+
+    oks = []
+    for step in steps:
+        ok = free & shifted(step)
+        if clearance != "corner-cut" and np.count_nonzero(step) >= 2:
+            if clearance == "no-corner-cut":
+                ok &= np.logical_and.reduce([shifted(c) for c in gridgraph.box_corners(step)])
+            else:
+                ok &= np.logical_or.reduce([np.logical_and.reduce([shifted(c) for c in stair])
+                                            for stair in gridgraph.staircases(step)])
+        oks.append(ok.ravel(order="F"))
+    counts = np.zeros(size, dtype=np.int64)
+    for ok in oks:
+        counts += ok
+    nnz = int(counts.sum())
+    index_t = np.int32 if max(size, nnz) < 2**31 else np.int64
+    indptr = np.zeros(size + 1, dtype=index_t)
+    np.cumsum(counts, out=indptr[1:])
+    del counts
+    indices = np.empty(nnz, dtype=index_t)
+    data = np.empty(nnz, dtype=float)
+    fill = indptr[:-1].copy()
+    for k in np.argsort(offsets, kind="stable"):
+        rows = np.flatnonzero(oks[k])
+        at = fill[rows]
+        indices[at] = rows + offsets[k]
+        data[at] = lengths[k]
+        fill[rows] += 1
+    graph = sparse.csr_matrix((data, indices, indptr), shape=(size, size))
+    graph.has_sorted_indices = True
+    return graph
+
+
 class PathProblem:
     """One single-target planning task on a grid map (Eq. 5 weights, the clearance rule, an
     optional flow rule: ``rule`` paper or physics, `planning.gridgraph.RULES`)."""
@@ -181,12 +252,10 @@ class PathProblem:
 
     @functools.cached_property
     def _component(self) -> np.ndarray:
-        """The free cells the start reaches by moves the clearance rule allows."""
-        free = ~self.gridmap.obstacle
-        graph = gridgraph.grid_edges(free, self.clearance).graph()
-        labels = connected_components(graph, directed=False)[1]
-        start = int(self.gridmap.number(self.start))
-        return (labels == labels[start]).reshape(free.shape, order="F") & free
+        """The free cells the start reaches by moves the clearance rule allows
+        (`reach_component`)."""
+        return reach_component(~self.gridmap.obstacle, self.gridmap.number(self.start),
+                               self.clearance)
 
     @functools.cached_property
     def blocked(self) -> np.ndarray:
@@ -212,12 +281,12 @@ class PathProblem:
         axis = self.layer_axis
         s, g = self.start[axis], self.goal[axis]
         step = 1 if g > s else -1
-        cells = np.argwhere(self._component) + 1
         out = []
         for value in range(s + step, g, step):
-            layer = cells[cells[:, axis] == value]
-            if len(layer):
-                out.append(layer)
+            # the layer's cells in the order of np.argwhere over the whole grid
+            rest = np.argwhere(np.take(self._component, value - 1, axis=axis)) + 1
+            if len(rest):
+                out.append(np.insert(rest, axis, value, axis=1))
         return out
 
     @functools.cached_property
@@ -266,7 +335,9 @@ class PathProblem:
         (`planning.gridgraph.flow_bad_table`); all False when flow-blind."""
         grid = self.grid
         if not self.flow_aware:
-            return np.zeros((grid.size, 3 ** self.ndim), dtype=bool)
+            # a read-only view of one all-False row: no (n_cells, 3**ndim) table on big maps
+            return np.broadcast_to(np.zeros(3 ** self.ndim, dtype=bool),
+                                   (grid.size, 3 ** self.ndim))
         return gridgraph.flow_bad_table(grid.coords, grid.hi, self._cell_velocity, self.vmax,
                                         self.threshold_deg, self.rule)
 
@@ -295,10 +366,11 @@ class PathProblem:
         return self._graph(False)
 
     def _graph(self, with_flow: bool) -> sparse.csr_matrix:
+        if not with_flow:
+            return mask_graph(self._component, self.clearance)
         edges = gridgraph.grid_edges(self._component, self.clearance)
-        if with_flow:
-            edges = edges.subset(gridgraph.flow_allowed(edges, self._cell_velocity, self.vmax,
-                                                        self.threshold_deg, self.rule))
+        edges = edges.subset(gridgraph.flow_allowed(edges, self._cell_velocity, self.vmax,
+                                                    self.threshold_deg, self.rule))
         return edges.graph()
 
 
