@@ -10,7 +10,8 @@ the map is made). ``--profile DIR`` also writes a
 cProfile of each planner run to DIR, ``--limit-gb`` caps each child's address space so a run
 that would exhaust the machine fails instead (reported as such).
 
-Run: ``python benchmarks/bench_bigmaps.py [--sizes 1000 2000] [--planners gam exact]``.
+Run: ``python benchmarks/bench_bigmaps.py [--sizes 1000 2000] [--planners gam exact] [--json]``
+(``--json``: one JSON record per run, as `run_all.py` reads them).
 """
 
 from __future__ import annotations
@@ -88,6 +89,8 @@ def main():
     parser.add_argument("--seed", type=int, default=0, help="seed of the random map")
     parser.add_argument("--profile", metavar="DIR", help="write a cProfile per run to DIR")
     parser.add_argument("--limit-gb", type=float, help="address-space cap per child (GB)")
+    parser.add_argument("--json", action="store_true",
+                        help="print each run's record as one JSON line instead of the table")
     parser.add_argument("--child", nargs=2, metavar=("PLANNER", "N"), help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
@@ -98,8 +101,9 @@ def main():
         return
     if args.profile:
         Path(args.profile).mkdir(parents=True, exist_ok=True)
-    print(f"{'planner':<7} {'grid':>10} {'map s':>7} {'plan s':>8} {'peak GB':>8} "
-          f"{'map GB':>7} {'plan GB':>8} {'length m':>10}")
+    if not args.json:
+        print(f"{'planner':<7} {'grid':>10} {'map s':>7} {'plan s':>8} {'peak GB':>8} "
+              f"{'map GB':>7} {'plan GB':>8} {'length m':>10}")
     for n in args.sizes:
         for planner in args.planners:
             cmd = [sys.executable, __file__, "--child", planner, str(n), "--seed", str(args.seed)]
@@ -110,9 +114,15 @@ def main():
             done = subprocess.run(cmd, capture_output=True, text=True)
             if done.returncode:
                 last = (done.stderr.strip().splitlines() or ["?"])[-1]
-                print(f"{planner:<7} {f'{n}x{n}':>10}   failed: {last}", flush=True)
+                if args.json:
+                    print(json.dumps({"planner": planner, "n": n, "failed": last}), flush=True)
+                else:
+                    print(f"{planner:<7} {f'{n}x{n}':>10}   failed: {last}", flush=True)
                 continue
             r = json.loads(done.stdout.strip().splitlines()[-1])
+            if args.json:
+                print(json.dumps(r), flush=True)
+                continue
             plan_gb = "-" if r["plan_peak_gb"] is None else f"{r['plan_peak_gb']:.2f}"
             print(f"{planner:<7} {f'{n}x{n}':>10} {r['map_s']:>7.1f} {r['seconds']:>8.1f} "
                   f"{r['peak_rss_gb']:>8.2f} {r['map_rss_gb']:>7.2f} {plan_gb:>8} "

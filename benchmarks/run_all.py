@@ -1,15 +1,33 @@
-"""Every measurement in one run: the planning benchmark, the CFD benchmark (builtin against
-OpenFOAM per mesh size), and the wall time and peak memory of `snakemake -c2 all` from scratch
-with the builtin solver (in a temporary copy of the project, so results/ is left alone).
+"""Every row of issue 16's table in one run, each against its reference measured in the same run:
 
-    python benchmarks/run_all.py            # everything (about 15-20 minutes here)
-    python benchmarks/run_all.py --quick    # fewer repeats, OpenFOAM at two sizes only
+- one GAM run on 30×30 random block maps against the exact Dijkstra (`planning.exact`) on the
+  same maps (median seconds of each, in this process);
+- GAM on 1000² and 2000² maps, seconds and peak memory, against the exact shortest path on the
+  same map (`bench_bigmaps.py --json`, each run its own subprocess);
+- `snakemake -c2 results/piers4` and `snakemake -c2 all` from scratch, each in a fresh
+  temporary copy of the project (results/ is left alone), wall seconds, and where the time of
+  `all` went (Snakemake's benchmark files per rule);
+- the builtin solver against OpenFOAM (`bench_cfd.py`, `bench_openfoam.py`, printed as they
+  print; a line of theirs starting ``summary:`` with ``measured=``, ``reference=`` and
+  ``target=`` fields goes into the table);
+- with ``--pytest``, the wall time of ``python -m pytest -q`` (long).
+
+It ends with one table: what / measured / reference / ratio / target / met?
+
+    python benchmarks/run_all.py                 # everything but the test suite (~15-25 min)
+    python benchmarks/run_all.py --quick         # fewer repeats, 1000² only, OpenFOAM at 2 sizes
+    python benchmarks/run_all.py --pytest        # also the test suite's wall time
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import json
+import os
+import re
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -18,49 +36,181 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 HERE = Path(__file__).resolve().parent
+#: rows of the summary table: (what, measured, reference, ratio, target, met)
+ROWS: list[tuple] = []
 
 
-def run(title: str, command: list[str], cwd: Path = ROOT) -> float:
-    """Run one benchmark script, streaming its output; returns wall seconds."""
-    print(f"\n=== {title}: {' '.join(command)}", flush=True)
+def row(what, measured, reference="-", ratio=None, target="-", met=None) -> None:
+    ROWS.append((what, measured, reference, "-" if ratio is None else f"{ratio:.1f}×", target,
+                 "-" if met is None else ("yes" if met else "no")))
+
+
+def run(title: str, command: list[str], cwd: Path = ROOT, env=None) -> tuple[float, str]:
+    """Run a command, echoing its output; returns (wall seconds, its stdout)."""
+    print(f"\n=== {title}: {' '.join(map(str, command))}", flush=True)
     start = time.perf_counter()
-    subprocess.run(command, cwd=cwd, check=True)
-    return time.perf_counter() - start
+    done = subprocess.run(command, cwd=cwd, env=env, stdout=subprocess.PIPE, text=True)
+    seconds = time.perf_counter() - start
+    print(done.stdout, end="", flush=True)
+    if done.returncode:
+        print(f"(exit status {done.returncode})")
+    return seconds, done.stdout
 
 
-def workflow_all(cores: int = 2) -> None:
-    """`snakemake -c2 all` in a fresh copy of the project; prints wall time and peak memory."""
-    with tempfile.TemporaryDirectory(prefix="pierpath-all-") as tmp:
-        copy = Path(tmp) / "project"
-        shutil.copytree(ROOT, copy, ignore=shutil.ignore_patterns(
-            "results", ".snakemake", ".git", "benchmarks", "__pycache__", ".hypothesis"))
-        seconds = run(f"snakemake -c{cores} all (fresh copy)",
-                      [sys.executable, "-m", "snakemake", f"-c{cores}", "all", "--quiet",
-                       "all"], cwd=copy)
+def gam_vs_exact(maps: int, repeats: int) -> None:
+    """Median seconds of one GAM run (population 50, 50 iterations, weights (1, 0.05)) and of
+    the exact Dijkstra shortest path, on the same random 30×30 block maps."""
+    import numpy as np
+
+    sys.path.insert(0, str(HERE))
+    from bench_planning import PROJECT_WEIGHTS, block_map
+
+    from planning.algorithms import GAParams, PathProblem
+    from planning.exact import shortest_path
+    from planning.registry import run_planner
+
+    print(f"\n=== one GAM run against the exact Dijkstra, {maps} random 30x30 maps, "
+          f"{repeats} repeat(s)", flush=True)
+    rng = np.random.default_rng(20240601)
+    gam, exact = [], []
+    for k in range(maps):
+        gm = block_map((30, 30), rng, keep=((1, 1), (30, 30)))
+        for r in range(repeats):
+            t0 = time.perf_counter()
+            shortest_path(gm, (1, 1), (30, 30))
+            exact.append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            problem = PathProblem(gm, (1, 1), (30, 30), weights=PROJECT_WEIGHTS)
+            run_planner(problem, "gam", GAParams(), np.random.default_rng(1000 * r + k))
+            gam.append(time.perf_counter() - t0)
+    g, e = statistics.median(gam), statistics.median(exact)
+    print(f"GAM median {g:.3f} s, exact Dijkstra median {e * 1000:.1f} ms, ratio {g / e:.0f}×")
+    row("GAM 30×30 (s), vs exact Dijkstra", f"{g:.3f} s", f"{e * 1000:.1f} ms", g / e,
+        "≤ 20×", g / e <= 20)
+
+
+def bigmaps(sizes: list[int]) -> None:
+    """GAM and exact on big maps: seconds and peak RSS (`bench_bigmaps.py`)."""
+    _, out = run("big maps", [sys.executable, str(HERE / "bench_bigmaps.py"), "--json",
+                              "--sizes", *map(str, sizes)])
+    records = {}
+    for line in out.splitlines():
+        if line.startswith("{"):
+            r = json.loads(line)
+            records[(r["planner"], r["n"])] = r
+    targets = {1000: (15.0, 1.0), 2000: (None, 2.0)}
+    for n in sizes:
+        gam, exact = records.get(("gam", n)), records.get(("exact", n))
+        if gam is None or "failed" in gam:
+            row(f"GAM {n}² (s, GB)", f"failed: {(gam or {}).get('failed', '?')}")
+            continue
+        seconds_t, gb_t = targets.get(n, (None, None))
+        ref_s = exact["seconds"] if exact and "failed" not in exact else None
+        row(f"GAM {n}² seconds, vs exact", f"{gam['seconds']:.1f} s",
+            f"{ref_s:.1f} s" if ref_s else "-", gam["seconds"] / ref_s if ref_s else None,
+            f"≤ {seconds_t:g} s" if seconds_t else "-",
+            gam["seconds"] <= seconds_t if seconds_t else None)
+        ref_gb = exact["peak_rss_gb"] if ref_s else None
+        row(f"GAM {n}² peak RSS, vs exact", f"{gam['peak_rss_gb']:.2f} GB",
+            f"{ref_gb:.2f} GB" if ref_gb else "-", gam["peak_rss_gb"] / ref_gb if ref_gb else None,
+            f"≤ {gb_t:g} GB" if gb_t else "-", gam["peak_rss_gb"] <= gb_t if gb_t else None)
+
+
+def fresh_copy(tmp: str) -> Path:
+    copy = Path(tmp) / "project"
+    shutil.copytree(ROOT, copy, ignore=shutil.ignore_patterns(
+        "results", ".snakemake", ".git", "benchmarks", "__pycache__", ".hypothesis",
+        ".pytest_cache"))
+    return copy
+
+
+def workflow(target: str, limit: float, cores: int = 2) -> None:
+    """`snakemake -c<cores> <target>` from scratch in a fresh copy; wall seconds (and, for
+    `all`, the seconds per rule from Snakemake's benchmark files)."""
+    with tempfile.TemporaryDirectory(prefix="pierpath-wf-") as tmp:
+        copy = fresh_copy(tmp)
+        env = {**os.environ, "PYTHONPATH": str(copy), "MPLBACKEND": "Agg"}
+        seconds, _ = run(f"snakemake -c{cores} {target} (fresh copy)",
+                         [sys.executable, "-m", "snakemake", f"-c{cores}", target, "--quiet",
+                          "all"], cwd=copy, env=env)
         totals, peak = {}, 0.0
         for tsv in sorted(copy.glob("results/_work/**/benchmarks/*.tsv")):
             rule = tsv.stem.split("-")[0]
-            header, row = tsv.read_text().splitlines()[:2]
-            values = dict(zip(header.split("\t"), row.split("\t"), strict=True))
+            header, values_line = tsv.read_text().splitlines()[:2]
+            values = dict(zip(header.split("\t"), values_line.split("\t"), strict=True))
             totals[rule] = totals.get(rule, 0.0) + float(values["s"])
             peak = max(peak, float(values["max_rss"]))
-        print(f"snakemake -c{cores} all: {seconds:.0f} s wall, peak memory of one job "
-              f"{peak:.0f} MB (Snakemake's max_rss; target: under 10 minutes)")
-        print("where the time went (sum of Snakemake's benchmark: files per rule):")
-        for rule, seconds_rule in sorted(totals.items(), key=lambda kv: -kv[1]):
-            print(f"  {rule:10s} {seconds_rule:7.1f} s")
+        print(f"snakemake -c{cores} {target}: {seconds:.0f} s wall, peak memory of one job "
+              f"{peak:.0f} MB (Snakemake's max_rss)")
+        print("seconds per rule (sum of Snakemake's benchmark files):")
+        for rule, s in sorted(totals.items(), key=lambda kv: -kv[1]):
+            print(f"  {rule:10s} {s:7.1f} s")
+    row(f"snakemake -c{cores} {target} from scratch", f"{seconds:.0f} s", target=f"≤ {limit:g} s",
+        met=seconds <= limit)
+
+
+SUMMARY = re.compile(r"^summary:\s*(.*)$", re.IGNORECASE)
+
+
+def cfd(quick: bool) -> None:
+    """The builtin solver and OpenFOAM (their scripts, owned by the solver's work)."""
+    py = sys.executable
+    outputs = [run("builtin CFD", [py, str(HERE / "bench_cfd.py")])[1]]
+    outputs.append(run("OpenFOAM against builtin", [py, str(HERE / "bench_openfoam.py")]
+                       + (["--sizes", "2,1"] if quick else []))[1])
+    found = False
+    for line in "\n".join(outputs).splitlines():
+        match = SUMMARY.match(line.strip())
+        if not match:
+            continue
+        fields = dict(re.findall(r"(\w+)=(\S+)", match.group(1)))
+        what = re.sub(r"\s*\w+=\S+", "", match.group(1)).strip() or "builtin solver"
+        ratio = None
+        with contextlib.suppress(KeyError, ValueError, ZeroDivisionError):
+            ratio = float(fields["measured"].rstrip("s")) / float(fields["reference"].rstrip("s"))
+        row(what, fields.get("measured", "?"), fields.get("reference", "-"), ratio,
+            fields.get("target", "-"), fields["met"] == "yes" if "met" in fields else None)
+        found = True
+    if not found:
+        row("builtin solver ~335k cells incl. meshing, vs potentialFoam",
+            "see above (no summary line)", target="≤ 5 s, ≤ potentialFoam")
+
+
+def pytest_wall() -> None:
+    seconds, _ = run("test suite", [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"])
+    row("python -m pytest", f"{seconds:.0f} s", target="≤ 120 s", met=seconds <= 120)
+
+
+def print_table() -> None:
+    head = ("what", "measured", "reference", "ratio", "target", "met?")
+    widths = [max(len(str(r[i])) for r in [head, *ROWS]) for i in range(len(head))]
+    print("\n=== summary")
+    for r in [head, tuple("-" * w for w in widths), *ROWS]:
+        print("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer repeats and sizes")
+    parser.add_argument("--quick", action="store_true",
+                        help="fewer repeats, big maps at 1000² only, OpenFOAM at two sizes")
+    parser.add_argument("--pytest", action="store_true", help="also time the test suite")
+    parser.add_argument("--skip", nargs="+", default=[],
+                        choices=("gam", "bigmaps", "piers4", "all", "cfd"),
+                        help="leave these rows out")
     args = parser.parse_args()
-    py = sys.executable
-    run("planning", [py, str(HERE / "bench_planning.py")] + (["--quick"] if args.quick else []))
-    run("builtin CFD", [py, str(HERE / "bench_cfd.py")])
-    run("OpenFOAM against builtin", [py, str(HERE / "bench_openfoam.py")]
-        + (["--sizes", "2,1"] if args.quick else []))
-    workflow_all()
+    if "gam" not in args.skip:
+        gam_vs_exact(maps=3 if args.quick else 5, repeats=1 if args.quick else 3)
+    if "bigmaps" not in args.skip:
+        bigmaps([1000] if args.quick else [1000, 2000])
+    if "piers4" not in args.skip:
+        workflow("results/piers4", limit=20)
+    if "all" not in args.skip:
+        workflow("all", limit=60)
+    if "cfd" not in args.skip:
+        cfd(args.quick)
+    if args.pytest:
+        pytest_wall()
+    print_table()
     return 0
 
 

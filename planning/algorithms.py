@@ -33,6 +33,7 @@ from planning import gridgraph
 from planning import operators as op
 from planning.checks import DEFAULT_WEIGHTS, check_task
 from planning.evolution import Recipe, evolve, first_settled, first_within
+from planning.exact import mask_graph
 from planning.flowrepair import replan_flow
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.paths import Grid
@@ -162,59 +163,6 @@ def reach_component(free: np.ndarray, start: int, clearance: str) -> np.ndarray:
     if label == 0:
         return np.zeros_like(free)
     return labels == label
-
-
-def mask_graph(free: np.ndarray, clearance: str) -> sparse.csr_matrix:
-    """The graph ``planning.gridgraph.grid_edges(free, clearance).graph()`` (the same CSR
-    arrays), built move by move from shifted masks: memory of the order of its own entries
-    (int32 column, float64 length) instead of the edge list's four int64/float64 columns.
-
-    A row's entries are in the order of its columns when the moves go by increasing cell-
-    number offset (Fortran order), so the matrix is built in canonical form."""
-    free = np.asarray(free, dtype=bool)
-    ndim, size = free.ndim, free.size
-    clearance = gridgraph.check_clearance(clearance)
-    steps = gridgraph.moves(ndim)
-    lengths = gridgraph.move_lengths(ndim)
-    strides = np.cumprod((1, *free.shape[:-1])).astype(np.int64)
-    offsets = steps @ strides
-    padded = np.pad(free, 1, constant_values=False)
-
-    def shifted(offset) -> np.ndarray:
-        """free at cell + offset, for every cell (False outside the grid)."""
-        return padded[tuple(slice(1 + d, 1 + d + n) for d, n in zip(offset, free.shape,
-                                                                    strict=True))]
-
-    oks = []
-    for step in steps:
-        ok = free & shifted(step)
-        if clearance != "corner-cut" and np.count_nonzero(step) >= 2:
-            if clearance == "no-corner-cut":
-                ok &= np.logical_and.reduce([shifted(c) for c in gridgraph.box_corners(step)])
-            else:
-                ok &= np.logical_or.reduce([np.logical_and.reduce([shifted(c) for c in stair])
-                                            for stair in gridgraph.staircases(step)])
-        oks.append(ok.ravel(order="F"))
-    counts = np.zeros(size, dtype=np.int64)
-    for ok in oks:
-        counts += ok
-    nnz = int(counts.sum())
-    index_t = np.int32 if max(size, nnz) < 2**31 else np.int64
-    indptr = np.zeros(size + 1, dtype=index_t)
-    np.cumsum(counts, out=indptr[1:])
-    del counts
-    indices = np.empty(nnz, dtype=index_t)
-    data = np.empty(nnz, dtype=float)
-    fill = indptr[:-1].copy()
-    for k in np.argsort(offsets, kind="stable"):
-        rows = np.flatnonzero(oks[k])
-        at = fill[rows]
-        indices[at] = rows + offsets[k]
-        data[at] = lengths[k]
-        fill[rows] += 1
-    graph = sparse.csr_matrix((data, indices, indptr), shape=(size, size))
-    graph.has_sorted_indices = True
-    return graph
 
 
 class PathProblem:

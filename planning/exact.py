@@ -75,6 +75,59 @@ def format_cell(cell) -> str:
     return "(" + ", ".join(str(int(c)) for c in cell) + ")"
 
 
+def mask_graph(free: np.ndarray, clearance: str) -> csr_matrix:
+    """The graph ``planning.gridgraph.grid_edges(free, clearance).graph()`` (the same CSR
+    arrays), built move by move from shifted masks: memory of the order of its own entries
+    (int32 column, float64 length) instead of the edge list's four int64/float64 columns.
+
+    A row's entries are in the order of its columns when the moves go by increasing cell-
+    number offset (Fortran order), so the matrix is built in canonical form."""
+    free = np.asarray(free, dtype=bool)
+    ndim, size = free.ndim, free.size
+    clearance = check_clearance(clearance)
+    steps = gridgraph.moves(ndim)
+    lengths = gridgraph.move_lengths(ndim)
+    strides = np.cumprod((1, *free.shape[:-1])).astype(np.int64)
+    offsets = steps @ strides
+    padded = np.pad(free, 1, constant_values=False)
+
+    def shifted(offset) -> np.ndarray:
+        """free at cell + offset, for every cell (False outside the grid)."""
+        return padded[tuple(slice(1 + d, 1 + d + n) for d, n in zip(offset, free.shape,
+                                                                    strict=True))]
+
+    oks = []
+    for step in steps:
+        ok = free & shifted(step)
+        if clearance != "corner-cut" and np.count_nonzero(step) >= 2:
+            if clearance == "no-corner-cut":
+                ok &= np.logical_and.reduce([shifted(c) for c in gridgraph.box_corners(step)])
+            else:
+                ok &= np.logical_or.reduce([np.logical_and.reduce([shifted(c) for c in stair])
+                                            for stair in gridgraph.staircases(step)])
+        oks.append(ok.ravel(order="F"))
+    counts = np.zeros(size, dtype=np.int64)
+    for ok in oks:
+        counts += ok
+    nnz = int(counts.sum())
+    index_t = np.int32 if max(size, nnz) < 2**31 else np.int64
+    indptr = np.zeros(size + 1, dtype=index_t)
+    np.cumsum(counts, out=indptr[1:])
+    del counts
+    indices = np.empty(nnz, dtype=index_t)
+    data = np.empty(nnz, dtype=float)
+    fill = indptr[:-1].copy()
+    for k in np.argsort(offsets, kind="stable"):
+        rows = np.flatnonzero(oks[k])
+        at = fill[rows]
+        indices[at] = rows + offsets[k]
+        data[at] = lengths[k]
+        fill[rows] += 1
+    graph = csr_matrix((data, indices, indptr), shape=(size, size))
+    graph.has_sorted_indices = True
+    return graph
+
+
 def _grid_edges(gridmap: GridMap, clearance: str = DEFAULT_CLEARANCE) -> gridgraph.Edges:
     """All moves between free cells the clearance rule allows (`planning.gridgraph`), lengths
     in metres."""
@@ -134,11 +187,14 @@ def reachable(gridmap: GridMap, cells, vmax: float | None = None,
     """(n, n) bool: whether cell i reaches cell j over free cells by moves the clearance rule
     allows (obeying the flow rule when vmax is set and the map has flow). Cells must be valid
     (`GridMap.check_cell`)."""
-    edges = _grid_edges(gridmap, clearance)
     if vmax is not None and gridmap.has_flow:
-        edges = edges.subset(_flow_allowed(gridmap, edges, float(vmax), threshold_deg, rule))
+        edges = _grid_edges(gridmap, clearance)
+        graph = edges.subset(_flow_allowed(gridmap, edges, float(vmax), threshold_deg,
+                                           rule)).graph()
+    else:
+        graph = mask_graph(~gridmap.obstacle, clearance)
     nums = gridmap.number(np.asarray(cells, dtype=np.int64).reshape(-1, gridmap.ndim))
-    dist = dijkstra(edges.graph(), directed=True, indices=nums)
+    dist = dijkstra(graph, directed=True, indices=nums)
     return np.isfinite(dist[:, nums])
 
 
@@ -172,12 +228,16 @@ def shortest_path(gridmap: GridMap, start, goal, vmax: float | None = None,
     start, goal, vmax, threshold_deg, clearance, rule = _validate(
         gridmap, start, goal, vmax, threshold_deg, clearance, rule)
     weights = check_task(weights=weights)[1]
-    edges = _grid_edges(gridmap, clearance)
-    full = edges
-    if vmax is not None:
-        edges = edges.subset(_flow_allowed(gridmap, edges, vmax, threshold_deg, rule))
     s, g = int(gridmap.number(start)), int(gridmap.number(goal))
-    dist, pred = _cell_dijkstra(edges, edges.length, s)
+    if vmax is None:
+        # flow-blind: the grid graph without the edge list (lean on big maps)
+        graph = mask_graph(~gridmap.obstacle, clearance)
+        graph.data *= gridmap.cell_size
+        dist, pred = dijkstra(graph, directed=True, indices=s, return_predecessors=True)
+    else:
+        full = _grid_edges(gridmap, clearance)
+        edges = full.subset(_flow_allowed(gridmap, full, vmax, threshold_deg, rule))
+        dist, pred = _cell_dijkstra(edges, edges.length, s)
     if not np.isfinite(dist[g]):
         why = (_rule_text(vmax, threshold_deg, rule)
                if vmax is not None and _reachable(full, s, g) else "")

@@ -11,7 +11,8 @@ from scipy.sparse.csgraph import connected_components
 
 from pierpath.ground.gridmap import GridMap
 from planning import gridgraph
-from planning.algorithms import PathProblem, mask_graph, reach_component
+from planning.algorithms import PathProblem, reach_component
+from planning.exact import mask_graph
 
 
 def graph_component(free: np.ndarray, start: int, clearance: str) -> np.ndarray:
