@@ -60,7 +60,7 @@ def child(planner: str, n: int, seed: int, profile: str | None) -> dict:
     seconds = time.perf_counter() - t0
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
     return {"planner": planner, "n": n, "map_s": map_s, "map_rss_gb": map_rss,
-            "seconds": seconds, "peak_rss_gb": rss, "length_m": float(length),
+            "seconds": seconds, "peak_rss_gb": max(rss, map_rss), "length_m": float(length),
             "plan_peak_gb": _peak_gb() if reset else None}
 
 

@@ -154,7 +154,9 @@ def reach_component(free: np.ndarray, start: int, clearance: str) -> np.ndarray:
     Labelled with `scipy.ndimage.label` instead of building the grid graph: every move
     between free cells is allowed under ``corner-cut`` (the full 3**ndim − 1 neighbourhood),
     while under ``no-squeeze`` and ``no-corner-cut`` a diagonal needs free intermediate cells
-    that join its ends by axis moves, so the components are those of the axis neighbourhood."""
+    that join its ends by axis moves, so the components are those of the axis neighbourhood
+    (`planning.gridgraph.CLEARANCES`; tests/test_problem_setup.py checks it against the
+    graph under each rule)."""
     free = np.asarray(free, dtype=bool)
     connectivity = free.ndim if gridgraph.check_clearance(clearance) == "corner-cut" else 1
     structure = ndimage.generate_binary_structure(free.ndim, connectivity)
@@ -165,16 +167,37 @@ def reach_component(free: np.ndarray, start: int, clearance: str) -> np.ndarray:
     return labels == label
 
 
+class SharedSetup:
+    """The read-only tables of `PathProblem` (the grids, the flow table, the graphs) shared
+    by the problems of one map that have the same reachable cells and rules: the legs of a
+    tour and the trials of one job. They depend on no start, goal or seed, so sharing them
+    changes no result, only the set-up time. Holds the maps it saw, so a key's map id stays
+    theirs."""
+
+    def __init__(self):
+        self._tables: dict = {}
+        self._maps: list = []
+
+    def get(self, key, build, gridmap):
+        if key not in self._tables:
+            if not any(m is gridmap for m in self._maps):
+                self._maps.append(gridmap)
+            self._tables[key] = build()
+        return self._tables[key]
+
+
 class PathProblem:
     """One single-target planning task on a grid map (Eq. 5 weights, the clearance rule, an
-    optional flow rule: ``rule`` paper or physics, `planning.gridgraph.RULES`)."""
+    optional flow rule: ``rule`` paper or physics, `planning.gridgraph.RULES`); ``shared``: a
+    `SharedSetup` whose tables it may reuse (and adds its own to)."""
 
     def __init__(self, gridmap: GridMap, start: tuple, goal: tuple,
                  weights=DEFAULT_WEIGHTS, vmax: float | None = None,
                  threshold_deg: float = DEFAULT_THRESHOLD_DEG,
                  clearance: str = gridgraph.DEFAULT_CLEARANCE,
-                 rule: str = gridgraph.DEFAULT_RULE):
+                 rule: str = gridgraph.DEFAULT_RULE, shared: SharedSetup | None = None):
         self.gridmap = gridmap
+        self.shared = shared
         self.start = gridmap.check_cell(start, "start")
         self.goal = gridmap.check_cell(goal, "goal")
         if self.start == self.goal:
@@ -240,7 +263,7 @@ class PathProblem:
     @functools.cached_property
     def grid(self) -> Grid:
         """Lookup tables of the grid and `blocked` for cell-number paths (`planning.paths`)."""
-        return Grid(self.blocked, self.clearance)
+        return self._share("grid", lambda: Grid(self.blocked, self.clearance))
 
     @functools.cached_property
     def start_cell(self) -> int:
@@ -263,7 +286,7 @@ class PathProblem:
     @functools.cached_property
     def flow_grid(self) -> Grid:
         """Tables of the mask `blocked | strong` (the flow repair's free cells)."""
-        return Grid(self.blocked | self.strong, self.clearance)
+        return self._share("flow_grid", lambda: Grid(self.blocked | self.strong, self.clearance))
 
     @functools.cached_property
     def tables(self) -> op.PathTables:
@@ -281,6 +304,9 @@ class PathProblem:
     def flow_bad(self) -> np.ndarray:
         """(n_cells, 3**ndim) bool: the move of that code from that cell breaks the flow rule
         (`planning.gridgraph.flow_bad_table`); all False when flow-blind."""
+        return self._share("flow_bad", self._flow_bad)
+
+    def _flow_bad(self) -> np.ndarray:
         grid = self.grid
         if not self.flow_aware:
             # a read-only view of one all-False row: no (n_cells, 3**ndim) table on big maps
@@ -306,12 +332,21 @@ class PathProblem:
     def flow_graph(self) -> sparse.csr_matrix:
         """Directed graph of the moves that obey the flow rule between reachable cells
         (edge weight: the move's length in cells); the plain grid graph when flow-blind."""
-        return self._graph(self.flow_aware)
+        return self._share("flow_graph", lambda: self._graph(self.flow_aware))
 
     @functools.cached_property
     def grid_graph(self) -> sparse.csr_matrix:
         """The 8/26-connected graph of the reachable cells (edge weight: move length)."""
-        return self._graph(False)
+        return self._share("grid_graph", lambda: self._graph(False))
+
+    def _share(self, name: str, build):
+        """The table `name`, built once per `SharedSetup` for every problem with the same
+        reachable cells and rules (or for this problem alone, without one)."""
+        if self.shared is None:
+            return build()
+        key = (name, id(self.gridmap), self.clearance, self.vmax, self.threshold_deg,
+               self.rule, np.packbits(self._component).tobytes())
+        return self.shared.get(key, build, self.gridmap)
 
     def _graph(self, with_flow: bool) -> sparse.csr_matrix:
         if not with_flow:

@@ -77,8 +77,9 @@ def format_cell(cell) -> str:
 
 def mask_graph(free: np.ndarray, clearance: str) -> csr_matrix:
     """The graph ``planning.gridgraph.grid_edges(free, clearance).graph()`` (the same CSR
-    arrays), built move by move from shifted masks: memory of the order of its own entries
-    (int32 column, float64 length) instead of the edge list's four int64/float64 columns.
+    arrays), built move by move from shifted masks, each move's cells judged by
+    `planning.gridgraph.clearance_ok`: memory of the order of its own entries (int32 column,
+    float64 length) instead of the edge list's four int64/float64 columns.
 
     A row's entries are in the order of its columns when the moves go by increasing cell-
     number offset (Fortran order), so the matrix is built in canonical form."""
@@ -90,22 +91,18 @@ def mask_graph(free: np.ndarray, clearance: str) -> csr_matrix:
     strides = np.cumprod((1, *free.shape[:-1])).astype(np.int64)
     offsets = steps @ strides
     padded = np.pad(free, 1, constant_values=False)
-
-    def shifted(offset) -> np.ndarray:
-        """free at cell + offset, for every cell (False outside the grid)."""
-        return padded[tuple(slice(1 + d, 1 + d + n) for d, n in zip(offset, free.shape,
-                                                                    strict=True))]
-
     oks = []
     for step in steps:
-        ok = free & shifted(step)
-        if clearance != "corner-cut" and np.count_nonzero(step) >= 2:
-            if clearance == "no-corner-cut":
-                ok &= np.logical_and.reduce([shifted(c) for c in gridgraph.box_corners(step)])
-            else:
-                ok &= np.logical_or.reduce([np.logical_and.reduce([shifted(c) for c in stair])
-                                            for stair in gridgraph.staircases(step)])
-        oks.append(ok.ravel(order="F"))
+        # free at the cell and at cell + step (False outside the grid)
+        ok = free & padded[tuple(slice(1 + d, 1 + d + n)
+                                 for d, n in zip(step, free.shape, strict=True))]
+        ok = ok.ravel(order="F")
+        rows = np.flatnonzero(ok)
+        for a in range(0, len(rows), gridgraph.EDGE_CHUNK):
+            part = rows[a:a + gridgraph.EDGE_CHUNK]
+            cells = np.stack(np.unravel_index(part, free.shape, order="F"), axis=1)
+            ok[part] = gridgraph.clearance_ok(free, cells, step, clearance)
+        oks.append(ok)
     counts = np.zeros(size, dtype=np.int64)
     for ok in oks:
         counts += ok

@@ -74,9 +74,11 @@ class Planner:
 
 
 def _ga_leg(recipe):
-    def leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng):
+    def leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng,
+            shared=None):
         problem = PathProblem(gridmap, a, b, weights=weights, vmax=vmax,
-                              threshold_deg=threshold_deg, clearance=clearance, rule=rule)
+                              threshold_deg=threshold_deg, clearance=clearance, rule=rule,
+                              shared=shared)
         return algorithms.run_planner(problem, recipe, params, rng())
     return leg
 
@@ -98,7 +100,8 @@ def _exact_time(gridmap, start, goal, weights, vmax, threshold_deg, clearance, r
 
 
 def _exact_leg(runner):
-    def leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng):
+    def leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng,
+            shared=None):
         return runner(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule)
     return leg
 
@@ -177,12 +180,13 @@ def exact_references(tour: bool, vmax: float | None) -> list[str]:
 
 
 # --- running by name ---------------------------------------------------------------------------
-def problem_for(name: str, gridmap: GridMap, task: Task) -> PathProblem:
+def problem_for(name: str, gridmap: GridMap, task: Task,
+                shared: algorithms.SharedSetup | None = None) -> PathProblem:
     """The GA problem of a single-leg task for the planner called `name` (its own rule, if it
-    has one, over the task's)."""
+    has one, over the task's); ``shared``: set-up tables to reuse (`SharedSetup`)."""
     return PathProblem(gridmap, task.start, task.goal, weights=task.weights, vmax=task.vmax,
                        threshold_deg=task.threshold_deg, clearance=task.clearance,
-                       rule=get(name).rule or task.rule)
+                       rule=get(name).rule or task.rule, shared=shared)
 
 
 def run_planner(problem: PathProblem, name: str, params: GAParams,
@@ -211,7 +215,8 @@ def run_exact(name: str, gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
 def plan_tour(gridmap: GridMap, targets, name: str, params, rng_for,
               vmax: float | None = None, threshold_deg: float = DEFAULT_THRESHOLD_DEG,
               weights=DEFAULT_WEIGHTS, known_legs: dict | None = None,
-              clearance: str = DEFAULT_CLEARANCE, rule: str = DEFAULT_RULE) -> tsp.TourResult:
+              clearance: str = DEFAULT_CLEARANCE, rule: str = DEFAULT_RULE,
+              shared: algorithms.SharedSetup | None = None) -> tsp.TourResult:
     """Plan a tour with the strategy called `name` (`planning.tsp.plan_tour`)."""
     planner = BY_NAME.get(name) if isinstance(name, str) else None
     if planner is None or not planner.tours:
@@ -219,17 +224,19 @@ def plan_tour(gridmap: GridMap, targets, name: str, params, rng_for,
                         f"{', '.join(sorted(names(tours=True)))})")
     return tsp.plan_tour(gridmap, targets, planner.strategy, params, rng_for, vmax=vmax,
                          threshold_deg=threshold_deg, weights=weights, known_legs=known_legs,
-                         clearance=clearance, rule=rule)
+                         clearance=clearance, rule=rule, shared=shared)
 
 
 def plan(name: str, gridmap: GridMap, task: Task, params: GAParams | None = None,
-         rngs: Callable[..., np.random.Generator] | None = None) -> dict:
+         rngs: Callable[..., np.random.Generator] | None = None,
+         shared: algorithms.SharedSetup | None = None) -> dict:
     """Plan `task` with the planner called `name`; the JSON-ready record (``to_dict``).
 
     ``params`` (GA and tour planners; default `GAParams()`) and ``rngs(*tag)``, the generator
     of a sub-task: ``rngs()`` for a GA run, ``rngs("order")`` and ``rngs("leg-P<i>-P<j>")``
-    for a tour's order GA and legs. Raises `planning.exact.NoPath` when an exact planner finds
-    no path.
+    for a tour's order GA and legs. ``shared``: a `planning.algorithms.SharedSetup` the GA
+    problems of a job's runs share their set-up tables through (no result depends on it).
+    Raises `planning.exact.NoPath` when an exact planner finds no path.
     """
     planner = get(name)
     params = GAParams() if params is None else params
@@ -240,7 +247,7 @@ def plan(name: str, gridmap: GridMap, task: Task, params: GAParams | None = None
         result = plan_tour(gridmap, [tuple(t) for t in task.targets], name, params, rngs,
                            vmax=task.vmax, threshold_deg=task.threshold_deg,
                            weights=task.weights, clearance=task.clearance,
-                           rule=planner.rule or task.rule)
+                           rule=planner.rule or task.rule, shared=shared)
     elif planner.kind == "tour":
         raise UserError(f"{name} plans a tour: give the targets")
     elif planner.kind == "exact":
@@ -248,5 +255,5 @@ def plan(name: str, gridmap: GridMap, task: Task, params: GAParams | None = None
                            vmax=task.vmax, threshold_deg=task.threshold_deg,
                            clearance=task.clearance, rule=planner.rule or task.rule)
     else:
-        result = run_planner(problem_for(name, gridmap, task), name, params, rngs())
+        result = run_planner(problem_for(name, gridmap, task, shared), name, params, rngs())
     return result.to_dict()

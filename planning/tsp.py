@@ -69,8 +69,9 @@ class TourStrategy:
 
     ``matrix``: "euclidean" (straight lines) or "legs" (a planned leg for every ordered pair);
     ``order``: the order solver, "tsp-gam", "tsp-ga" or "held-karp";
-    ``leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng)``: plans
-    one leg, ``rng()`` giving its generator (called only by legs that draw);
+    ``leg(gridmap, a, b, weights, vmax, threshold_deg, clearance, rule, params, rng, shared)``:
+    plans one leg, ``rng()`` giving its generator (called only by legs that draw), ``shared``
+    the set-up tables a GA leg may reuse (`planning.algorithms.SharedSetup`, or None);
     ``leg_flow_aware``: whether the legs obey the flow rule (reachability is checked under it);
     ``leg_cost``: the leg result's attribute the matrix holds; ``needs_vmax``: refused without;
     ``rule``: the flow rule the legs obey whatever the task says (None: the task's).
@@ -192,7 +193,8 @@ def _join(paths) -> np.ndarray:
 def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for,
               vmax: float | None = None, threshold_deg: float = DEFAULT_THRESHOLD_DEG,
               weights=DEFAULT_WEIGHTS, known_legs: dict | None = None,
-              clearance: str = DEFAULT_CLEARANCE, rule: str = DEFAULT_RULE) -> TourResult:
+              clearance: str = DEFAULT_CLEARANCE, rule: str = DEFAULT_RULE,
+              shared=None) -> TourResult:
     """Plan an open tour over `targets` (the first is the start P1) with a combined strategy.
 
     - ``tsp-gam+gam``: GAM legs for every ordered pair (flow-aware with vmax) -> their lengths
@@ -208,7 +210,9 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
     Pm and migration rates); ``rng_for(tag)`` gives the generator of a sub-task: ``"order"``
     for the order GA and ``"leg-P<i>-P<j>"`` (1-based) for a leg's GA. ``known_legs``
     ({(i, j): result}, 0-based) are legs already planned (for example in parallel by the
-    workflow, with the same generators); they are used as given.
+    workflow, with the same generators); they are used as given. ``shared``
+    (`planning.algorithms.SharedSetup`): the legs' set-up tables and the reachability check,
+    reused between the legs and the calls that pass the same one (no result depends on it).
     """
     cells = _check_targets(gridmap, targets)
     vmax, weights, threshold_deg = check_task(vmax, weights, threshold_deg, flow_map=gridmap)
@@ -217,14 +221,23 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
     if strategy.needs_vmax and vmax is None:
         raise UserError(f"{strategy.name} needs vmax (the vehicle's maximum speed, m/s) and a "
                         f"flow map")
-    _check_reachable(gridmap, cells, vmax if strategy.leg_flow_aware else None, threshold_deg,
-                     clearance, rule)
+    flow_vmax = vmax if strategy.leg_flow_aware else None
+
+    def check():
+        _check_reachable(gridmap, cells, flow_vmax, threshold_deg, clearance, rule)
+
+    if shared is None:
+        check()
+    else:
+        shared.get(("reachable", id(gridmap), tuple(cells), flow_vmax, threshold_deg, clearance,
+                    rule), check, gridmap)
 
     def plan_leg(i, j):
         if known_legs is not None and (i, j) in known_legs:
             return known_legs[(i, j)]
         return strategy.leg(gridmap, cells[i], cells[j], weights, vmax, threshold_deg,
-                            clearance, rule, params, lambda: rng_for(f"leg-P{i + 1}-P{j + 1}"))
+                            clearance, rule, params, lambda: rng_for(f"leg-P{i + 1}-P{j + 1}"),
+                            shared=shared)
 
     legs: dict = {}
     if strategy.matrix == "euclidean":

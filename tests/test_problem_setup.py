@@ -85,3 +85,34 @@ def test_mask_graph_matches_edge_list(case, clearance):
         a, b = getattr(got, name), getattr(want, name)
         assert a.dtype == b.dtype
         np.testing.assert_array_equal(a, b)
+
+
+def test_shared_setup_is_reused_and_changes_no_result():
+    from planning import registry
+    from planning.algorithms import GAParams, SharedSetup
+
+    rng = np.random.default_rng(7)
+    obstacle = rng.random((12, 12)) < 0.2
+    targets = ((1, 1), (12, 12), (1, 12))
+    for cell in targets:
+        obstacle[cell[0] - 1, cell[1] - 1] = False
+    gm = GridMap(obstacle=obstacle)
+    if not reach_component(~obstacle, 0, "no-squeeze")[11, 11]:
+        obstacle[:, 0] = obstacle[-1, :] = obstacle[0, :] = False
+        gm = GridMap(obstacle=obstacle)
+    params = GAParams(population=8, iterations=4, crossover_attempts=10, bridge_attempts=3)
+    task = registry.Task(targets=targets)
+    shared = SharedSetup()
+
+    def rngs(trial):
+        return lambda *tag: np.random.default_rng([trial, *map(len, tag)])
+
+    alone = [registry.plan("tsp-gam+gam", gm, task, params, rngs(t)) for t in range(2)]
+    together = [registry.plan("tsp-gam+gam", gm, task, params, rngs(t), shared=shared)
+                for t in range(2)]
+    assert together == alone
+    single = registry.Task(start=(1, 1), goal=(12, 12))
+    a = registry.problem_for("gam", gm, single, shared)
+    b = registry.problem_for("gam", gm, registry.Task(start=(12, 12), goal=(1, 12)), shared)
+    assert a.grid is b.grid and a.flow_bad is b.flow_bad and a.grid_graph is b.grid_graph
+    assert a.layers is not b.layers

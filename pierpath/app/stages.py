@@ -29,7 +29,7 @@ from pierpath.ground.files import atomic_dir, write_text_atomic
 from pierpath.ground.gridmap import GridMap, load_gridmap
 from pierpath.ground.seeding import rng_for, seed_int
 from planning import registry
-from planning.algorithms import within_iteration
+from planning.algorithms import SharedSetup, within_iteration
 from planning.exact import NoPath
 
 log = logging.getLogger("pierpath")
@@ -158,11 +158,13 @@ def _task(settings: dict) -> registry.Task:
 
 
 def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json,
-               exact_fitness: float | None = None) -> dict:
+               exact_fitness: float | None = None, shared: SharedSetup | None = None) -> dict:
     """One run of one planner (GA family or tour strategy) on the scenario's grid map (a
     GridMap or its file); writes its JSON. The seed is the scenario's (an ablation variant's
     `base` scenario's, so its runs pair with the base's). With ``exact_fitness`` (the exact
-    min E) a GA run's ``convergence`` gets ``within_2pct_e``."""
+    min E) a GA run's ``convergence`` gets ``within_2pct_e``. ``shared``: set-up tables reused
+    between the trials of one job (`planning.algorithms.SharedSetup`; no result depends on
+    it)."""
     if not isinstance(gridmap, GridMap):
         gridmap = load_gridmap(gridmap)
     name = settings["name"]
@@ -170,7 +172,8 @@ def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json,
     record = {"scenario": name, "algorithm": algorithm, "trial": int(trial),
               "seed": seed_int(seed_name, algorithm, int(trial))}
     record.update(registry.plan(algorithm, gridmap, _task(settings), ga_params(settings),
-                                lambda *tag: rng_for(seed_name, algorithm, int(trial), *tag)))
+                                lambda *tag: rng_for(seed_name, algorithm, int(trial), *tag),
+                                shared=shared))
     if "convergence" in record:
         record["convergence"]["exact_fitness"] = exact_fitness
         record["convergence"]["within_2pct_e"] = within_iteration(record, exact_fitness)
@@ -197,13 +200,14 @@ def plan_trials_stage(settings: dict, gridmap_path, algorithm: str, out_dir,
     out_dir = Path(out_dir)
     gridmap = load_gridmap(gridmap_path)
     exact_fitness = reference_fitness(exact_json)
+    shared = SharedSetup()
     records = []
     with atomic_dir(out_dir) as tmp:
         for trial in range(settings["trials"]):
             log.info("%s: %s trial %d of %d", settings["name"], algorithm, trial + 1,
                      settings["trials"])
             records.append(plan_stage(settings, gridmap, algorithm, trial,
-                                      tmp / f"trial{trial}.json", exact_fitness))
+                                      tmp / f"trial{trial}.json", exact_fitness, shared))
     return records
 
 
