@@ -12,6 +12,7 @@ rule mesh:
         f"{FLOWS}/{{case}}/logs/mesh.log",
     benchmark:
         f"{FLOWS}/{{case}}/benchmarks/mesh.tsv"
+    priority: PRIORITY["mesh"]
     threads: 1
     resources:
         mem_mb=2000,
@@ -40,6 +41,7 @@ rule flow:
         stage="flow",
         settings=case_settings,
         case=lambda wc: f"{FLOWS}/{wc.case}/openfoam",
+    priority: PRIORITY["flow"]
     threads: flow_threads
     log:
         f"{FLOWS}/{{case}}/logs/flow.log",
@@ -73,6 +75,7 @@ rule gridmap:
         f"{WORK}/{{scenario}}/logs/gridmap.log",
     benchmark:
         f"{WORK}/{{scenario}}/benchmarks/gridmap.tsv"
+    priority: PRIORITY["gridmap"]
     threads: 1
     resources:
         mem_mb=2000,

@@ -24,6 +24,7 @@ rule plan:
         f"{WORK}/{{scenario}}/logs/plan-{{algorithm}}.log",
     benchmark:
         f"{WORK}/{{scenario}}/benchmarks/plan-{{algorithm}}.tsv"
+    priority: plan_priority
     threads: 1
     resources:
         mem_mb=1000,
@@ -44,6 +45,7 @@ rule exact:
         f"{WORK}/{{scenario}}/logs/exact-{{algorithm}}.log",
     benchmark:
         f"{WORK}/{{scenario}}/benchmarks/exact-{{algorithm}}.tsv"
+    priority: PRIORITY["exact"]
     threads: 1
     resources:
         mem_mb=2000,
