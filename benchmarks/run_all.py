@@ -72,6 +72,9 @@ def gam_vs_exact(maps: int, repeats: int) -> None:
     print(f"\n=== one GAM run against the exact Dijkstra, {maps} random 30x30 maps, "
           f"{repeats} repeat(s)", flush=True)
     rng = np.random.default_rng(20240601)
+    warm = block_map((30, 30), np.random.default_rng(0), keep=((1, 1), (30, 30)))
+    shortest_path(warm, (1, 1), (30, 30))                  # first calls: imports and caches
+    run_planner(PathProblem(warm, (1, 1), (30, 30)), "gam", GAParams(), np.random.default_rng(0))
     gam, exact = [], []
     for k in range(maps):
         gm = block_map((30, 30), rng, keep=((1, 1), (30, 30)))
