@@ -81,6 +81,14 @@ INVERSE_C_A = 0.3
 GMRES_RTOL, GMRES_RESTART, GMRES_MAXITER = 1e-8, 50, 20
 LINEAR_SOLVER = ("gmres (rtol 1e-8) preconditioned by SuperLU (RCM + MMD) of the "
                  "two-point part")
+#: Above this many plane cells the LU's columns are ordered by `nested_dissection` instead of
+#: RCM + MMD: at 335k cells SuperLU then factors 2-3x faster (benchmarks/README.md). Below it
+#: the ordering is kept, and with it the scenarios' flows to the last bit.
+ND_ABOVE = 50_000
+#: Cells per leaf of `nested_dissection`'s bisection tree.
+ND_LEAF = 64
+LINEAR_SOLVER_ND = ("gmres (rtol 1e-8) preconditioned by SuperLU (geometric nested dissection) "
+                    "of the two-point part")
 #: A boundary face lies on a pier wall when its midpoint is between 0.9 r and r from the pier
 #: centre (a wall chord of up to ~50° has its midpoint beyond 0.9 r).
 WALL_CHORD_MIN = 0.9
@@ -354,6 +362,46 @@ def _lsq_gradient(m: _FVMesh):
     return G[0], G[1], Nq[0], Nq[1]
 
 
+def nested_dissection(xy: np.ndarray, A, leaf: int = ND_LEAF) -> np.ndarray:
+    """A fill-reducing elimination order of the symmetric matrix `A` on points `xy` (N, 2).
+
+    Geometric nested dissection: the cells are bisected at the median of the longer side of
+    their box, recursively, until about `leaf` cells remain per part; of every matrix edge
+    that crosses a cut, the cell on the cut's first side joins that cut's separator. Each
+    part is ordered before its separator, so the fill stays inside the parts (George 1973).
+    """
+    n = len(xy)
+    levels = max(1, math.ceil(math.log2(max(n / leaf, 2.0))))
+    lo = xy.min(axis=0)
+    span = np.maximum(xy.max(axis=0) - lo, 1e-300)
+    ux, uy = ((xy - lo) / span * 0.999).T.copy()      # in [0, 1): sort key within a part
+    order = np.arange(n)
+    code = np.zeros(n, dtype=np.int64)                # part of order[k], non-decreasing in k
+    idx = np.arange(n)
+    for _ in range(levels):
+        start = np.flatnonzero(np.diff(code, prepend=-1))
+        counts = np.diff(start, append=n)
+        ex = (np.maximum.reduceat(ux, start) - np.minimum.reduceat(ux, start)) * span[0]
+        ey = (np.maximum.reduceat(uy, start) - np.minimum.reduceat(uy, start)) * span[1]
+        o2 = np.argsort(code + np.where(np.repeat(ey > ex, counts), uy, ux))
+        first_half = np.repeat(start + counts // 2, counts)
+        order, ux, uy = order[o2], ux[o2], uy[o2]
+        code = code * 2 + (idx >= first_half)
+    part = np.empty(n, dtype=np.int64)
+    part[order] = code
+    up = sp.triu(A, k=1, format="coo")
+    i, j = up.row, up.col
+    cut = part[i] ^ part[j]
+    keep = cut != 0
+    i, j, cut = i[keep], j[keep], cut[keep]
+    bit = np.floor(np.log2(cut)).astype(np.int64)     # the cut between the two cells
+    first = np.where(((part[i] >> bit) & 1) == 0, i, j)
+    height = np.zeros(n, dtype=np.int64)              # 0: a leaf cell; else 1 + the cut's bit
+    np.maximum.at(height, first, bit + 1)
+    last_of_part = ((part >> height) << height) | ((np.int64(1) << height) - 1)
+    return np.lexsort((height, last_of_part))
+
+
 class _Potential:
     """∇²φ = ∂u_d/∂x on one mesh: the operators and the LU preconditioner are built once
     (they do not depend on the wake), `solve` takes the wake deficit on the faces."""
@@ -399,8 +447,13 @@ class _Potential:
         self.neu_flux = np.zeros(n)
         np.add.at(self.neu_flux, P[self.neu], self.f_neu[self.neu])
         t0 = time.perf_counter()
-        self.perm = reverse_cuthill_mckee(A0.tocsr(), symmetric_mode=True)
-        self.lu = spla.splu(A0[self.perm][:, self.perm].tocsc(), permc_spec="MMD_AT_PLUS_A",
+        if n > ND_ABOVE:
+            self.perm = nested_dissection(m.centroid, A0)
+            spec, self.linear_solver = "NATURAL", LINEAR_SOLVER_ND
+        else:
+            self.perm = reverse_cuthill_mckee(A0.tocsr(), symmetric_mode=True)
+            spec, self.linear_solver = "MMD_AT_PLUS_A", LINEAR_SOLVER
+        self.lu = spla.splu(A0[self.perm][:, self.perm].tocsc(), permc_spec=spec,
                             options={"SymmetricMode": True})
         self.setup_seconds = time.perf_counter() - t0
         self._phi = None
@@ -442,7 +495,7 @@ class _Potential:
         flux = np.zeros(len(self.m.owner))
         flux[fid] = self.C @ phi + self.K @ phi + k0 - ud_face[fid] * self.Sx[fid]
         flux[self.neu] = self.f_neu[self.neu]
-        info = {"linear_solver": LINEAR_SOLVER,
+        info = {"linear_solver": self.linear_solver,
                 "gmres_iterations": iters[0], "relative_residual": res,
                 "solve_seconds": round(self.setup_seconds + time.perf_counter() - t0, 3)}
         return phi, np.column_stack([self.Gx @ phi + g0x, self.Gy @ phi + g0y]), flux, info

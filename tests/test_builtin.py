@@ -256,3 +256,25 @@ def test_wakes_follow_the_flow_past_a_downstream_pier():
     assert f.metadata["wake_centreline_max_offsets"][0] < -0.2   # passes below pier 2
     straight = solve_builtin(pair, mesh_size=0.6, near_size=0.1, wake=WakeParams())
     assert "wake_centreline_max_offsets" not in straight.metadata
+
+
+def test_nested_dissection_path_gives_the_same_flow(monkeypatch, tmp_path):
+    """Large meshes order the LU by nested dissection: same flow as RCM + MMD, a permutation."""
+    import scipy.sparse as sp
+
+    import cfd.builtin as builtin
+
+    msh = tmp_path / "c.msh"
+    mesh_domain(CYL, 0.3, near_size=0.05, near_radius=4.0, msh_path=msh)
+    ref = solve_builtin(CYL, msh_path=msh, wake=CALIBRATED_WAKE)
+    monkeypatch.setattr(builtin, "ND_ABOVE", 0)
+    nd = solve_builtin(CYL, msh_path=msh, wake=CALIBRATED_WAKE)
+    assert "nested dissection" in nd.metadata["linear_solver"]
+    assert "RCM" in ref.metadata["linear_solver"]
+    assert np.allclose(nd.velocity, ref.velocity, atol=1e-6)
+    rng = np.random.default_rng(0)
+    xy = rng.random((500, 2))
+    graph = sp.random(500, 500, density=0.01, random_state=rng)
+    graph = graph + graph.T
+    order = builtin.nested_dissection(xy, graph, leaf=8)
+    assert sorted(order.tolist()) == list(range(500))
