@@ -362,6 +362,21 @@ def _lsq_gradient(m: _FVMesh):
     return G[0], G[1], Nq[0], Nq[1]
 
 
+@contextlib.contextmanager
+def _blas_threads(n_cells: int):
+    """Above ND_ABOVE cells, BLAS (SuperLU's kernels, GMRES's vector operations) runs on one
+    thread: OpenBLAS's threads spin on the short vector operations, and on a busy 2-core
+    machine that made GMRES at 335k cells 1.6x slower (benchmarks/README.md). Smaller meshes
+    keep the default, and with it their results to the last bit."""
+    if n_cells <= ND_ABOVE:
+        yield
+        return
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        yield
+
+
 def nested_dissection(xy: np.ndarray, A, leaf: int = ND_LEAF) -> np.ndarray:
     """A fill-reducing elimination order of the symmetric matrix `A` on points `xy` (N, 2).
 
@@ -453,8 +468,9 @@ class _Potential:
         else:
             self.perm = reverse_cuthill_mckee(A0.tocsr(), symmetric_mode=True)
             spec, self.linear_solver = "MMD_AT_PLUS_A", LINEAR_SOLVER
-        self.lu = spla.splu(A0[self.perm][:, self.perm].tocsc(), permc_spec=spec,
-                            options={"SymmetricMode": True})
+        with _blas_threads(n):
+            self.lu = spla.splu(A0[self.perm][:, self.perm].tocsc(), permc_spec=spec,
+                                options={"SymmetricMode": True})
         self.setup_seconds = time.perf_counter() - t0
         self._phi = None
         self._lines = None
@@ -485,9 +501,10 @@ class _Potential:
         def count(_):
             iters[0] += 1
 
-        phi, status = spla.gmres(self.A, b, x0=self._phi, M=M, rtol=GMRES_RTOL, atol=0.0,
-                                 restart=GMRES_RESTART, maxiter=GMRES_MAXITER,
-                                 callback=count, callback_type="pr_norm")
+        with _blas_threads(len(b)):
+            phi, status = spla.gmres(self.A, b, x0=self._phi, M=M, rtol=GMRES_RTOL, atol=0.0,
+                                     restart=GMRES_RESTART, maxiter=GMRES_MAXITER,
+                                     callback=count, callback_type="pr_norm")
         if status != 0:
             raise RuntimeError(f"builtin: GMRES did not converge (status {status})")
         self._phi = phi

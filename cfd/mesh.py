@@ -230,17 +230,21 @@ def _collect(dim: int):
     import gmsh
     import meshio
 
-    tags, coords, _ = gmsh.model.mesh.getNodes()
+    tags, coords, _ = gmsh.model.mesh.getNodes(returnParametricCoord=False)
     order = np.argsort(tags)
     tags = tags[order]
     points = coords.reshape(-1, 3)[order]
+    index = np.zeros(int(tags[-1]) + 1, dtype=np.int64)   # node tag -> row of `points`
+    index[tags] = np.arange(len(tags))
     etypes, _, enodes = gmsh.model.mesh.getElements(dim)
     cells = []
     for et, nodes in sorted(zip(etypes, enodes, strict=True), key=lambda t: int(t[0])):
         name, nn = _GMSH_TYPES[int(et)]
-        conn = np.searchsorted(tags, nodes).reshape(-1, nn)
-        cells.append((name, conn.astype(np.int64)))
-    used = np.unique(np.concatenate([c.ravel() for _, c in cells]))
+        cells.append((name, index[nodes].reshape(-1, nn)))
+    is_used = np.zeros(len(points), dtype=bool)
+    for _, c in cells:
+        is_used[c.ravel()] = True
+    used = np.flatnonzero(is_used)
     remap = np.full(len(points), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     cells = [(n, remap[c]) for n, c in cells]
