@@ -225,6 +225,72 @@ def _extrude(domain: Domain, surface: int, height: float, layers: int, slab: boo
     add_physical_groups(groups, volumes)
 
 
+def _split_in_four(domain: Domain, pier_curves) -> None:
+    """Split every triangle and boundary line of the current 2D gmsh mesh at its edge
+    midpoints (4 and 2 children) in numpy and put the mesh back into gmsh; a new node on a
+    pier wall moves radially onto the circle. What ``gmsh.model.mesh.refine`` does for a
+    plane triangle mesh, in a fraction of its time (benchmarks/README.md)."""
+    import gmsh
+
+    api = gmsh.model.mesh
+    surfaces = [t for _, t in gmsh.model.getEntities(2)]
+    if len(surfaces) != 1:
+        raise UserError(f"mesh: cannot split a mesh of {len(surfaces)} surfaces")
+    tags, coords, _ = api.getNodes(returnParametricCoord=False)
+    n = int(tags.max()) + 1
+    xyz = np.zeros((n, 3))
+    xyz[tags] = coords.reshape(-1, 3)
+    nodes = {e: api.getNodes(*e, returnParametricCoord=False)[0]
+             for e in gmsh.model.getEntities()}
+    lines = {c: api.getElementsByType(1, c)[1].reshape(-1, 2).astype(np.int64)
+             for _, c in gmsh.model.getEntities(1)}
+    tri = api.getElementsByType(2, surfaces[0])[1].reshape(-1, 3).astype(np.int64)
+    # one new node per triangle edge (every boundary line is one), numbered after the old
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    key = np.unique(np.concatenate([np.minimum(a, b) * n + np.maximum(a, b),
+                                    np.minimum(b, c) * n + np.maximum(b, c),
+                                    np.minimum(c, a) * n + np.maximum(c, a)]))
+    mid = 0.5 * (xyz[key // n] + xyz[key % n])
+    mid_tag = n + np.arange(len(key))
+
+    def mids(p, q):
+        return np.searchsorted(key, np.minimum(p, q) * n + np.maximum(p, q))
+
+    curve_of = np.zeros(len(key), dtype=np.int64)          # 0: inside the surface
+    walls = set(pier_curves)
+    centres = np.array([[p.x, p.y, p.r] for p in domain.piers])
+    for cv, ln in lines.items():
+        k = mids(ln[:, 0], ln[:, 1])
+        curve_of[k] = cv
+        if cv in walls:
+            dx = mid[k, None, 0] - centres[None, :, 0]
+            dy = mid[k, None, 1] - centres[None, :, 1]
+            r = np.hypot(dx, dy)
+            near = np.argmin(np.abs(r - centres[None, :, 2]), axis=1)
+            rows = np.arange(len(k))
+            scale = centres[near, 2] / r[rows, near]
+            mid[k, 0] = centres[near, 0] + dx[rows, near] * scale
+            mid[k, 1] = centres[near, 1] + dy[rows, near] * scale
+    api.clear()
+    for (d, t), old in nodes.items():
+        new = (np.flatnonzero(curve_of == t) if d == 1 else
+               np.flatnonzero(curve_of == 0) if d == 2 else np.zeros(0, dtype=np.int64))
+        api.addNodes(d, t, np.concatenate([old, mid_tag[new]]),
+                     np.concatenate([xyz[old], mid[new]]).ravel())
+    etag = 1
+    for d, t in gmsh.model.getEntities(0):
+        api.addElementsByType(t, 15, [etag], nodes[(d, t)][:1])
+        etag += 1
+    for cv, ln in lines.items():
+        m = mid_tag[mids(ln[:, 0], ln[:, 1])]
+        api.addElementsByType(cv, 1, np.arange(etag, etag + 2 * len(ln)),
+                              np.column_stack([ln[:, 0], m, m, ln[:, 1]]).ravel())
+        etag += 2 * len(ln)
+    ab, bc, ca = mid_tag[mids(a, b)], mid_tag[mids(b, c)], mid_tag[mids(c, a)]
+    conn = np.column_stack([a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca]).ravel()
+    api.addElementsByType(surfaces[0], 2, np.arange(etag, etag + 4 * len(tri)), conn)
+
+
 def _collect(dim: int):
     """The current gmsh mesh as a meshio.Mesh of its `dim`-dimensional cells."""
     import gmsh
@@ -328,7 +394,7 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         except Exception as exc:  # noqa: BLE001 - gmsh raises a bare Exception
             raise UserError(f"mesh: gmsh failed to mesh the domain ({exc})") from None
         if split:
-            gmsh.model.mesh.refine()
+            _split_in_four(domain, info["piers"])
         mesh = _collect(dim)
         if msh_path is not None:
             gmsh.option.setNumber("Mesh.MshFileVersion", float(msh_version))

@@ -104,6 +104,44 @@ def test_split_keeps_size_distribution():
     assert split.min_size == pytest.approx(direct.min_size, rel=0.3)
 
 
+def test_split_is_gmsh_refine(small, tmp_path):
+    """The numpy split gives gmsh's own refinement: the same nodes (new wall nodes on the
+    circles), the same triangles, the same boundary lines, each group kept in the file."""
+    from cfd.mesh import _collect
+
+    gmsh.initialize(readConfigFiles=False, interruptible=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("t")
+        build_geometry(small, 1.0, near_size=0.2)
+        gmsh.model.mesh.generate(2)
+        gmsh.model.mesh.refine()
+        ref = _collect(2)
+    finally:
+        gmsh.finalize()
+    got = mesh_domain(small, 0.5, near_size=0.1, split=True, msh_path=tmp_path / "s.msh")
+
+    def signature(points, tri):
+        nodes = np.unique(np.round(points[:, :2], 9), axis=0)
+        cents = np.unique(np.round(points[tri][:, :, :2].mean(axis=1), 9), axis=0)
+        return nodes, cents
+
+    for a, b in zip(signature(ref.points, ref.cells_dict["triangle"]),
+                    signature(got.mesh.points, got.mesh.cells_dict["triangle"]), strict=True):
+        assert a.shape == b.shape and np.allclose(a, b, atol=1e-9)
+    m, groups = _groups(tmp_path / "s.msh")
+    assert set(groups) == {"inlet", "outlet", "sides", "piers", "fluid"}
+    lines = np.concatenate([c.data for c in m.cells if c.type == "line"])
+    pts = m.points[np.unique(lines)]
+    r = np.min([np.hypot(pts[:, 0] - p.x, pts[:, 1] - p.y) - p.r for p in small.piers], axis=0)
+    on_wall = np.abs(r) < 0.05
+    assert on_wall.sum() > 40 and np.abs(r[on_wall]).max() < 1e-12
+    tri = m.cells_dict["triangle"]
+    edges = np.sort(np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]]), axis=1)
+    _, count = np.unique(edges, axis=0, return_counts=True)
+    assert len(lines) == np.sum(count == 1)
+
+
 @pytest.mark.parametrize("kwargs, match", [
     ({"mesh_size": 0.0}, "mesh_size must be positive"),
     ({"mesh_size": -1.0}, "mesh_size must be positive"),
