@@ -665,6 +665,7 @@ class BuiltinSolver:
         self.msh_path, self.mesh_size, self.near_size = msh_path, mesh_size, near_size
         say("mesh")
         pts, blocks, where = _read_cells(domain, msh_path, mesh_size, near_size)
+        self.mesh_seconds = time.perf_counter() - t0     # meshing in memory, or the file read
         xy, plane, column = _plane_blocks(pts, blocks)
         say("geometry")
         self.m = _fv_mesh(xy, plane, domain, where)

@@ -35,8 +35,10 @@ NEAR_SIZE_PER_D = 1.0 / 20.0
 NEAR_RADIUS_PER_D = 3.0
 #: Coarsest element size allowed on a pier wall, as a fraction of D.
 MAX_WALL_SIZE_PER_D = 0.25
-#: `mesh_domain` splits (see there) a plane mesh expected to have more cells than this.
+#: `mesh_domain` splits (see there) a plane mesh expected to have more cells than this,
+#: and splits it twice above SPLIT_TWICE_ABOVE (where the walls stay fine enough).
 SPLIT_ABOVE = 50_000
+SPLIT_TWICE_ABOVE = 200_000
 #: Default number of layers of a 3D extrusion.
 DEFAULT_LAYERS = 10
 #: Area of an equilateral triangle of unit edge (√3/4): cells ≈ area / (0.433·size²).
@@ -332,7 +334,7 @@ def cell_sizes(mesh) -> np.ndarray:
 def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None,
                 near_radius: float | None = None, msh_path=None, vtu_path=None,
                 layers: int | None = None, msh_version: float = 4.1, recombine: bool = False,
-                thickness: float | None = None, split: bool | None = None,
+                thickness: float | None = None, split: bool | int | None = None,
                 max_cells: float | None = None) -> MeshInfo:
     """Mesh `domain` with gmsh; write `msh_path` (format `msh_version`) and `vtu_path`.
 
@@ -342,10 +344,12 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
     (default 10) of prisms, groups bottom/top. Returns a MeshInfo (its `mesh` is the
     meshio.Mesh of the cells, for in-memory use).
 
-    `split`: generate at twice the sizes and let gmsh split every element in four
-    (``gmsh.model.mesh.refine``, new wall nodes on the true circle). Same size distribution,
-    several times faster for big meshes; default (None) splits a non-extruded mesh expected
-    to exceed SPLIT_ABOVE cells. `max_cells`: the refusal limit (default MAX_CELLS) on the
+    `split`: generate at twice the sizes and split every element in four (`_split_in_four`,
+    new wall nodes on the true circle; ``gmsh.model.mesh.refine`` for quads); an integer k
+    splits k times from 2^k times the sizes. Same size distribution, several times faster
+    for big meshes; default (None) splits a non-extruded mesh expected to exceed SPLIT_ABOVE
+    cells once, above SPLIT_TWICE_ABOVE twice if the coarse wall size stays within
+    MAX_WALL_SIZE_PER_D. `max_cells`: the refusal limit (default MAX_CELLS) on the
     estimated count, checked before gmsh starts. `msh_path` must end in ``.msh``.
     """
     import gmsh
@@ -368,8 +372,13 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         walls = [min(ns, float(mesh_size)) / p.d
                  for p, (ns, _) in zip(domain.piers, per_pier, strict=True)]
         cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * float(mesh_size) ** 2)
-        split = extrude_h is None and max(walls) * 2 <= MAX_WALL_SIZE_PER_D and cells > SPLIT_ABOVE
-    factor = 2.0 if split else 1.0
+        split = 0
+        for k, above in ((1, SPLIT_ABOVE), (2, SPLIT_TWICE_ABOVE)):
+            if (extrude_h is None and max(walls) * 2 ** k <= MAX_WALL_SIZE_PER_D
+                    and cells > above):
+                split = k
+    split = int(split)
+    factor = 2.0 ** split
 
     initialized_here = not gmsh.isInitialized()
     if initialized_here:
@@ -378,7 +387,7 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("pierpath_mesh")
         if split:
-            near_size = [2 * ns for ns, _ in per_pier]
+            near_size = [factor * ns for ns, _ in per_pier]
             near_radius = [nr for _, nr in per_pier]
         info = build_geometry(domain, factor * float(mesh_size), near_size, near_radius,
                               max_cells=False)
@@ -393,8 +402,11 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
             gmsh.model.mesh.generate(dim)
         except Exception as exc:  # noqa: BLE001 - gmsh raises a bare Exception
             raise UserError(f"mesh: gmsh failed to mesh the domain ({exc})") from None
-        if split:
-            _split_in_four(domain, info["piers"])
+        for _ in range(split):
+            if recombine:
+                gmsh.model.mesh.refine()
+            else:
+                _split_in_four(domain, info["piers"])
         mesh = _collect(dim)
         if msh_path is not None:
             gmsh.option.setNumber("Mesh.MshFileVersion", float(msh_version))
