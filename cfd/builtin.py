@@ -15,8 +15,9 @@ fast zones beside the piers and the slow wake behind them.
    triangles; the correction makes it converge. The cell velocity is the least-squares
    gradient (boundary rows: the known normal gradient, the outlet value) minus u_d.
    Linear solver: GMRES on the full matrix, preconditioned by a sparse LU (SuperLU, after a
-   reverse Cuthill-McKee renumbering, MMD ordering) of the symmetric two-point part; about
-   ten iterations (timings and the pyamg comparison: benchmarks/README.md).
+   reverse Cuthill-McKee renumbering, MMD ordering; above ND_ABOVE cells after a geometric
+   nested dissection, BLAS on one thread) of the symmetric two-point part; about ten
+   iterations (timings and the pyamg comparison: benchmarks/README.md).
 
 2. Wake (`WakeParams`). Each pier sheds the turbulent plane wake of Schlichting's similarity
    law (Boundary-Layer Theory, 8th ed., ch. 22 "free turbulent flows", plane wake behind a
