@@ -11,7 +11,9 @@
    child processes. `--sizes ""` skips it.
 
 Ends with one line ``SUMMARY potential_cells=… builtin_potential_s=… potentialFoam_s=…
-ratio=…`` (ratio: builtin seconds over potentialFoam seconds, measured in this run).
+ratio=… builtin_potential_cpu_s=… potentialFoam_cpu_s=… cpu_ratio=…`` (ratio: builtin wall
+seconds over potentialFoam's, measured in this run; the CPU pair: the builtin's process time
+against potentialFoam's ExecutionTime, less sensitive to a busy machine).
 
     python benchmarks/bench_openfoam.py [--potential-size 0.25] [--non-orth 2] [--repeat 1]
                                         [--iterations 1000] [--threads 1] [--sizes 2,1,0.5]
@@ -134,12 +136,12 @@ def bench_potential(domain, mesh_size: float, tmp: Path, non_orth: int, repeat: 
     write_potential_case(case, domain, non_orth)
     run_utility(["gmshToFoam", "slab.msh"], case, "gmshToFoam")
     _set_patch_types(case, three_d=False)
-    tb, tf, tx = [], [], []
+    tb, tf, tx, cb = [], [], [], []
     for k in range(repeat + 1):                 # run 0 warms up imports and file caches
 
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         flow = BuiltinSolver(domain, msh_path=msh).solve(wake=None)
-        t1 = time.perf_counter()
+        c1, t1 = time.process_time(), time.perf_counter()
         with open(case / "log.potentialFoam", "w") as fh:
             subprocess.run(["potentialFoam"], cwd=case, env=foam_env(), stdout=fh,
                            stderr=subprocess.STDOUT, check=True)
@@ -147,6 +149,7 @@ def bench_potential(domain, mesh_size: float, tmp: Path, non_orth: int, repeat: 
         log = (case / "log.potentialFoam").read_text(errors="replace")
         if k:
             tb.append(t1 - t0)
+            cb.append(c1 - c0)
             tf.append(t2 - t1)
             tx.append(float(re.findall(r"ExecutionTime = ([0-9.eE+-]+) s", log)[-1]))
     iters = [int(k) for k in re.findall(r"Solving for Phi.*No Iterations (\d+)", log)]
@@ -155,6 +158,7 @@ def bench_potential(domain, mesh_size: float, tmp: Path, non_orth: int, repeat: 
     u_foam = np.asarray(FoamFieldFile(case / "0" / "U").internal_field, dtype=float)
     return {"cells": info.n_cells, "builtin_s": statistics.median(tb),
             "foam_s": statistics.median(tf), "foam_exec_s": statistics.median(tx),
+            "builtin_cpu_s": statistics.median(cb),
             "builtin_gmres": flow.metadata["gmres_iterations"],
             "builtin_peak": float(flow.speed.max()), "foam_gamg_iterations": iters,
             "foam_peak": float(np.linalg.norm(u_foam, axis=1).max()),
@@ -189,18 +193,24 @@ def main():
         print(f"potential flow, tandem domain, mesh size {args.potential_size:g} m, "
               f"{r['cells']} cells (same mesh; potentialFoam on its one-cell prism slab)")
         print(f"  builtin (read .msh, operators, LU, GMRES {r['builtin_gmres']} it): "
-              f"{r['builtin_s']:.2f} s {[round(t, 2) for t in r['builtin_all']]}, peak "
+              f"{r['builtin_s']:.2f} s {[round(t, 2) for t in r['builtin_all']]} wall, "
+              f"{r['builtin_cpu_s']:.2f} s CPU, peak "
               f"{r['builtin_peak']:.3f} m/s")
         print(f"  potentialFoam ({args.non_orth} non-orth. correctors, GAMG iterations "
               f"{r['foam_gamg_iterations']}): {r['foam_s']:.2f} s wall "
-              f"{[round(t, 2) for t in r['foam_all']]}, ExecutionTime {r['foam_exec_s']:.2f} s, "
+              f"{[round(t, 2) for t in r['foam_all']]}, ExecutionTime (CPU) "
+              f"{r['foam_exec_s']:.2f} s, "
               f"peak {r['foam_peak']:.3f} m/s")
         print(f"  speed 99th percentile: builtin {r['builtin_p99']:.3f}, potentialFoam "
               f"{r['foam_p99']:.3f} m/s")
-        print(f"  builtin / potentialFoam: {r['builtin_s'] / r['foam_s']:.2f}", flush=True)
+        print(f"  builtin / potentialFoam: {r['builtin_s'] / r['foam_s']:.2f} wall, "
+              f"{r['builtin_cpu_s'] / r['foam_exec_s']:.2f} CPU", flush=True)
         summary = {"potential_cells": r["cells"], "builtin_potential_s": round(r["builtin_s"], 3),
                    "potentialFoam_s": round(r["foam_s"], 3),
-                   "ratio": round(r["builtin_s"] / r["foam_s"], 3)}
+                   "ratio": round(r["builtin_s"] / r["foam_s"], 3),
+                   "builtin_potential_cpu_s": round(r["builtin_cpu_s"], 3),
+                   "potentialFoam_cpu_s": round(r["foam_exec_s"], 3),
+                   "cpu_ratio": round(r["builtin_cpu_s"] / r["foam_exec_s"], 3)}
     sizes = [float(s) for s in args.sizes.split(",") if s.strip()]
     if sizes:
         simple_foam(domain, args, sizes)

@@ -331,6 +331,20 @@ def cell_sizes(mesh) -> np.ndarray:
     return np.concatenate(out)
 
 
+def _split_levels(domain: Domain, mesh_size, per_pier, extruded: bool, split) -> int:
+    """How many times `mesh_domain` splits (see there): `split` itself unless None."""
+    if split is not None:
+        return int(split)
+    walls = [min(ns, float(mesh_size)) / p.d
+             for p, (ns, _) in zip(domain.piers, per_pier, strict=True)]
+    cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * float(mesh_size) ** 2)
+    levels = 0
+    for k, above in ((1, SPLIT_ABOVE), (2, SPLIT_TWICE_ABOVE)):
+        if not extruded and max(walls) * 2 ** k <= MAX_WALL_SIZE_PER_D and cells > above:
+            levels = k
+    return levels
+
+
 def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None,
                 near_radius: float | None = None, msh_path=None, vtu_path=None,
                 layers: int | None = None, msh_version: float = 4.1, recombine: bool = False,
@@ -368,16 +382,7 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         raise UserError(f"mesh: msh_version must be 2.2 or 4.1, got {msh_version}")
     nlayers = int(layers) if layers else (DEFAULT_LAYERS if domain.height is not None else 1)
     _check_count(domain, mesh_size, per_pier, nlayers, max_cells)
-    if split is None:
-        walls = [min(ns, float(mesh_size)) / p.d
-                 for p, (ns, _) in zip(domain.piers, per_pier, strict=True)]
-        cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * float(mesh_size) ** 2)
-        split = 0
-        for k, above in ((1, SPLIT_ABOVE), (2, SPLIT_TWICE_ABOVE)):
-            if (extrude_h is None and max(walls) * 2 ** k <= MAX_WALL_SIZE_PER_D
-                    and cells > above):
-                split = k
-    split = int(split)
+    split = _split_levels(domain, mesh_size, per_pier, extrude_h is not None, split)
     factor = 2.0 ** split
 
     initialized_here = not gmsh.isInitialized()
