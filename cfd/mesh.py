@@ -35,8 +35,10 @@ NEAR_SIZE_PER_D = 1.0 / 20.0
 NEAR_RADIUS_PER_D = 3.0
 #: Coarsest element size allowed on a pier wall, as a fraction of D.
 MAX_WALL_SIZE_PER_D = 0.25
-#: `mesh_domain` splits (see there) a plane mesh expected to have more cells than this.
+#: `mesh_domain` splits (see there) a plane mesh expected to have more cells than this,
+#: and splits it twice above SPLIT_TWICE_ABOVE (where the walls stay fine enough).
 SPLIT_ABOVE = 50_000
+SPLIT_TWICE_ABOVE = 200_000
 #: Default number of layers of a 3D extrusion.
 DEFAULT_LAYERS = 10
 #: Area of an equilateral triangle of unit edge (√3/4): cells ≈ area / (0.433·size²).
@@ -225,22 +227,92 @@ def _extrude(domain: Domain, surface: int, height: float, layers: int, slab: boo
     add_physical_groups(groups, volumes)
 
 
+def _split_in_four(domain: Domain, pier_curves) -> None:
+    """Split every triangle and boundary line of the current 2D gmsh mesh at its edge
+    midpoints (4 and 2 children) in numpy and put the mesh back into gmsh; a new node on a
+    pier wall moves radially onto the circle. What ``gmsh.model.mesh.refine`` does for a
+    plane triangle mesh, in a fraction of its time (benchmarks/README.md)."""
+    import gmsh
+
+    api = gmsh.model.mesh
+    surfaces = [t for _, t in gmsh.model.getEntities(2)]
+    if len(surfaces) != 1:
+        raise UserError(f"mesh: cannot split a mesh of {len(surfaces)} surfaces")
+    tags, coords, _ = api.getNodes(returnParametricCoord=False)
+    n = int(tags.max()) + 1
+    xyz = np.zeros((n, 3))
+    xyz[tags] = coords.reshape(-1, 3)
+    nodes = {e: api.getNodes(*e, returnParametricCoord=False)[0]
+             for e in gmsh.model.getEntities()}
+    lines = {c: api.getElementsByType(1, c)[1].reshape(-1, 2).astype(np.int64)
+             for _, c in gmsh.model.getEntities(1)}
+    tri = api.getElementsByType(2, surfaces[0])[1].reshape(-1, 3).astype(np.int64)
+    # one new node per triangle edge (every boundary line is one), numbered after the old
+    a, b, c = tri[:, 0], tri[:, 1], tri[:, 2]
+    key = np.unique(np.concatenate([np.minimum(a, b) * n + np.maximum(a, b),
+                                    np.minimum(b, c) * n + np.maximum(b, c),
+                                    np.minimum(c, a) * n + np.maximum(c, a)]))
+    mid = 0.5 * (xyz[key // n] + xyz[key % n])
+    mid_tag = n + np.arange(len(key))
+
+    def mids(p, q):
+        return np.searchsorted(key, np.minimum(p, q) * n + np.maximum(p, q))
+
+    curve_of = np.zeros(len(key), dtype=np.int64)          # 0: inside the surface
+    walls = set(pier_curves)
+    centres = np.array([[p.x, p.y, p.r] for p in domain.piers])
+    for cv, ln in lines.items():
+        k = mids(ln[:, 0], ln[:, 1])
+        curve_of[k] = cv
+        if cv in walls:
+            dx = mid[k, None, 0] - centres[None, :, 0]
+            dy = mid[k, None, 1] - centres[None, :, 1]
+            r = np.hypot(dx, dy)
+            near = np.argmin(np.abs(r - centres[None, :, 2]), axis=1)
+            rows = np.arange(len(k))
+            scale = centres[near, 2] / r[rows, near]
+            mid[k, 0] = centres[near, 0] + dx[rows, near] * scale
+            mid[k, 1] = centres[near, 1] + dy[rows, near] * scale
+    api.clear()
+    for (d, t), old in nodes.items():
+        new = (np.flatnonzero(curve_of == t) if d == 1 else
+               np.flatnonzero(curve_of == 0) if d == 2 else np.zeros(0, dtype=np.int64))
+        api.addNodes(d, t, np.concatenate([old, mid_tag[new]]),
+                     np.concatenate([xyz[old], mid[new]]).ravel())
+    etag = 1
+    for d, t in gmsh.model.getEntities(0):
+        api.addElementsByType(t, 15, [etag], nodes[(d, t)][:1])
+        etag += 1
+    for cv, ln in lines.items():
+        m = mid_tag[mids(ln[:, 0], ln[:, 1])]
+        api.addElementsByType(cv, 1, np.arange(etag, etag + 2 * len(ln)),
+                              np.column_stack([ln[:, 0], m, m, ln[:, 1]]).ravel())
+        etag += 2 * len(ln)
+    ab, bc, ca = mid_tag[mids(a, b)], mid_tag[mids(b, c)], mid_tag[mids(c, a)]
+    conn = np.column_stack([a, ab, ca, ab, b, bc, ca, bc, c, ab, bc, ca]).ravel()
+    api.addElementsByType(surfaces[0], 2, np.arange(etag, etag + 4 * len(tri)), conn)
+
+
 def _collect(dim: int):
     """The current gmsh mesh as a meshio.Mesh of its `dim`-dimensional cells."""
     import gmsh
     import meshio
 
-    tags, coords, _ = gmsh.model.mesh.getNodes()
+    tags, coords, _ = gmsh.model.mesh.getNodes(returnParametricCoord=False)
     order = np.argsort(tags)
     tags = tags[order]
     points = coords.reshape(-1, 3)[order]
+    index = np.zeros(int(tags[-1]) + 1, dtype=np.int64)   # node tag -> row of `points`
+    index[tags] = np.arange(len(tags))
     etypes, _, enodes = gmsh.model.mesh.getElements(dim)
     cells = []
     for et, nodes in sorted(zip(etypes, enodes, strict=True), key=lambda t: int(t[0])):
         name, nn = _GMSH_TYPES[int(et)]
-        conn = np.searchsorted(tags, nodes).reshape(-1, nn)
-        cells.append((name, conn.astype(np.int64)))
-    used = np.unique(np.concatenate([c.ravel() for _, c in cells]))
+        cells.append((name, index[nodes].reshape(-1, nn)))
+    is_used = np.zeros(len(points), dtype=bool)
+    for _, c in cells:
+        is_used[c.ravel()] = True
+    used = np.flatnonzero(is_used)
     remap = np.full(len(points), -1, dtype=np.int64)
     remap[used] = np.arange(len(used))
     cells = [(n, remap[c]) for n, c in cells]
@@ -259,10 +331,24 @@ def cell_sizes(mesh) -> np.ndarray:
     return np.concatenate(out)
 
 
+def _split_levels(domain: Domain, mesh_size, per_pier, extruded: bool, split) -> int:
+    """How many times `mesh_domain` splits (see there): `split` itself unless None."""
+    if split is not None:
+        return int(split)
+    walls = [min(ns, float(mesh_size)) / p.d
+             for p, (ns, _) in zip(domain.piers, per_pier, strict=True)]
+    cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * float(mesh_size) ** 2)
+    levels = 0
+    for k, above in ((1, SPLIT_ABOVE), (2, SPLIT_TWICE_ABOVE)):
+        if not extruded and max(walls) * 2 ** k <= MAX_WALL_SIZE_PER_D and cells > above:
+            levels = k
+    return levels
+
+
 def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None,
                 near_radius: float | None = None, msh_path=None, vtu_path=None,
                 layers: int | None = None, msh_version: float = 4.1, recombine: bool = False,
-                thickness: float | None = None, split: bool | None = None,
+                thickness: float | None = None, split: bool | int | None = None,
                 max_cells: float | None = None) -> MeshInfo:
     """Mesh `domain` with gmsh; write `msh_path` (format `msh_version`) and `vtu_path`.
 
@@ -272,10 +358,12 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
     (default 10) of prisms, groups bottom/top. Returns a MeshInfo (its `mesh` is the
     meshio.Mesh of the cells, for in-memory use).
 
-    `split`: generate at twice the sizes and let gmsh split every element in four
-    (``gmsh.model.mesh.refine``, new wall nodes on the true circle). Same size distribution,
-    several times faster for big meshes; default (None) splits a non-extruded mesh expected
-    to exceed SPLIT_ABOVE cells. `max_cells`: the refusal limit (default MAX_CELLS) on the
+    `split`: generate at twice the sizes and split every element in four (`_split_in_four`,
+    new wall nodes on the true circle; ``gmsh.model.mesh.refine`` for quads); an integer k
+    splits k times from 2^k times the sizes. Same size distribution, several times faster
+    for big meshes; default (None) splits a non-extruded mesh expected to exceed SPLIT_ABOVE
+    cells once, above SPLIT_TWICE_ABOVE twice if the coarse wall size stays within
+    MAX_WALL_SIZE_PER_D. `max_cells`: the refusal limit (default MAX_CELLS) on the
     estimated count, checked before gmsh starts. `msh_path` must end in ``.msh``.
     """
     import gmsh
@@ -294,12 +382,8 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         raise UserError(f"mesh: msh_version must be 2.2 or 4.1, got {msh_version}")
     nlayers = int(layers) if layers else (DEFAULT_LAYERS if domain.height is not None else 1)
     _check_count(domain, mesh_size, per_pier, nlayers, max_cells)
-    if split is None:
-        walls = [min(ns, float(mesh_size)) / p.d
-                 for p, (ns, _) in zip(domain.piers, per_pier, strict=True)]
-        cells = domain.length * domain.width / (TRIANGLE_AREA_FACTOR * float(mesh_size) ** 2)
-        split = extrude_h is None and max(walls) * 2 <= MAX_WALL_SIZE_PER_D and cells > SPLIT_ABOVE
-    factor = 2.0 if split else 1.0
+    split = _split_levels(domain, mesh_size, per_pier, extrude_h is not None, split)
+    factor = 2.0 ** split
 
     initialized_here = not gmsh.isInitialized()
     if initialized_here:
@@ -308,7 +392,7 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("pierpath_mesh")
         if split:
-            near_size = [2 * ns for ns, _ in per_pier]
+            near_size = [factor * ns for ns, _ in per_pier]
             near_radius = [nr for _, nr in per_pier]
         info = build_geometry(domain, factor * float(mesh_size), near_size, near_radius,
                               max_cells=False)
@@ -323,8 +407,11 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
             gmsh.model.mesh.generate(dim)
         except Exception as exc:  # noqa: BLE001 - gmsh raises a bare Exception
             raise UserError(f"mesh: gmsh failed to mesh the domain ({exc})") from None
-        if split:
-            gmsh.model.mesh.refine()
+        for _ in range(split):
+            if recombine:
+                gmsh.model.mesh.refine()
+            else:
+                _split_in_four(domain, info["piers"])
         mesh = _collect(dim)
         if msh_path is not None:
             gmsh.option.setNumber("Mesh.MshFileVersion", float(msh_version))
