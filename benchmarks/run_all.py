@@ -7,9 +7,9 @@
 - `snakemake -c2 results/piers4` and `snakemake -c2 all` from scratch, each in a fresh
   temporary copy of the project (results/ is left alone), wall seconds, and where the time of
   `all` went (Snakemake's benchmark files per rule);
-- the builtin solver against OpenFOAM (`bench_cfd.py`, `bench_openfoam.py`, printed as they
-  print; a line of theirs starting ``summary:`` with ``measured=``, ``reference=`` and
-  ``target=`` fields goes into the table);
+- the builtin solver at about 335k cells including meshing (`bench_cfd.py`), and its potential
+  solve against potentialFoam on the same mesh, wall and CPU seconds (`bench_openfoam.py`, where
+  OpenFOAM is installed); each ends with a ``SUMMARY key=value ...`` line read here;
 - with ``--pytest``, the wall time of ``python -m pytest -q`` (long).
 
 It ends with one table: what / measured / reference / ratio / target / met?
@@ -22,7 +22,6 @@ It ends with one table: what / measured / reference / ratio / target / met?
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import os
 import re
@@ -152,31 +151,47 @@ def workflow(target: str, limit: float, cores: int = 2) -> None:
         met=seconds <= limit)
 
 
-SUMMARY = re.compile(r"^summary:\s*(.*)$", re.IGNORECASE)
+SUMMARY = re.compile(r"^SUMMARY\s+(.*)$")
+
+
+def _summary(output: str) -> dict:
+    """The ``SUMMARY key=value ...`` line that bench_cfd.py and bench_openfoam.py end with."""
+    for line in reversed(output.splitlines()):
+        match = SUMMARY.match(line.strip())
+        if match:
+            return dict(re.findall(r"(\w+)=(\S+)", match.group(1)))
+    return {}
 
 
 def cfd(quick: bool) -> None:
-    """The builtin solver and OpenFOAM (their scripts, owned by the solver's work)."""
+    """The builtin solver at the paper's mesh size including meshing (bench_cfd.py), and its
+    potential solve against potentialFoam on the same mesh (bench_openfoam.py)."""
     py = sys.executable
-    outputs = [run("builtin CFD", [py, str(HERE / "bench_cfd.py")])[1]]
-    outputs.append(run("OpenFOAM against builtin", [py, str(HERE / "bench_openfoam.py")]
-                       + (["--sizes", "2,1"] if quick else []))[1])
-    found = False
-    for line in "\n".join(outputs).splitlines():
-        match = SUMMARY.match(line.strip())
-        if not match:
-            continue
-        fields = dict(re.findall(r"(\w+)=(\S+)", match.group(1)))
-        what = re.sub(r"\s*\w+=\S+", "", match.group(1)).strip() or "builtin solver"
-        ratio = None
-        with contextlib.suppress(KeyError, ValueError, ZeroDivisionError):
-            ratio = float(fields["measured"].rstrip("s")) / float(fields["reference"].rstrip("s"))
-        row(what, fields.get("measured", "?"), fields.get("reference", "-"), ratio,
-            fields.get("target", "-"), fields["met"] == "yes" if "met" in fields else None)
-        found = True
-    if not found:
-        row("builtin solver ~335k cells incl. meshing, vs potentialFoam",
-            "see above (no summary line)", target="≤ 5 s, ≤ potentialFoam")
+    builtin = _summary(run("builtin CFD", [py, str(HERE / "bench_cfd.py")])[1])
+    if "builtin_335k_total_s" in builtin:
+        total = float(builtin["builtin_335k_total_s"])
+        row(f"builtin solver, {builtin.get('builtin_335k_cells', '?')} cells, incl. meshing",
+            f"{total:.2f} s (mesh {builtin.get('mesh_s', '?')} s)", target="≤ 5 s",
+            met=total <= 5)
+    else:
+        row("builtin solver ~335k cells incl. meshing", "no SUMMARY line", target="≤ 5 s")
+    if shutil.which("potentialFoam") is None:
+        row("builtin potential solve vs potentialFoam", "OpenFOAM not installed",
+            target="≤ potentialFoam")
+        return
+    foam = _summary(run("OpenFOAM against builtin", [py, str(HERE / "bench_openfoam.py")]
+                        + (["--sizes", "2,1"] if quick else []))[1])
+    if "potentialFoam_s" not in foam:
+        row("builtin potential solve vs potentialFoam", "no SUMMARY line",
+            target="≤ potentialFoam")
+        return
+    cells = foam.get("potential_cells", "?")
+    for kind, mine, theirs in (("wall", "builtin_potential_s", "potentialFoam_s"),
+                               ("CPU", "builtin_potential_cpu_s", "potentialFoam_cpu_s")):
+        if mine in foam and theirs in foam:
+            a, b = float(foam[mine]), float(foam[theirs])
+            row(f"builtin potential solve, {cells} cells, vs potentialFoam ({kind})",
+                f"{a:.2f} s", f"{b:.2f} s", a / b, "≤ 1×", a <= b)
 
 
 def pytest_wall() -> None:
