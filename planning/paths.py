@@ -20,6 +20,7 @@ import numpy as np
 from scipy import ndimage
 
 from pierpath.ground.gridmap import GridMap
+from planning import kernels
 from planning.gridgraph import (
     DEFAULT_CLEARANCE,
     box_corners,
@@ -40,15 +41,6 @@ def as_path(nodes) -> np.ndarray:
 
 #: interpolation levels allowed beyond the log2(longest side) a free straight line needs
 LEVEL_SLACK = 3
-
-
-@functools.cache
-def _window(ndim: int, r: int) -> tuple[np.ndarray, np.ndarray]:
-    """Offsets of the cells within Chebyshev distance r (centre excluded) and their distance."""
-    grid = np.stack(np.meshgrid(*[np.arange(-r, r + 1)] * ndim, indexing="ij"), -1)
-    grid = grid.reshape(-1, ndim)
-    radius = np.abs(grid).max(axis=1)
-    return grid[radius > 0], radius[radius > 0]
 
 
 class Grid:
@@ -88,16 +80,6 @@ class Grid:
         self.turn_cost = np.zeros((n_codes, n_codes))
         self.turn_cost[np.ix_(codes, codes)] = turn_costs(self.ndim)
         self.scratch = np.full(self.size, -1, dtype=np.int64)
-        # the mask padded (blocked) by `pad` cells on every side, for ring look-ups without
-        # bounds checks: pnum = to_pad[num] + window offset; from_pad[pnum] = num or -1
-        self.pad = int(self.depth.max()) + 2
-        padded = np.pad(blocked, self.pad, constant_values=True)
-        self.pad_strides = np.cumprod((1, *padded.shape[:-1])).astype(np.int64)
-        self.pad_blocked = padded.ravel(order="F")
-        self.to_pad = (self.coords - 1 + self.pad) @ self.pad_strides
-        self.from_pad = np.full(padded.size, -1, dtype=np.int64)
-        self.from_pad[self.to_pad] = np.arange(self.size)
-        self.coords32 = self.coords.astype(np.int32)
         self.move_ok = clearance_table(~blocked, clearance)
         self._routes: dict = {}
 
@@ -324,81 +306,24 @@ def free_around(mid, p, q, grid: Grid, rng, avoid=None):
     that holds one (ring `Grid.depth`, or the next one when that ring's free cells are only p,
     q and `avoid`), never p, q or `avoid` (the far end of the gap this one was split from, so
     the interpolation does not step back), among those whose detour p→cell→q (Chebyshev
-    steps) is within one step of the smallest. Returns (cells, found)."""
-    depth = grid.depth[mid]
+    steps) is within one step of the smallest; one uniform draw per cell of the window searched
+    (rings 0 .. deepest + 1 for all midpoints, or, above `_AROUND_CHUNK` candidates, rings
+    r, r + 1 for the midpoints of each depth r in turn). Compiled: `planning.kernels`.
+    Returns (cells, found)."""
+    mid = np.asarray(mid, dtype=np.int64)
     if avoid is None:
         avoid = np.full(len(mid), -1, dtype=np.int64)
-    top = int(depth.max())
-    if len(mid) * (2 * top + 3) ** grid.ndim <= _AROUND_CHUNK:
-        out = _around_depth(mid, p, q, avoid, depth, 0, top, grid, rng)
-        return out, out >= 0
-    out = np.full(len(mid), -1, dtype=np.int64)
-    for r in np.unique(depth).tolist():
-        sel = np.flatnonzero(depth == r)
-        out[sel] = _around_depth(mid[sel], p[sel], q[sel], avoid[sel], depth[sel], r, r, grid,
-                                 rng)
+    out = kernels.free_around_kernel(
+        mid, np.asarray(p, dtype=np.int64).reshape(len(mid), grid.ndim),
+        np.asarray(q, dtype=np.int64).reshape(len(mid), grid.ndim),
+        np.asarray(avoid, dtype=np.int64), grid.coords, grid.blocked, grid.depth, grid.hi,
+        grid.strides, rng, _AROUND_CHUNK)
     return out, out >= 0
 
 
-#: candidate cells per vectorized `free_around` pass before midpoints are grouped by depth
+#: candidate cells (midpoints × window cells) below which `free_around` searches one window
+#: for all midpoints (above: one window per depth); it fixes which uniform draws are made
 _AROUND_CHUNK = 20000
-
-
-@functools.cache
-def _window_tables(ndim: int, low: int, top: int, pad_strides: tuple):
-    offsets, radius = _window(ndim, top + 1)
-    keep = radius >= low
-    offsets, radius = offsets[keep], radius[keep]
-    return offsets.astype(np.int32), radius, offsets @ np.array(pad_strides)
-
-
-def _around_depth(mid, p, q, avoid, depth, low: int, top: int, grid: Grid, rng):
-    """`free_around`'s pick for midpoints whose depth is in [low, top], over the window of
-    rings low .. top + 1, in chunks of rows of about `_AROUND_ELEMENTS` candidates (the rows'
-    random keys are drawn chunk after chunk, the same stream as one draw for all rows)."""
-    tables = _window_tables(grid.ndim, low, top, tuple(grid.pad_strides))
-    rows = max(1, _AROUND_ELEMENTS // len(tables[0]))
-    if len(mid) <= rows:
-        return _around_rows(mid, p, q, avoid, depth, tables, grid, rng)
-    out = np.empty(len(mid), dtype=np.int64)
-    for s in range(0, len(mid), rows):
-        part = slice(s, s + rows)
-        out[part] = _around_rows(mid[part], p[part], q[part], avoid[part], depth[part],
-                                 tables, grid, rng)
-    return out
-
-
-#: candidate cells (midpoints × window offsets) per chunk of `_around_depth`
-_AROUND_ELEMENTS = 1 << 18
-
-
-def _around_rows(mid, p, q, avoid, depth, tables, grid: Grid, rng):
-    offsets, radius, pad_off = tables
-    pnum = grid.to_pad[mid][:, None] + pad_off[None]
-    cnum = grid.from_pad[pnum]
-    ring = radius[None] - depth[:, None]
-    ok = (ring >= 0) & (ring <= 1) & ~grid.pad_blocked[pnum]
-    ok &= ((cnum != grid.number(p)[:, None]) & (cnum != grid.number(q)[:, None])
-           & (cnum != avoid[:, None]))
-    rings = np.where(ok, ring, 2)
-    ok &= rings == rings.min(axis=1, keepdims=True)
-    mc = grid.coords32[mid]
-    detour = _chebyshev(mc - p.astype(np.int32), offsets) + _chebyshev(
-        mc - q.astype(np.int32), offsets)
-    detour = np.where(ok, detour, 1 << 30)
-    ok &= detour <= detour.min(axis=1, keepdims=True) + 1
-    key = np.where(ok, rng.random(ok.shape), -1.0)
-    rows = np.arange(len(mid))
-    pick = key.argmax(axis=1)
-    return np.where(ok[rows, pick], cnum[rows, pick], -1)
-
-
-def _chebyshev(delta: np.ndarray, offsets: np.ndarray) -> np.ndarray:
-    """(rows, offsets) Chebyshev norm of delta[row] + offsets[k], one axis at a time."""
-    out = np.abs(delta[:, :1] + offsets[None, :, 0])
-    for a in range(1, delta.shape[1]):
-        np.maximum(out, np.abs(delta[:, a:a + 1] + offsets[None, :, a]), out=out)
-    return out
 
 
 def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> list:
@@ -407,85 +332,43 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     Each seed is a sequence of free cell numbers; between every two consecutive nodes that are
     not adjacent (Eq. 2) the floor of their midpoint is inserted (Eq. 3); a midpoint on a
     blocked cell is replaced by a random free cell around it (`free_around`). Repeated level by
-    level (one numpy pass over all open gaps of all seeds per level) until every consecutive
-    pair is adjacent. A seed fails (None) when no free cell is found around a midpoint, when
-    it needs more insertions than its budget (default per gap: 8 + half the grid's longest
-    side + twice the gap) or more than log2(longest side) + `LEVEL_SLACK` levels, so a
-    wandering connection fails fast and the caller retries. A move the clearance rule forbids
-    is replaced by a detour inside its box (`Grid.unsqueeze`), or the seed fails. The result
-    may contain loops.
+    level (all open gaps of all seeds per level) until every consecutive pair is adjacent. A
+    seed fails (None) when no free cell is found around a midpoint, when it needs more
+    insertions than its budget (default per gap: 8 + half the grid's longest side + twice the
+    gap) or more than log2(longest side) + `LEVEL_SLACK` levels, so a wandering connection
+    fails fast and the caller retries. A move the clearance rule forbids is replaced by a
+    detour inside its box (`Grid.unsqueeze`), or the seed fails. The result may contain
+    loops. Compiled: `planning.kernels.interpolate_kernel`; the pieces are read-only views.
     """
     count = len(seeds)
     if count == 0:
         return []
     sizes = np.fromiter((len(s) for s in seeds), dtype=np.int64, count=count)
-    # compact dtypes (cell numbers, owners, coordinates) for the level arrays, which grow with
-    # the connections' lengths
-    cell_t = np.int32 if grid.size < 2**31 else np.int64
-    coord_t = np.int16 if max(grid.shape) < 2**14 else np.int32
-    own_t = np.int32 if count < 2**31 else np.int64
-    nodes = np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds])
-    owner = np.repeat(np.arange(count, dtype=own_t), sizes)
-    key = (np.arange(len(nodes)) - np.repeat(np.cumsum(sizes) - sizes, sizes)).astype(float)
-    c = grid.coords32[nodes].astype(coord_t)
-    gap = np.abs(np.diff(c, axis=0)).max(axis=1)
-    gap[owner[1:] != owner[:-1]] = 0
-    open_ = np.flatnonzero(gap > 1)
-    if budgets is None:
-        per_gap = np.where(gap > 1, 8 + max(grid.shape) // 2 + 2 * gap.astype(np.int64), 0)
-        budgets = np.bincount(owner[1:], weights=per_gap, minlength=count)
-    budgets = np.asarray(budgets)
-    p, q = c[open_], c[open_ + 1]
-    who, lo = owner[open_], key[open_]
-    avoid = np.full(len(who), -1, dtype=cell_t)
-    # every gap open at a level spans the same key width (1, then halved per level; exact)
-    width = 1.0
-    alive = np.ones(count, dtype=bool)
-    inserted = np.zeros(count, dtype=np.int64)
-    new_nodes, new_owner, new_key = [nodes.astype(cell_t)], [owner], [key]
+    nodes = (np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds]) if sizes.sum()
+             else np.zeros(0, dtype=np.int64))
+    budgets = (np.full(1, -1.0) if budgets is None
+               else np.asarray(budgets, dtype=float).reshape(count))
     levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
-    for _ in range(levels):
-        if not len(who):
-            break
-        mc = (p + q) // 2
-        mid = (mc - 1) @ grid.strides
-        hit = np.flatnonzero(grid.blocked[mid])
-        if len(hit):
-            rep, found = free_around(mid[hit], p[hit], q[hit], grid, rng, avoid[hit])
-            alive[who[hit[~found]]] = False
-            mid[hit] = rep
-            mc[hit[found]] = grid.coords32[rep[found]]
-        inserted += np.bincount(who, minlength=count)
-        alive &= inserted <= budgets
-        mk = 0.5 * (lo + (lo + width))
-        width *= 0.5
-        new_nodes.append(mid.astype(cell_t))
-        new_owner.append(who)
-        new_key.append(mk)
-        # the two halves p→mc and mc→q of every gap, those still open and of live seeds kept
-        live = alive[who]
-        first = (np.abs(mc - p).max(axis=1) > 1) & live
-        second = (np.abs(q - mc).max(axis=1) > 1) & live
-        avoid = np.concatenate([((q[first] - 1) @ grid.strides).astype(cell_t),
-                                ((p[second] - 1) @ grid.strides).astype(cell_t)])
-        p, q = np.concatenate([p[first], mc[second]]), np.concatenate([mc[first], q[second]])
-        who = np.concatenate([who[first], who[second]])
-        lo = np.concatenate([lo[first], mk[second]])
-    alive[who] = False
-    owner = np.concatenate(new_owner)
-    new_owner.clear()
-    live = alive[owner]
-    owner = owner[live]
-    key = np.concatenate(new_key)[live]
-    new_key.clear()
-    order = np.lexsort((key, owner))
-    del key
-    nodes = np.concatenate(new_nodes)[live][order]
-    new_nodes.clear()
-    ends = np.cumsum(np.bincount(owner, minlength=count))
-    pieces = np.split(nodes, ends[:-1])
-    return [grid.unsqueeze(as_path(piece)) if ok else None
-            for piece, ok in zip(pieces, alive.tolist(), strict=True)]
+    check = grid.move_ok is not None
+    out, ends, alive, bad = kernels.interpolate_kernel(
+        nodes, sizes, budgets, grid.coords, grid.blocked, grid.depth, grid.hi, grid.strides,
+        levels, rng, _AROUND_CHUNK, grid.move_ok if check else _NO_TABLE, grid.pow3, check)
+    out.flags.writeable = False
+    pieces = []
+    a = 0
+    for b, ok, squeezed in zip(ends.tolist(), alive.tolist(), bad.tolist(), strict=True):
+        if not ok:
+            pieces.append(None)
+        elif squeezed:
+            pieces.append(grid.unsqueeze(out[a:b]))
+        else:
+            pieces.append(out[a:b])
+        a = b
+    return pieces
+
+
+#: the clearance table's stand-in when every move is allowed
+_NO_TABLE = np.ones((1, 1), dtype=bool)
 
 
 def connect(a: tuple, b: tuple, blocked: np.ndarray, rng: np.random.Generator,

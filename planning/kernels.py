@@ -1,0 +1,337 @@
+"""Compiled kernels (numba) of the GA's inner loops, called by `planning.paths`.
+
+`interpolate_kernel` is Eq. 3's mean-value interpolation of many seeds, level by level, and
+`free_around_kernel` the free cell drawn around a blocked midpoint. They walk the same gaps,
+windows and candidates in the same order as the array formulation they replace, and draw
+from the caller's `numpy.random.Generator` (numba shares its bit generator: one
+``rng.random()`` per window cell, the stream of ``rng.random((rows, window))``), so the same
+seed gives the same paths. Compiled once per machine (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def window(ndim, low, top):
+    """Offsets of the cells at Chebyshev distance max(low, 1) .. top + 1 (the centre
+    excluded), the first axis slowest (`numpy.meshgrid` ij order), and their distances."""
+    reach = top + 1
+    total = (2 * reach + 1) ** ndim
+    offsets = np.empty((total, ndim), dtype=np.int64)
+    radius = np.empty(total, dtype=np.int64)
+    digit = np.full(ndim, -reach, dtype=np.int64)
+    n = 0
+    for _ in range(total):
+        r = 0
+        for a in range(ndim):
+            r = max(r, abs(digit[a]))
+        if r > 0 and r >= low:
+            offsets[n] = digit
+            radius[n] = r
+            n += 1
+        a = ndim - 1
+        while a >= 0:
+            digit[a] += 1
+            if digit[a] <= reach:
+                break
+            digit[a] = -reach
+            a -= 1
+    return offsets[:n], radius[:n]
+
+
+@njit(cache=True)
+def _number(c, strides):
+    out = 0
+    for a in range(len(c)):
+        out += (c[a] - 1) * strides[a]
+    return out
+
+
+@njit(cache=True)
+def _pick(centre, p, q, avoid, depth, offsets, radius, coords, blocked, shape, strides, rng,
+          ok, ring, cell, detour):
+    """One midpoint's free cell (or -1): candidates of the window in rings depth, depth + 1,
+    not p, q or avoid; the nearest ring; detour p→cell→q within one step of the smallest;
+    the candidate with the largest of one uniform draw per window cell."""
+    ndim = coords.shape[1]
+    width = len(offsets)
+    pn = _number(p, strides)
+    qn = _number(q, strides)
+    best_ring = 2
+    c = np.empty(ndim, dtype=np.int64)
+    for k in range(width):
+        ok[k] = False
+        r = radius[k] - depth
+        if r < 0 or r > 1:
+            continue
+        inside = True
+        for a in range(ndim):
+            c[a] = coords[centre, a] + offsets[k, a]
+            if c[a] < 1 or c[a] > shape[a]:
+                inside = False
+        if not inside:
+            continue
+        cn = _number(c, strides)
+        if blocked[cn] or cn in (pn, qn, avoid):
+            continue
+        ok[k] = True
+        ring[k] = r
+        cell[k] = cn
+        best_ring = min(best_ring, r)
+    best_detour = 1 << 30
+    for k in range(width):
+        if ok[k] and ring[k] == best_ring:
+            dp = 0
+            dq = 0
+            for a in range(ndim):
+                x = coords[centre, a] + offsets[k, a]
+                dp = max(dp, abs(x - p[a]))
+                dq = max(dq, abs(x - q[a]))
+            detour[k] = dp + dq
+            best_detour = min(best_detour, dp + dq)
+        else:
+            ok[k] = False
+    pick = -1
+    best_key = -1.0
+    for k in range(width):
+        key = rng.random()
+        if ok[k] and detour[k] <= best_detour + 1 and key > best_key:
+            best_key = key
+            pick = cell[k]
+    return pick
+
+
+@njit(cache=True)
+def free_around_kernel(mid, p, q, avoid, coords, blocked, depth, shape, strides, rng, chunk):
+    """`planning.paths.free_around`'s cells (-1: none): one window of rings 0 .. top + 1 for
+    all midpoints when midpoints × window ≤ chunk, else the midpoints of each depth r
+    (ascending) over the rings r, r + 1."""
+    m = len(mid)
+    ndim = coords.shape[1]
+    out = np.full(m, -1, dtype=np.int64)
+    if m == 0:
+        return out
+    d = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        d[i] = depth[mid[i]]
+    top = d.max()
+    if m * (2 * top + 3) ** ndim <= chunk:
+        levels = np.array([top])
+        single = True
+    else:
+        levels = np.unique(d)
+        single = False
+    for r in levels:
+        offsets, radius = window(ndim, 0 if single else r, r)
+        width = len(offsets)
+        ok = np.empty(width, dtype=np.bool_)
+        ring = np.empty(width, dtype=np.int64)
+        cell = np.empty(width, dtype=np.int64)
+        detour = np.empty(width, dtype=np.int64)
+        for i in range(m):
+            if single or d[i] == r:
+                out[i] = _pick(mid[i], p[i], q[i], avoid[i], d[i], offsets, radius, coords,
+                               blocked, shape, strides, rng, ok, ring, cell, detour)
+    return out
+
+
+@njit(cache=True)
+def _cheb(coords, x, y):
+    """Chebyshev distance of cells x and y (cell numbers)."""
+    g = 0
+    for a in range(coords.shape[1]):
+        g = max(g, abs(coords[y, a] - coords[x, a]))
+    return g
+
+
+@njit(cache=True)
+def _open_gaps(nodes, starts, sizes, budgets, coords, shape, strides):
+    """The gaps (consecutive seed nodes not adjacent) in order: their ends p, q, seed, key of
+    the first node, the cell to avoid (none), and the default budgets when budgets[0] < 0."""
+    count = len(sizes)
+    ndim = coords.shape[1]
+    default = budgets[0] < 0
+    if default:
+        budgets = np.zeros(count)
+    n_open = 0
+    for s in range(count):
+        for i in range(starts[s], starts[s] + sizes[s] - 1):
+            g = _cheb(coords, nodes[i], nodes[i + 1])
+            if g > 1:
+                n_open += 1
+                if default:
+                    budgets[s] += 8 + shape.max() // 2 + 2 * g
+    p = np.empty((n_open, ndim), dtype=np.int64)
+    q = np.empty((n_open, ndim), dtype=np.int64)
+    who = np.empty(n_open, dtype=np.int64)
+    lo = np.empty(n_open)
+    g = 0
+    for s in range(count):
+        for i in range(starts[s], starts[s] + sizes[s] - 1):
+            if _cheb(coords, nodes[i], nodes[i + 1]) > 1:
+                p[g] = coords[nodes[i]]
+                q[g] = coords[nodes[i + 1]]
+                who[g] = s
+                lo[g] = i - starts[s]
+                g += 1
+    return p, q, who, lo, np.full(n_open, -1, dtype=np.int64), budgets
+
+
+@njit(cache=True)
+def _midpoints(p, q, who, avoid, alive, coords, blocked, depth, shape, strides, rng, chunk):
+    """One level's midpoints (Eq. 3), the blocked ones replaced by `free_around_kernel`; a
+    seed whose midpoint has no free cell around it dies."""
+    n = len(who)
+    mc = (p + q) // 2
+    mid = np.empty(n, dtype=np.int64)
+    n_hit = 0
+    for g in range(n):
+        mid[g] = _number(mc[g], strides)
+        n_hit += blocked[mid[g]]
+    if n_hit:
+        hit = np.empty(n_hit, dtype=np.int64)
+        h = 0
+        for g in range(n):
+            if blocked[mid[g]]:
+                hit[h] = g
+                h += 1
+        rep = free_around_kernel(mid[hit], p[hit], q[hit], avoid[hit], coords, blocked, depth,
+                                 shape, strides, rng, chunk)
+        for h in range(n_hit):
+            g = hit[h]
+            mid[g] = rep[h]
+            if rep[h] < 0:
+                alive[who[g]] = False
+            else:
+                mc[g] = coords[rep[h]]
+    return mc, mid
+
+
+@njit(cache=True)
+def _halves(p, q, mc, who, lo, mk, alive, strides):
+    """The next level's gaps: the halves p→mc (all first) and mc→q still open, of live
+    seeds; each avoids the far end of the gap it was split from."""
+    n = len(who)
+    first = np.zeros(n, dtype=np.bool_)
+    second = np.zeros(n, dtype=np.bool_)
+    for g in range(n):
+        if alive[who[g]]:
+            for a in range(p.shape[1]):
+                first[g] |= abs(mc[g, a] - p[g, a]) > 1
+                second[g] |= abs(q[g, a] - mc[g, a]) > 1
+    m = first.sum() + second.sum()
+    p2 = np.empty((m, p.shape[1]), dtype=np.int64)
+    q2 = np.empty((m, p.shape[1]), dtype=np.int64)
+    who2 = np.empty(m, dtype=np.int64)
+    lo2 = np.empty(m)
+    avoid2 = np.empty(m, dtype=np.int64)
+    j = 0
+    for g in range(n):
+        if first[g]:
+            p2[j], q2[j], who2[j], lo2[j] = p[g], mc[g], who[g], lo[g]
+            avoid2[j] = _number(q[g], strides)
+            j += 1
+    for g in range(n):
+        if second[g]:
+            p2[j], q2[j], who2[j], lo2[j] = mc[g], q[g], who[g], mk[g]
+            avoid2[j] = _number(p[g], strides)
+            j += 1
+    return p2, q2, who2, lo2, avoid2
+
+
+@njit(cache=True)
+def _assemble(nodes, starts, sizes, alive, cells, owners, keys):
+    """Each live seed's nodes (its own and those inserted, level lists `cells`, `owners`,
+    `keys`) in the order of their keys; the end index of each seed (dead seeds empty)."""
+    count = len(sizes)
+    counts = np.zeros(count, dtype=np.int64)
+    for s in range(count):
+        if alive[s]:
+            counts[s] = sizes[s]
+    for lv in range(len(owners)):
+        for w in owners[lv]:
+            counts[w] += alive[w]
+    ends = np.cumsum(counts)
+    fill = ends - counts
+    out = np.empty(ends[-1], dtype=np.int64)
+    order_key = np.empty(len(out))
+    for s in range(count):
+        if alive[s]:
+            for i in range(sizes[s]):
+                out[fill[s]] = nodes[starts[s] + i]
+                order_key[fill[s]] = i
+                fill[s] += 1
+    for lv in range(len(owners)):
+        for g in range(len(owners[lv])):
+            w = owners[lv][g]
+            if alive[w]:
+                out[fill[w]] = cells[lv][g]
+                order_key[fill[w]] = keys[lv][g]
+                fill[w] += 1
+    for s in range(count):
+        a = ends[s] - counts[s]
+        if ends[s] - a > 1:
+            out[a:ends[s]] = out[a:ends[s]][np.argsort(order_key[a:ends[s]])]
+    return out, ends
+
+
+@njit(cache=True)
+def _squeezed(out, ends, coords, move_ok, pow3):
+    """Per piece: one of its moves breaks the clearance table ``move_ok`` (by move code)."""
+    bad = np.zeros(len(ends), dtype=np.bool_)
+    a = 0
+    for s in range(len(ends)):
+        for i in range(a, ends[s] - 1):
+            code = 0
+            for ax in range(coords.shape[1]):
+                step = min(max(coords[out[i + 1], ax] - coords[out[i], ax], -1), 1)
+                code += (step + 1) * pow3[ax]
+            if not move_ok[out[i], code]:
+                bad[s] = True
+                break
+        a = ends[s]
+    return bad
+
+
+@njit(cache=True)
+def interpolate_kernel(nodes, sizes, budgets, coords, blocked, depth, shape, strides, levels,
+                       rng, chunk, move_ok, pow3, check_moves):
+    """`planning.paths.interpolate`'s level loop and assembly. Returns the joined nodes of
+    every seed in order (dead seeds empty), the end index of each seed's nodes, whether it
+    succeeded and whether one of its moves breaks the clearance table ``move_ok``."""
+    count = len(sizes)
+    starts = np.cumsum(sizes) - sizes
+    alive = np.ones(count, dtype=np.bool_)
+    inserted = np.zeros(count, dtype=np.int64)
+    p, q, who, lo, avoid, budgets = _open_gaps(nodes, starts, sizes, budgets, coords, shape,
+                                               strides)
+    cells = [np.empty(0, dtype=np.int64)]
+    owners = [np.empty(0, dtype=np.int64)]
+    keys = [np.empty(0)]
+    width = 1.0
+    for _ in range(levels):
+        if len(who) == 0:
+            break
+        mc, mid = _midpoints(p, q, who, avoid, alive, coords, blocked, depth, shape, strides,
+                             rng, chunk)
+        for g in range(len(who)):
+            inserted[who[g]] += 1
+        for s in range(count):
+            alive[s] &= inserted[s] <= budgets[s]
+        mk = 0.5 * (lo + (lo + width))
+        width *= 0.5
+        cells.append(mid)
+        owners.append(who)
+        keys.append(mk)
+        p, q, who, lo, avoid = _halves(p, q, mc, who, lo, mk, alive, strides)
+    for g in range(len(who)):
+        alive[who[g]] = False
+    out, ends = _assemble(nodes, starts, sizes, alive, cells, owners, keys)
+    if check_moves:
+        bad = _squeezed(out, ends, coords, move_ok, pow3)
+    else:
+        bad = np.zeros(count, dtype=np.bool_)
+    return out, ends, alive, bad

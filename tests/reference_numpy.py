@@ -1,0 +1,209 @@
+"""The array (numpy) formulation of Eq. 3's interpolation and `free_around` that
+`planning.kernels` replaced, kept as the reference the compiled kernels are tested against
+(tests/test_kernels.py). `Pad` adds the padded-mask tables it looks cells up in."""
+
+import functools
+import math
+
+import numpy as np
+
+from planning.paths import LEVEL_SLACK, as_path
+
+
+class Pad:
+    """A `planning.paths.Grid` with the padded lookup tables of the array formulation."""
+
+    def __init__(self, grid):
+        self.grid = grid
+        shape = grid.shape
+        self.pad = int(grid.depth.max()) + 2
+        blocked = grid.blocked.reshape(shape, order="F")
+        padded = np.pad(blocked, self.pad, constant_values=True)
+        self.pad_strides = np.cumprod((1, *padded.shape[:-1])).astype(np.int64)
+        self.pad_blocked = padded.ravel(order="F")
+        self.to_pad = (grid.coords - 1 + self.pad) @ self.pad_strides
+        self.from_pad = np.full(padded.size, -1, dtype=np.int64)
+        self.from_pad[self.to_pad] = np.arange(grid.size)
+        self.coords32 = grid.coords.astype(np.int32)
+
+    def __getattr__(self, name):
+        return getattr(self.grid, name)
+
+
+@functools.cache
+def _window(ndim: int, r: int) -> tuple[np.ndarray, np.ndarray]:
+    """Offsets of the cells within Chebyshev distance r (centre excluded) and their distance."""
+    grid = np.stack(np.meshgrid(*[np.arange(-r, r + 1)] * ndim, indexing="ij"), -1)
+    grid = grid.reshape(-1, ndim)
+    radius = np.abs(grid).max(axis=1)
+    return grid[radius > 0], radius[radius > 0]
+
+
+
+def free_around(mid, p, q, grid: Pad, rng, avoid=None):
+    """Replacements for blocked midpoints: a random free cell of the nearest ring around each
+    that holds one (ring `Grid.depth`, or the next one when that ring's free cells are only p,
+    q and `avoid`), never p, q or `avoid` (the far end of the gap this one was split from, so
+    the interpolation does not step back), among those whose detour p→cell→q (Chebyshev
+    steps) is within one step of the smallest. Returns (cells, found)."""
+    depth = grid.depth[mid]
+    if avoid is None:
+        avoid = np.full(len(mid), -1, dtype=np.int64)
+    top = int(depth.max())
+    if len(mid) * (2 * top + 3) ** grid.ndim <= _AROUND_CHUNK:
+        out = _around_depth(mid, p, q, avoid, depth, 0, top, grid, rng)
+        return out, out >= 0
+    out = np.full(len(mid), -1, dtype=np.int64)
+    for r in np.unique(depth).tolist():
+        sel = np.flatnonzero(depth == r)
+        out[sel] = _around_depth(mid[sel], p[sel], q[sel], avoid[sel], depth[sel], r, r, grid,
+                                 rng)
+    return out, out >= 0
+
+
+#: candidate cells per vectorized `free_around` pass before midpoints are grouped by depth
+_AROUND_CHUNK = 20000
+
+
+@functools.cache
+def _window_tables(ndim: int, low: int, top: int, pad_strides: tuple):
+    offsets, radius = _window(ndim, top + 1)
+    keep = radius >= low
+    offsets, radius = offsets[keep], radius[keep]
+    return offsets.astype(np.int32), radius, offsets @ np.array(pad_strides)
+
+
+def _around_depth(mid, p, q, avoid, depth, low: int, top: int, grid: Pad, rng):
+    """`free_around`'s pick for midpoints whose depth is in [low, top], over the window of
+    rings low .. top + 1, in chunks of rows of about `_AROUND_ELEMENTS` candidates (the rows'
+    random keys are drawn chunk after chunk, the same stream as one draw for all rows)."""
+    tables = _window_tables(grid.ndim, low, top, tuple(grid.pad_strides))
+    rows = max(1, _AROUND_ELEMENTS // len(tables[0]))
+    if len(mid) <= rows:
+        return _around_rows(mid, p, q, avoid, depth, tables, grid, rng)
+    out = np.empty(len(mid), dtype=np.int64)
+    for s in range(0, len(mid), rows):
+        part = slice(s, s + rows)
+        out[part] = _around_rows(mid[part], p[part], q[part], avoid[part], depth[part],
+                                 tables, grid, rng)
+    return out
+
+
+#: candidate cells (midpoints × window offsets) per chunk of `_around_depth`
+_AROUND_ELEMENTS = 1 << 18
+
+
+def _around_rows(mid, p, q, avoid, depth, tables, grid: Pad, rng):
+    offsets, radius, pad_off = tables
+    pnum = grid.to_pad[mid][:, None] + pad_off[None]
+    cnum = grid.from_pad[pnum]
+    ring = radius[None] - depth[:, None]
+    ok = (ring >= 0) & (ring <= 1) & ~grid.pad_blocked[pnum]
+    ok &= ((cnum != grid.number(p)[:, None]) & (cnum != grid.number(q)[:, None])
+           & (cnum != avoid[:, None]))
+    rings = np.where(ok, ring, 2)
+    ok &= rings == rings.min(axis=1, keepdims=True)
+    mc = grid.coords32[mid]
+    detour = _chebyshev(mc - p.astype(np.int32), offsets) + _chebyshev(
+        mc - q.astype(np.int32), offsets)
+    detour = np.where(ok, detour, 1 << 30)
+    ok &= detour <= detour.min(axis=1, keepdims=True) + 1
+    key = np.where(ok, rng.random(ok.shape), -1.0)
+    rows = np.arange(len(mid))
+    pick = key.argmax(axis=1)
+    return np.where(ok[rows, pick], cnum[rows, pick], -1)
+
+
+def _chebyshev(delta: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """(rows, offsets) Chebyshev norm of delta[row] + offsets[k], one axis at a time."""
+    out = np.abs(delta[:, :1] + offsets[None, :, 0])
+    for a in range(1, delta.shape[1]):
+        np.maximum(out, np.abs(delta[:, a:a + 1] + offsets[None, :, a]), out=out)
+    return out
+
+
+def interpolate(seeds, grid: Pad, rng: np.random.Generator, budgets=None) -> list:
+    """Mean-value interpolation (Eqs. 2-3) of many node sequences at once.
+
+    Each seed is a sequence of free cell numbers; between every two consecutive nodes that are
+    not adjacent (Eq. 2) the floor of their midpoint is inserted (Eq. 3); a midpoint on a
+    blocked cell is replaced by a random free cell around it (`free_around`). Repeated level by
+    level (one numpy pass over all open gaps of all seeds per level) until every consecutive
+    pair is adjacent. A seed fails (None) when no free cell is found around a midpoint, when
+    it needs more insertions than its budget (default per gap: 8 + half the grid's longest
+    side + twice the gap) or more than log2(longest side) + `LEVEL_SLACK` levels, so a
+    wandering connection fails fast and the caller retries. A move the clearance rule forbids
+    is replaced by a detour inside its box (`Grid.unsqueeze`), or the seed fails. The result
+    may contain loops.
+    """
+    count = len(seeds)
+    if count == 0:
+        return []
+    sizes = np.fromiter((len(s) for s in seeds), dtype=np.int64, count=count)
+    # compact dtypes (cell numbers, owners, coordinates) for the level arrays, which grow with
+    # the connections' lengths
+    cell_t = np.int32 if grid.size < 2**31 else np.int64
+    coord_t = np.int16 if max(grid.shape) < 2**14 else np.int32
+    own_t = np.int32 if count < 2**31 else np.int64
+    nodes = np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds])
+    owner = np.repeat(np.arange(count, dtype=own_t), sizes)
+    key = (np.arange(len(nodes)) - np.repeat(np.cumsum(sizes) - sizes, sizes)).astype(float)
+    c = grid.coords32[nodes].astype(coord_t)
+    gap = np.abs(np.diff(c, axis=0)).max(axis=1)
+    gap[owner[1:] != owner[:-1]] = 0
+    open_ = np.flatnonzero(gap > 1)
+    if budgets is None:
+        per_gap = np.where(gap > 1, 8 + max(grid.shape) // 2 + 2 * gap.astype(np.int64), 0)
+        budgets = np.bincount(owner[1:], weights=per_gap, minlength=count)
+    budgets = np.asarray(budgets)
+    p, q = c[open_], c[open_ + 1]
+    who, lo = owner[open_], key[open_]
+    avoid = np.full(len(who), -1, dtype=cell_t)
+    # every gap open at a level spans the same key width (1, then halved per level; exact)
+    width = 1.0
+    alive = np.ones(count, dtype=bool)
+    inserted = np.zeros(count, dtype=np.int64)
+    new_nodes, new_owner, new_key = [nodes.astype(cell_t)], [owner], [key]
+    levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
+    for _ in range(levels):
+        if not len(who):
+            break
+        mc = (p + q) // 2
+        mid = (mc - 1) @ grid.strides
+        hit = np.flatnonzero(grid.blocked[mid])
+        if len(hit):
+            rep, found = free_around(mid[hit], p[hit], q[hit], grid, rng, avoid[hit])
+            alive[who[hit[~found]]] = False
+            mid[hit] = rep
+            mc[hit[found]] = grid.coords32[rep[found]]
+        inserted += np.bincount(who, minlength=count)
+        alive &= inserted <= budgets
+        mk = 0.5 * (lo + (lo + width))
+        width *= 0.5
+        new_nodes.append(mid.astype(cell_t))
+        new_owner.append(who)
+        new_key.append(mk)
+        # the two halves p→mc and mc→q of every gap, those still open and of live seeds kept
+        live = alive[who]
+        first = (np.abs(mc - p).max(axis=1) > 1) & live
+        second = (np.abs(q - mc).max(axis=1) > 1) & live
+        avoid = np.concatenate([((q[first] - 1) @ grid.strides).astype(cell_t),
+                                ((p[second] - 1) @ grid.strides).astype(cell_t)])
+        p, q = np.concatenate([p[first], mc[second]]), np.concatenate([mc[first], q[second]])
+        who = np.concatenate([who[first], who[second]])
+        lo = np.concatenate([lo[first], mk[second]])
+    alive[who] = False
+    owner = np.concatenate(new_owner)
+    new_owner.clear()
+    live = alive[owner]
+    owner = owner[live]
+    key = np.concatenate(new_key)[live]
+    new_key.clear()
+    order = np.lexsort((key, owner))
+    del key
+    nodes = np.concatenate(new_nodes)[live][order]
+    new_nodes.clear()
+    ends = np.cumsum(np.bincount(owner, minlength=count))
+    pieces = np.split(nodes, ends[:-1])
+    return [grid.grid.unsqueeze(as_path(piece)) if ok else None
+            for piece, ok in zip(pieces, alive.tolist(), strict=True)]

@@ -1,0 +1,94 @@
+"""The compiled kernels (planning.kernels) give what the array formulation they replaced
+gives (tests/reference_numpy.py): the same paths and the same random stream afterwards."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planning import kernels, paths
+from tests import reference_numpy as ref
+
+
+def block_grid(seed: int, shape, fraction: float) -> paths.Grid:
+    """Random rectangular blocks (up to a third of the shortest side), so midpoints land at
+    several depths."""
+    rng = np.random.default_rng(seed)
+    obstacle = np.zeros(shape, dtype=bool)
+    side = max(2, min(shape) // 3)
+    while obstacle.mean() < fraction:
+        lo = [int(rng.integers(0, s)) for s in shape]
+        size = [int(rng.integers(1, side + 1)) for _ in shape]
+        obstacle[tuple(slice(a, a + b) for a, b in zip(lo, size, strict=True))] = True
+    return paths.Grid(obstacle)
+
+
+def same(a, b) -> bool:
+    return all((x is None and y is None) or (x is not None and y is not None
+                                             and np.array_equal(x, y))
+               for x, y in zip(a, b, strict=True))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(24, 24), (9, 31), (10, 10, 5)]),
+       fraction=st.floats(0.1, 0.5), chunk=st.sampled_from([20000, 60]),
+       budget=st.sampled_from([None, 6]))
+def test_interpolate_kernel_equals_the_array_formulation(seed, dims, fraction, chunk,
+                                                         budget):
+    grid = block_grid(seed, dims, fraction)
+    free = np.flatnonzero(~grid.blocked)
+    if len(free) < 2:
+        return
+    rng = np.random.default_rng(seed)
+    seeds = [free[rng.integers(len(free), size=int(rng.integers(2, 5)))] for _ in range(60)]
+    budgets = None if budget is None else np.full(len(seeds), budget)
+    r1, r2 = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(paths, "_AROUND_CHUNK", chunk)
+        patch.setattr(ref, "_AROUND_CHUNK", chunk)
+        patch.setattr(ref, "_AROUND_ELEMENTS", 50)
+        expected = ref.interpolate(seeds, ref.Pad(grid), r1, budgets)
+        got = paths.interpolate(seeds, grid, r2, budgets)
+    assert same(expected, got)
+    assert any(p is not None for p in got) or budget is not None
+    assert r1.random() == r2.random()
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(30, 30), (12, 12, 6)]),
+       chunk=st.sampled_from([20000, 40]), with_avoid=st.booleans())
+def test_free_around_kernel_equals_the_array_formulation(seed, dims, chunk, with_avoid):
+    grid = block_grid(seed, dims, 0.45)
+    rng = np.random.default_rng(seed)
+    free = np.flatnonzero(~grid.blocked)
+    mid = rng.permutation(np.flatnonzero(grid.blocked))[:200]
+    p = grid.coords[free[rng.integers(len(free), size=len(mid))]]
+    q = grid.coords[free[rng.integers(len(free), size=len(mid))]]
+    avoid = free[rng.integers(len(free), size=len(mid))] if with_avoid else None
+    r1, r2 = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(paths, "_AROUND_CHUNK", chunk)
+        patch.setattr(ref, "_AROUND_CHUNK", chunk)
+        want, want_found = ref.free_around(mid, p, q, ref.Pad(grid), r1, avoid)
+        got, found = paths.free_around(mid, p, q, grid, r2, avoid)
+    assert np.array_equal(want, got) and np.array_equal(want_found, found)
+    assert r1.random() == r2.random()
+
+
+@pytest.mark.parametrize("ndim,low,top", [(2, 0, 0), (2, 0, 3), (2, 2, 2), (3, 0, 1),
+                                          (3, 1, 1)])
+def test_window_is_the_meshgrid_order(ndim, low, top):
+    offsets, radius = ref._window_tables(ndim, low, top, (1,) * ndim)[:2]
+    got, got_radius = kernels.window(ndim, low, top)
+    assert np.array_equal(offsets, got) and np.array_equal(radius, got_radius)
+
+
+def test_the_kernel_draws_the_numpy_stream():
+    """numba's Generator shares the bit generator: the kernel's draws are numpy's draws."""
+    grid = block_grid(5, (20, 20), 0.4)
+    mid = np.flatnonzero(grid.blocked)[:50]
+    centre = grid.coords[np.flatnonzero(~grid.blocked)[:1]].repeat(len(mid), axis=0)
+    rng, twin = np.random.default_rng(9), np.random.default_rng(9)
+    paths.free_around(mid, centre, centre, grid, rng)
+    ref.free_around(mid, centre, centre, ref.Pad(grid), twin)
+    assert np.array_equal(rng.random(5), twin.random(5))
