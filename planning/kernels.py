@@ -335,3 +335,117 @@ def interpolate_kernel(nodes, sizes, budgets, coords, blocked, depth, shape, str
     else:
         bad = np.zeros(count, dtype=np.bool_)
     return out, ends, alive, bad
+
+
+# --- checks and loop removal of many paths (no random draws) -----------------------------------
+@njit(cache=True)
+def valid_kernel(cat, ends, start, goal, coords, blocked, move_ok, pow3, check_moves):
+    """Per path (nodes cat[ends[k-1]:ends[k]]): at least two nodes, from start to goal, every
+    move to a neighbour (Eq. 2) the clearance table ``move_ok`` allows, no blocked cell."""
+    count = len(ends)
+    ok = np.zeros(count, dtype=np.bool_)
+    a = 0
+    for s in range(count):
+        b = ends[s]
+        good = b - a >= 2 and cat[a] == start and cat[b - 1] == goal
+        for i in range(a, b):
+            if not good:
+                break
+            if blocked[cat[i]]:
+                good = False
+            elif i + 1 < b:
+                code = 0
+                far = 0
+                for ax in range(coords.shape[1]):
+                    step = coords[cat[i + 1], ax] - coords[cat[i], ax]
+                    far = max(far, abs(step))
+                    code += (min(max(step, -1), 1) + 1) * pow3[ax]
+                good = far == 1 and (not check_moves or move_ok[cat[i], code])
+        ok[s] = good
+        a = b
+    return ok
+
+
+@njit(cache=True)
+def cut_loops_kernel(cat, ends, scratch):
+    """Loop removal per path: from each node the walk goes on after that cell's last visit
+    (every cycle cut). Returns the cut paths joined, their ends, and which paths changed.
+    ``scratch``: one int64 per cell, all −1 (left so)."""
+    count = len(ends)
+    out = np.empty(len(cat), dtype=np.int64)
+    out_ends = np.empty(count, dtype=np.int64)
+    changed = np.zeros(count, dtype=np.bool_)
+    a = 0
+    n = 0
+    for s in range(count):
+        b = ends[s]
+        for i in range(a, b):
+            scratch[cat[i]] = i
+        i = a
+        while i < b:
+            out[n] = cat[i]
+            n += 1
+            last = scratch[cat[i]]
+            changed[s] |= last != i
+            i = last + 1
+        for i in range(a, b):
+            scratch[cat[i]] = -1
+        out_ends[s] = n
+        a = b
+    return out[:n], out_ends, changed
+
+
+@njit(cache=True)
+def terms_kernel(cat, ends, coords, pow3, step_length, turn_cost, flow_bad, smooth, flow):
+    """Per path: the summed step lengths (Eq. 6, cells), turn costs (Eq. 7) and moves the
+    flow table ``flow_bad`` marks, each summed in path order."""
+    count = len(ends)
+    length = np.zeros(count)
+    smoothness = np.zeros(count)
+    bad = np.zeros(count, dtype=np.int64)
+    a = 0
+    for s in range(count):
+        b = ends[s]
+        before = -1
+        for i in range(a, b - 1):
+            code = 0
+            for ax in range(coords.shape[1]):
+                code += (coords[cat[i + 1], ax] - coords[cat[i], ax] + 1) * pow3[ax]
+            length[s] += step_length[code]
+            if smooth and before >= 0:
+                smoothness[s] += turn_cost[before, code]
+            if flow and flow_bad[cat[i], code]:
+                bad[s] += 1
+            before = code
+        a = b
+    return length, smoothness, bad
+
+
+@njit(cache=True)
+def common_kernel(a_cat, a_ends, b_cat, b_ends, scratch):
+    """Per pair of paths: the indices (ia, ib) of the cells both share, their ends excluded
+    (ib: the last visit in b), in the order of a; joined, with each pair's end index."""
+    count = len(a_ends)
+    ia = np.empty(len(a_cat), dtype=np.int64)
+    ib = np.empty(len(a_cat), dtype=np.int64)
+    out_ends = np.empty(count, dtype=np.int64)
+    n = 0
+    a0 = 0
+    b0 = 0
+    for s in range(count):
+        a1 = a_ends[s]
+        b1 = b_ends[s]
+        for j in range(b0 + 1, b1 - 1):
+            scratch[b_cat[j]] = j - b0
+        for i in range(a0 + 1, a1 - 1):
+            hit = scratch[a_cat[i]]
+            if hit >= 0:
+                ia[n] = i - a0
+                ib[n] = hit
+                n += 1
+        for j in range(b0 + 1, b1 - 1):
+            scratch[b_cat[j]] = -1
+        out_ends[s] = n
+        a0 = a1
+        b0 = b1
+    return ia[:n], ib[:n], out_ends

@@ -22,8 +22,8 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
-from planning import gridgraph
-from planning.paths import as_path, cut_loops_many, free_around, interpolate
+from planning import gridgraph, kernels
+from planning.paths import as_path, cut_loops_many, free_around, interpolate, joined
 from planning.selection import (
     exempt_count,
     migration_pairs,
@@ -338,30 +338,20 @@ def _draw_sequential(nodes, problem, rng, draw) -> list:
 def path_terms(paths, problem, smooth: bool = True, flow: bool = False):
     """Per path: D (Eq. 6, cells), S (Eq. 7) and the number of flow-rule infeasible segments.
 
-    Vectorized over the whole population: the paths are concatenated, each step is coded as
-    a move and looked up in the grid's tables (`planning.paths.Grid`); the step that joins two
-    paths is coded as "no move", which has no length, no turn cost and no flow breach.
+    Each step is coded as a move and looked up in the grid's tables (`planning.paths.Grid`),
+    summed in path order (compiled: `planning.kernels.terms_kernel`).
     """
     grid = problem.grid
-    count = len(paths)
-    sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
-    cat = np.concatenate(paths)
-    owner = np.repeat(np.arange(count), sizes)
-    steps = np.diff(grid.coords[cat], axis=0)
-    ends = np.cumsum(sizes)[:-1]
-    steps[ends - 1] = 0
-    code = grid.code(steps)
-    length = np.bincount(owner[1:], weights=grid.step_length[code],
-                         minlength=count) * problem.cell_size
-    smoothness = np.zeros(count)
-    if smooth and len(code) >= 2:
-        smoothness = np.bincount(owner[1:-1], weights=grid.turn_cost[code[:-1], code[1:]],
-                                 minlength=count)
-    bad = np.zeros(count, dtype=np.int64)
-    if flow and problem.flow_aware:
-        breach = problem.flow_bad[cat[:-1], code]
-        bad = np.bincount(owner[1:][breach], minlength=count)
-    return length, smoothness, bad
+    cat, ends = joined(paths)
+    flow = bool(flow and problem.flow_aware)
+    length, smoothness, bad = kernels.terms_kernel(
+        cat, ends, grid.coords, grid.pow3, grid.step_length, grid.turn_cost,
+        problem.flow_bad if flow else _NO_FLOW, bool(smooth), flow)
+    return length * problem.cell_size, smoothness, bad
+
+
+#: the flow table's stand-in when the flow rule is not judged
+_NO_FLOW = np.zeros((1, 1), dtype=bool)
 
 
 def path_costs(paths, problem, weights, flow_penalty: float = 0.0) -> np.ndarray:
@@ -374,10 +364,10 @@ def path_costs(paths, problem, weights, flow_penalty: float = 0.0) -> np.ndarray
 
 
 # --- migration (Eqs. 4 and 8) -----------------------------------------------------------------
-def _graft(immigrant, emigrant, problem, rng):
+def _graft(immigrant, emigrant, common, rng):
     """The immigrant's front up to a random common node + the emigrant's rest; None if the two
-    share no cell (start and goal excluded)."""
-    ia, ib = problem.grid.common_nodes(immigrant, emigrant)
+    share no cell (start and goal excluded; ``common``: their `Grid.common_nodes`)."""
+    ia, ib = common
     if not len(ia):
         return None
     k = int(rng.integers(len(ia)))
@@ -388,7 +378,8 @@ def _change_paths(pairs, problem, params, rng) -> list:
     """T(·) of Eq. 8 for many (immigrant, emigrant) pairs: graft at a random common node, or,
     without one, bridge a random front segment of the immigrant to a random node of the
     emigrant by interpolation (``params.bridge_attempts`` draws)."""
-    out = [_graft(a, b, problem, rng) for a, b in pairs]
+    common = problem.grid.common_nodes_many([a for a, _ in pairs], [b for _, b in pairs])
+    out = [_graft(a, b, c, rng) for (a, b), c in zip(pairs, common, strict=True)]
     out = finish_many(out, problem)
     lonely = [k for k, c in enumerate(out) if c is None]
     if lonely:
@@ -434,9 +425,10 @@ def _cross_pairs(population, pairs, problem, params, rng, join: bool):
     the other by interpolation (``params.crossover_attempts`` draws), else no cross."""
     out = list(population)
     children, slots, lonely = [], [], []
-    for i, j in pairs:
+    common = problem.grid.common_nodes_many([population[i] for i, _ in pairs],
+                                            [population[j] for _, j in pairs])
+    for (i, j), (ia, ib) in zip(pairs, common, strict=True):
         a, b = population[i], population[j]
-        ia, ib = problem.grid.common_nodes(a, b)
         if len(ia):
             k = int(rng.integers(len(ia)))
             children += [splice(a[:ia[k]], b[ib[k]:]), splice(b[:ib[k]], a[ia[k]:])]

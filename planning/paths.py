@@ -102,34 +102,17 @@ class Grid:
 
     # --- vectorized checks -------------------------------------------------------------------
     def valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
-        """Per path: continuous (Eq. 2), unblocked, from `start` to `goal` (loops not checked);
-        paths checked in chunks of about `PATH_CHUNK` nodes."""
+        """Per path: continuous (Eq. 2), unblocked, every move allowed by the clearance rule,
+        from `start` to `goal` (loops not checked); paths checked in chunks of about
+        `PATH_CHUNK` nodes (compiled: `planning.kernels.valid_kernel`)."""
         parts = [self._valid_mask(paths[a:b], start, goal) for a, b in path_chunks(paths)]
         return np.concatenate(parts) if parts else np.zeros(0, dtype=bool)
 
     def _valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
-        count = len(paths)
-        sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
-        ok = sizes >= 2
-        if not ok.any():
-            return ok
-        cat = np.concatenate(paths)
-        ends = np.cumsum(sizes)
-        starts = ends - sizes
-        nonempty = sizes > 0
-        ok[nonempty] &= cat[starts[nonempty]] == start
-        ok[nonempty] &= cat[ends[nonempty] - 1] == goal
-        c = self.coords[cat]
-        step = np.diff(c, axis=0)
-        broken = np.abs(step).max(axis=1) != 1
-        if self.move_ok is not None:        # the clearance rule (planning.gridgraph)
-            broken |= ~self.move_ok[cat[:-1], self.code(np.clip(step, -1, 1))]
-        broken[ends[:-1] - 1] = False
-        owner = np.repeat(np.arange(count), sizes)
-        bad = np.zeros(count, dtype=bool)
-        bad[owner[1:][broken]] = True
-        bad[owner[self.blocked[cat]]] = True
-        return ok & ~bad
+        cat, ends = joined(paths)
+        check = self.move_ok is not None
+        return kernels.valid_kernel(cat, ends, int(start), int(goal), self.coords, self.blocked,
+                                    self.move_ok if check else _NO_TABLE, self.pow3, check)
 
     def forbidden(self, path: np.ndarray) -> np.ndarray:
         """Indices i of a cell-number path's moves i → i+1 the clearance rule forbids."""
@@ -170,13 +153,33 @@ class Grid:
 
     def common_nodes(self, a: np.ndarray, b: np.ndarray):
         """Indices (ia, ib) of the cells two loop-free paths share, their ends excluded."""
-        s = self.scratch
-        inner = b[1:-1]
-        s[inner] = np.arange(1, len(b) - 1)
-        hit = s[a[1:-1]]
-        s[inner] = -1
-        ia = np.flatnonzero(hit >= 0)
-        return ia + 1, hit[ia]
+        return self.common_nodes_many([a], [b])[0]
+
+    def common_nodes_many(self, first, second) -> list:
+        """`common_nodes` of each pair (first[k], second[k]) (compiled:
+        `planning.kernels.common_kernel`)."""
+        if not len(first):
+            return []
+        a_cat, a_ends = joined(first)
+        b_cat, b_ends = joined(second)
+        ia, ib, ends = kernels.common_kernel(a_cat, a_ends, b_cat, b_ends, self.scratch)
+        out, lo = [], 0
+        for hi in ends.tolist():
+            out.append((ia[lo:hi], ib[lo:hi]))
+            lo = hi
+        return out
+
+
+def joined(paths) -> tuple[np.ndarray, np.ndarray]:
+    """The paths' nodes joined (int64) and the end index of each path."""
+    sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=len(paths))
+    cat = (np.concatenate(paths).astype(np.int64, copy=False) if sizes.sum()
+           else np.zeros(0, dtype=np.int64))
+    return cat, np.cumsum(sizes)
+
+
+#: the clearance table's stand-in when every move is allowed
+_NO_TABLE = np.ones((1, 1), dtype=bool)
 
 
 @functools.lru_cache(maxsize=8)
@@ -198,6 +201,8 @@ PATH_CHUNK = 1 << 20
 def path_chunks(paths, budget: int = PATH_CHUNK) -> list[tuple[int, int]]:
     """Index ranges [a, b) of consecutive paths of about `budget` nodes in all (at least one
     path each)."""
+    if sum(len(p) for p in paths) <= budget:
+        return [(0, len(paths))] if len(paths) else []
     out, a, total = [], 0, 0
     for b, path in enumerate(paths):
         if b > a and total + len(path) > budget:
@@ -221,42 +226,24 @@ def cut_loops_many(paths, size: int) -> list:
 
 
 def _cut_loops(paths, size: int) -> list:
-    count = len(paths)
-    if count == 0:
+    if not paths:
         return []
-    sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
-    cat = np.concatenate(paths)
-    owner = np.repeat(np.arange(count), sizes)
-    key = owner * size + cat
-    order = np.argsort(key, kind="stable")
-    sk = key[order]
-    repeat = sk[1:] == sk[:-1]
-    out = list(paths)
-    if not repeat.any():
-        return out
-    # last visit of each position's cell: the last member of its group in sorted order
-    group_end = np.flatnonzero(np.r_[~repeat, True])
-    group_of = np.repeat(np.arange(len(group_end)), np.diff(np.r_[-1, group_end]))
-    last = np.empty(len(cat), dtype=np.int64)
-    last[order] = order[group_end[group_of]]
-    # positions whose cell is visited again later: from each the walk jumps past its last
-    # visit; in between it keeps every position
-    again = np.flatnonzero(last != np.arange(len(cat)))
-    ends = np.cumsum(sizes)
-    starts = ends - sizes
-    for k in np.unique(owner[order[1:][repeat]]).tolist():
-        i, end = int(starts[k]), int(ends[k])
-        runs = []
-        while i < end:
-            s = int(np.searchsorted(again, i))
-            p = int(again[s]) if s < len(again) else end
-            if p >= end:
-                runs.append(cat[i:end])
-                break
-            runs.append(cat[i:p + 1])
-            i = int(last[p]) + 1
-        out[k] = as_path(np.concatenate(runs))
-    return out
+    cat, ends = joined(paths)
+    scratch = _scratch(size)
+    out, out_ends, changed = kernels.cut_loops_kernel(cat, ends, scratch)
+    out.flags.writeable = False
+    result, lo = list(paths), 0
+    for k, (hi, cut) in enumerate(zip(out_ends.tolist(), changed.tolist(), strict=True)):
+        if cut:
+            result[k] = out[lo:hi]
+        lo = hi
+    return result
+
+
+@functools.lru_cache(maxsize=4)
+def _scratch(size: int) -> np.ndarray:
+    """One −1 per cell, for the kernels' per-path cell look-ups (left all −1 after each)."""
+    return np.full(size, -1, dtype=np.int64)
 
 
 def remove_loops(path: np.ndarray, gridmap: GridMap) -> np.ndarray:
@@ -365,10 +352,6 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
             pieces.append(out[a:b])
         a = b
     return pieces
-
-
-#: the clearance table's stand-in when every move is allowed
-_NO_TABLE = np.ones((1, 1), dtype=bool)
 
 
 def connect(a: tuple, b: tuple, blocked: np.ndarray, rng: np.random.Generator,

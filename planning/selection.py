@@ -53,18 +53,21 @@ def migration_rates(costs: np.ndarray, params):
 
 def migration_pairs(costs, params, rng) -> list[tuple[int, int]]:
     """Who migrates (Eq. 8): (immigrant k, emigrant j) pairs; k immigrates with probability
-    λ_k and its emigrant is chosen by roulette on μ (Eq. 4) among the others."""
+    λ_k and its emigrant is chosen by roulette on μ (Eq. 4) among the others (all immigrants'
+    wheels at once: one row of weights each, `roulette`'s arithmetic row by row)."""
     n = len(costs)
     if n < 2:
         return []
     immigration, emigration = migration_rates(costs, params)
-    pairs = []
-    for k in np.flatnonzero(rng.random(n) < immigration).tolist():
-        weights = emigration.copy()
-        weights[k] = 0.0
-        if weights.sum() > 0:
-            pairs.append((k, int(roulette(weights, rng))))
-    return pairs
+    movers = np.flatnonzero(rng.random(n) < immigration)
+    weights = np.repeat(emigration[None], len(movers), axis=0)
+    weights[np.arange(len(movers)), movers] = 0.0
+    totals = weights.sum(axis=1)
+    spin = totals > 0
+    cumulative = np.cumsum(weights[spin], axis=1) / totals[spin, None]
+    draws = rng.random(int(spin.sum()))
+    picks = np.minimum((cumulative <= draws[:, None]).sum(axis=1), n - 1)
+    return list(zip(movers[spin].tolist(), picks.tolist(), strict=True))
 
 
 def random_pairs(indices, rng) -> list[tuple[int, int]]:

@@ -207,3 +207,115 @@ def interpolate(seeds, grid: Pad, rng: np.random.Generator, budgets=None) -> lis
     pieces = np.split(nodes, ends[:-1])
     return [grid.grid.unsqueeze(as_path(piece)) if ok else None
             for piece, ok in zip(pieces, alive.tolist(), strict=True)]
+
+
+def migration_pairs(costs, params, rng) -> list[tuple[int, int]]:
+    """`planning.selection.migration_pairs` one immigrant's roulette wheel at a time."""
+    from planning.selection import migration_rates, roulette
+
+    n = len(costs)
+    if n < 2:
+        return []
+    immigration, emigration = migration_rates(costs, params)
+    pairs = []
+    for k in np.flatnonzero(rng.random(n) < immigration).tolist():
+        weights = emigration.copy()
+        weights[k] = 0.0
+        if weights.sum() > 0:
+            pairs.append((k, int(roulette(weights, rng))))
+    return pairs
+
+
+def cut_loops(paths, size: int) -> list:
+    """Loop removal of `planning.paths.cut_loops_many` by sorting (owner, cell) keys."""
+    count = len(paths)
+    if count == 0:
+        return []
+    sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
+    cat = np.concatenate(paths)
+    owner = np.repeat(np.arange(count), sizes)
+    key = owner * size + cat
+    order = np.argsort(key, kind="stable")
+    sk = key[order]
+    repeat = sk[1:] == sk[:-1]
+    out = list(paths)
+    if not repeat.any():
+        return out
+    group_end = np.flatnonzero(np.r_[~repeat, True])
+    group_of = np.repeat(np.arange(len(group_end)), np.diff(np.r_[-1, group_end]))
+    last = np.empty(len(cat), dtype=np.int64)
+    last[order] = order[group_end[group_of]]
+    again = np.flatnonzero(last != np.arange(len(cat)))
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
+    for k in np.unique(owner[order[1:][repeat]]).tolist():
+        i, end = int(starts[k]), int(ends[k])
+        runs = []
+        while i < end:
+            s = int(np.searchsorted(again, i))
+            p = int(again[s]) if s < len(again) else end
+            if p >= end:
+                runs.append(cat[i:end])
+                break
+            runs.append(cat[i:p + 1])
+            i = int(last[p]) + 1
+        out[k] = as_path(np.concatenate(runs))
+    return out
+
+
+def valid_mask(grid, paths, start: int, goal: int) -> np.ndarray:
+    """`planning.paths.Grid.valid_mask` on the joined paths' coordinate differences."""
+    count = len(paths)
+    sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
+    ok = sizes >= 2
+    if not ok.any():
+        return ok
+    cat = np.concatenate(paths)
+    ends = np.cumsum(sizes)
+    starts = ends - sizes
+    nonempty = sizes > 0
+    ok[nonempty] &= cat[starts[nonempty]] == start
+    ok[nonempty] &= cat[ends[nonempty] - 1] == goal
+    c = grid.coords[cat]
+    step = np.diff(c, axis=0)
+    broken = np.abs(step).max(axis=1) != 1
+    if grid.move_ok is not None:
+        broken |= ~grid.move_ok[cat[:-1], grid.code(np.clip(step, -1, 1))]
+    broken[ends[:-1] - 1] = False
+    owner = np.repeat(np.arange(count), sizes)
+    bad = np.zeros(count, dtype=bool)
+    bad[owner[1:][broken]] = True
+    bad[owner[grid.blocked[cat]]] = True
+    return ok & ~bad
+
+
+def path_terms(paths, grid, cell_size, flow_bad, smooth=True, flow=False):
+    """`planning.operators.path_terms` by bincounts over the joined paths."""
+    count = len(paths)
+    sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=count)
+    cat = np.concatenate(paths)
+    owner = np.repeat(np.arange(count), sizes)
+    steps = np.diff(grid.coords[cat], axis=0)
+    ends = np.cumsum(sizes)[:-1]
+    steps[ends - 1] = 0
+    code = grid.code(steps)
+    length = np.bincount(owner[1:], weights=grid.step_length[code], minlength=count) * cell_size
+    smoothness = np.zeros(count)
+    if smooth and len(code) >= 2:
+        smoothness = np.bincount(owner[1:-1], weights=grid.turn_cost[code[:-1], code[1:]],
+                                 minlength=count)
+    bad = np.zeros(count, dtype=np.int64)
+    if flow:
+        breach = flow_bad[cat[:-1], code]
+        bad = np.bincount(owner[1:][breach], minlength=count)
+    return length, smoothness, bad
+
+
+def common_nodes(grid, a, b):
+    """`planning.paths.Grid.common_nodes` through a scratch array."""
+    s = np.full(grid.size, -1, dtype=np.int64)
+    inner = b[1:-1]
+    s[inner] = np.arange(1, len(b) - 1)
+    hit = s[a[1:-1]]
+    ia = np.flatnonzero(hit >= 0)
+    return ia + 1, hit[ia]

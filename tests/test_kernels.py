@@ -6,7 +6,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from planning import kernels, paths
+from planning import gridgraph, kernels, paths
 from tests import reference_numpy as ref
 
 
@@ -92,3 +92,74 @@ def test_the_kernel_draws_the_numpy_stream():
     paths.free_around(mid, centre, centre, grid, rng)
     ref.free_around(mid, centre, centre, ref.Pad(grid), twin)
     assert np.array_equal(rng.random(5), twin.random(5))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.integers(2, 300), ties=st.booleans(),
+       rates=st.sampled_from([(1.0, 1.0), (0.4, 1.0), (1.0, 0.0), (0.7, 0.3)]))
+def test_migration_pairs_equal_one_wheel_at_a_time(seed, n, ties, rates):
+    from types import SimpleNamespace
+
+    from planning.selection import migration_pairs
+
+    rng = np.random.default_rng(seed)
+    costs = rng.random(n) * 10.0 ** rng.uniform(-3, 4)
+    if ties:
+        costs[: n // 2] = costs[0]
+    params = SimpleNamespace(migration_I=rates[0], migration_E=rates[1])
+    r1, r2 = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    assert migration_pairs(costs, params, r1) == ref.migration_pairs(costs, params, r2)
+    assert r1.random() == r2.random()
+
+
+def random_walks(grid: paths.Grid, rng, count: int) -> list:
+    """Random walks over the grid (loops, blocked cells and now and then a jump or a stay)."""
+    steps = paths.moves(grid.ndim)
+    out = []
+    for _ in range(count):
+        c = grid.coords[int(rng.integers(grid.size))].copy()
+        nodes = [c.copy()]
+        for _ in range(int(rng.integers(0, 40))):
+            if rng.random() < 0.03:
+                c = c + rng.integers(-2, 3, size=grid.ndim)
+            else:
+                c = c + steps[rng.integers(len(steps))]
+            c = np.clip(c, 1, grid.hi)
+            nodes.append(c.copy())
+        out.append(paths.as_path(grid.number(np.array(nodes))))
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(12, 12), (7, 9, 4)]),
+       clearance=st.sampled_from(gridgraph.CLEARANCES))
+def test_path_kernels_equal_the_array_formulation(seed, dims, clearance):
+    from types import SimpleNamespace
+
+    from planning.operators import path_terms
+
+    rng = np.random.default_rng(seed)
+    grid = paths.Grid(block_grid(seed, dims, 0.2).blocked.reshape(dims, order="F"), clearance)
+    walks = random_walks(grid, rng, 30)
+    cut = paths.cut_loops_many(walks, grid.size)
+    for want, got, walk in zip(ref.cut_loops(walks, grid.size), cut, walks, strict=True):
+        assert np.array_equal(want, got) and (got is walk) == (want is walk)
+    start, goal = int(walks[0][0]), int(walks[0][-1])
+    ends = [paths.as_path(np.r_[start, w, goal]) for w in cut]
+    for batch in (walks, cut, ends):
+        assert np.array_equal(grid.valid_mask(batch, start, goal),
+                              ref.valid_mask(grid, batch, start, goal))
+    flow_bad = rng.random((grid.size, 3 ** grid.ndim)) < 0.3
+    flow_bad[:, (3 ** grid.ndim) // 2] = False                  # "no move" breaks nothing
+    problem = SimpleNamespace(grid=grid, cell_size=0.7, flow_aware=True, flow_bad=flow_bad)
+    steady = [w for w in cut if len(w) < 2 or np.abs(np.diff(grid.coords[w], axis=0)).max() <= 1]
+    for smooth, flow in ((True, True), (False, False), (True, False)):
+        got = path_terms(steady, problem, smooth, flow)
+        want = ref.path_terms(steady, grid, 0.7, flow_bad, smooth, flow)
+        for x, y in zip(got, want, strict=True):
+            assert np.array_equal(x, y)
+    pairs = [(cut[k], cut[k + 1]) for k in range(0, len(cut) - 1, 2)]
+    many = grid.common_nodes_many([a for a, _ in pairs], [b for _, b in pairs])
+    for (a, b), (ia, ib) in zip(pairs, many, strict=True):
+        wa, wb = ref.common_nodes(grid, a, b)
+        assert np.array_equal(ia, wa) and np.array_equal(ib, wb)
