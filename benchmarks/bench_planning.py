@@ -2,7 +2,10 @@
 
 Speed: median seconds and tracemalloc peak of one GAM run (population 50, 50 iterations,
 weights (1, 0.05)) on 2D maps 20², 30², 60², 120² and 3D maps 20×20×5, 30×30×10, 60×60×20,
-and of one flow-aware GAM run on a 30×30 map with a strong current band.
+and of one flow-aware GAM run on a 30×30 map with a strong current band; each beside the exact
+Dijkstra (`planning.exact.shortest_path`) on the same map in the same run, and their ratio
+(issue 16's target: ≤ 20× on 30×30). The first GAM run of the process (numba's start-up and
+kernel loading, `planning.kernels`) is timed apart and not counted in the medians.
 Quality: on 20 random 30×30 maps (start (1,1), goal (30,30), 20-30 % obstacles as
 rectangles), per algorithm: the mean and max gap of its length to the exact shortest path
 (`planning.exact.shortest_path`), the mean gap of its E to the exact optimum of E with the same
@@ -78,9 +81,16 @@ def flow_map(n=30) -> GridMap:
 
 
 def _timed(problem, params, repeats):
-    """Wall and CPU seconds (the CPU time is steadier on a shared machine) and peak memory."""
-    seconds, peaks = [], []
+    """Wall and CPU seconds (the CPU time is steadier on a shared machine) and peak memory of
+    GAM, and the wall seconds of the exact shortest path on the same map."""
+    from planning.exact import shortest_path
+
+    seconds, peaks, exact = [], [], []
     for r in range(repeats):
+        t0 = time.perf_counter()
+        shortest_path(problem.gridmap, problem.start, problem.goal, vmax=problem.vmax,
+                      weights=problem.weights)
+        exact.append(time.perf_counter() - t0)
         t0, c0 = time.perf_counter(), time.process_time()
         result = run_planner(problem, "gam", params, np.random.default_rng(r))
         seconds.append((time.perf_counter() - t0, time.process_time() - c0))
@@ -89,37 +99,51 @@ def _timed(problem, params, repeats):
         run_planner(problem, "gam", params, np.random.default_rng(r))
         peaks.append(tracemalloc.get_traced_memory()[1])
         tracemalloc.stop()
-    return seconds, peaks, result
+    return seconds, peaks, result, exact
 
 
 def time_gam(shape, repeats, rng):
     corner = tuple(shape)
     start = (1,) * len(shape)
-    seconds, peaks = [], []
+    seconds, peaks, exact = [], [], []
     for _ in range(repeats):
         gm = block_map(shape, rng, keep=(start, corner))
         problem = PathProblem(gm, start, corner, weights=PROJECT_WEIGHTS)
-        s, p, _ = _timed(problem, GAParams(), 1)
+        s, p, _, e = _timed(problem, GAParams(), 1)
         seconds += s
         peaks += p
+        exact += e
     wall, cpu = np.median(np.array(seconds), axis=0)
-    return float(wall), float(cpu), float(np.median(peaks)) / 2**20
+    return float(wall), float(cpu), float(np.median(peaks)) / 2**20, float(np.median(exact))
+
+
+def warm_up() -> float:
+    """Seconds of the process's first (tiny) GAM run: numba's start-up and kernel loading."""
+    gm = GridMap(obstacle=np.zeros((6, 6), dtype=bool))
+    t0 = time.perf_counter()
+    run_planner(PathProblem(gm, (1, 1), (6, 6)), "gam", GAParams(population=4, iterations=2),
+                np.random.default_rng(0))
+    return time.perf_counter() - t0
 
 
 def speed(repeats, rng):
     sizes = [(20, 20), (30, 30), (60, 60), (120, 120), (20, 20, 5), (30, 30, 10), (60, 60, 20)]
+    print(f"first GAM run of the process (numba start-up, kernels loaded): {warm_up():.2f} s")
     print("one GAM run, population 50, 50 iterations, weights (1, 0.05), random block maps "
-          "(~25 % obstacles):")
-    print(f"{'grid':<12} {'cells':>7} {'median s':>9} {'cpu s':>7} {'peak MiB':>9}")
+          "(~25 % obstacles), beside the exact Dijkstra on the same map:")
+    print(f"{'grid':<12} {'cells':>7} {'median s':>9} {'cpu s':>7} {'peak MiB':>9} "
+          f"{'exact s':>8} {'GAM/exact':>9}")
     for shape in sizes:
-        wall, cpu, peak = time_gam(shape, repeats, rng)
+        wall, cpu, peak, exact = time_gam(shape, repeats, rng)
         print(f"{'x'.join(map(str, shape)):<12} {int(np.prod(shape)):>7} {wall:>9.3f} "
-              f"{cpu:>7.3f} {peak:>9.2f}", flush=True)
+              f"{cpu:>7.3f} {peak:>9.2f} {exact:>8.4f} {wall / exact:>8.0f}x", flush=True)
     problem = PathProblem(flow_map(), (30, 1), (1, 30), weights=PROJECT_WEIGHTS, vmax=1.3)
-    seconds, peaks, result = _timed(problem, GAParams(), max(repeats, 3))
+    seconds, peaks, result, exact = _timed(problem, GAParams(), max(repeats, 3))
     wall, cpu = np.median(np.array(seconds), axis=0)
+    exact = float(np.median(exact))
     print(f"{'30x30 flow':<12} {900:>7} {wall:>9.3f} {cpu:>7.3f} "
-          f"{np.median(peaks) / 2**20:>9.2f}   (flow-aware GAM, vmax 1.3 m/s; "
+          f"{np.median(peaks) / 2**20:>9.2f} {exact:>8.4f} {wall / exact:>8.0f}x   "
+          f"(flow-aware GAM, vmax 1.3 m/s, exact: the rule-abiding shortest path; "
           f"feasible: {result.feasible})", flush=True)
 
 

@@ -449,3 +449,87 @@ def common_kernel(a_cat, a_ends, b_cat, b_ends, scratch):
         a0 = a1
         b0 = b1
     return ia[:n], ib[:n], out_ends
+
+
+# --- grid-graph connections of the initialization's fallback -----------------------------------
+@njit(cache=True)
+def _room(out, n, need):
+    """`out` with room for `need` more values after the first n."""
+    if n + need <= len(out):
+        return out
+    grown = np.empty(max(2 * len(out), n + need), dtype=np.int64)
+    grown[:n] = out[:n]
+    return grown
+
+
+@njit(cache=True)
+def chains(pred, rows, a, b):
+    """Per pair k: the path a[k] → b[k] of the predecessor row pred[rows[k]] of a search from
+    a[k] (`planning.gridgraph.walk`); joined, each pair's end index and whether b[k] was
+    reached."""
+    count = len(a)
+    ends = np.empty(count, dtype=np.int64)
+    found = np.zeros(count, dtype=np.bool_)
+    out = np.empty(1024, dtype=np.int64)
+    n = 0
+    for k in range(count):
+        row = pred[rows[k]]
+        if b[k] == a[k] or row[b[k]] >= 0:
+            found[k] = True
+            m = 1
+            x = b[k]
+            while row[x] >= 0:
+                x = row[x]
+                m += 1
+            out = _room(out, n, m)
+            x = b[k]
+            for j in range(m - 1, -1, -1):
+                out[n + j] = x
+                x = row[x]
+            n += m
+        ends[k] = n
+    return out[:n], ends, found
+
+
+@njit(cache=True)
+def tree_paths(pred, a, b, scratch):
+    """Per pair k: a[k] → c → b[k] along the shortest-path tree pred of one root (c the two
+    cells' nearest common ancestor); joined, with each pair's end index. ``scratch``: one int64
+    per cell, all −1 (left so)."""
+    count = len(a)
+    ends = np.empty(count, dtype=np.int64)
+    out = np.empty(1024, dtype=np.int64)
+    n = 0
+    for k in range(count):
+        x = a[k]
+        i = 0
+        while True:
+            scratch[x] = i
+            i += 1
+            if pred[x] < 0:
+                break
+            x = pred[x]
+        y = b[k]
+        m = 0
+        while scratch[y] < 0:
+            y = pred[y]
+            m += 1
+        up = scratch[y]
+        out = _room(out, n, up + m + 1)
+        x = a[k]
+        for j in range(up):
+            out[n + j] = x
+            x = pred[x]
+        y = b[k]
+        for t in range(m + 1):
+            out[n + up + m - t] = y
+            y = pred[y]
+        n += up + m + 1
+        ends[k] = n
+        x = a[k]
+        while True:
+            scratch[x] = -1
+            if pred[x] < 0:
+                break
+            x = pred[x]
+    return out[:n], ends

@@ -22,8 +22,8 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
-from planning import gridgraph, kernels
-from planning.paths import as_path, cut_loops_many, free_around, interpolate, joined
+from planning import kernels
+from planning.paths import cut_loops_many, free_around, interpolate, joined
 from planning.selection import (
     exempt_count,
     migration_pairs,
@@ -169,9 +169,12 @@ def _graph_pieces(pairs, problem, rng) -> list:
         _, pred = dijkstra(problem.grid_graph(), directed=True, indices=sources,
                            return_predecessors=True, limit=limit)
         pred = pred.reshape(len(sources), -1)
-        for k in part:
-            a, b = pairs[k]
-            out[k] = _walk(pred[row[a]], a, b)
+        a = np.array([pairs[k][0] for k in part], dtype=np.int64)
+        b = np.array([pairs[k][1] for k in part], dtype=np.int64)
+        rows = np.array([row[v] for v in a.tolist()], dtype=np.int64)
+        cells, ends, found = kernels.chains(pred, rows, a, b)
+        for k, piece in zip(part, _pieces(cells, ends, found), strict=True):
+            out[k] = piece
     rest = [k for k in range(len(pairs)) if out[k] is None]
     if not rest:
         return out
@@ -179,21 +182,23 @@ def _graph_pieces(pairs, problem, rng) -> list:
     root = int(free[rng.integers(len(free))])
     _, pred = dijkstra(problem.grid_graph(), directed=True, indices=root,
                        return_predecessors=True)
-    for k in rest:
-        a, b = pairs[k]
-        up = _walk(pred, root, a)[::-1].tolist()
-        where = {cell: i for i, cell in enumerate(up)}
-        down = [b]
-        while down[-1] not in where:
-            down.append(int(pred[down[-1]]))
-        out[k] = as_path(up[:where[down[-1]]] + down[::-1])
+    a = np.array([pairs[k][0] for k in rest], dtype=np.int64)
+    b = np.array([pairs[k][1] for k in rest], dtype=np.int64)
+    cells, ends = kernels.tree_paths(pred, a, b, np.full(grid.size, -1, dtype=np.int64))
+    for k, piece in zip(rest, _pieces(cells, ends, np.ones(len(rest), dtype=bool)),
+                        strict=True):
+        out[k] = piece
     return out
 
 
-def _walk(pred, a: int, b: int):
-    """The path a→b of a predecessor row of a search from a (`planning.gridgraph.walk`)."""
-    path = gridgraph.walk(pred, a, b)
-    return None if path is None else as_path(path)
+def _pieces(cells, ends, found) -> list:
+    """Read-only views of the joined paths cells[ends[k-1]:ends[k]] (None where not found)."""
+    cells.flags.writeable = False
+    out, lo = [], 0
+    for hi, ok in zip(ends.tolist(), found.tolist(), strict=True):
+        out.append(cells[lo:hi] if ok else None)
+        lo = hi
+    return out
 
 
 def initialize_paths(problem, params, rng) -> list:

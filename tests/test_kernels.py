@@ -163,3 +163,44 @@ def test_path_kernels_equal_the_array_formulation(seed, dims, clearance):
     for (a, b), (ia, ib) in zip(pairs, many, strict=True):
         wa, wb = ref.common_nodes(grid, a, b)
         assert np.array_equal(ia, wa) and np.array_equal(ib, wb)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(15, 15), (6, 7, 5)]))
+def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims):
+    from scipy.sparse.csgraph import dijkstra
+
+    rng = np.random.default_rng(seed)
+    grid = block_grid(seed, dims, 0.25)
+    free_mask = ~grid.blocked.reshape(dims, order="F")
+    graph = gridgraph.grid_edges(free_mask).graph()
+    free = np.flatnonzero(~grid.blocked)
+    root = int(free[0])
+    _, pred = dijkstra(graph, directed=True, indices=root, return_predecessors=True)
+    reach = free[(pred[free] >= 0) | (free == root)]
+    a = reach[rng.integers(len(reach), size=20)]
+    b = reach[rng.integers(len(reach), size=20)]
+    cells, ends = kernels.tree_paths(pred, a, b, np.full(grid.size, -1, dtype=np.int64))
+    lo = 0
+    for x, y, hi in zip(a.tolist(), b.tolist(), ends.tolist(), strict=True):
+        up = gridgraph.walk(pred, root, x)[::-1].tolist()
+        where = {cell: i for i, cell in enumerate(up)}
+        down = [y]
+        while down[-1] not in where:
+            down.append(int(pred[down[-1]]))
+        assert cells[lo:hi].tolist() == up[:where[down[-1]]] + down[::-1]
+        lo = hi
+    sources = np.unique(free[rng.integers(len(free), size=4)])
+    _, rows_pred = dijkstra(graph, directed=True, indices=sources, return_predecessors=True,
+                            limit=6.0)
+    rows = rng.integers(len(sources), size=20)
+    b = free[rng.integers(len(free), size=20)]
+    b[:3] = sources[rows[:3]]
+    cells, ends, found = kernels.chains(rows_pred, rows, sources[rows], b)
+    lo = 0
+    for r, y, hi, ok in zip(rows.tolist(), b.tolist(), ends.tolist(), found.tolist(),
+                            strict=True):
+        want = gridgraph.walk(rows_pred[r], int(sources[r]), y)
+        assert ok == (want is not None)
+        assert cells[lo:hi].tolist() == ([] if want is None else want.tolist())
+        lo = hi
