@@ -6,7 +6,7 @@ numbers (Eq. 1; `planning.paths`). Operators return valid paths only: continuous
 bounds, unblocked, loop-free, from ``problem.start`` to ``problem.goal``; a candidate that
 fails is dropped and its parent kept. Each operator builds the candidates of the whole
 population first and then interpolates (Eq. 3), removes loops and validates them in one
-vectorized pass (`planning.paths.interpolate`, `cut_loops_many`, `Grid.valid_mask`).
+pass over all (`planning.paths.interpolate`, `cut_and_check`; compiled: `planning.kernels`).
 
 ``problem`` is a `PathTables`, the tables of one `planning.algorithms.PathProblem` the
 operators use (built once per problem: ``PathProblem.tables``). The generic selection and
@@ -23,7 +23,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from planning import kernels
-from planning.paths import cut_loops_many, free_around, interpolate, joined
+from planning.paths import cut_and_check, free_around, interpolate, joined
 from planning.selection import (
     exempt_count,
     migration_pairs,
@@ -102,10 +102,8 @@ def finish_many(candidates, problem) -> list:
     idx = [k for k, c in enumerate(candidates) if c is not None]
     if not idx:
         return out
-    clean = [candidates[k] for k in idx]
-    if problem.remove_loops:
-        clean = cut_loops_many(clean, problem.grid.size)
-    ok = problem.grid.valid_mask(clean, problem.start_cell, problem.goal_cell)
+    clean, ok = cut_and_check([candidates[k] for k in idx], problem.grid, problem.start_cell,
+                              problem.goal_cell, problem.remove_loops)
     for k, path, good in zip(idx, clean, ok.tolist(), strict=True):
         if good:
             out[k] = path

@@ -14,6 +14,7 @@ A `Grid` holds the tables of one such mask; everything here is vectorized over m
 from __future__ import annotations
 
 import functools
+import itertools
 import math
 
 import numpy as np
@@ -172,10 +173,11 @@ class Grid:
 
 def joined(paths) -> tuple[np.ndarray, np.ndarray]:
     """The paths' nodes joined (int64) and the end index of each path."""
-    sizes = np.fromiter((len(p) for p in paths), dtype=np.int64, count=len(paths))
-    cat = (np.concatenate(paths).astype(np.int64, copy=False) if sizes.sum()
+    ends = np.fromiter(itertools.accumulate(map(len, paths)), dtype=np.int64,
+                       count=len(paths))
+    cat = (np.concatenate(paths).astype(np.int64, copy=False) if len(ends) and ends[-1]
            else np.zeros(0, dtype=np.int64))
-    return cat, np.cumsum(sizes)
+    return cat, ends
 
 
 #: the clearance table's stand-in when every move is allowed
@@ -226,18 +228,39 @@ def cut_loops_many(paths, size: int) -> list:
 
 
 def _cut_loops(paths, size: int) -> list:
-    if not paths:
-        return []
+    return _cut(paths, size)[0] if paths else []
+
+
+def _cut(paths, size: int):
+    """`_cut_loops` and the cut paths joined, with their ends."""
     cat, ends = joined(paths)
-    scratch = _scratch(size)
-    out, out_ends, changed = kernels.cut_loops_kernel(cat, ends, scratch)
+    out, out_ends, changed = kernels.cut_loops_kernel(cat, ends, _scratch(size))
     out.flags.writeable = False
     result, lo = list(paths), 0
     for k, (hi, cut) in enumerate(zip(out_ends.tolist(), changed.tolist(), strict=True)):
         if cut:
             result[k] = out[lo:hi]
         lo = hi
-    return result
+    return result, out, out_ends
+
+
+def cut_and_check(paths, grid: Grid, start: int, goal: int, cut: bool = True):
+    """``cut_loops_many`` (when `cut`) and ``grid.valid_mask`` of the result in one pass per
+    chunk of about `PATH_CHUNK` nodes: (paths, mask)."""
+    paths = list(paths)
+    out, masks = [], []
+    check = grid.move_ok is not None
+    table = grid.move_ok if check else _NO_TABLE
+    for a, b in path_chunks(paths):
+        if cut:
+            part, cat, ends = _cut(paths[a:b], grid.size)
+        else:
+            part = paths[a:b]
+            cat, ends = joined(part)
+        out += part
+        masks.append(kernels.valid_kernel(cat, ends, int(start), int(goal), grid.coords,
+                                          grid.blocked, table, grid.pow3, check))
+    return out, (np.concatenate(masks) if masks else np.zeros(0, dtype=bool))
 
 
 @functools.lru_cache(maxsize=4)
