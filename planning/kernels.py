@@ -148,11 +148,11 @@ def _cheb(coords, x, y):
 
 
 @njit(cache=True)
-def _open_gaps(nodes, starts, sizes, budgets, coords, shape, strides):
-    """The gaps (consecutive seed nodes not adjacent) in order: their ends p, q, seed, key of
-    the first node, the cell to avoid (none), and the default budgets when budgets[0] < 0."""
+def _open_gaps(nodes, starts, sizes, budgets, coords, shape, proto):
+    """The gaps (consecutive seed nodes not adjacent) in order: their end cells p, q (dtype of
+    ``proto``), seed, key of the first node, the cell to avoid (none), and the default budgets
+    when budgets[0] < 0."""
     count = len(sizes)
-    ndim = coords.shape[1]
     default = budgets[0] < 0
     if default:
         budgets = np.zeros(count)
@@ -164,33 +164,37 @@ def _open_gaps(nodes, starts, sizes, budgets, coords, shape, strides):
                 n_open += 1
                 if default:
                     budgets[s] += 8 + shape.max() // 2 + 2 * g
-    p = np.empty((n_open, ndim), dtype=np.int64)
-    q = np.empty((n_open, ndim), dtype=np.int64)
-    who = np.empty(n_open, dtype=np.int64)
+    p = np.empty(n_open, dtype=proto.dtype)
+    q = np.empty(n_open, dtype=proto.dtype)
+    who = np.empty(n_open, dtype=proto.dtype)
     lo = np.empty(n_open)
     g = 0
     for s in range(count):
         for i in range(starts[s], starts[s] + sizes[s] - 1):
             if _cheb(coords, nodes[i], nodes[i + 1]) > 1:
-                p[g] = coords[nodes[i]]
-                q[g] = coords[nodes[i + 1]]
+                p[g] = nodes[i]
+                q[g] = nodes[i + 1]
                 who[g] = s
                 lo[g] = i - starts[s]
                 g += 1
-    return p, q, who, lo, np.full(n_open, -1, dtype=np.int64), budgets
+    return p, q, who, lo, np.full(n_open, -1, dtype=proto.dtype), budgets
 
 
 @njit(cache=True)
 def _midpoints(p, q, who, avoid, alive, coords, blocked, depth, shape, strides, rng, chunk):
-    """One level's midpoints (Eq. 3), the blocked ones replaced by `free_around_kernel`; a
-    seed whose midpoint has no free cell around it dies."""
+    """One level's midpoints (Eq. 3: the floor of the mean of the gap's ends), the blocked
+    ones replaced by `free_around_kernel`; a seed whose midpoint has no free cell around it
+    dies (its midpoint: −1)."""
     n = len(who)
-    mc = (p + q) // 2
-    mid = np.empty(n, dtype=np.int64)
+    ndim = coords.shape[1]
+    mid = np.empty(n, dtype=p.dtype)
     n_hit = 0
     for g in range(n):
-        mid[g] = _number(mc[g], strides)
-        n_hit += blocked[mid[g]]
+        cell = 0
+        for a in range(ndim):
+            cell += ((coords[p[g], a] + coords[q[g], a]) // 2 - 1) * strides[a]
+        mid[g] = cell
+        n_hit += blocked[cell]
     if n_hit:
         hit = np.empty(n_hit, dtype=np.int64)
         h = 0
@@ -198,46 +202,41 @@ def _midpoints(p, q, who, avoid, alive, coords, blocked, depth, shape, strides, 
             if blocked[mid[g]]:
                 hit[h] = g
                 h += 1
-        rep = free_around_kernel(mid[hit], p[hit], q[hit], avoid[hit], coords, blocked, depth,
-                                 shape, strides, rng, chunk)
+        rep = free_around_kernel(mid[hit].astype(np.int64), coords[p[hit]], coords[q[hit]],
+                                 avoid[hit].astype(np.int64), coords, blocked, depth, shape,
+                                 strides, rng, chunk)
         for h in range(n_hit):
-            g = hit[h]
-            mid[g] = rep[h]
+            mid[hit[h]] = rep[h]
             if rep[h] < 0:
-                alive[who[g]] = False
-            else:
-                mc[g] = coords[rep[h]]
-    return mc, mid
+                alive[who[hit[h]]] = False
+    return mid
 
 
 @njit(cache=True)
-def _halves(p, q, mc, who, lo, mk, alive, strides):
-    """The next level's gaps: the halves p→mc (all first) and mc→q still open, of live
+def _halves(p, q, mid, who, lo, mk, alive, coords):
+    """The next level's gaps: the halves p→mid (all first) and mid→q still open, of live
     seeds; each avoids the far end of the gap it was split from."""
     n = len(who)
     first = np.zeros(n, dtype=np.bool_)
     second = np.zeros(n, dtype=np.bool_)
     for g in range(n):
         if alive[who[g]]:
-            for a in range(p.shape[1]):
-                first[g] |= abs(mc[g, a] - p[g, a]) > 1
-                second[g] |= abs(q[g, a] - mc[g, a]) > 1
+            first[g] = _cheb(coords, p[g], mid[g]) > 1
+            second[g] = _cheb(coords, mid[g], q[g]) > 1
     m = first.sum() + second.sum()
-    p2 = np.empty((m, p.shape[1]), dtype=np.int64)
-    q2 = np.empty((m, p.shape[1]), dtype=np.int64)
-    who2 = np.empty(m, dtype=np.int64)
+    p2 = np.empty(m, dtype=p.dtype)
+    q2 = np.empty(m, dtype=p.dtype)
+    who2 = np.empty(m, dtype=p.dtype)
     lo2 = np.empty(m)
-    avoid2 = np.empty(m, dtype=np.int64)
+    avoid2 = np.empty(m, dtype=p.dtype)
     j = 0
     for g in range(n):
         if first[g]:
-            p2[j], q2[j], who2[j], lo2[j] = p[g], mc[g], who[g], lo[g]
-            avoid2[j] = _number(q[g], strides)
+            p2[j], q2[j], who2[j], lo2[j], avoid2[j] = p[g], mid[g], who[g], lo[g], q[g]
             j += 1
     for g in range(n):
         if second[g]:
-            p2[j], q2[j], who2[j], lo2[j] = mc[g], q[g], who[g], mk[g]
-            avoid2[j] = _number(p[g], strides)
+            p2[j], q2[j], who2[j], lo2[j], avoid2[j] = mid[g], q[g], who[g], mk[g], p[g]
             j += 1
     return p2, q2, who2, lo2, avoid2
 
@@ -245,7 +244,8 @@ def _halves(p, q, mc, who, lo, mk, alive, strides):
 @njit(cache=True)
 def _assemble(nodes, starts, sizes, alive, cells, owners, keys):
     """Each live seed's nodes (its own and those inserted, level lists `cells`, `owners`,
-    `keys`) in the order of their keys; the end index of each seed (dead seeds empty)."""
+    `keys`, emptied as they are copied) in the order of their keys; the end index of each
+    seed (dead seeds empty)."""
     count = len(sizes)
     counts = np.zeros(count, dtype=np.int64)
     for s in range(count):
@@ -265,12 +265,16 @@ def _assemble(nodes, starts, sizes, alive, cells, owners, keys):
                 order_key[fill[s]] = i
                 fill[s] += 1
     for lv in range(len(owners)):
-        for g in range(len(owners[lv])):
-            w = owners[lv][g]
+        level_cells, level_owners, level_keys = cells[lv], owners[lv], keys[lv]
+        for g in range(len(level_owners)):
+            w = level_owners[g]
             if alive[w]:
-                out[fill[w]] = cells[lv][g]
-                order_key[fill[w]] = keys[lv][g]
+                out[fill[w]] = level_cells[g]
+                order_key[fill[w]] = level_keys[g]
                 fill[w] += 1
+        cells[lv] = cells[lv][:0]
+        owners[lv] = owners[lv][:0]
+        keys[lv] = keys[lv][:0]
     for s in range(count):
         a = ends[s] - counts[s]
         if ends[s] - a > 1:
@@ -298,25 +302,26 @@ def _squeezed(out, ends, coords, move_ok, pow3):
 
 @njit(cache=True)
 def interpolate_kernel(nodes, sizes, budgets, coords, blocked, depth, shape, strides, levels,
-                       rng, chunk, move_ok, pow3, check_moves):
+                       rng, chunk, move_ok, pow3, check_moves, proto):
     """`planning.paths.interpolate`'s level loop and assembly. Returns the joined nodes of
     every seed in order (dead seeds empty), the end index of each seed's nodes, whether it
-    succeeded and whether one of its moves breaks the clearance table ``move_ok``."""
+    succeeded and whether one of its moves breaks the clearance table ``move_ok``. The level
+    arrays hold cell numbers of ``proto``'s dtype (int32 on grids below 2**31 cells)."""
     count = len(sizes)
     starts = np.cumsum(sizes) - sizes
     alive = np.ones(count, dtype=np.bool_)
     inserted = np.zeros(count, dtype=np.int64)
     p, q, who, lo, avoid, budgets = _open_gaps(nodes, starts, sizes, budgets, coords, shape,
-                                               strides)
-    cells = [np.empty(0, dtype=np.int64)]
-    owners = [np.empty(0, dtype=np.int64)]
-    keys = [np.empty(0)]
+                                               proto)
+    cells = [p[:0]]
+    owners = [p[:0]]
+    keys = [lo[:0]]
     width = 1.0
     for _ in range(levels):
         if len(who) == 0:
             break
-        mc, mid = _midpoints(p, q, who, avoid, alive, coords, blocked, depth, shape, strides,
-                             rng, chunk)
+        mid = _midpoints(p, q, who, avoid, alive, coords, blocked, depth, shape, strides, rng,
+                         chunk)
         for g in range(len(who)):
             inserted[who[g]] += 1
         for s in range(count):
@@ -326,7 +331,7 @@ def interpolate_kernel(nodes, sizes, budgets, coords, blocked, depth, shape, str
         cells.append(mid)
         owners.append(who)
         keys.append(mk)
-        p, q, who, lo, avoid = _halves(p, q, mc, who, lo, mk, alive, strides)
+        p, q, who, lo, avoid = _halves(p, q, mid, who, lo, mk, alive, coords)
     for g in range(len(who)):
         alive[who[g]] = False
     out, ends = _assemble(nodes, starts, sizes, alive, cells, owners, keys)

@@ -362,7 +362,8 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     check = grid.move_ok is not None
     out, ends, alive, bad = kernels.interpolate_kernel(
         nodes, sizes, budgets, grid.coords, grid.blocked, grid.depth, grid.hi, grid.strides,
-        levels, rng, _AROUND_CHUNK, grid.move_ok if check else _NO_TABLE, grid.pow3, check)
+        levels, rng, _AROUND_CHUNK, grid.move_ok if check else _NO_TABLE, grid.pow3, check,
+        np.zeros(0, dtype=np.int32 if grid.size < 2**31 else np.int64))
     out.flags.writeable = False
     pieces = []
     a = 0
