@@ -177,7 +177,8 @@ def turn_costs(ndim: int) -> np.ndarray:
 @dataclass
 class Edges:
     """The directed grid graph: edge e goes from cell number src[e] to dst[e] by move k[e]
-    (`moves` order), ``length[e]`` cells long. Edges are sorted by source cell, then move."""
+    (`moves` order), ``length[e]`` cells long. Edges are sorted by source cell, then move.
+    Compact dtypes: cell numbers int32 (below 2**31 cells), moves int16."""
 
     src: np.ndarray
     dst: np.ndarray
@@ -214,7 +215,9 @@ def grid_edges(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Edges:
     steps = moves(ndim)
     flat = free.ravel(order="F")
     strides = np.cumprod((1, *free.shape[:-1])).astype(np.int64)
-    src, dst, ks = ([np.zeros(0, dtype=np.int64)] for _ in range(3))
+    cell_t = np.int32 if free.size < 2**31 else np.int64
+    src, dst = ([np.zeros(0, dtype=cell_t)] for _ in range(2))
+    ks = [np.zeros(0, dtype=np.int16)]
     for nums, cells in _cell_chunks(np.flatnonzero(flat), free.shape):
         to = cells[:, None, :] + steps[None, :, :]
         inside = np.all((to >= 0) & (to < shape), axis=-1)
@@ -223,9 +226,9 @@ def grid_edges(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Edges:
         for k, step in enumerate(steps):
             ok[:, k] &= clearance_ok(free, cells, step, clearance)
         cell_idx, k = np.nonzero(ok)
-        src.append(nums[cell_idx])
-        dst.append(to_num[cell_idx, k])
-        ks.append(k)
+        src.append(nums[cell_idx].astype(cell_t))
+        dst.append(to_num[cell_idx, k].astype(cell_t))
+        ks.append(k.astype(np.int16))
     k = np.concatenate(ks)
     return Edges(src=np.concatenate(src), dst=np.concatenate(dst), k=k,
                  length=move_lengths(ndim)[k], n_cells=int(free.size))
