@@ -1,0 +1,540 @@
+"""Compiled kernels (numba) of the GA's inner loops, called by `planning.paths`.
+
+`interpolate_kernel` is Eq. 3's mean-value interpolation of many seeds, level by level, and
+`free_around_kernel` the free cell drawn around a blocked midpoint. They walk the same gaps,
+windows and candidates in the same order as the array formulation they replace, and draw
+from the caller's `numpy.random.Generator` (numba shares its bit generator: one
+``rng.random()`` per window cell, the stream of ``rng.random((rows, window))``), so the same
+seed gives the same paths. Compiled once per machine (``cache=True``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def window(ndim, low, top):
+    """Offsets of the cells at Chebyshev distance max(low, 1) .. top + 1 (the centre
+    excluded), the first axis slowest (`numpy.meshgrid` ij order), and their distances."""
+    reach = top + 1
+    total = (2 * reach + 1) ** ndim
+    offsets = np.empty((total, ndim), dtype=np.int64)
+    radius = np.empty(total, dtype=np.int64)
+    digit = np.full(ndim, -reach, dtype=np.int64)
+    n = 0
+    for _ in range(total):
+        r = 0
+        for a in range(ndim):
+            r = max(r, abs(digit[a]))
+        if r > 0 and r >= low:
+            offsets[n] = digit
+            radius[n] = r
+            n += 1
+        a = ndim - 1
+        while a >= 0:
+            digit[a] += 1
+            if digit[a] <= reach:
+                break
+            digit[a] = -reach
+            a -= 1
+    return offsets[:n], radius[:n]
+
+
+@njit(cache=True)
+def _number(c, strides):
+    out = 0
+    for a in range(len(c)):
+        out += (c[a] - 1) * strides[a]
+    return out
+
+
+@njit(cache=True)
+def _pick(centre, p, q, avoid, depth, offsets, radius, coords, blocked, shape, strides, rng,
+          ok, ring, cell, detour):
+    """One midpoint's free cell (or -1): candidates of the window in rings depth, depth + 1,
+    not p, q or avoid; the nearest ring; detour p→cell→q within one step of the smallest;
+    the candidate with the largest of one uniform draw per window cell."""
+    ndim = coords.shape[1]
+    width = len(offsets)
+    pn = _number(p, strides)
+    qn = _number(q, strides)
+    best_ring = 2
+    c = np.empty(ndim, dtype=np.int64)
+    for k in range(width):
+        ok[k] = False
+        r = radius[k] - depth
+        if r < 0 or r > 1:
+            continue
+        inside = True
+        for a in range(ndim):
+            c[a] = coords[centre, a] + offsets[k, a]
+            if c[a] < 1 or c[a] > shape[a]:
+                inside = False
+        if not inside:
+            continue
+        cn = _number(c, strides)
+        if blocked[cn] or cn in (pn, qn, avoid):
+            continue
+        ok[k] = True
+        ring[k] = r
+        cell[k] = cn
+        best_ring = min(best_ring, r)
+    best_detour = 1 << 30
+    for k in range(width):
+        if ok[k] and ring[k] == best_ring:
+            dp = 0
+            dq = 0
+            for a in range(ndim):
+                x = coords[centre, a] + offsets[k, a]
+                dp = max(dp, abs(x - p[a]))
+                dq = max(dq, abs(x - q[a]))
+            detour[k] = dp + dq
+            best_detour = min(best_detour, dp + dq)
+        else:
+            ok[k] = False
+    pick = -1
+    best_key = -1.0
+    for k in range(width):
+        key = rng.random()
+        if ok[k] and detour[k] <= best_detour + 1 and key > best_key:
+            best_key = key
+            pick = cell[k]
+    return pick
+
+
+@njit(cache=True)
+def free_around_kernel(mid, p, q, avoid, coords, blocked, depth, shape, strides, rng, chunk):
+    """`planning.paths.free_around`'s cells (-1: none): one window of rings 0 .. top + 1 for
+    all midpoints when midpoints × window ≤ chunk, else the midpoints of each depth r
+    (ascending) over the rings r, r + 1."""
+    m = len(mid)
+    ndim = coords.shape[1]
+    out = np.full(m, -1, dtype=np.int64)
+    if m == 0:
+        return out
+    d = np.empty(m, dtype=np.int64)
+    for i in range(m):
+        d[i] = depth[mid[i]]
+    top = d.max()
+    if m * (2 * top + 3) ** ndim <= chunk:
+        levels = np.array([top])
+        single = True
+    else:
+        levels = np.unique(d)
+        single = False
+    for r in levels:
+        offsets, radius = window(ndim, 0 if single else r, r)
+        width = len(offsets)
+        ok = np.empty(width, dtype=np.bool_)
+        ring = np.empty(width, dtype=np.int64)
+        cell = np.empty(width, dtype=np.int64)
+        detour = np.empty(width, dtype=np.int64)
+        for i in range(m):
+            if single or d[i] == r:
+                out[i] = _pick(mid[i], p[i], q[i], avoid[i], d[i], offsets, radius, coords,
+                               blocked, shape, strides, rng, ok, ring, cell, detour)
+    return out
+
+
+@njit(cache=True)
+def _cheb(coords, x, y):
+    """Chebyshev distance of cells x and y (cell numbers)."""
+    g = 0
+    for a in range(coords.shape[1]):
+        g = max(g, abs(coords[y, a] - coords[x, a]))
+    return g
+
+
+@njit(cache=True)
+def _open_gaps(nodes, starts, sizes, budgets, coords, shape, proto):
+    """The gaps (consecutive seed nodes not adjacent) in order: their end cells p, q (dtype of
+    ``proto``), seed, key of the first node, the cell to avoid (none), and the default budgets
+    when budgets[0] < 0."""
+    count = len(sizes)
+    default = budgets[0] < 0
+    if default:
+        budgets = np.zeros(count)
+    n_open = 0
+    for s in range(count):
+        for i in range(starts[s], starts[s] + sizes[s] - 1):
+            g = _cheb(coords, nodes[i], nodes[i + 1])
+            if g > 1:
+                n_open += 1
+                if default:
+                    budgets[s] += 8 + shape.max() // 2 + 2 * g
+    p = np.empty(n_open, dtype=proto.dtype)
+    q = np.empty(n_open, dtype=proto.dtype)
+    who = np.empty(n_open, dtype=proto.dtype)
+    lo = np.empty(n_open)
+    g = 0
+    for s in range(count):
+        for i in range(starts[s], starts[s] + sizes[s] - 1):
+            if _cheb(coords, nodes[i], nodes[i + 1]) > 1:
+                p[g] = nodes[i]
+                q[g] = nodes[i + 1]
+                who[g] = s
+                lo[g] = i - starts[s]
+                g += 1
+    return p, q, who, lo, np.full(n_open, -1, dtype=proto.dtype), budgets
+
+
+@njit(cache=True)
+def _midpoints(p, q, who, avoid, alive, coords, blocked, depth, shape, strides, rng, chunk):
+    """One level's midpoints (Eq. 3: the floor of the mean of the gap's ends), the blocked
+    ones replaced by `free_around_kernel`; a seed whose midpoint has no free cell around it
+    dies (its midpoint: −1)."""
+    n = len(who)
+    ndim = coords.shape[1]
+    mid = np.empty(n, dtype=p.dtype)
+    n_hit = 0
+    for g in range(n):
+        cell = 0
+        for a in range(ndim):
+            cell += ((coords[p[g], a] + coords[q[g], a]) // 2 - 1) * strides[a]
+        mid[g] = cell
+        n_hit += blocked[cell]
+    if n_hit:
+        hit = np.empty(n_hit, dtype=np.int64)
+        h = 0
+        for g in range(n):
+            if blocked[mid[g]]:
+                hit[h] = g
+                h += 1
+        rep = free_around_kernel(mid[hit].astype(np.int64), coords[p[hit]], coords[q[hit]],
+                                 avoid[hit].astype(np.int64), coords, blocked, depth, shape,
+                                 strides, rng, chunk)
+        for h in range(n_hit):
+            mid[hit[h]] = rep[h]
+            if rep[h] < 0:
+                alive[who[hit[h]]] = False
+    return mid
+
+
+@njit(cache=True)
+def _halves(p, q, mid, who, lo, mk, alive, coords):
+    """The next level's gaps: the halves p→mid (all first) and mid→q still open, of live
+    seeds; each avoids the far end of the gap it was split from."""
+    n = len(who)
+    first = np.zeros(n, dtype=np.bool_)
+    second = np.zeros(n, dtype=np.bool_)
+    for g in range(n):
+        if alive[who[g]]:
+            first[g] = _cheb(coords, p[g], mid[g]) > 1
+            second[g] = _cheb(coords, mid[g], q[g]) > 1
+    m = first.sum() + second.sum()
+    p2 = np.empty(m, dtype=p.dtype)
+    q2 = np.empty(m, dtype=p.dtype)
+    who2 = np.empty(m, dtype=p.dtype)
+    lo2 = np.empty(m)
+    avoid2 = np.empty(m, dtype=p.dtype)
+    j = 0
+    for g in range(n):
+        if first[g]:
+            p2[j], q2[j], who2[j], lo2[j], avoid2[j] = p[g], mid[g], who[g], lo[g], q[g]
+            j += 1
+    for g in range(n):
+        if second[g]:
+            p2[j], q2[j], who2[j], lo2[j], avoid2[j] = mid[g], q[g], who[g], mk[g], p[g]
+            j += 1
+    return p2, q2, who2, lo2, avoid2
+
+
+@njit(cache=True)
+def _assemble(nodes, starts, sizes, alive, cells, owners, keys):
+    """Each live seed's nodes (its own and those inserted, level lists `cells`, `owners`,
+    `keys`, emptied as they are copied) in the order of their keys; the end index of each
+    seed (dead seeds empty)."""
+    count = len(sizes)
+    counts = np.zeros(count, dtype=np.int64)
+    for s in range(count):
+        if alive[s]:
+            counts[s] = sizes[s]
+    for lv in range(len(owners)):
+        for w in owners[lv]:
+            counts[w] += alive[w]
+    ends = np.cumsum(counts)
+    fill = ends - counts
+    out = np.empty(ends[-1], dtype=np.int64)
+    order_key = np.empty(len(out))
+    for s in range(count):
+        if alive[s]:
+            for i in range(sizes[s]):
+                out[fill[s]] = nodes[starts[s] + i]
+                order_key[fill[s]] = i
+                fill[s] += 1
+    for lv in range(len(owners)):
+        level_cells, level_owners, level_keys = cells[lv], owners[lv], keys[lv]
+        for g in range(len(level_owners)):
+            w = level_owners[g]
+            if alive[w]:
+                out[fill[w]] = level_cells[g]
+                order_key[fill[w]] = level_keys[g]
+                fill[w] += 1
+        cells[lv] = cells[lv][:0]
+        owners[lv] = owners[lv][:0]
+        keys[lv] = keys[lv][:0]
+    for s in range(count):
+        a = ends[s] - counts[s]
+        if ends[s] - a > 1:
+            out[a:ends[s]] = out[a:ends[s]][np.argsort(order_key[a:ends[s]])]
+    return out, ends
+
+
+@njit(cache=True)
+def _squeezed(out, ends, coords, move_ok, pow3):
+    """Per piece: one of its moves breaks the clearance table ``move_ok`` (by move code)."""
+    bad = np.zeros(len(ends), dtype=np.bool_)
+    a = 0
+    for s in range(len(ends)):
+        for i in range(a, ends[s] - 1):
+            code = 0
+            for ax in range(coords.shape[1]):
+                step = min(max(coords[out[i + 1], ax] - coords[out[i], ax], -1), 1)
+                code += (step + 1) * pow3[ax]
+            if not move_ok[out[i], code]:
+                bad[s] = True
+                break
+        a = ends[s]
+    return bad
+
+
+@njit(cache=True)
+def interpolate_kernel(nodes, sizes, budgets, coords, blocked, depth, shape, strides, levels,
+                       rng, chunk, move_ok, pow3, check_moves, proto):
+    """`planning.paths.interpolate`'s level loop and assembly. Returns the joined nodes of
+    every seed in order (dead seeds empty), the end index of each seed's nodes, whether it
+    succeeded and whether one of its moves breaks the clearance table ``move_ok``. The level
+    arrays hold cell numbers of ``proto``'s dtype (int32 on grids below 2**31 cells)."""
+    count = len(sizes)
+    starts = np.cumsum(sizes) - sizes
+    alive = np.ones(count, dtype=np.bool_)
+    inserted = np.zeros(count, dtype=np.int64)
+    p, q, who, lo, avoid, budgets = _open_gaps(nodes, starts, sizes, budgets, coords, shape,
+                                               proto)
+    cells = [p[:0]]
+    owners = [p[:0]]
+    keys = [lo[:0]]
+    width = 1.0
+    for _ in range(levels):
+        if len(who) == 0:
+            break
+        mid = _midpoints(p, q, who, avoid, alive, coords, blocked, depth, shape, strides, rng,
+                         chunk)
+        for g in range(len(who)):
+            inserted[who[g]] += 1
+        for s in range(count):
+            alive[s] &= inserted[s] <= budgets[s]
+        mk = 0.5 * (lo + (lo + width))
+        width *= 0.5
+        cells.append(mid)
+        owners.append(who)
+        keys.append(mk)
+        p, q, who, lo, avoid = _halves(p, q, mid, who, lo, mk, alive, coords)
+    for g in range(len(who)):
+        alive[who[g]] = False
+    out, ends = _assemble(nodes, starts, sizes, alive, cells, owners, keys)
+    if check_moves:
+        bad = _squeezed(out, ends, coords, move_ok, pow3)
+    else:
+        bad = np.zeros(count, dtype=np.bool_)
+    return out, ends, alive, bad
+
+
+# --- checks and loop removal of many paths (no random draws) -----------------------------------
+@njit(cache=True)
+def valid_kernel(cat, ends, start, goal, coords, blocked, move_ok, pow3, check_moves):
+    """Per path (nodes cat[ends[k-1]:ends[k]]): at least two nodes, from start to goal, every
+    move to a neighbour (Eq. 2) the clearance table ``move_ok`` allows, no blocked cell."""
+    count = len(ends)
+    ok = np.zeros(count, dtype=np.bool_)
+    a = 0
+    for s in range(count):
+        b = ends[s]
+        good = b - a >= 2 and cat[a] == start and cat[b - 1] == goal
+        for i in range(a, b):
+            if not good:
+                break
+            if blocked[cat[i]]:
+                good = False
+            elif i + 1 < b:
+                code = 0
+                far = 0
+                for ax in range(coords.shape[1]):
+                    step = coords[cat[i + 1], ax] - coords[cat[i], ax]
+                    far = max(far, abs(step))
+                    code += (min(max(step, -1), 1) + 1) * pow3[ax]
+                good = far == 1 and (not check_moves or move_ok[cat[i], code])
+        ok[s] = good
+        a = b
+    return ok
+
+
+@njit(cache=True)
+def cut_loops_kernel(cat, ends, scratch):
+    """Loop removal per path: from each node the walk goes on after that cell's last visit
+    (every cycle cut). Returns the cut paths joined, their ends, and which paths changed.
+    ``scratch``: one int64 per cell, all −1 (left so)."""
+    count = len(ends)
+    out = np.empty(len(cat), dtype=np.int64)
+    out_ends = np.empty(count, dtype=np.int64)
+    changed = np.zeros(count, dtype=np.bool_)
+    a = 0
+    n = 0
+    for s in range(count):
+        b = ends[s]
+        for i in range(a, b):
+            scratch[cat[i]] = i
+        i = a
+        while i < b:
+            out[n] = cat[i]
+            n += 1
+            last = scratch[cat[i]]
+            changed[s] |= last != i
+            i = last + 1
+        for i in range(a, b):
+            scratch[cat[i]] = -1
+        out_ends[s] = n
+        a = b
+    return out[:n], out_ends, changed
+
+
+@njit(cache=True)
+def terms_kernel(cat, ends, coords, pow3, step_length, turn_cost, flow_bad, smooth, flow):
+    """Per path: the summed step lengths (Eq. 6, cells), turn costs (Eq. 7) and moves the
+    flow table ``flow_bad`` marks, each summed in path order."""
+    count = len(ends)
+    length = np.zeros(count)
+    smoothness = np.zeros(count)
+    bad = np.zeros(count, dtype=np.int64)
+    a = 0
+    for s in range(count):
+        b = ends[s]
+        before = -1
+        for i in range(a, b - 1):
+            code = 0
+            for ax in range(coords.shape[1]):
+                code += (coords[cat[i + 1], ax] - coords[cat[i], ax] + 1) * pow3[ax]
+            length[s] += step_length[code]
+            if smooth and before >= 0:
+                smoothness[s] += turn_cost[before, code]
+            if flow and flow_bad[cat[i], code]:
+                bad[s] += 1
+            before = code
+        a = b
+    return length, smoothness, bad
+
+
+@njit(cache=True)
+def common_kernel(a_cat, a_ends, b_cat, b_ends, scratch):
+    """Per pair of paths: the indices (ia, ib) of the cells both share, their ends excluded
+    (ib: the last visit in b), in the order of a; joined, with each pair's end index."""
+    count = len(a_ends)
+    ia = np.empty(len(a_cat), dtype=np.int64)
+    ib = np.empty(len(a_cat), dtype=np.int64)
+    out_ends = np.empty(count, dtype=np.int64)
+    n = 0
+    a0 = 0
+    b0 = 0
+    for s in range(count):
+        a1 = a_ends[s]
+        b1 = b_ends[s]
+        for j in range(b0 + 1, b1 - 1):
+            scratch[b_cat[j]] = j - b0
+        for i in range(a0 + 1, a1 - 1):
+            hit = scratch[a_cat[i]]
+            if hit >= 0:
+                ia[n] = i - a0
+                ib[n] = hit
+                n += 1
+        for j in range(b0 + 1, b1 - 1):
+            scratch[b_cat[j]] = -1
+        out_ends[s] = n
+        a0 = a1
+        b0 = b1
+    return ia[:n], ib[:n], out_ends
+
+
+# --- grid-graph connections of the initialization's fallback -----------------------------------
+@njit(cache=True)
+def _room(out, n, need):
+    """`out` with room for `need` more values after the first n."""
+    if n + need <= len(out):
+        return out
+    grown = np.empty(max(2 * len(out), n + need), dtype=np.int64)
+    grown[:n] = out[:n]
+    return grown
+
+
+@njit(cache=True)
+def chains(pred, rows, a, b):
+    """Per pair k: the path a[k] → b[k] of the predecessor row pred[rows[k]] of a search from
+    a[k] (`planning.gridgraph.walk`); joined, each pair's end index and whether b[k] was
+    reached."""
+    count = len(a)
+    ends = np.empty(count, dtype=np.int64)
+    found = np.zeros(count, dtype=np.bool_)
+    out = np.empty(1024, dtype=np.int64)
+    n = 0
+    for k in range(count):
+        row = pred[rows[k]]
+        if b[k] == a[k] or row[b[k]] >= 0:
+            found[k] = True
+            m = 1
+            x = b[k]
+            while row[x] >= 0:
+                x = row[x]
+                m += 1
+            out = _room(out, n, m)
+            x = b[k]
+            for j in range(m - 1, -1, -1):
+                out[n + j] = x
+                x = row[x]
+            n += m
+        ends[k] = n
+    return out[:n], ends, found
+
+
+@njit(cache=True)
+def tree_paths(pred, a, b, scratch):
+    """Per pair k: a[k] → c → b[k] along the shortest-path tree pred of one root (c the two
+    cells' nearest common ancestor); joined, with each pair's end index. ``scratch``: one int64
+    per cell, all −1 (left so)."""
+    count = len(a)
+    ends = np.empty(count, dtype=np.int64)
+    out = np.empty(1024, dtype=np.int64)
+    n = 0
+    for k in range(count):
+        x = a[k]
+        i = 0
+        while True:
+            scratch[x] = i
+            i += 1
+            if pred[x] < 0:
+                break
+            x = pred[x]
+        y = b[k]
+        m = 0
+        while scratch[y] < 0:
+            y = pred[y]
+            m += 1
+        up = scratch[y]
+        out = _room(out, n, up + m + 1)
+        x = a[k]
+        for j in range(up):
+            out[n + j] = x
+            x = pred[x]
+        y = b[k]
+        for t in range(m + 1):
+            out[n + up + m - t] = y
+            y = pred[y]
+        n += up + m + 1
+        ends[k] = n
+        x = a[k]
+        while True:
+            scratch[x] = -1
+            if pred[x] < 0:
+                break
+            x = pred[x]
+    return out[:n], ends

@@ -1,0 +1,206 @@
+"""The compiled kernels (planning.kernels) give what the array formulation they replaced
+gives (tests/reference_numpy.py): the same paths and the same random stream afterwards."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from planning import gridgraph, kernels, paths
+from tests import reference_numpy as ref
+
+
+def block_grid(seed: int, shape, fraction: float) -> paths.Grid:
+    """Random rectangular blocks (up to a third of the shortest side), so midpoints land at
+    several depths."""
+    rng = np.random.default_rng(seed)
+    obstacle = np.zeros(shape, dtype=bool)
+    side = max(2, min(shape) // 3)
+    while obstacle.mean() < fraction:
+        lo = [int(rng.integers(0, s)) for s in shape]
+        size = [int(rng.integers(1, side + 1)) for _ in shape]
+        obstacle[tuple(slice(a, a + b) for a, b in zip(lo, size, strict=True))] = True
+    return paths.Grid(obstacle)
+
+
+def same(a, b) -> bool:
+    return all((x is None and y is None) or (x is not None and y is not None
+                                             and np.array_equal(x, y))
+               for x, y in zip(a, b, strict=True))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(24, 24), (9, 31), (10, 10, 5)]),
+       fraction=st.floats(0.1, 0.5), chunk=st.sampled_from([20000, 60]),
+       budget=st.sampled_from([None, 6]))
+def test_interpolate_kernel_equals_the_array_formulation(seed, dims, fraction, chunk,
+                                                         budget):
+    grid = block_grid(seed, dims, fraction)
+    free = np.flatnonzero(~grid.blocked)
+    if len(free) < 2:
+        return
+    rng = np.random.default_rng(seed)
+    seeds = [free[rng.integers(len(free), size=int(rng.integers(2, 5)))] for _ in range(60)]
+    budgets = None if budget is None else np.full(len(seeds), budget)
+    r1, r2 = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(paths, "_AROUND_CHUNK", chunk)
+        patch.setattr(ref, "_AROUND_CHUNK", chunk)
+        patch.setattr(ref, "_AROUND_ELEMENTS", 50)
+        expected = ref.interpolate(seeds, ref.Pad(grid), r1, budgets)
+        got = paths.interpolate(seeds, grid, r2, budgets)
+    assert same(expected, got)
+    assert any(p is not None for p in got) or budget is not None
+    assert r1.random() == r2.random()
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(30, 30), (12, 12, 6)]),
+       chunk=st.sampled_from([20000, 40]), with_avoid=st.booleans())
+def test_free_around_kernel_equals_the_array_formulation(seed, dims, chunk, with_avoid):
+    grid = block_grid(seed, dims, 0.45)
+    rng = np.random.default_rng(seed)
+    free = np.flatnonzero(~grid.blocked)
+    mid = rng.permutation(np.flatnonzero(grid.blocked))[:200]
+    p = grid.coords[free[rng.integers(len(free), size=len(mid))]]
+    q = grid.coords[free[rng.integers(len(free), size=len(mid))]]
+    avoid = free[rng.integers(len(free), size=len(mid))] if with_avoid else None
+    r1, r2 = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(paths, "_AROUND_CHUNK", chunk)
+        patch.setattr(ref, "_AROUND_CHUNK", chunk)
+        want, want_found = ref.free_around(mid, p, q, ref.Pad(grid), r1, avoid)
+        got, found = paths.free_around(mid, p, q, grid, r2, avoid)
+    assert np.array_equal(want, got) and np.array_equal(want_found, found)
+    assert r1.random() == r2.random()
+
+
+@pytest.mark.parametrize("ndim,low,top", [(2, 0, 0), (2, 0, 3), (2, 2, 2), (3, 0, 1),
+                                          (3, 1, 1)])
+def test_window_is_the_meshgrid_order(ndim, low, top):
+    offsets, radius = ref._window_tables(ndim, low, top, (1,) * ndim)[:2]
+    got, got_radius = kernels.window(ndim, low, top)
+    assert np.array_equal(offsets, got) and np.array_equal(radius, got_radius)
+
+
+def test_the_kernel_draws_the_numpy_stream():
+    """numba's Generator shares the bit generator: the kernel's draws are numpy's draws."""
+    grid = block_grid(5, (20, 20), 0.4)
+    mid = np.flatnonzero(grid.blocked)[:50]
+    centre = grid.coords[np.flatnonzero(~grid.blocked)[:1]].repeat(len(mid), axis=0)
+    rng, twin = np.random.default_rng(9), np.random.default_rng(9)
+    paths.free_around(mid, centre, centre, grid, rng)
+    ref.free_around(mid, centre, centre, ref.Pad(grid), twin)
+    assert np.array_equal(rng.random(5), twin.random(5))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**31), n=st.integers(2, 300), ties=st.booleans(),
+       rates=st.sampled_from([(1.0, 1.0), (0.4, 1.0), (1.0, 0.0), (0.7, 0.3)]))
+def test_migration_pairs_equal_one_wheel_at_a_time(seed, n, ties, rates):
+    from types import SimpleNamespace
+
+    from planning.selection import migration_pairs
+
+    rng = np.random.default_rng(seed)
+    costs = rng.random(n) * 10.0 ** rng.uniform(-3, 4)
+    if ties:
+        costs[: n // 2] = costs[0]
+    params = SimpleNamespace(migration_I=rates[0], migration_E=rates[1])
+    r1, r2 = np.random.default_rng(seed + 1), np.random.default_rng(seed + 1)
+    assert migration_pairs(costs, params, r1) == ref.migration_pairs(costs, params, r2)
+    assert r1.random() == r2.random()
+
+
+def random_walks(grid: paths.Grid, rng, count: int) -> list:
+    """Random walks over the grid (loops, blocked cells and now and then a jump or a stay)."""
+    steps = paths.moves(grid.ndim)
+    out = []
+    for _ in range(count):
+        c = grid.coords[int(rng.integers(grid.size))].copy()
+        nodes = [c.copy()]
+        for _ in range(int(rng.integers(0, 40))):
+            if rng.random() < 0.03:
+                c = c + rng.integers(-2, 3, size=grid.ndim)
+            else:
+                c = c + steps[rng.integers(len(steps))]
+            c = np.clip(c, 1, grid.hi)
+            nodes.append(c.copy())
+        out.append(paths.as_path(grid.number(np.array(nodes))))
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(12, 12), (7, 9, 4)]),
+       clearance=st.sampled_from(gridgraph.CLEARANCES))
+def test_path_kernels_equal_the_array_formulation(seed, dims, clearance):
+    from types import SimpleNamespace
+
+    from planning.operators import path_terms
+
+    rng = np.random.default_rng(seed)
+    grid = paths.Grid(block_grid(seed, dims, 0.2).blocked.reshape(dims, order="F"), clearance)
+    walks = random_walks(grid, rng, 30)
+    cut = paths.cut_loops_many(walks, grid.size)
+    for want, got, walk in zip(ref.cut_loops(walks, grid.size), cut, walks, strict=True):
+        assert np.array_equal(want, got) and (got is walk) == (want is walk)
+    start, goal = int(walks[0][0]), int(walks[0][-1])
+    ends = [paths.as_path(np.r_[start, w, goal]) for w in cut]
+    for batch in (walks, cut, ends):
+        assert np.array_equal(grid.valid_mask(batch, start, goal),
+                              ref.valid_mask(grid, batch, start, goal))
+    flow_bad = rng.random((grid.size, 3 ** grid.ndim)) < 0.3
+    flow_bad[:, (3 ** grid.ndim) // 2] = False                  # "no move" breaks nothing
+    problem = SimpleNamespace(grid=grid, cell_size=0.7, flow_aware=True, flow_bad=flow_bad)
+    steady = [w for w in cut if len(w) < 2 or np.abs(np.diff(grid.coords[w], axis=0)).max() <= 1]
+    for smooth, flow in ((True, True), (False, False), (True, False)):
+        got = path_terms(steady, problem, smooth, flow)
+        want = ref.path_terms(steady, grid, 0.7, flow_bad, smooth, flow)
+        for x, y in zip(got, want, strict=True):
+            assert np.array_equal(x, y)
+    pairs = [(cut[k], cut[k + 1]) for k in range(0, len(cut) - 1, 2)]
+    many = grid.common_nodes_many([a for a, _ in pairs], [b for _, b in pairs])
+    for (a, b), (ia, ib) in zip(pairs, many, strict=True):
+        wa, wb = ref.common_nodes(grid, a, b)
+        assert np.array_equal(ia, wa) and np.array_equal(ib, wb)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(15, 15), (6, 7, 5)]))
+def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims):
+    from scipy.sparse.csgraph import dijkstra
+
+    rng = np.random.default_rng(seed)
+    grid = block_grid(seed, dims, 0.25)
+    free_mask = ~grid.blocked.reshape(dims, order="F")
+    graph = gridgraph.grid_edges(free_mask).graph()
+    free = np.flatnonzero(~grid.blocked)
+    root = int(free[0])
+    _, pred = dijkstra(graph, directed=True, indices=root, return_predecessors=True)
+    reach = free[(pred[free] >= 0) | (free == root)]
+    a = reach[rng.integers(len(reach), size=20)]
+    b = reach[rng.integers(len(reach), size=20)]
+    cells, ends = kernels.tree_paths(pred, a, b, np.full(grid.size, -1, dtype=np.int64))
+    lo = 0
+    for x, y, hi in zip(a.tolist(), b.tolist(), ends.tolist(), strict=True):
+        up = gridgraph.walk(pred, root, x)[::-1].tolist()
+        where = {cell: i for i, cell in enumerate(up)}
+        down = [y]
+        while down[-1] not in where:
+            down.append(int(pred[down[-1]]))
+        assert cells[lo:hi].tolist() == up[:where[down[-1]]] + down[::-1]
+        lo = hi
+    sources = np.unique(free[rng.integers(len(free), size=4)])
+    _, rows_pred = dijkstra(graph, directed=True, indices=sources, return_predecessors=True,
+                            limit=6.0)
+    rows = rng.integers(len(sources), size=20)
+    b = free[rng.integers(len(free), size=20)]
+    b[:3] = sources[rows[:3]]
+    cells, ends, found = kernels.chains(rows_pred, rows, sources[rows], b)
+    lo = 0
+    for r, y, hi, ok in zip(rows.tolist(), b.tolist(), ends.tolist(), found.tolist(),
+                            strict=True):
+        want = gridgraph.walk(rows_pred[r], int(sources[r]), y)
+        assert ok == (want is not None)
+        assert cells[lo:hi].tolist() == ([] if want is None else want.tolist())
+        lo = hi
