@@ -4,8 +4,10 @@ The references are the stored time-averaged URANS fields of `cfd.references.LAYO
 (data/references/, `snakemake -c2 references` makes them). The protocol:
 
 1. ``fit``: every knob of `cfd.builtin.WakeParams` (cd, k_width, x_origin, near_factor,
-   near_length, ambient_nu, follow_flow) is fitted on the TRAINING layouts only: potential
-   flow and a coarse grid (`GRID`), then Nelder–Mead from the best grid point, maximizing the
+   near_length, ambient_nu, follow_flow, and the separated near wake's bubble,
+   bubble_length, bubble_width, bubble_edge) is fitted on the TRAINING layouts only
+   (`training_names`; `Training` refuses any other layout): potential flow and a coarse
+   grid (`GRID`), then Nelder–Mead from the best grid point, maximizing the
    mean over the training layouts of
 
        0.25·(IoU + min IoU over vmax ±4 %) on the m5 grid
@@ -43,9 +45,10 @@ from pierpath.ground.files import write_text_atomic
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = Path(__file__).resolve().parent / "out"
-KNOBS = ("cd", "k_width", "x_origin", "near_factor", "near_length", "ambient_nu")
-LOWER = np.array([0.02, 0.05, 0.25, 0.2, 0.1, 0.0])
-UPPER = np.array([1.5, 1.0, 8.0, 8.0, 6.0, 0.1])
+KNOBS = ("cd", "k_width", "x_origin", "near_factor", "near_length", "ambient_nu", "bubble",
+         "bubble_length", "bubble_width", "bubble_edge")
+LOWER = np.array([0.02, 0.05, 0.25, 0.2, 0.1, 0.0, 0.0, 0.6, 0.5, 0.03])
+UPPER = np.array([1.5, 1.0, 8.0, 8.0, 6.0, 0.1, 1.2, 2.0, 1.5, 0.4])
 #: Targets on the validation layouts (issue 14).
 TARGETS = {"iou": 0.85, "iou_band_min": 0.75, "share_flyable": 0.95, "mean_time_ratio": 1.05,
            "speed_ratio": 50.0}
@@ -57,11 +60,20 @@ def _metrics(g_ref, g_cand, vmax):
     return {"iou": r["iou"], "band_min": min(band), "rmse": r["rmse"]}
 
 
+def training_names() -> list[str]:
+    """The layouts the fit may see: those of role "training" in `cfd.references.LAYOUTS`."""
+    return [n for n, lay in LAYOUTS.items() if lay.role == "training"]
+
+
 class Training:
-    """The training layouts' references and builtin solvers (one mesh each)."""
+    """The training layouts' references and builtin solvers (one mesh each); any layout not
+    of role "training" is refused, so no validation layout can enter the fit."""
 
     def __init__(self, names, work):
-        self.names, self.refs, self.solvers = names, {}, {}
+        others = [n for n in names if n not in LAYOUTS or LAYOUTS[n].role != "training"]
+        if others:
+            raise ValueError(f"fit: not training layouts: {', '.join(others)}")
+        self.names, self.refs, self.solvers = list(names), {}, {}
         for name in names:
             lay = LAYOUTS[name]
             self.refs[name], _, prov = read_reference(ROOT / REFERENCES, name, symmetrize=True)
@@ -106,13 +118,14 @@ def _from_z(z, base):
     return replace(base, **{k: float(round(v, 4)) for k, v in zip(KNOBS, x, strict=True)})
 
 
-#: The coarse grid of the fit's first stage (the other knobs at the start's values).
-GRID = {"cd": (0.03, 0.06, 0.1), "near_factor": (1.0, 2.5, 4.0), "ambient_nu": (0.002, 0.01),
-        "follow_flow": (False, True)}
+#: The coarse grid of the fit's first stage (the other knobs at the start's values): the
+#: separated near wake's strength, length and width and the residual near-wake displacement.
+GRID = {"bubble": (0.6, 0.8, 1.0), "bubble_length": (0.9, 1.2), "bubble_width": (0.8, 1.0),
+        "near_factor": (1.0, 2.0, 3.0)}
 
 
 def fit(args):
-    names = [n for n, lay in LAYOUTS.items() if lay.role == "training"]
+    names = training_names()
     train = Training(names, OUT / "meshes")
     summary = {"training": names, "runs": [], "grid": []}
     start = CALIBRATED_WAKE if args.start is None else WakeParams(**json.loads(args.start))

@@ -114,6 +114,16 @@ class WakeParams:
         (t = (x − x_pier)/U∞), b² = b_law² + 4·ln2·ν_a·t, at the same momentum deficit, so
         the far wake recovers sooner (0: the similarity law alone). The inlet turbulence of
         the OpenFOAM cases (5 %, mixing length 0.07 D) carries ν_t ≈ 5e-3 m²/s.
+    bubble, bubble_length, bubble_width, bubble_edge: the separated near wake as part of the
+        body (`bubble_deficit`). Behind a bluff body the shear layers enclose a recirculation
+        region about 1 D long (x − x_pier from r to bubble_length·D) and as wide as the body
+        (half-width bubble_width·r), with thin edges (bubble_edge·D: a tanh step across the
+        shear layer and at the closure). Inside it the mean streamwise velocity is removed,
+        u_d = bubble·U∞ (about 1); since u_d enters continuity, the bubble's front is a source
+        and its closure a sink of equal strength: the outer potential flow goes around pier and
+        bubble as around one longer closed body (a Rankine-type displacement body), which keeps
+        the flow fast along the bubble's sides behind the shoulders, raises the blockage
+        between piers and pushes a group's outer stream outward. 0 (default): no bubble.
     """
 
     cd: float = 0.7
@@ -126,6 +136,10 @@ class WakeParams:
     near_length: float = 3.0
     follow_flow: bool = False
     ambient_nu: float = 0.0
+    bubble: float = 0.0
+    bubble_length: float = 1.1
+    bubble_width: float = 0.9
+    bubble_edge: float = 0.1
 
     def __post_init__(self):
         for name in ("cd", "k_width", "max_deficit"):
@@ -138,6 +152,12 @@ class WakeParams:
             raise UserError(f"wake: ambient_nu must be non-negative, got {self.ambient_nu}")
         if not self.x_origin > 0:
             raise UserError(f"wake: x_origin must be positive (in D), got {self.x_origin}")
+        if not 0 <= self.bubble <= 1.5:
+            raise UserError(f"wake: bubble must be in [0, 1.5] (a fraction of U∞), got "
+                            f"{self.bubble}")
+        for name in ("bubble_length", "bubble_width", "bubble_edge"):
+            if not getattr(self, name) > 0:
+                raise UserError(f"wake: {name} must be positive, got {getattr(self, name)}")
 
 
 #: The wake constants fitted on the TRAINING layouts of `cfd.references.LAYOUTS` only (single
@@ -165,7 +185,7 @@ def pier_drag_coefficients(domain: Domain, wake: WakeParams, lines=None) -> np.n
         front = np.array([[p.x - p.r, p.y]])
         upstream = [j for j in range(len(piers)) if piers[j].x < p.x - 1e-9]
         deficit = sum(_single_wake(front, piers[j], cd[j], wake, domain.inlet_speed,
-                                   None if lines is None else lines[j])[0]
+                                   None if lines is None else lines[j], domain.width)[0]
                       for j in upstream) if upstream else 0.0
         a = float(np.clip(1.0 - deficit / domain.inlet_speed, 0.0, 1.0))
         cd[i] = wake.cd * a * a
@@ -173,7 +193,10 @@ def pier_drag_coefficients(domain: Domain, wake: WakeParams, lines=None) -> np.n
 
 
 def _single_wake(xy: np.ndarray, p, cd: float, wake: WakeParams, u_inf: float,
-                 line=None) -> np.ndarray:
+                 line=None, width: float | None = None) -> np.ndarray:
+    """One pier's deficit: the far-wake Gaussian (with its images in the side walls y = 0
+    and y = `width`, so a wake beside a wall keeps its momentum deficit in the channel, the
+    no-flux wall's method of images) plus the near-wake bubble."""
     yc = p.y if line is None else np.interp(xy[:, 0], line[0], line[1])
     xi = xy[:, 0] - p.x + wake.x_origin * p.d
     xi = np.maximum(xi, 1e-12)
@@ -188,7 +211,27 @@ def _single_wake(xy: np.ndarray, p, cd: float, wake: WakeParams, u_inf: float,
     if wake.near_factor != 1.0:
         ramp = ramp * (1.0 + (wake.near_factor - 1.0)
                        * np.exp(-np.maximum(xy[:, 0] - p.x, 0.0) / (wake.near_length * p.d)))
-    return ramp * us * np.exp(-math.log(2.0) * ((xy[:, 1] - yc) / b) ** 2)
+    y = xy[:, 1]
+    images = (y - yc,) if width is None else (y - yc, y + yc, 2.0 * width - y - yc)
+    far = ramp * us * sum(np.exp(-math.log(2.0) * (dy / b) ** 2) for dy in images)
+    if wake.bubble > 0:
+        far = far + bubble_deficit(xy, p, wake, u_inf, yc)
+    return far
+
+
+def bubble_deficit(xy: np.ndarray, p, wake: WakeParams, u_inf: float, yc=None) -> np.ndarray:
+    """Deficit of one pier's separated near wake (`WakeParams.bubble`): bubble·U∞ inside the
+    region r < x − x_pier < bubble_length·D, |y − yc| < bubble_width·r, with tanh edges of
+    thickness bubble_edge·D (yc: the wake centreline, default the pier's y); it fades in over
+    the pier's rear half like the far wake, so it starts at the separation line."""
+    yc = p.y if yc is None else yc
+    x = xy[:, 0] - p.x
+    edge = wake.bubble_edge * p.d
+    t = np.clip(x / p.r, 0.0, 1.0)
+    start = t * t * (3.0 - 2.0 * t)
+    close = 0.5 * (1.0 - np.tanh((x - wake.bubble_length * p.d) / edge))
+    side = 0.5 * (1.0 - np.tanh((np.abs(xy[:, 1] - yc) - wake.bubble_width * p.r) / edge))
+    return wake.bubble * u_inf * start * close * side
 
 
 def wake_deficit(xy, domain: Domain, wake: WakeParams, lines=None) -> np.ndarray:
@@ -202,7 +245,7 @@ def wake_deficit(xy, domain: Domain, wake: WakeParams, lines=None) -> np.ndarray
     for i, (p, cd) in enumerate(zip(domain.piers, cds, strict=True)):
         if cd > 0:
             total += _single_wake(xy, p, cd, wake, domain.inlet_speed,
-                                  None if lines is None else lines[i])
+                                  None if lines is None else lines[i], domain.width)
     return np.minimum(total, wake.max_deficit * domain.inlet_speed)
 
 

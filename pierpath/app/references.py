@@ -281,26 +281,33 @@ def crosscheck_stage(ref_dir, out_dir, wake, work_dir, names=None) -> list[dict]
             (tmp / f"{name}.json").write_text(json.dumps(r, indent=1, sort_keys=True,
                                                          default=float) + "\n")
             rows.append(r)
-        lines = ["# Builtin solver against the RANS references", "",
-                 "Reference: time-averaged pimpleFoam URANS (k-ω SST), see data/references/ "
-                 "(provenance per layout). Both solvers on the same gmsh mesh. m5: the "
-                 "scenarios' planning grid (30 × 30 cells of 1 m, 5 × 5 sub-samples within 2 m "
-                 "of a pier); m1: plain cell centres. Mirror-symmetric layouts are compared with "
-                 "the mirror average of the reference (its symmetric mean). Fly: exact-time "
-                 "paths planned on the builtin grid and flown on the reference, 25 start/goal "
-                 "pairs across the window against the current; time ratio = flown time / the "
-                 "reference's own optimum (flyable pairs).", ""]
-        for role in ("training", "validation"):
-            sel = [r for r in rows if r["role"] == role]
-            if not sel:
-                continue
-            lines += [f"## {role.capitalize()} layouts", "", HEADER,
-                      "|" + "---|" * (HEADER.count("|") - 1)]
-            lines += [_row(r) for r in sel]
-            lines.append("")
-        lines += _targets(rows) + _reference_table(names, ref_dir)
-        (tmp / "report.md").write_text("\n".join(lines), encoding="utf-8")
+        (tmp / "report.md").write_text(crosscheck_report(rows, names, ref_dir),
+                                       encoding="utf-8")
     return rows
+
+
+def crosscheck_report(rows, names, ref_dir) -> str:
+    """report.md of the crosscheck: one table per role (training, then validation), the
+    targets on the validation layouts, and the references' provenance."""
+    lines = ["# Builtin solver against the RANS references", "",
+             "Reference: time-averaged pimpleFoam URANS (k-ω SST), see data/references/ "
+             "(provenance per layout). Both solvers on the same gmsh mesh. m5: the "
+             "scenarios' planning grid (30 × 30 cells of 1 m, 5 × 5 sub-samples within 2 m "
+             "of a pier); m1: plain cell centres. Mirror-symmetric layouts are compared with "
+             "the mirror average of the reference (its symmetric mean). Fly: exact-time "
+             "paths planned on the builtin grid and flown on the reference, 25 start/goal "
+             "pairs across the window against the current; time ratio = flown time / the "
+             "reference's own optimum (flyable pairs).", ""]
+    for role in ("training", "validation"):
+        sel = [r for r in rows if r["role"] == role]
+        if not sel:
+            continue
+        lines += [f"## {role.capitalize()} layouts", "", HEADER,
+                  "|" + "---|" * (HEADER.count("|") - 1)]
+        lines += [_row(r) for r in sel]
+        lines.append("")
+    lines += _targets(rows) + _reference_table(names, ref_dir)
+    return "\n".join(lines)
 
 
 #: The targets of issue 14 on the validation layouts.
