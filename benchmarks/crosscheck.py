@@ -16,13 +16,15 @@ The references are the stored time-averaged URANS fields of `cfd.references.LAYO
        − (mean travel-time ratio − 1),
 
    each builtin solve on the reference's own mesh (`cfd.builtin.BuiltinSolver`: meshing, FV
-   geometry and LU once per layout). Prints the constants for `CALIBRATED_WAKE`.
+   geometry and LU once per layout). ``refine`` then moves one knob at a time (`REFINE`)
+   from that best. Prints the constants for `CALIBRATED_WAKE`.
 2. ``report``: the metrics of `pierpath.app.references.crosscheck_layout` (IoU, its minimum
    over vmax ±4 %, RMSE, plan on the builtin / fly on the reference, timings) for the given
    wake on every layout, training and validation apart, against the targets of issue 14.
 
     python benchmarks/crosscheck.py fit [--evals 150]
-    python benchmarks/crosscheck.py report [--wake calibrated|textbook|potential]
+    python benchmarks/crosscheck.py refine
+    python benchmarks/crosscheck.py report [--wake calibrated|textbook|potential|no-bubble]
 """
 
 from __future__ import annotations
@@ -49,6 +51,10 @@ KNOBS = ("cd", "k_width", "x_origin", "near_factor", "near_length", "ambient_nu"
          "bubble_length", "bubble_width", "bubble_edge")
 LOWER = np.array([0.02, 0.05, 0.25, 0.2, 0.1, 0.0, 0.0, 0.6, 0.5, 0.03])
 UPPER = np.array([1.5, 1.0, 8.0, 8.0, 6.0, 0.1, 1.2, 2.0, 1.5, 0.4])
+#: The fit before the near-wake bubble (straight Gaussian wakes with a near-wake displacement
+#: factor, fitted on the same training layouts), for the report's comparison.
+PREVIOUS_WAKE = WakeParams(cd=0.142, k_width=0.284, x_origin=3.8865, near_factor=3.9959,
+                           near_length=2.997, follow_flow=True, ambient_nu=0.0019)
 #: Targets on the validation layouts (issue 14).
 TARGETS = {"iou": 0.85, "iou_band_min": 0.75, "share_flyable": 0.95, "mean_time_ratio": 1.05,
            "speed_ratio": 50.0}
@@ -176,8 +182,38 @@ def fit(args):
     write_text_atomic(OUT / "wake_fit.json", json.dumps(summary, indent=1) + "\n")
 
 
+#: The last stage: one knob at a time from the Nelder–Mead best (whose steps stall on the
+#: piecewise-constant IoU terms): the bubble's edge thickness, then sheltering.
+REFINE = {"bubble_edge": (0.03, 0.05, 0.07, 0.1, 0.2), "shelter": (True, False)}
+
+
+def refine(args):
+    """Coordinate search over `REFINE` from the stored fit's best (training layouts only);
+    the stored fit (benchmarks/out/wake_fit.json) gets the ``refine`` stage and a new best."""
+    path = OUT / "wake_fit.json"
+    summary = json.loads(path.read_text())
+    train = Training(training_names(), OUT / "meshes")
+    best = WakeParams(**summary["best"])
+    best_score = score(train.evaluate(best))
+    stage = []
+    for knob, values in REFINE.items():
+        base = best
+        for value in values:
+            w = replace(base, **{knob: value})
+            s = score(train.evaluate(w))
+            stage.append({"knob": knob, "value": value, "score": s})
+            print(f"{knob} = {value}: score {s:.4f}", flush=True)
+            if s > best_score + 1e-9:
+                best_score, best = s, w
+    summary["refine"] = {"grid": REFINE, "evaluations": stage, "score": best_score}
+    summary["best"] = asdict(best)
+    print(f"refined: score {best_score:.4f} {best}", flush=True)
+    write_text_atomic(path, json.dumps(summary, indent=1) + "\n")
+
+
 def report(args):
-    wake = {"calibrated": CALIBRATED_WAKE, "textbook": WakeParams(), "potential": None}[args.wake]
+    wake = {"calibrated": CALIBRATED_WAKE, "textbook": WakeParams(), "potential": None,
+            "no-bubble": PREVIOUS_WAKE}[args.wake]
     rows = [crosscheck_layout(name, ROOT / REFERENCES, wake, OUT / "meshes")
             for name in LAYOUTS]
     for role in ("training", "validation"):
@@ -213,11 +249,12 @@ def main():
     f.add_argument("--evals", type=int, default=150, help="Nelder-Mead evaluations per run")
     f.add_argument("--start", help="WakeParams fields as JSON to start from (default: "
                    "CALIBRATED_WAKE)")
+    sub.add_parser("refine", help="one knob at a time (REFINE) from the stored fit's best")
     r = sub.add_parser("report", help="every layout's metrics for one wake")
-    r.add_argument("--wake", choices=("calibrated", "textbook", "potential"),
+    r.add_argument("--wake", choices=("calibrated", "textbook", "potential", "no-bubble"),
                    default="calibrated")
     args = ap.parse_args()
-    {"fit": fit, "report": report}[args.command](args)
+    {"fit": fit, "refine": refine, "report": report}[args.command](args)
 
 
 if __name__ == "__main__":

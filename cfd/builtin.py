@@ -34,6 +34,15 @@ fast zones beside the piers and the slow wake behind them.
    beside the wake and the rear pier, as RANS does; the upstream field changes by about
    Q/(2πr) only (≈1 % at 3D ahead of the pier). `near_factor` adds the larger displacement
    of the separated near wake (a calibration knob, off by default; see WakeParams).
+   The separated near wake itself (`bubble`, off in the textbook law): a closed region about
+   1 D long behind each pier, as wide as the pier, with thin edges, where the mean
+   streamwise velocity is removed; through the same continuity source its front pushes the
+   outer flow aside and its closure draws it back, so the potential flow goes round pier and
+   bubble as round one longer body (Roshko's free-streamline picture of a bluff body,
+   Roshko 1955; the wake-source model of Parkinson & Jandali 1970): fast flow along the
+   bubble's sides behind the shoulders, more blockage between the piers of a group. Far
+   wakes are reflected in the side walls (method of images), so a wake beside a wall keeps
+   its momentum deficit in the channel.
    Two more pieces of physics, both off in the textbook law: `ambient_nu`, the faster
    spreading (and recovery) of a wake in a turbulent stream, and `follow_flow`, wakes carried
    along the wake-free potential streamlines instead of straight lines (staggered groups).
@@ -162,14 +171,20 @@ class WakeParams:
 
 #: The wake constants fitted on the TRAINING layouts of `cfd.references.LAYOUTS` only (single
 #: piers at 0.9/1.2/1.5 m/s, tandem 3D/5D, side by side 2.5D/4D, a staggered pair) against their
-#: time-averaged URANS references, by `benchmarks/crosscheck.py fit` (potential flow, a coarse
-#: grid, then Nelder-Mead; objective: strong-cell IoU and its minimum over vmax ±4 % on both
-#: planning grids, velocity RMSE, and builtin-planned paths flown on the reference). Training
-#: score 0.995 (potential flow alone 0.919; straight wakes at best 0.975: the staggered pair's
-#: paths are not flyable). The validation layouts' figures are in results/crosscheck/report.md.
-#: The workflow's and the CLI's default; `WakeParams()` is the textbook law.
-CALIBRATED_WAKE = WakeParams(cd=0.142, k_width=0.284, x_origin=3.8865, near_factor=3.9959,
-                             near_length=2.997, follow_flow=True, ambient_nu=0.0019)
+#: time-averaged URANS references, by `benchmarks/crosscheck.py fit` then `refine` (potential
+#: flow, a coarse grid of the near-wake bubble, Nelder-Mead over every knob, one knob at a
+#: time; objective: strong-cell IoU and its minimum over vmax ±4 % on both planning grids,
+#: velocity RMSE, and builtin-planned paths flown on the reference; record:
+#: data/references/wake_fit.json). Training score 1.099 (potential flow alone 0.919, the fit
+#: without the bubble 0.995): a stagnant bubble 0.9 D long and 0.8 D wide with edges 0.07 D
+#: thick, a far wake of C_D 0.14 (the single pier's URANS drag: 0.13) that spreads with an
+#: ambient eddy viscosity, wakes along the potential streamlines. The validation layouts'
+#: figures are in results/crosscheck/report.md. The workflow's and the CLI's default;
+#: `WakeParams()` is the textbook law.
+CALIBRATED_WAKE = WakeParams(cd=0.14, k_width=0.2665, x_origin=3.8872, near_factor=2.1145,
+                             near_length=2.9955, follow_flow=True, ambient_nu=0.0018,
+                             bubble=0.7981, bubble_length=0.9037, bubble_width=0.7902,
+                             bubble_edge=0.07)
 
 
 # ------------------------------------------------------------------------------------- wake
