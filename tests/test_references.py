@@ -157,3 +157,68 @@ def test_crosscheck_layout_reports_planning_metrics(tmp_path):
     assert fly["n_pairs"] == 25 and 0 <= fly["n_flyable"] <= 25
     assert fly["mean_time_ratio"] is None or fly["mean_time_ratio"] >= 1.0 - 1e-9
     assert (tmp_path / "c.png").stat().st_size > 10_000
+
+
+def _fixed_setup(prov) -> bool:
+    return bool((prov.get("mesh") or {}).get("boundary_layer"))
+
+
+@pytest.mark.parametrize("name", list(LAYOUTS))
+def test_a_reference_of_the_fixed_setup_has_its_full_provenance(name):
+    """References computed with the fixed set-up (wall layers) record the set-up, y+, the
+    upstream turbulence, the force normalisation and whole periods of the shedding."""
+    _, _, prov = read_reference(REFS, name)
+    if not _fixed_setup(prov):
+        pytest.skip(f"{name}: still the legacy set-up (see data/references/README.md)")
+    setup = prov["setup"]
+    assert setup["decay_control"] and 1 <= setup["viscosity_ratio"] <= 100
+    # the pier sees the inlet's turbulence (decay control), not a decayed one
+    up = prov["upstream_turbulence"]["viscosity_ratio"]
+    assert up[1] == pytest.approx(up[0], rel=0.05)
+    # the wall functions' range: the first cell's centre in the log layer
+    assert 30 <= prov["y_plus"]["mean"] <= 300
+    norm = prov["force_normalisation"]
+    assert norm["d"] == 2.0 and norm["span"] == prov["mesh"]["thickness"]
+    assert prov["cd_mean"] == pytest.approx(prov["cd_mean_forceCoeffs"], rel=0.02)
+    assert prov["whole_periods"]
+    n = prov["whole_periods_averaged"]
+    assert n == prov["periods_asked"] and n >= 5
+    assert prov["averaged_periods"] == pytest.approx(n, abs=0.15)
+    assert "experiment" in prov["literature"] and "urans_2d" in prov["literature"]
+
+
+def test_the_single_pier_of_the_fixed_setup_sheds_like_a_cylinder():
+    """Against the literature (cfd.openfoam.urans.LITERATURE): St 0.2-0.3; Cd of a 2D URANS
+    well above the legacy set-up's 0.13; the shedding does not die out."""
+    _, _, prov = read_reference(REFS, "single_u1.2")
+    if not _fixed_setup(prov):
+        pytest.skip("single_u1.2: still the legacy set-up")
+    assert 0.2 <= prov["strouhal"] <= 0.3
+    assert 0.4 <= prov["cd_mean"] <= 1.0
+    assert prov["cl_amplitude_last_period"] > 0.8 * prov["cl_amplitude_first_period"]
+
+
+def test_urans_mesh_study_has_three_levels_and_the_planning_metrics():
+    path = REFS / "urans_mesh_study.json"
+    if not path.is_file():
+        pytest.skip("no URANS mesh study stored")
+    study = json.loads(path.read_text())
+    levels = study["levels"]
+    assert len(levels) == 3
+    cells = [lv["cells"] for lv in levels.values()]
+    assert cells == sorted(cells) and cells[0] < cells[-1]
+    for lv in levels.values():
+        assert lv["strouhal"] is not None and lv["cd_mean"] > 0
+    for change in study["changes"].values():
+        for key in GRIDS:
+            assert 0 <= change[key]["iou"] <= 1 and change[key]["rmse"] >= 0
+
+
+def test_references_report_names_every_layout_and_the_literature(tmp_path):
+    from pierpath.app.references import references_report
+
+    text = references_report(REFS, tmp_path / "report.md")
+    for name in LAYOUTS:
+        assert f"| {name} |" in text
+    assert "Roshko 1961" in text and "Ong" in text
+    assert (tmp_path / "report.md").read_text() == text

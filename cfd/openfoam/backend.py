@@ -25,10 +25,12 @@ from pierpath.ground.errors import UserError
 def run_openfoam(domain: Domain, case_dir, mesh_size: float, near_size: float | None = None,
                  turbulence: str = "kOmegaSST", iterations: int = 2000, average_last: int = 200,
                  threads: int = 1, nu: float = 1.0e-6, progress=None,
-                 timeout: float | None = None) -> FlowField:
+                 timeout: float | None = None, setup=None) -> FlowField:
     """Mesh `domain`, run simpleFoam in `case_dir` and return the (averaged) velocity field.
 
-    `progress`, if given, is called with a short status string at each stage.
+    `progress`, if given, is called with a short status string at each stage. `setup`: a
+    `cfd.openfoam.urans.Setup` (inlet turbulence, decay control, wall layers) to run the
+    steady case exactly as the URANS reference (default: the backend's own inlet, no layers).
     """
     if not openfoam_available():
         raise UserError("simpleFoam not found: install Debian's openfoam package")
@@ -46,10 +48,17 @@ def run_openfoam(domain: Domain, case_dir, mesh_size: float, near_size: float | 
     fresh_case_dir(case_dir)
     timings: dict[str, float] = {}
 
+    kw, layers = {}, None
+    if setup is not None:
+        k_s, w_s = setup.inlet(domain, nu)
+        kw = {"inlet": (k_s, w_s), "nut_wall": setup.wall_function,
+              "ras_coeffs": ({"decayControl": True, "kInf": k_s, "omegaInf": w_s}
+                             if setup.decay_control else None)}
+        layers = setup.boundary_layer_dict
     write_case(case_dir, domain, turbulence, int(iterations), int(average_last), int(threads),
-               float(nu))
+               float(nu), **kw)
     say("meshing")
-    mesh_info = build_foam_mesh(domain, case_dir, mesh_size, near_size)
+    mesh_info = build_foam_mesh(domain, case_dir, mesh_size, near_size, boundary_layer=layers)
     timings["mesh"] = mesh_info["seconds"]
 
     say(f"simpleFoam: {mesh_info['cells']} cells, {iterations} iterations, {threads} thread(s)")
@@ -71,7 +80,7 @@ def run_openfoam(domain: Domain, case_dir, mesh_size: float, near_size: float | 
     t0 = time.perf_counter()
     flow = to_flowfield(case_dir, domain, use_mean=not info["converged"] and average_last > 0)
     timings["conversion"] = time.perf_counter() - t0
-    k_in, omega_in = inlet_turbulence(domain)
+    k_in, omega_in = kw["inlet"] if kw else inlet_turbulence(domain)
     flow.metadata.update({
         "solver": "simpleFoam", "turbulence": turbulence, "openfoam_version": openfoam_version(),
         "openfoam_build": info["build"], "cells": mesh_info["cells"], "mesh_size": mesh_size,
@@ -85,6 +94,7 @@ def run_openfoam(domain: Domain, case_dir, mesh_size: float, near_size: float | 
         "inlet_intensity": INLET_INTENSITY,
         "inlet_length_scale": INLET_LENGTH_FRACTION * max(p.d for p in domain.piers),
         "seconds": timings, "case_dir": str(case_dir),
+        "setup": None if setup is None else setup.describe(domain, nu),
     })
     flow.metadata["mass_balance"] = mass_balance(case_dir)
     return flow

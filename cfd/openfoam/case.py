@@ -33,25 +33,36 @@ SLAB_THICKNESS_PER_D = 0.5
 MIN_LAYERS = 4
 
 
-def build_foam_mesh(domain: Domain, case_dir, mesh_size: float, near_size: float | None = None,
-                    layers: int | None = None) -> dict:
-    """Mesh `domain` with gmsh (extruded), write case_dir/mesh.msh (v2.2), run gmshToFoam.
-
-    2D: one layer of thickness D/2 (front/back patch `frontAndBack`, type empty). 3D: the
-    domain height in `layers` layers (default: about height / mesh_size, at least 4), with
-    `bottom` (wall) and `top` (symmetry) patches. Returns {"cells", "seconds", "thickness"}.
-    """
+def add_boundary_layer(pier_curves, boundary_layer: dict) -> None:
+    """Quad layers on the pier walls (gmsh BoundaryLayer field): first cell height `first`,
+    growth `ratio`, total `thickness` (m); extruded, they become hexahedra."""
     import gmsh
 
-    case_dir = Path(case_dir)
-    t0 = time.perf_counter()
+    api = gmsh.model.mesh.field
+    bl = api.add("BoundaryLayer")
+    api.setNumbers(bl, "CurvesList", list(pier_curves))
+    api.setNumber(bl, "Size", float(boundary_layer["first"]))
+    api.setNumber(bl, "Ratio", float(boundary_layer["ratio"]))
+    api.setNumber(bl, "Thickness", float(boundary_layer["thickness"]))
+    api.setNumber(bl, "Quads", 1)
+    api.setAsBoundaryLayer(bl)
+
+
+def write_msh(domain: Domain, msh, mesh_size: float, near_size: float | None = None,
+              layers: int | None = None, boundary_layer: dict | None = None) -> dict:
+    """The gmsh mesh of `build_foam_mesh` written to `msh` (v2.2); {"thickness", "layers"}.
+
+    The builtin solver reads the same file (`boundary_layer` meshes cannot be regenerated
+    by `cfd.mesh.mesh_domain`)."""
+    import gmsh
+
     d_max = max(p.d for p in domain.piers)
     if domain.height is None:
         thickness, nlayers = d_max * SLAB_THICKNESS_PER_D, 1
     else:
         thickness = float(domain.height)
         nlayers = layers or max(MIN_LAYERS, round(thickness / mesh_size))
-    msh = case_dir / "mesh.msh"
+    msh = Path(msh)
     initialized_here = not gmsh.isInitialized()
     if initialized_here:
         gmsh.initialize(interruptible=False)
@@ -59,6 +70,8 @@ def build_foam_mesh(domain: Domain, case_dir, mesh_size: float, near_size: float
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("pierpath_openfoam")
         built = build_geometry(domain, mesh_size, near_size=near_size)
+        if boundary_layer:
+            add_boundary_layer(built["piers"], boundary_layer)
         volumes, groups = extrude(domain, [built["surface"]], thickness, nlayers)
         if domain.height is None:
             groups["frontAndBack"] = groups.pop("bottom") + groups.pop("top")
@@ -66,7 +79,7 @@ def build_foam_mesh(domain: Domain, case_dir, mesh_size: float, near_size: float
         gmsh.option.setNumber("Mesh.MshFileVersion", 2.2)
         gmsh.option.setNumber("Mesh.SaveAll", 0)
         gmsh.model.mesh.generate(3)
-        case_dir.mkdir(parents=True, exist_ok=True)
+        msh.parent.mkdir(parents=True, exist_ok=True)
         gmsh.write(str(msh))
     except UserError:
         raise
@@ -77,6 +90,24 @@ def build_foam_mesh(domain: Domain, case_dir, mesh_size: float, near_size: float
             gmsh.finalize()
         else:
             gmsh.model.remove()
+    return {"thickness": thickness, "layers": nlayers}
+
+
+def build_foam_mesh(domain: Domain, case_dir, mesh_size: float, near_size: float | None = None,
+                    layers: int | None = None, boundary_layer: dict | None = None) -> dict:
+    """Mesh `domain` with gmsh (extruded), write case_dir/mesh.msh (v2.2), run gmshToFoam.
+
+    2D: one layer of thickness D/2 (front/back patch `frontAndBack`, type empty). 3D: the
+    domain height in `layers` layers (default: about height / mesh_size, at least 4), with
+    `bottom` (wall) and `top` (symmetry) patches. `boundary_layer`: see
+    `add_boundary_layer`. Returns {"cells", "seconds", "thickness"}.
+    """
+    case_dir = Path(case_dir)
+    t0 = time.perf_counter()
+    case_dir.mkdir(parents=True, exist_ok=True)
+    info = write_msh(domain, case_dir / "mesh.msh", mesh_size, near_size, layers,
+                     boundary_layer)
+    thickness, nlayers = info["thickness"], info["layers"]
     t_gmsh = time.perf_counter() - t0
     run_utility(["gmshToFoam", "mesh.msh"], case_dir, "gmshToFoam")
     _set_patch_types(case_dir, three_d=domain.height is not None)
@@ -158,13 +189,20 @@ def _foam(obj):
 
 
 def write_case(case_dir: Path, domain: Domain, turbulence: str, iterations: int,
-                average_last: int, threads: int, nu: float) -> None:
-    """Write system/, constant/ and 0/ as dicts through foamlib."""
+                average_last: int, threads: int, nu: float,
+                inlet: tuple[float, float] | None = None, ras_coeffs: dict | None = None,
+                nut_wall: str = "nutkWallFunction") -> None:
+    """Write system/, constant/ and 0/ as dicts through foamlib.
+
+    `inlet`: (k, ω) at the inlet (default `inlet_turbulence`); `ras_coeffs`: entries of the
+    model's coefficient dict (e.g. k-ω SST's decayControl); `nut_wall`: the piers' ν_t wall
+    function.
+    """
     from foamlib import FoamFieldFile, FoamFile
 
     three_d = domain.height is not None
     u = float(domain.inlet_speed)
-    k_in, w_in = inlet_turbulence(domain)
+    k_in, w_in = inlet if inlet is not None else inlet_turbulence(domain)
     avg_start = max(0, iterations - average_last)
     (case_dir / "system").mkdir(parents=True, exist_ok=True)
     (case_dir / "0").mkdir(exist_ok=True)
@@ -223,7 +261,8 @@ def write_case(case_dir: Path, domain: Domain, turbulence: str, iterations: int,
               {"transportModel": "Newtonian", "nu": float(nu)})
     dict_file("constant/turbulenceProperties", "dictionary", {
         "simulationType": "RAS",
-        "RAS": {"RASModel": turbulence, "turbulence": True, "printCoeffs": True}})
+        "RAS": {"RASModel": turbulence, "turbulence": True, "printCoeffs": True,
+                **({f"{turbulence}Coeffs": dict(ras_coeffs)} if ras_coeffs else {})}})
 
     def field(name, class_, dims, internal, bcs):
         path = case_dir / "0" / name
@@ -265,7 +304,7 @@ def write_case(case_dir: Path, domain: Domain, turbulence: str, iterations: int,
     field("nut", "volScalarField", [0, 2, -1, 0, 0, 0, 0], 0.0, {
         "inlet": {"type": "calculated", "value": 0.0},
         "outlet": {"type": "calculated", "value": 0.0},
-        "wall": {"type": "nutkWallFunction", "value": 0.0}})
+        "wall": {"type": nut_wall, "value": 0.0}})
 
 
 

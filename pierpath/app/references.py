@@ -56,6 +56,160 @@ def mesh_study_stage(work_dir, out_json, layout_name: str = "tandem_3d") -> dict
     return out
 
 
+#: The URANS mesh study's levels on the single pier (name, mesh_size, near_size): the medium
+#: level is the references' mesh.
+URANS_LEVELS = (("coarse", 1.4, 0.14), ("medium", 1.0, 0.10), ("fine", 0.7, 0.07))
+
+
+def urans_mesh_study_stage(work_dir, out_json, layout_name: str = "single_u1.2",
+                           levels=URANS_LEVELS, setup=None, transient: float | None = None,
+                           periods: int | None = None, steady_level: str | None = "medium"
+                           ) -> dict:
+    """The URANS reference (`reference_stage`) at three mesh levels: St, Cd, y+, cells,
+    seconds per level, and the planning-grid metrics (strong-cell IoU at vmax, its minimum
+    over vmax ±4 %, RMSE) between consecutive levels and coarse → fine; on `steady_level`
+    also steady simpleFoam with the same set-up and mesh against the URANS mean."""
+    import itertools
+
+    from cfd.crosscheck import mirror_iou
+    from cfd.references import BAND, layout, read_reference
+
+    lay = layout(layout_name)
+    work_dir = Path(work_dir)
+    out = {"layout": layout_name, "vmax": lay.vmax, "window": list(lay.window()),
+           "levels": {}, "changes": {}}
+    grids = {}
+    for name, ms, ns in levels:
+        prov = reference_stage(layout_name, work_dir / f"{name}.openfoam", work_dir / name,
+                               mesh_size=ms, near_size=ns, transient=transient,
+                               periods=periods, setup=setup)
+        g, _, _ = read_reference(work_dir / name, layout_name)
+        grids[name] = g
+        out["levels"][name] = {
+            "mesh_size": ms, "near_size": ns, "cells": prov["mesh"]["cells"],
+            "boundary_layer": prov["mesh"].get("boundary_layer"),
+            **{k: prov.get(k) for k in (
+                "strouhal", "cd_mean", "cl_rms", "cl_amplitude_first_period",
+                "cl_amplitude_last_period", "whole_periods_averaged", "averaged_periods",
+                "y_plus", "time_steps", "seconds", "setup")},
+            "mirror_iou": {k: mirror_iou(g[k], lay.vmax) for k in g},
+            "halves_agreement": prov["halves_agreement"]}
+        if setup is None:
+            out["setup"] = prov.get("setup")
+    names = [lv[0] for lv in levels]
+    if steady_level:
+        out["steady_vs_urans"] = steady_against_urans(lay, work_dir, levels, steady_level,
+                                                      grids[steady_level], setup)
+    for a, b in [*itertools.pairwise(names), (names[0], names[-1])]:
+        out["changes"][f"{a}->{b}"] = {
+            k: {"iou": compare(grids[b][k], grids[a][k], lay.vmax)["iou"],
+                "iou_band_min": band_iou(grids[b][k], grids[a][k], lay.vmax, BAND)["min"],
+                "rmse": compare(grids[b][k], grids[a][k], lay.vmax)["rmse"]}
+            for k in grids[a]}
+    write_text_atomic(out_json, json.dumps(out, indent=1, sort_keys=True, default=float)
+                      + "\n")
+    return out
+
+
+def references_report(ref_dir, out_md) -> str:
+    """results/references/report.md: what the reference is and why the cross-check uses it,
+    every stored reference's St, Cd, periods and set-up against the literature, the URANS
+    mesh study."""
+    from cfd.openfoam.urans import LITERATURE
+    from cfd.references import LAYOUTS
+
+    ref_dir = Path(ref_dir)
+    lit = LITERATURE
+    lines = [
+        "# The RANS references of the cross-check", "",
+        "The cross-check's reference is the time mean of an unsteady RANS run (pimpleFoam, "
+        "k-ω SST) over whole shedding periods, not a steady simpleFoam run: at Re ≈ 2.4e6 the "
+        "steady runs never reach their residual targets and settle lopsided for symmetric "
+        "layouts, while the flow sheds vortices; the mean of the unsteady run is the flow a "
+        "vehicle meets on average (data/references/README.md).", "",
+        f"Literature for a smooth cylinder: experiment ({lit['experiment']['source']}): Cd "
+        f"{lit['experiment']['cd_supercritical_below_3.5e6'][0]}–"
+        f"{lit['experiment']['cd_supercritical_below_3.5e6'][1]} below Re 3.5e6, "
+        f"{lit['experiment']['cd_above_3.5e6']} above with St "
+        f"{lit['experiment']['strouhal_above_3.5e6']}; 2D URANS ({lit['urans_2d']['source']}):"
+        f" Cd {lit['urans_2d']['cd'][0]}–{lit['urans_2d']['cd'][1]}, St "
+        f"{lit['urans_2d']['strouhal'][0]}–{lit['urans_2d']['strouhal'][1]}.", "",
+        "| layout | role | set-up | cells | St | Cd | Cl amplitude first → last period | "
+        "whole periods averaged | y+ mean | pimpleFoam CPU s |",
+        "|---|---|---|---|---|---|---|---|---|---|"]
+    for name in LAYOUTS:
+        js = ref_dir / f"{name}.json"
+        if not js.is_file():
+            lines.append(f"| {name} | {LAYOUTS[name].role} | missing | | | | | | | |")
+            continue
+        p = json.loads(js.read_text())
+        setup = "wall layers" if (p.get("mesh") or {}).get("boundary_layer") else "legacy"
+        st = p.get("strouhal")
+        a0, a1 = p.get("cl_amplitude_first_period"), p.get("cl_amplitude_last_period")
+        amp = "—" if a0 is None or a1 is None else f"{a0:.3f} → {a1:.3f}"
+        yp = (p.get("y_plus") or {}).get("mean")
+        n = p.get("whole_periods_averaged")
+        n = (f"{p['averaged_periods']:.1f} ({'whole' if p.get('whole_periods') else 'not whole'})"
+             if n is None else f"{n}")
+        lines.append(
+            f"| {name} | {p['role']} | {setup} | {p['mesh']['cells']} | "
+            f"{'—' if st is None else f'{st:.3f}'} | {p['cd_mean']:.3f} | {amp} | {n} | "
+            f"{'—' if yp is None else f'{yp:.0f}'} | "
+            f"{p['seconds'].get('cpu_pimpleFoam', float('nan')):.0f} |")
+    study = ref_dir / "urans_mesh_study.json"
+    if study.is_file():
+        m = json.loads(study.read_text())
+        lines += ["", f"## URANS mesh study ({m['layout']})", "",
+                  "| level | cells | St | Cd | y+ mean | whole periods | mirror IoU m5 |",
+                  "|---|---|---|---|---|---|---|"]
+        for lv, r in m["levels"].items():
+            st = r.get("strouhal")
+            lines.append(f"| {lv} | {r['cells']} | {'—' if st is None else f'{st:.3f}'} | "
+                         f"{r['cd_mean']:.3f} | {(r.get('y_plus') or {}).get('mean', 0):.0f} |"
+                         f" {r.get('whole_periods_averaged')} | {r['mirror_iou']['m5']:.2f} |")
+        lines += ["", "| change (planning grid) | IoU m5 | min IoU m5 ±4 % | RMSE m5 (m/s) | "
+                  "IoU m1 | RMSE m1 (m/s) |", "|---|---|---|---|---|---|"]
+        for pair, c in m["changes"].items():
+            lines.append(f"| {pair} | {c['m5']['iou']:.3f} | {c['m5']['iou_band_min']:.3f} | "
+                         f"{c['m5']['rmse']:.4f} | {c['m1']['iou']:.3f} | "
+                         f"{c['m1']['rmse']:.4f} |")
+    text = "\n".join(lines) + "\n"
+    write_text_atomic(out_md, text)
+    return text
+
+
+def steady_against_urans(lay, work_dir, levels, level, urans_grids, setup=None,
+                         iterations: int = 1500, average_last: int = 500) -> dict:
+    """Steady simpleFoam (same set-up, same mesh level) against the URANS mean."""
+    from cfd.crosscheck import mirror_iou
+    from cfd.openfoam import run_openfoam
+    from cfd.openfoam.urans import Setup
+    from cfd.references import BAND, planning_grids
+
+    _, ms, ns = next(lv for lv in levels if lv[0] == level)
+    t0 = time.perf_counter()
+    flow = run_openfoam(lay.domain(), Path(work_dir) / f"{level}.steady", ms, near_size=ns,
+                        iterations=iterations, average_last=average_last,
+                        setup=setup or Setup())
+    g = planning_grids(flow, lay)
+    md = flow.metadata
+    return {"level": level, "solver": "simpleFoam", "cells": md["cells"],
+            "iterations": iterations, "average_last": average_last,
+            "converged": md["converged"], "final_residuals": md["final_residuals"],
+            "seconds": time.perf_counter() - t0,
+            "mirror_iou_steady": {k: mirror_iou(g[k], lay.vmax) for k in g},
+            "steady_vs_urans": {
+                k: {"iou": compare(urans_grids[k], g[k], lay.vmax)["iou"],
+                    "iou_band_min": band_iou(urans_grids[k], g[k], lay.vmax, BAND)["min"],
+                    "rmse": compare(urans_grids[k], g[k], lay.vmax)["rmse"]} for k in g}}
+
+
+def compare(g_ref, g_cand, vmax):
+    from cfd.crosscheck import compare_grids
+
+    return compare_grids(g_ref, g_cand, vmax)
+
+
 #: Rows (1-based) of the start (column n − 1, downstream) and goal (column 2, upstream) cells:
 #: every start row with every goal row, 25 pairs across the window against the current.
 PAIR_ROWS = (3, 9, 15, 21, 27)
@@ -63,9 +217,11 @@ PAIR_ROWS = (3, 9, 15, 21, 27)
 
 def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
                     near_size: float = 0.1, transient: float | None = None,
-                    periods: int | None = None, timeout: float | None = None) -> dict:
-    """Run the URANS reference of layout `name` (`cfd.openfoam.urans.run_urans`) and store it
-    on its planning grids with its provenance in `out_dir` (`cfd.references`)."""
+                    periods: int | None = None, timeout: float | None = None,
+                    setup=None) -> dict:
+    """Run the URANS reference of layout `name` (`cfd.openfoam.urans.run_urans`, `setup`
+    default `cfd.openfoam.urans.Setup()`) and store it on its planning grids with its
+    provenance in `out_dir` (`cfd.references`)."""
     import hashlib
 
     from cfd.crosscheck import compare_grids
@@ -73,7 +229,8 @@ def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
     from cfd.references import layout, planning_grids, raster, write_reference
 
     lay = layout(name)
-    kw = {k: v for k, v in (("transient", transient), ("periods", periods)) if v is not None}
+    kw = {k: v for k, v in (("transient", transient), ("periods", periods), ("setup", setup))
+          if v is not None}
     flow = urans.run_urans(lay.domain(), case_dir, mesh_size, near_size, timeout=timeout, **kw)
     halves = flow.metadata.pop("halves")
     grids = planning_grids(flow, lay)
@@ -92,15 +249,21 @@ def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
         "period", "averaged_periods", "whole_periods", "strouhal", "strouhal_signal", "cd_mean",
         "cl_rms",
         "cl_amplitude_first_period", "cl_amplitude_last_period", "final_residuals",
-        "literature", "seconds")}
+        "literature", "seconds", "reynolds", "setup", "upstream_turbulence", "y_plus",
+        "averaging_window_crossings", "periods_asked", "whole_periods_averaged",
+        "force_normalisation", "cd_mean_forceCoeffs")}
     prov.update({
         "layout": name, "role": lay.role, "note": lay.note, "domain": _domain_dict(lay.domain()),
         "mirror_symmetric": lay.mirror_symmetric, "window": list(lay.window()), "n": 30,
         "vmax": lay.vmax, "raster_spacing": 0.25,
         "mesh": {"mesh_size": mesh_size, "near_size": near_size, "cells": md["cells"],
                  "thickness": md["thickness"],
-                 "builder": "cfd.mesh.build_geometry extruded one layer (cfd.openfoam); "
-                            "cfd.mesh.mesh_domain(thickness=D/2) gives the same cells",
+                 "boundary_layer": md["setup"]["boundary_layer"],
+                 "builder": ("cfd.openfoam.case.write_msh: cfd.mesh.build_geometry with wall "
+                             "layers, extruded one layer (the builtin reads the same file)"
+                             if md["setup"]["boundary_layer"] else
+                             "cfd.mesh.build_geometry extruded one layer (cfd.openfoam); "
+                             "cfd.mesh.mesh_domain(thickness=D/2) gives the same cells"),
                  "msh_sha256": hashlib.sha256(msh.read_bytes()).hexdigest()
                  if msh.is_file() else None},
         "halves_agreement": agree,
@@ -168,16 +331,30 @@ def band_iou(g_ref, g_cand, vmax: float, band) -> dict:
 
 
 def reference_mesh(lay, prov: dict, msh_path) -> Path:
-    """The reference's gmsh mesh, regenerated (same settings), checked by its cell count."""
-    from cfd.mesh import mesh_domain
+    """The reference's gmsh mesh, regenerated (same settings), checked by its cell count.
 
+    A mesh with wall layers (``mesh.boundary_layer``) is regenerated by the OpenFOAM
+    backend's own writer (`cfd.openfoam.case.write_msh`), the others by
+    `cfd.mesh.mesh_domain`: either way the builtin solves on the reference's cells."""
     mesh = prov["mesh"]
     dom = lay.domain()
-    info = mesh_domain(dom, mesh["mesh_size"], near_size=mesh["near_size"],
-                       thickness=max(p.d for p in dom.piers) / 2.0, msh_path=msh_path,
-                       msh_version=2.2)
-    if info.n_cells != mesh["cells"]:
-        raise UserError(f"reference {lay.name}: the regenerated mesh has {info.n_cells} cells, "
+    if mesh.get("boundary_layer"):
+        import meshio
+
+        from cfd.openfoam.case import write_msh
+
+        write_msh(dom, msh_path, mesh["mesh_size"], mesh["near_size"],
+                  boundary_layer=mesh["boundary_layer"])
+        n_cells = sum(len(c.data) for c in meshio.read(msh_path).cells
+                      if c.type in ("wedge", "hexahedron"))
+    else:
+        from cfd.mesh import mesh_domain
+
+        n_cells = mesh_domain(dom, mesh["mesh_size"], near_size=mesh["near_size"],
+                              thickness=max(p.d for p in dom.piers) / 2.0, msh_path=msh_path,
+                              msh_version=2.2).n_cells
+    if n_cells != mesh["cells"]:
+        raise UserError(f"reference {lay.name}: the regenerated mesh has {n_cells} cells, "
                         f"the reference's {mesh['cells']} (another gmsh version?)")
     return Path(msh_path)
 

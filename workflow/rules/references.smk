@@ -1,5 +1,6 @@
 # RANS references (needs OpenFOAM): `snakemake -c2 references` runs the time-averaged URANS of
-# every protocol layout (cfd.references.LAYOUTS) and the tandem mesh study into
+# every protocol layout (cfd.references.LAYOUTS), the tandem (steady) and single-pier (URANS)
+# mesh studies into
 # data/references/ (committed: the cross-check and the tests read them without OpenFOAM).
 import re
 
@@ -47,7 +48,37 @@ rule mesh_study:
         "../scripts/run_reference.py"
 
 
+rule urans_mesh_study:
+    output:
+        f"{REFERENCES}/urans_mesh_study.json",
+    params:
+        stage="urans_mesh_study",
+        case=f"{WORK}/references/urans_mesh_study",
+    log:
+        f"{WORK}/references/logs/urans_mesh_study.log",
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=90,
+    script:
+        "../scripts/run_reference.py"
+
+
+rule references_report:
+    input:
+        expand(f"{REFERENCES}/{{layout}}.json", layout=LAYOUTS),
+        f"{REFERENCES}/urans_mesh_study.json",
+    output:
+        "results/references/report.md",
+    params:
+        stage="references_report",
+    script:
+        "../scripts/run_reference.py"
+
+
 rule references:
     input:
         expand(f"{REFERENCES}/{{layout}}.json", layout=LAYOUTS),
         f"{REFERENCES}/mesh_study.json",
+        f"{REFERENCES}/urans_mesh_study.json",
+        "results/references/report.md",

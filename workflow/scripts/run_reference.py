@@ -18,6 +18,10 @@ try:
                                    references.REFERENCES)
     elif stage == "mesh_study":
         references.mesh_study_stage(smk.params.case, smk.output[0])
+    elif stage == "urans_mesh_study":
+        references.urans_mesh_study_stage(smk.params.case, smk.output[0])
+    elif stage == "references_report":
+        references.references_report(references.REFERENCES, smk.output[0])
     elif stage == "crosscheck":
         references.crosscheck_stage(references.REFERENCES, smk.output[0], references.wake(),
                                     smk.params.work)
