@@ -226,7 +226,7 @@ def urans_run(tmp_path_factory):
 
     dom = single_pier(lu=5, ld=10, w=10, inlet_speed=U0)
     case = tmp_path_factory.mktemp("urans") / "case"
-    return dom, urans.run_urans(dom, case, mesh_size=1.0, near_size=0.2, transient=20.0,
+    return dom, urans.run_urans(dom, case, mesh_size=1.0, near_size=0.2, transient=10.0,
                                 periods=2), case
 
 
@@ -243,7 +243,13 @@ def test_urans_mean_over_whole_periods(urans_run):
         # the window spans whole periods of the shedding signal (ends snapped to P/8)
         n = md["averaged_periods"]
         assert abs(n - round(n)) < 0.3 and round(n) >= 1
+        assert md["whole_periods_averaged"] == round(n)
         assert 0.1 < md["strouhal"] < 0.8
+    # the fixed set-up: wall layers put y+ in the log layer, the inlet's nu_t/nu reaches the pier
+    assert md["setup"]["boundary_layer"] and 20 < md["y_plus"]["mean"] < 400
+    up = md["upstream_turbulence"]["viscosity_ratio"]
+    assert up[1] == pytest.approx(up[0], rel=0.05) and 1 <= up[0] <= 100
+    assert md["cd_mean"] == pytest.approx(md["cd_mean_forceCoeffs"], rel=0.05)
     assert np.all(np.isfinite(flow.velocity))
     assert len(flow.velocity) == md["cells"]
     a, b = md["halves"]

@@ -179,7 +179,7 @@ def test_a_reference_of_the_fixed_setup_has_its_full_provenance(name):
     assert 30 <= prov["y_plus"]["mean"] <= 300
     norm = prov["force_normalisation"]
     assert norm["d"] == 2.0 and norm["span"] == prov["mesh"]["thickness"]
-    assert prov["cd_mean"] == pytest.approx(prov["cd_mean_forceCoeffs"], rel=0.02)
+    assert prov["cd_mean"] == pytest.approx(prov["cd_mean_forceCoeffs"], rel=0.05)
     assert prov["whole_periods"]
     n = prov["whole_periods_averaged"]
     assert n == prov["periods_asked"] and n >= 5

@@ -53,7 +53,49 @@ def write_msh(domain: Domain, msh, mesh_size: float, near_size: float | None = N
     """The gmsh mesh of `build_foam_mesh` written to `msh` (v2.2); {"thickness", "layers"}.
 
     The builtin solver reads the same file (`boundary_layer` meshes cannot be regenerated
-    by `cfd.mesh.mesh_domain`)."""
+    by `cfd.mesh.mesh_domain`). With wall layers gmsh's result depends on what the process
+    meshed before (measured: 20 762–20 818 prisms for one layout), so such a mesh is made in a
+    fresh interpreter: the same settings give the same file whatever ran before.
+    """
+    if boundary_layer:
+        return _in_fresh_interpreter(domain, str(msh), mesh_size, near_size, layers,
+                                     dict(boundary_layer))
+    return _write_msh(domain, msh, mesh_size, near_size, layers, boundary_layer)
+
+
+_CHILD = """
+import pickle, sys
+from cfd.openfoam.case import _write_msh
+from pierpath.ground.errors import UserError
+try:
+    out = _write_msh(*pickle.load(sys.stdin.buffer))
+except UserError as exc:
+    sys.stderr.write(str(exc))
+    sys.exit(3)
+sys.stdout.buffer.write(pickle.dumps(out))
+"""
+
+
+def _in_fresh_interpreter(*args) -> dict:
+    """`_write_msh(*args)` in a new Python process (same sys.path)."""
+    import os
+    import pickle
+    import subprocess
+    import sys
+
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
+    proc = subprocess.run([sys.executable, "-c", _CHILD], input=pickle.dumps(args),
+                          capture_output=True, env=env, check=False)
+    if proc.returncode == 3:
+        raise UserError(proc.stderr.decode(errors="replace").strip())
+    if proc.returncode != 0:
+        tail = proc.stderr.decode(errors="replace").strip().splitlines()[-1:]
+        raise UserError(f"gmsh failed to mesh the domain for OpenFOAM: {' '.join(tail)}")
+    return pickle.loads(proc.stdout)
+
+
+def _write_msh(domain: Domain, msh, mesh_size: float, near_size: float | None = None,
+               layers: int | None = None, boundary_layer: dict | None = None) -> dict:
     import gmsh
 
     d_max = max(p.d for p in domain.piers)

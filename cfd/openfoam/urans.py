@@ -67,7 +67,7 @@ LITERATURE = {
     "note": "2D URANS over-predicts Cd against experiment and LES after the drag crisis "
             "(Catalano, Wang, Iaccarino & Moin 2003, Int. J. Heat Fluid Flow 24, 463-469)"}
 #: Default transient (s), averaged periods and Courant number of `run_urans`.
-TRANSIENT, PERIODS, MAX_CO = 20.0, 5, 2.0
+TRANSIENT, PERIODS, MAX_CO = 30.0, 5, 2.0
 #: Snapshots of the running mean per period (the window's ends snap to them).
 WRITES_PER_PERIOD = 8
 #: Probes sit this many diameters behind each pier centre.

@@ -58,17 +58,18 @@ def mesh_study_stage(work_dir, out_json, layout_name: str = "tandem_3d") -> dict
 
 #: The URANS mesh study's levels on the single pier (name, mesh_size, near_size): the medium
 #: level is the references' mesh.
-URANS_LEVELS = (("coarse", 1.4, 0.14), ("medium", 1.0, 0.10), ("fine", 0.7, 0.07))
+URANS_LEVELS = (("coarse", 1.4, 0.14), ("medium", 1.0, 0.10), ("fine", 0.8, 0.08))
 
 
 def urans_mesh_study_stage(work_dir, out_json, layout_name: str = "single_u1.2",
                            levels=URANS_LEVELS, setup=None, transient: float | None = None,
-                           periods: int | None = None, steady_level: str | None = "medium"
-                           ) -> dict:
+                           periods: int | None = None, steady_level: str | None = "medium",
+                           reuse: bool = False) -> dict:
     """The URANS reference (`reference_stage`) at three mesh levels: St, Cd, y+, cells,
     seconds per level, and the planning-grid metrics (strong-cell IoU at vmax, its minimum
     over vmax ±4 %, RMSE) between consecutive levels and coarse → fine; on `steady_level`
-    also steady simpleFoam with the same set-up and mesh against the URANS mean."""
+    also steady simpleFoam with the same set-up and mesh against the URANS mean. `reuse`:
+    take a level's (or the steady run's) stored result in `work_dir` instead of rerunning."""
     import itertools
 
     from cfd.crosscheck import mirror_iou
@@ -80,10 +81,13 @@ def urans_mesh_study_stage(work_dir, out_json, layout_name: str = "single_u1.2",
            "levels": {}, "changes": {}}
     grids = {}
     for name, ms, ns in levels:
-        prov = reference_stage(layout_name, work_dir / f"{name}.openfoam", work_dir / name,
-                               mesh_size=ms, near_size=ns, transient=transient,
-                               periods=periods, setup=setup)
-        g, _, _ = read_reference(work_dir / name, layout_name)
+        if reuse and (work_dir / name / f"{layout_name}.json").is_file():
+            g, _, prov = read_reference(work_dir / name, layout_name)
+        else:
+            prov = reference_stage(layout_name, work_dir / f"{name}.openfoam", work_dir / name,
+                                   mesh_size=ms, near_size=ns, transient=transient,
+                                   periods=periods, setup=setup)
+            g, _, _ = read_reference(work_dir / name, layout_name)
         grids[name] = g
         out["levels"][name] = {
             "mesh_size": ms, "near_size": ns, "cells": prov["mesh"]["cells"],
@@ -98,8 +102,13 @@ def urans_mesh_study_stage(work_dir, out_json, layout_name: str = "single_u1.2",
             out["setup"] = prov.get("setup")
     names = [lv[0] for lv in levels]
     if steady_level:
-        out["steady_vs_urans"] = steady_against_urans(lay, work_dir, levels, steady_level,
-                                                      grids[steady_level], setup)
+        cached = work_dir / "steady_vs_urans.json"
+        if reuse and cached.is_file():
+            out["steady_vs_urans"] = json.loads(cached.read_text())
+        else:
+            out["steady_vs_urans"] = steady_against_urans(lay, work_dir, levels, steady_level,
+                                                          grids[steady_level], setup)
+            write_text_atomic(cached, json.dumps(out["steady_vs_urans"], default=float))
     for a, b in [*itertools.pairwise(names), (names[0], names[-1])]:
         out["changes"][f"{a}->{b}"] = {
             k: {"iou": compare(grids[b][k], grids[a][k], lay.vmax)["iou"],
