@@ -68,11 +68,11 @@ def test_every_layout_has_a_stored_reference_with_provenance(name):
 def test_the_regenerated_mesh_is_the_references_mesh(tmp_path):
     lay = LAYOUTS["single_u1.2"]
     _, _, prov = read_reference(REFS, "single_u1.2")
-    assert reference_mesh(lay, prov, tmp_path / "m.msh").is_file()
+    assert reference_mesh(lay, prov, tmp_path / "m.msh", REFS).is_file()
     wrong = json.loads(json.dumps(prov))
     wrong["mesh"]["cells"] += 1
     with pytest.raises(UserError, match="regenerated mesh"):
-        reference_mesh(lay, wrong, tmp_path / "m2.msh")
+        reference_mesh(lay, wrong, tmp_path / "m2.msh", REFS)
 
 
 def _grid(u, v, obstacle=None):
@@ -205,7 +205,7 @@ def test_urans_mesh_study_has_three_levels_and_the_planning_metrics():
     study = json.loads(path.read_text())
     levels = study["levels"]
     assert len(levels) == 3
-    cells = [lv["cells"] for lv in levels.values()]
+    cells = [levels[name]["cells"] for name in ("coarse", "medium", "fine")]
     assert cells == sorted(cells) and cells[0] < cells[-1]
     for lv in levels.values():
         assert lv["strouhal"] is not None and lv["cd_mean"] > 0

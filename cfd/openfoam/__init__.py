@@ -19,7 +19,9 @@ Modules, by job: `environment` (finding the installation, its environment, runni
 utility), `case` (the gmsh mesh extruded and converted, the dictionaries), `results` (log
 parsing, reading the velocity, the mass balance), `backend` (`run_openfoam`, all in a row),
 `urans` (`run_urans`: the time-averaged pimpleFoam run, the cross-check's reference; the
-steady runs above do not converge at this Reynolds number).
+steady runs above do not converge at this Reynolds number). The URANS reference has its own
+set-up (`urans.Setup`: inlet ν_t/ν = 10 held by decay control, quad wall layers for y+ in
+the log layer, potentialFoam start); `run_openfoam(setup=...)` runs the steady case with it.
 """
 
 from cfd.openfoam.backend import run_openfoam

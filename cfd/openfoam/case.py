@@ -55,7 +55,8 @@ def write_msh(domain: Domain, msh, mesh_size: float, near_size: float | None = N
     The builtin solver reads the same file (`boundary_layer` meshes cannot be regenerated
     by `cfd.mesh.mesh_domain`). With wall layers gmsh's result depends on what the process
     meshed before (measured: 20 762–20 818 prisms for one layout), so such a mesh is made in a
-    fresh interpreter: the same settings give the same file whatever ran before.
+    fresh interpreter; even so two variants were seen from different callers, so the
+    references store their wall-layer mesh (`pierpath.app.references.reference_mesh`).
     """
     if boundary_layer:
         return _in_fresh_interpreter(domain, str(msh), mesh_size, near_size, layers,
