@@ -1,12 +1,15 @@
 # RANS references (needs OpenFOAM): `snakemake -c2 references` runs the time-averaged URANS of
 # every protocol layout (cfd.references.LAYOUTS), the tandem (steady) and single-pier (URANS)
-# mesh studies into
-# data/references/ (committed: the cross-check and the tests read them without OpenFOAM).
+# mesh studies into results/references/ (FRESH). The committed set the cross-check and the
+# tests read is data/references/ (REFERENCES): no rule writes there, so no run can rerun
+# OpenFOAM over it or delete it; a fresh reference is adopted by copying its files there
+# (data/references/README.md).
 import re
 
 from cfd.references import LAYOUTS
 
 REFERENCES = "data/references"
+FRESH = "results/references"
 
 
 wildcard_constraints:
@@ -15,8 +18,8 @@ wildcard_constraints:
 
 rule reference:
     output:
-        npz=f"{REFERENCES}/{{layout}}.npz",
-        json=f"{REFERENCES}/{{layout}}.json",
+        npz=f"{FRESH}/{{layout}}.npz",
+        json=f"{FRESH}/{{layout}}.json",
     params:
         stage="reference",
         case=lambda wc: f"{WORK}/references/{wc.layout}.openfoam",
@@ -34,7 +37,7 @@ rule reference:
 
 rule mesh_study:
     output:
-        f"{REFERENCES}/mesh_study.json",
+        f"{FRESH}/mesh_study.json",
     params:
         stage="mesh_study",
         case=f"{WORK}/references/mesh_study",
@@ -50,7 +53,7 @@ rule mesh_study:
 
 rule urans_mesh_study:
     output:
-        f"{REFERENCES}/urans_mesh_study.json",
+        f"{FRESH}/urans_mesh_study.json",
     params:
         stage="urans_mesh_study",
         case=f"{WORK}/references/urans_mesh_study",
@@ -78,7 +81,7 @@ rule references_report:
 
 rule references:
     input:
-        expand(f"{REFERENCES}/{{layout}}.json", layout=LAYOUTS),
-        f"{REFERENCES}/mesh_study.json",
-        f"{REFERENCES}/urans_mesh_study.json",
+        expand(f"{FRESH}/{{layout}}.json", layout=LAYOUTS),
+        f"{FRESH}/mesh_study.json",
+        f"{FRESH}/urans_mesh_study.json",
         "results/references/report.md",

@@ -2,6 +2,7 @@
 
 import logging
 import sys
+from pathlib import Path
 
 from pierpath.app import references
 from pierpath.app.cli import quiet_vtk
@@ -15,7 +16,7 @@ stage = smk.params.stage
 try:
     if stage == "reference":
         references.reference_stage(smk.wildcards.layout, smk.params.case,
-                                   references.REFERENCES)
+                                   Path(smk.output.json).parent)
     elif stage == "mesh_study":
         references.mesh_study_stage(smk.params.case, smk.output[0])
     elif stage == "urans_mesh_study":
