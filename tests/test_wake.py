@@ -148,3 +148,24 @@ def test_crosscheck_report_has_both_sets():
         assert column in text
     assert "## Targets on the validation layouts" in text
     assert "its minimum over vmax ±4 % ≥ 0.75 | 0.80 | yes |" in text
+
+
+def test_crosscheck_report_says_when_the_reference_set_mixes_set_ups(tmp_path):
+    """A set with one fixed-set-up reference (wall layers) and one legacy one: the report names
+    the recomputed one and each reference row says its set-up; a uniform set gets no note."""
+    import shutil
+
+    from pierpath.app.references import _reference_table, _setup_note
+
+    refs = ROOT / "data" / "references"
+    for name, layers in (("single_u1.2", {"first_cell": 0.004}), ("row3_4d", None)):
+        for ext in ("npz", "json"):
+            shutil.copy(refs / f"{name}.{ext}", tmp_path / f"{name}.{ext}")
+        record = json.loads((tmp_path / f"{name}.json").read_text())
+        record["mesh"]["boundary_layer"] = layers
+        (tmp_path / f"{name}.json").write_text(json.dumps(record))
+    note = "\n".join(_setup_note(["single_u1.2", "row3_4d"], tmp_path))
+    assert "Mixed reference set" in note and "single_u1.2" in note and "row3_4d" not in note
+    table = "\n".join(_reference_table(["single_u1.2", "row3_4d"], tmp_path))
+    assert "| single_u1.2 | wall layers |" in table and "| row3_4d | legacy |" in table
+    assert _setup_note(["row3_4d"], tmp_path) == []

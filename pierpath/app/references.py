@@ -152,7 +152,7 @@ def references_report(ref_dir, out_md) -> str:
             lines.append(f"| {name} | {LAYOUTS[name].role} | missing | | | | | | | |")
             continue
         p = json.loads(js.read_text())
-        setup = "wall layers" if (p.get("mesh") or {}).get("boundary_layer") else "legacy"
+        setup = reference_setup(p)
         st = p.get("strouhal")
         a0, a1 = p.get("cl_amplitude_first_period"), p.get("cl_amplitude_last_period")
         amp = "—" if a0 is None or a1 is None else f"{a0:.3f} → {a1:.3f}"
@@ -503,6 +503,7 @@ def crosscheck_report(rows, names, ref_dir) -> str:
              "paths planned on the builtin grid and flown on the reference, 25 start/goal "
              "pairs across the window against the current; time ratio = flown time / the "
              "reference's own optimum (flyable pairs).", ""]
+    lines += _setup_note(names, ref_dir)
     for role in ("training", "validation"):
         sel = [r for r in rows if r["role"] == role]
         if not sel:
@@ -513,6 +514,28 @@ def crosscheck_report(rows, names, ref_dir) -> str:
         lines.append("")
     lines += _targets(rows) + _reference_table(names, ref_dir)
     return "\n".join(lines)
+
+
+def reference_setup(prov: dict) -> str:
+    """'wall layers' for a reference of the fixed URANS set-up, 'legacy' for the first one."""
+    return "wall layers" if (prov.get("mesh") or {}).get("boundary_layer") else "legacy"
+
+
+def _setup_note(names, ref_dir) -> list[str]:
+    """Which references come from which URANS set-up, when the committed set mixes them: the
+    calibrated wake was fitted on the training references as they were when it was fitted."""
+    from cfd.references import read_reference
+
+    setups = {name: reference_setup(read_reference(ref_dir, name)[2]) for name in names}
+    fixed = [n for n, s in setups.items() if s != "legacy"]
+    if not fixed or len(fixed) == len(setups):
+        return []
+    return [f"**Mixed reference set.** Recomputed with the fixed URANS set-up (wall layers, "
+            f"inlet ν_t/ν = 10; data/references/README.md): {', '.join(fixed)}. The others "
+            f"are still the legacy set-up (triangles to the wall, single-pier Cd 0.13, "
+            f"St 0.38). The calibrated wake was fitted on the legacy training references, so "
+            f"its scores on the recomputed layouts measure it against a reference it was "
+            f"not fitted to. Column `set-up` of the last table says which is which.", ""]
 
 
 #: The targets of issue 14 on the validation layouts.
@@ -559,8 +582,9 @@ def _reference_table(names, ref_dir) -> list[str]:
            "README.md). Halves: RMSE between the means of the window's two halves on the m5 "
            "grid (statistical convergence); mirror IoU: the raw mean's strong cells (m5) "
            "against their mirror image (symmetric layouts).", "",
-           "| layout | cells | St | Cd | periods averaged | whole periods | halves RMSE (m/s) | "
-           "mirror IoU (raw) | pimpleFoam CPU s |", "|---|---|---|---|---|---|---|---|---|"]
+           "| layout | set-up | cells | St | Cd | periods averaged | whole periods | "
+           "halves RMSE (m/s) | mirror IoU (raw) | pimpleFoam CPU s |",
+           "|---|---|---|---|---|---|---|---|---|---|"]
     for name in names:
         grids, _, prov = read_reference(ref_dir, name)
         mirror = "—"
@@ -570,7 +594,7 @@ def _reference_table(names, ref_dir) -> list[str]:
             union = int((strong | strong[:, ::-1]).sum())
             mirror = f"{(strong & strong[:, ::-1]).sum() / union:.2f}" if union else "1.00"
         st = prov.get("strouhal")
-        out.append(f"| {name} | {prov['mesh']['cells']} | "
+        out.append(f"| {name} | {reference_setup(prov)} | {prov['mesh']['cells']} | "
                    f"{'—' if st is None else f'{st:.3f}'} | {prov['cd_mean']:.3f} | "
                    f"{prov['averaged_periods']:.1f} | "
                    f"{'yes' if prov.get('whole_periods') else 'no'}"
