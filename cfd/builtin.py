@@ -88,8 +88,8 @@ LINEAR_SOLVER = ("gmres (rtol 1e-8) preconditioned by SuperLU (RCM + MMD) of the
 ND_ABOVE = 50_000
 #: Cells per leaf of `nested_dissection`'s bisection tree.
 ND_LEAF = 64
-LINEAR_SOLVER_ND = ("gmres (rtol 1e-8) preconditioned by SuperLU (geometric nested dissection) "
-                    "of the two-point part")
+LINEAR_SOLVER_ND = ("right-preconditioned gmres (rtol 1e-8, the matrix applied face by face) "
+                    "with SuperLU (geometric nested dissection) of the two-point part")
 #: A boundary face lies on a pier wall when its midpoint is between 0.9 r and r from the pier
 #: centre (a wall chord of up to ~50° has its midpoint beyond 0.9 r).
 WALL_CHORD_MIN = 0.9
@@ -418,6 +418,53 @@ def nested_dissection(xy: np.ndarray, A, leaf: int = ND_LEAF) -> np.ndarray:
     return np.lexsort((height, last_of_part))
 
 
+def right_gmres(apply, psolve, b, x0=None, rtol=GMRES_RTOL, restart=GMRES_RESTART,
+                maxiter=GMRES_MAXITER):
+    """GMRES preconditioned on the right (Saad 2003, Algorithm 9.5): (x, iterations, converged).
+
+    It minimises the true residual ‖b − A·x‖ (`apply`: x ↦ A·x, `psolve`: r ↦ M⁻¹·r), so it
+    stops at rtol·‖b‖ with one preconditioner solve per iteration (scipy's left-preconditioned
+    gmres checks the preconditioned residual and restarts when the two disagree)."""
+    bnorm = float(np.linalg.norm(b))
+    x = np.zeros_like(b) if x0 is None else np.array(x0, dtype=float)
+    iterations = 0
+    if bnorm == 0.0:
+        return x, 0, True
+    for _ in range(maxiter):
+        r = b - apply(x) if x.any() else b.copy()
+        beta = float(np.linalg.norm(r))
+        if beta <= rtol * bnorm:
+            return x, iterations, True
+        V, Z = [r / beta], []
+        H = np.zeros((restart + 1, restart))
+        for j in range(restart):
+            Z.append(psolve(V[j]))
+            w = apply(Z[j])
+            for i in range(j + 1):                  # modified Gram-Schmidt
+                H[i, j] = V[i] @ w
+                w -= H[i, j] * V[i]
+            H[j + 1, j] = np.linalg.norm(w)
+            iterations += 1
+            e = np.zeros(j + 2)
+            e[0] = beta
+            y = np.linalg.lstsq(H[:j + 2, :j + 1], e, rcond=None)[0]
+            small = np.linalg.norm(H[:j + 2, :j + 1] @ y - e) <= rtol * bnorm
+            if small or H[j + 1, j] == 0.0:
+                break
+            V.append(w / H[j + 1, j])
+        x = x + y @ np.array(Z)
+    return x, iterations, float(np.linalg.norm(b - apply(x))) <= rtol * bnorm
+
+
+def _two_point(n, P, N, fi, fid, coef):
+    """COO (rows, cols, values) of the two-point matrix Dv·C, straight from the faces: −coef
+    on both cells' diagonals (the owner's only on outlet faces), +coef between neighbours."""
+    diag = -(np.bincount(P[fid], coef[fid], n) + np.bincount(N[fi], coef[fi], n))
+    ri = np.arange(n)
+    return (np.concatenate([P[fi], N[fi], ri]), np.concatenate([N[fi], P[fi], ri]),
+            np.concatenate([coef[fi], coef[fi], diag]))
+
+
 class _Potential:
     """∇²φ = ∂u_d/∂x on one mesh: the operators and the LU preconditioner are built once
     (they do not depend on the wake), `solve` takes the wake deficit on the faces."""
@@ -454,24 +501,33 @@ class _Potential:
                                shape=(nid, n))
         self.Ix = sp.csr_matrix((np.concatenate([lam[fid], 1.0 - lam[fi]]), (rows, cols)),
                                 shape=(nid, n))
-        Tx, Ty = sp.diags(T[fid, 0]), sp.diags(T[fid, 1])
-        self.K = (Tx @ self.Ix @ self.Gx + Ty @ self.Ix @ self.Gy).tocsr()
         self.Dv = sp.csr_matrix((np.concatenate([np.ones(nid), -np.ones(len(fi))]),
                                  (cols, rows)), shape=(n, nid))
-        A0 = (self.Dv @ self.C).tocsc()
-        self.A = (A0 + self.Dv @ self.K).tocsr()
         self.neu_flux = np.zeros(n)
         np.add.at(self.neu_flux, P[self.neu], self.f_neu[self.neu])
         t0 = time.perf_counter()
         if n > ND_ABOVE:
-            self.perm = nested_dissection(m.centroid, A0)
+            # no sparse products: A is applied face by face (`_apply`), the two-point part
+            # is assembled from the faces once, already in the LU's order
+            self.Tf = T[fid]
+            self.K = None
+            self.A = spla.LinearOperator((n, n), matvec=self._apply, dtype=float)
+            r, c, v = _two_point(n, P, N, fi, fid, coef)
+            self.perm = nested_dissection(m.centroid, sp.coo_matrix((v, (r, c)), shape=(n, n)))
+            inv = np.empty(n, dtype=np.int64)
+            inv[self.perm] = np.arange(n)
+            A0p = sp.csc_matrix((v, (inv[r], inv[c])), shape=(n, n))
             spec, self.linear_solver = "NATURAL", LINEAR_SOLVER_ND
         else:
+            Tx, Ty = sp.diags(T[fid, 0]), sp.diags(T[fid, 1])
+            self.K = (Tx @ self.Ix @ self.Gx + Ty @ self.Ix @ self.Gy).tocsr()
+            A0 = (self.Dv @ self.C).tocsc()
+            self.A = (A0 + self.Dv @ self.K).tocsr()
             self.perm = reverse_cuthill_mckee(A0.tocsr(), symmetric_mode=True)
+            A0p = A0[self.perm][:, self.perm].tocsc()
             spec, self.linear_solver = "MMD_AT_PLUS_A", LINEAR_SOLVER
         with _blas_threads(n):
-            self.lu = spla.splu(A0[self.perm][:, self.perm].tocsc(), permc_spec=spec,
-                                options={"SymmetricMode": True})
+            self.lu = spla.splu(A0p, permc_spec=spec, options={"SymmetricMode": True})
         self.setup_seconds = time.perf_counter() - t0
         self._phi = None
         self._lines = None
@@ -482,6 +538,17 @@ class _Potential:
             _, grad0, _, _ = self.solve(np.zeros(len(self.m.owner)))
             self._lines = wake_centrelines(self.m.centroid, grad0, domain)
         return self._lines
+
+    def _correction(self, phi):
+        """K·φ: the non-orthogonal flux correction T·(face interpolation of G·φ)."""
+        if self.K is not None:
+            return self.K @ phi
+        g = self.Ix @ np.column_stack([self.Gx @ phi, self.Gy @ phi])
+        return self.Tf[:, 0] * g[:, 0] + self.Tf[:, 1] * g[:, 1]
+
+    def _apply(self, phi):
+        """A·φ without A: the divergence of the face fluxes C·φ + K·φ."""
+        return self.Dv @ (self.C @ phi + self._correction(phi))
 
     def _precondition(self, r):
         out = np.empty_like(r)
@@ -503,15 +570,20 @@ class _Potential:
             iters[0] += 1
 
         with _blas_threads(len(b)):
-            phi, status = spla.gmres(self.A, b, x0=self._phi, M=M, rtol=GMRES_RTOL, atol=0.0,
-                                     restart=GMRES_RESTART, maxiter=GMRES_MAXITER,
-                                     callback=count, callback_type="pr_norm")
+            if self.K is None:
+                phi, iters[0], ok = right_gmres(self._apply, self._precondition, b, self._phi)
+                status = 0 if ok else GMRES_MAXITER
+            else:
+                phi, status = spla.gmres(self.A, b, x0=self._phi, M=M, rtol=GMRES_RTOL,
+                                         atol=0.0, restart=GMRES_RESTART,
+                                         maxiter=GMRES_MAXITER, callback=count,
+                                         callback_type="pr_norm")
         if status != 0:
             raise RuntimeError(f"builtin: GMRES did not converge (status {status})")
         self._phi = phi
         res = float(np.linalg.norm(self.A @ phi - b) / max(np.linalg.norm(b), 1e-300))
         flux = np.zeros(len(self.m.owner))
-        flux[fid] = self.C @ phi + self.K @ phi + k0 - ud_face[fid] * self.Sx[fid]
+        flux[fid] = self.C @ phi + self._correction(phi) + k0 - ud_face[fid] * self.Sx[fid]
         flux[self.neu] = self.f_neu[self.neu]
         info = {"linear_solver": self.linear_solver,
                 "gmres_iterations": iters[0], "relative_residual": res,

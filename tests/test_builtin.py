@@ -278,3 +278,28 @@ def test_nested_dissection_path_gives_the_same_flow(monkeypatch, tmp_path):
     graph = graph + graph.T
     order = builtin.nested_dissection(xy, graph, leaf=8)
     assert sorted(order.tolist()) == list(range(500))
+
+
+def test_large_mesh_assembly_matches_the_sparse_products(monkeypatch):
+    """Above ND_ABOVE the full matrix is applied face by face and the two-point part built
+    from the faces: the same operators as the sparse products of the small meshes, and
+    right-preconditioned GMRES reaches the direct solution."""
+    import scipy.sparse.linalg as spla
+
+    import cfd.builtin as builtin
+
+    ref = builtin.BuiltinSolver(CYL, mesh_size=0.6, near_size=0.1).potential
+    monkeypatch.setattr(builtin, "ND_ABOVE", 0)
+    new = builtin._Potential(ref.m, U)
+    assert new.K is None and ref.K is not None
+    x = np.random.default_rng(1).standard_normal(ref.A.shape[0])
+    ax = ref.A @ x
+    assert np.abs(new.A @ x - ax).max() <= 1e-12 * np.abs(ax).max()
+    assert np.abs(new._correction(x) - ref.K @ x).max() <= 1e-12 * np.abs(ref.K @ x).max()
+    two_point = (ref.Dv @ ref.C).tocsr()[new.perm][:, new.perm]
+    y = np.random.default_rng(2).standard_normal(len(x))
+    assert np.allclose(new.lu.solve(two_point @ y), y, rtol=0, atol=1e-9 * np.abs(y).max())
+    exact = spla.spsolve(ref.A.tocsc(), ax)
+    phi, iters, ok = builtin.right_gmres(new._apply, new._precondition, ax)
+    assert ok and 0 < iters < builtin.GMRES_RESTART
+    assert np.abs(phi - exact).max() <= 1e-6 * np.abs(exact).max()
