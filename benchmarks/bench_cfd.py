@@ -6,7 +6,8 @@ mesh_size=…)`: gmsh, FV operators, LU, GMRES, the FlowField) and through the .
 (`mesh_domain(msh_path=…)` then `solve_builtin(msh_path=…)`, as the workflow does), and the
 calibrated wake in memory; medians of `--repeat` runs. It ends the output as one line
 ``SUMMARY builtin_335k_cells=… builtin_335k_total_s=… mesh_s=… solve_s=… file_total_s=…
-calibrated_total_s=…``.
+calibrated_total_s=… builtin_335k_cpu_s=… mesh_cpu_s=… file_total_cpu_s=…`` (wall seconds;
+the ``_cpu_s`` ones are this process's CPU seconds, steadier on a busy machine).
 
 Then mesh and solve time and peak memory at three mesh sizes (about 20k, 80k and 300k cells; the
 paper's Fluent mesh had 317,226), and the strong-current figures the lead compares against
@@ -54,33 +55,40 @@ def window_counts(flow, vmax=1.3, x0=24.0, y0=15.0, n=30):
 def headline(domain, h: float, repeat: int) -> dict:
     """Seconds of the builtin potential solve including meshing (see the module docstring)."""
     BuiltinSolver(domain, mesh_size=2.0).solve(None)          # imports, caches
-    rows = {"total": [], "mesh": [], "solve": [], "file": [], "calibrated": []}
+    rows = {k: [] for k in ("total", "mesh", "solve", "file", "calibrated", "total_cpu",
+                            "mesh_cpu", "file_cpu")}
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         solver = BuiltinSolver(domain, mesh_size=h)
         flow = solver.solve(None)
         rows["total"].append(time.perf_counter() - t0)
+        rows["total_cpu"].append(time.process_time() - c0)
         rows["mesh"].append(solver.mesh_seconds)
+        rows["mesh_cpu"].append(solver.mesh_cpu_seconds)
         rows["solve"].append(rows["total"][-1] - solver.mesh_seconds)
         cells = flow.metadata["n_cells"]
-        t0 = time.perf_counter()
+        c0, t0 = time.process_time(), time.perf_counter()
         info = mesh_domain(domain, h, msh_path=f"/tmp/bench_cfd_headline_{h:g}.msh")
         solve_builtin(domain, msh_path=info.msh_path, wake=None)
         rows["file"].append(time.perf_counter() - t0)
+        rows["file_cpu"].append(time.process_time() - c0)
         t0 = time.perf_counter()
         solve_builtin(domain, mesh_size=h, wake=CALIBRATED_WAKE)
         rows["calibrated"].append(time.perf_counter() - t0)
     med = {k: statistics.median(v) for k, v in rows.items()}
     print(f"headline: mesh size {h:g} m, {cells} cells, potential flow, median of {repeat}")
-    print(f"  in memory: total {med['total']:.2f} s (gmsh {med['mesh']:.2f} s, solve "
-          f"{med['solve']:.2f} s; {flow.metadata['gmres_iterations']} GMRES iterations, "
+    print(f"  in memory: total {med['total']:.2f} s wall, {med['total_cpu']:.2f} s CPU (gmsh "
+          f"{med['mesh']:.2f} s wall, {med['mesh_cpu']:.2f} s CPU; solve {med['solve']:.2f} s "
+          f"wall; {flow.metadata['gmres_iterations']} GMRES iterations, "
           f"{flow.metadata['linear_solver']})")
-    print(f"  through the .msh file: {med['file']:.2f} s; calibrated wake in memory: "
-          f"{med['calibrated']:.2f} s", flush=True)
+    print(f"  through the .msh file: {med['file']:.2f} s wall, {med['file_cpu']:.2f} s CPU; "
+          f"calibrated wake in memory: {med['calibrated']:.2f} s wall", flush=True)
     return {"builtin_335k_cells": cells, "builtin_335k_total_s": round(med["total"], 3),
             "mesh_s": round(med["mesh"], 3), "solve_s": round(med["solve"], 3),
             "file_total_s": round(med["file"], 3),
-            "calibrated_total_s": round(med["calibrated"], 3)}
+            "calibrated_total_s": round(med["calibrated"], 3),
+            "builtin_335k_cpu_s": round(med["total_cpu"], 3),
+            "mesh_cpu_s": round(med["mesh_cpu"], 3), "file_total_cpu_s": round(med["file_cpu"], 3)}
 
 
 def main():

@@ -732,13 +732,14 @@ class BuiltinSolver:
 
     def __init__(self, domain: Domain, msh_path=None, mesh_size: float | None = None,
                  near_size: float | None = None, progress=None):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         say = progress or (lambda _msg: None)
         self.domain = domain.validate()
         self.msh_path, self.mesh_size, self.near_size = msh_path, mesh_size, near_size
         say("mesh")
         pts, blocks, where = _read_cells(domain, msh_path, mesh_size, near_size)
         self.mesh_seconds = time.perf_counter() - t0     # meshing in memory, or the file read
+        self.mesh_cpu_seconds = time.process_time() - c0
         xy, plane, column = _plane_blocks(pts, blocks)
         say("geometry")
         self.m = _fv_mesh(xy, plane, domain, where)
