@@ -332,6 +332,8 @@ def _lsq_gradient(m: _FVMesh):
     Nx, Ny) where (Nx, Ny)·q adds the Neumann normal gradients q (per face) to g.
     """
     n = len(m.area)
+    if n > ND_ABOVE:
+        return _lsq_gradient_faces(m)
     inner = m.neigh >= 0
     P = m.owner
     other = np.where(inner, m.neigh, -1)
@@ -360,6 +362,56 @@ def _lsq_gradient(m: _FVMesh):
     fn = np.flatnonzero(neu)
     kq = np.einsum("nij,nj->ni", Minv[P[fn]], unit_n[fn])
     Nq = [sp.csr_matrix((kq[:, ax], (P[fn], fn)), shape=(n, len(m.owner))) for ax in (0, 1)]
+    return G[0], G[1], Nq[0], Nq[1]
+
+
+def _lsq_gradient_faces(m: _FVMesh):
+    """`_lsq_gradient` for large meshes, the same operators built face by face: the 2×2
+    normal matrices summed by bincount and inverted in closed form, the CSR arrays of G
+    written directly (the diagonal summed per cell), N as one entry per Neumann face."""
+    n, nf = len(m.area), len(m.owner)
+    inner = m.neigh >= 0
+    P = m.owner
+    fi = np.flatnonzero(inner)
+    N = m.neigh[fi]
+    xo = m.mid.copy()
+    xo[fi] = m.centroid[N]
+    d = xo - m.centroid[P]
+    dist2 = (d * d).sum(axis=1)
+    neu = (~inner) & (m.kind != OUTLET)
+    unit_n = m.S / np.linalg.norm(m.S, axis=1)[:, None]
+    rows = np.where(neu[:, None], unit_n, d / np.sqrt(dist2)[:, None])
+    rx, ry = rows[:, 0], rows[:, 1]
+
+    def per_cell(w):
+        return np.bincount(P, w, n) + np.bincount(N, w[fi], n)
+
+    mxx, mxy, myy = per_cell(rx * rx), per_cell(rx * ry), per_cell(ry * ry)
+    det = mxx * myy - mxy * mxy
+    ixx, ixy, iyy = myy / det, -mxy / det, mxx / det
+
+    def times_inverse(cells, v):
+        return np.column_stack([ixx[cells] * v[:, 0] + ixy[cells] * v[:, 1],
+                                ixy[cells] * v[:, 0] + iyy[cells] * v[:, 1]])
+
+    w = d / dist2[:, None]
+    kP = times_inverse(P, w)
+    kN = times_inverse(N, w[fi])
+    fd = np.flatnonzero(m.kind == OUTLET)
+    r = np.concatenate([P[fi], N, np.arange(n)])
+    c = np.concatenate([N, P[fi], np.arange(n)])
+    order = np.argsort(r, kind="stable")
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))])
+    G = []
+    for ax in (0, 1):
+        diag = (np.bincount(N, kN[:, ax], n) - np.bincount(P[fi], kP[fi, ax], n)
+                - np.bincount(P[fd], kP[fd, ax], n))
+        v = np.concatenate([kP[fi, ax], -kN[:, ax], diag])
+        G.append(sp.csr_matrix((v[order], c[order], indptr), shape=(n, n)))
+    fn = np.flatnonzero(neu)
+    kq = times_inverse(P[fn], unit_n[fn])
+    colptr = np.concatenate([[0], np.cumsum(neu)])
+    Nq = [sp.csc_matrix((kq[:, ax], P[fn], colptr), shape=(n, nf)) for ax in (0, 1)]
     return G[0], G[1], Nq[0], Nq[1]
 
 

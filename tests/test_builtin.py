@@ -303,3 +303,17 @@ def test_large_mesh_assembly_matches_the_sparse_products(monkeypatch):
     phi, iters, ok = builtin.right_gmres(new._apply, new._precondition, ax)
     assert ok and 0 < iters < builtin.GMRES_RESTART
     assert np.abs(phi - exact).max() <= 1e-6 * np.abs(exact).max()
+
+
+def test_large_mesh_gradient_matches_the_small_mesh_one(monkeypatch):
+    """`_lsq_gradient_faces` (above ND_ABOVE) gives the operators of `_lsq_gradient`."""
+    import cfd.builtin as builtin
+
+    m = builtin.BuiltinSolver(CYL, mesh_size=0.6, near_size=0.1).m
+    ref = builtin._lsq_gradient(m)
+    monkeypatch.setattr(builtin, "ND_ABOVE", 0)
+    new = builtin._lsq_gradient(m)
+    for a, b in zip(ref, new, strict=True):
+        assert a.shape == b.shape
+        assert abs(a - b).max() <= 1e-12 * abs(a).max()
+    assert (new[0] != 0).nnz == (ref[0] != 0).nnz
