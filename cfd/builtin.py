@@ -89,7 +89,8 @@ ND_ABOVE = 50_000
 #: Cells per leaf of `nested_dissection`'s bisection tree.
 ND_LEAF = 64
 LINEAR_SOLVER_ND = ("right-preconditioned gmres (rtol 1e-8, the matrix applied face by face) "
-                    "with SuperLU (geometric nested dissection) of the two-point part")
+                    "with a single-precision SuperLU (geometric nested dissection) of the "
+                    "two-point part")
 #: A boundary face lies on a pier wall when its midpoint is between 0.9 r and r from the pier
 #: centre (a wall chord of up to ~50° has its midpoint beyond 0.9 r).
 WALL_CHORD_MIN = 0.9
@@ -568,7 +569,9 @@ class _Potential:
             self.perm = nested_dissection(m.centroid, sp.coo_matrix((v, (r, c)), shape=(n, n)))
             inv = np.empty(n, dtype=np.int64)
             inv[self.perm] = np.arange(n)
-            A0p = sp.csc_matrix((v, (inv[r], inv[c])), shape=(n, n))
+            # single precision: a preconditioner needs no more, and its triangular solves
+            # move half the bytes (GMRES keeps the double-precision residual)
+            A0p = sp.csc_matrix((v.astype(np.float32), (inv[r], inv[c])), shape=(n, n))
             spec, self.linear_solver = "NATURAL", LINEAR_SOLVER_ND
         else:
             Tx, Ty = sp.diags(T[fid, 0]), sp.diags(T[fid, 1])
@@ -580,6 +583,7 @@ class _Potential:
             spec, self.linear_solver = "MMD_AT_PLUS_A", LINEAR_SOLVER
         with _blas_threads(n):
             self.lu = spla.splu(A0p, permc_spec=spec, options={"SymmetricMode": True})
+        self.lu_dtype = A0p.dtype
         self.setup_seconds = time.perf_counter() - t0
         self._phi = None
         self._lines = None
@@ -604,7 +608,7 @@ class _Potential:
 
     def _precondition(self, r):
         out = np.empty_like(r)
-        out[self.perm] = self.lu.solve(r[self.perm])
+        out[self.perm] = self.lu.solve(r[self.perm].astype(self.lu_dtype, copy=False))
         return out
 
     def solve(self, ud_face: np.ndarray):

@@ -296,9 +296,10 @@ def test_large_mesh_assembly_matches_the_sparse_products(monkeypatch):
     ax = ref.A @ x
     assert np.abs(new.A @ x - ax).max() <= 1e-12 * np.abs(ax).max()
     assert np.abs(new._correction(x) - ref.K @ x).max() <= 1e-12 * np.abs(ref.K @ x).max()
-    two_point = (ref.Dv @ ref.C).tocsr()[new.perm][:, new.perm]
+    two_point = (ref.Dv @ ref.C).tocsr()
     y = np.random.default_rng(2).standard_normal(len(x))
-    assert np.allclose(new.lu.solve(two_point @ y), y, rtol=0, atol=1e-9 * np.abs(y).max())
+    assert new.lu_dtype == np.float32                  # a single-precision preconditioner
+    assert np.abs(new._precondition(two_point @ y) - y).max() <= 1e-4 * np.abs(y).max()
     exact = spla.spsolve(ref.A.tocsc(), ax)
     phi, iters, ok = builtin.right_gmres(new._apply, new._precondition, ax)
     assert ok and 0 < iters < builtin.GMRES_RESTART
