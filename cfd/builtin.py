@@ -16,7 +16,8 @@ fast zones beside the piers and the slow wake behind them.
    gradient (boundary rows: the known normal gradient, the outlet value) minus u_d.
    Linear solver: GMRES on the full matrix, preconditioned by a sparse LU (SuperLU, after a
    reverse Cuthill-McKee renumbering, MMD ordering; above ND_ABOVE cells after a geometric
-   nested dissection, BLAS on one thread) of the symmetric two-point part; about ten
+   nested dissection, BLAS on one thread, single precision, the full matrix applied face by
+   face and GMRES preconditioned on the right) of the symmetric two-point part; about ten
    iterations (timings and the pyamg comparison: benchmarks/README.md).
 
 2. Wake (`WakeParams`). Each pier sheds the turbulent plane wake of Schlichting's similarity
