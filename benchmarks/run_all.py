@@ -169,10 +169,14 @@ def cfd(quick: bool) -> None:
     py = sys.executable
     builtin = _summary(run("builtin CFD", [py, str(HERE / "bench_cfd.py")])[1])
     if "builtin_335k_total_s" in builtin:
-        total = float(builtin["builtin_335k_total_s"])
-        row(f"builtin solver, {builtin.get('builtin_335k_cells', '?')} cells, incl. meshing",
-            f"{total:.2f} s (mesh {builtin.get('mesh_s', '?')} s)", target="≤ 5 s",
-            met=total <= 5)
+        cells = builtin.get("builtin_335k_cells", "?")
+        for kind, key, mesh in (("wall", "builtin_335k_total_s", "mesh_s"),
+                                ("CPU", "builtin_335k_cpu_s", "mesh_cpu_s")):
+            if key in builtin:
+                total = float(builtin[key])
+                row(f"builtin solver, {cells} cells, incl. meshing ({kind})",
+                    f"{total:.2f} s (mesh {builtin.get(mesh, '?')} s)", target="≤ 5 s",
+                    met=total <= 5)
     else:
         row("builtin solver ~335k cells incl. meshing", "no SUMMARY line", target="≤ 5 s")
     if shutil.which("potentialFoam") is None:
