@@ -190,8 +190,8 @@ class WakeParams:
 #: without the bubble 0.995): a stagnant bubble 0.9 D long and 0.8 D wide with edges 0.07 D
 #: thick, a far wake of C_D 0.14 (the legacy URANS set-up's single-pier drag, 0.13; the fixed
 #: set-up gives 0.84, so this fit awaits the recomputed training set, data/references/README.md)
-#: that spreads with an ambient eddy viscosity, wakes along the potential streamlines. The validation layouts'
-#: figures are in results/crosscheck/report.md. The workflow's and the CLI's default;
+#: that spreads with an ambient eddy viscosity, wakes along the potential streamlines. The
+#: validation layouts' figures are in results/crosscheck/report.md. The workflow's and the CLI's default;
 #: `WakeParams()` is the textbook law.
 CALIBRATED_WAKE = WakeParams(cd=0.14, k_width=0.2665, x_origin=3.8872, near_factor=2.1145,
                              near_length=2.9955, follow_flow=True, ambient_nu=0.0018,
