@@ -191,8 +191,8 @@ class WakeParams:
 #: thick, a far wake of C_D 0.14 (the legacy URANS set-up's single-pier drag, 0.13; the fixed
 #: set-up gives 0.84, so this fit awaits the recomputed training set, data/references/README.md)
 #: that spreads with an ambient eddy viscosity, wakes along the potential streamlines. The
-#: validation layouts' figures are in results/crosscheck/report.md. The workflow's and the CLI's default;
-#: `WakeParams()` is the textbook law.
+#: validation layouts' figures are in results/crosscheck/report.md. The workflow's and the
+#: CLI's default; `WakeParams()` is the textbook law.
 CALIBRATED_WAKE = WakeParams(cd=0.14, k_width=0.2665, x_origin=3.8872, near_factor=2.1145,
                              near_length=2.9955, follow_flow=True, ambient_nu=0.0018,
                              bubble=0.7981, bubble_length=0.9037, bubble_width=0.7902,
