@@ -337,3 +337,21 @@ def test_config_upper_bounds_fail_on_start(tmp_path):
     proc = snakemake(make_workdir(tmp_path / "w", big), "-n", "results/tiny_static")
     assert proc.returncode != 0 and "tiny_static.ga.population: 100000000 is above" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_the_crosscheck_never_reruns_openfoam_over_the_committed_references():
+    """data/references/ is a source: the crosscheck's plan has no `reference` job even when
+    forced, and `references` writes its fresh runs under results/references/ only."""
+    def dry(*targets):
+        proc = subprocess.run(
+            [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(ROOT), "-c1",
+             "-n", "--nolock", *targets], check=False, capture_output=True, text=True,
+            timeout=300)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        return proc.stdout + proc.stderr
+
+    plan = dry("crosscheck", "--forcerun", "crosscheck")
+    assert "rule crosscheck:" in plan and "rule reference:" not in plan
+    fresh = dry("references", "--forcerun", "reference")
+    assert "rule reference:" in fresh and "results/references/tandem_3d.json" in fresh
+    assert "output: data/references" not in fresh
