@@ -538,3 +538,66 @@ def tree_paths(pred, a, b, scratch):
                 break
             x = pred[x]
     return out[:n], ends
+
+
+# --- whole-population operator glue (no random draws) ------------------------------------------
+@njit(cache=True)
+def pair_common_kernel(cat, ends, first, second, scratch):
+    """`common_kernel` for pairs of paths of one joined population: per pair k the indices
+    (ia, ib) of the cells paths first[k] and second[k] share, their ends excluded (ib: the last
+    visit), in the order of the first; joined, with each pair's end index."""
+    count = len(first)
+    total = 0
+    for s in range(count):
+        x = first[s]
+        total += ends[x] - (ends[x - 1] if x > 0 else 0)
+    ia = np.empty(total, dtype=np.int64)
+    ib = np.empty(total, dtype=np.int64)
+    out_ends = np.empty(count, dtype=np.int64)
+    n = 0
+    for s in range(count):
+        x, y = first[s], second[s]
+        a0 = ends[x - 1] if x > 0 else 0
+        a1 = ends[x]
+        b0 = ends[y - 1] if y > 0 else 0
+        b1 = ends[y]
+        for j in range(b0 + 1, b1 - 1):
+            scratch[cat[j]] = j - b0
+        for i in range(a0 + 1, a1 - 1):
+            hit = scratch[cat[i]]
+            if hit >= 0:
+                ia[n] = i - a0
+                ib[n] = hit
+                n += 1
+        for j in range(b0 + 1, b1 - 1):
+            scratch[cat[j]] = -1
+        out_ends[s] = n
+    return ia[:n], ib[:n], out_ends
+
+
+@njit(cache=True)
+def splice_kernel(src, seg_lo, seg_hi, cut, scratch, start, goal, coords, blocked, move_ok,
+                  pow3, check_moves):
+    """Children spliced from pieces of one buffer: child c is src[seg_lo[c, s]:seg_hi[c, s]]
+    for s in order (empty where hi ≤ lo); then, when `cut`, `cut_loops_kernel`, and
+    `valid_kernel`. Returns the children joined, their ends and which are valid."""
+    count, width = seg_lo.shape
+    total = 0
+    for c in range(count):
+        for s in range(width):
+            total += max(seg_hi[c, s] - seg_lo[c, s], 0)
+    raw = np.empty(total, dtype=np.int64)
+    raw_ends = np.empty(count, dtype=np.int64)
+    n = 0
+    for c in range(count):
+        for s in range(width):
+            for x in range(seg_lo[c, s], seg_hi[c, s]):
+                raw[n] = src[x]
+                n += 1
+        raw_ends[c] = n
+    if cut:
+        out, out_ends, _ = cut_loops_kernel(raw, raw_ends, scratch)
+    else:
+        out, out_ends = raw, raw_ends
+    ok = valid_kernel(out, out_ends, start, goal, coords, blocked, move_ok, pow3, check_moves)
+    return out, out_ends, ok

@@ -23,7 +23,13 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from planning import kernels
-from planning.paths import cut_and_check, free_around, interpolate, joined
+from planning.paths import (
+    cut_and_check,
+    free_around,
+    interpolate,
+    interpolate_joined,
+    joined,
+)
 from planning.selection import (
     exempt_count,
     migration_pairs,
@@ -112,6 +118,44 @@ def finish_many(candidates, problem) -> list:
 
 def splice(*parts) -> np.ndarray:
     return np.concatenate(parts)
+
+
+def _joined_population(paths):
+    """The paths joined (`planning.paths.joined`), each one's start and end index."""
+    cat, ends = joined(paths)
+    starts = np.empty_like(ends)
+    starts[:1] = 0
+    starts[1:] = ends[:-1]
+    return cat, starts, ends
+
+
+def _common_picks(cat, ends, first, second, problem, rng):
+    """For pairs (first[k], second[k]) of joined paths: which share a cell (start and goal
+    excluded) and, for those, one shared cell drawn uniformly (one ``rng.integers(count)`` per
+    such pair, in pair order): its index in each path, ((ia, ib), has)."""
+    ia, ib, offs = kernels.pair_common_kernel(cat, ends, first, second, problem.grid.scratch)
+    counts = np.diff(offs, prepend=0)
+    has = counts > 0
+    at = offs[has] - counts[has] + rng.integers(0, counts[has])
+    return (ia[at], ib[at]), has
+
+
+def _splice_many(src, seg_lo, seg_hi, problem) -> list:
+    """Children src[seg_lo[c, s]:seg_hi[c, s]] joined over s, loop-cut (when
+    ``problem.remove_loops``) and validated in one kernel call (`planning.kernels.splice_kernel`);
+    read-only views, None where invalid."""
+    grid = problem.grid
+    out, ends, ok = kernels.splice_kernel(
+        src, np.ascontiguousarray(seg_lo, dtype=np.int64),
+        np.ascontiguousarray(seg_hi, dtype=np.int64), bool(problem.remove_loops),
+        grid.scratch, int(problem.start_cell), int(problem.goal_cell), grid.coords,
+        grid.blocked, grid.move_table, grid.pow3, grid.check_moves)
+    out.flags.writeable = False
+    children, lo = [], 0
+    for hi, good in zip(ends.tolist(), ok.tolist(), strict=True):
+        children.append(out[lo:hi] if good else None)
+        lo = hi
+    return children
 
 
 def _bridge(jobs, problem, rng, attempts: int) -> list:
@@ -367,26 +411,28 @@ def path_costs(paths, problem, weights, flow_penalty: float = 0.0) -> np.ndarray
 
 
 # --- migration (Eqs. 4 and 8) -----------------------------------------------------------------
-def _graft(immigrant, emigrant, common, rng):
-    """The immigrant's front up to a random common node + the emigrant's rest; None if the two
-    share no cell (start and goal excluded; ``common``: their `Grid.common_nodes`)."""
-    ia, ib = common
-    if not len(ia):
-        return None
-    k = int(rng.integers(len(ia)))
-    return splice(immigrant[:ia[k]], emigrant[ib[k]:])
-
-
-def _change_paths(pairs, problem, params, rng) -> list:
-    """T(·) of Eq. 8 for many (immigrant, emigrant) pairs: graft at a random common node, or,
-    without one, bridge a random front segment of the immigrant to a random node of the
-    emigrant by interpolation (``params.bridge_attempts`` draws)."""
-    common = problem.grid.common_nodes_many([a for a, _ in pairs], [b for _, b in pairs])
-    out = [_graft(a, b, c, rng) for (a, b), c in zip(pairs, common, strict=True)]
-    out = finish_many(out, problem)
+def _change_paths(pool, pairs, problem, params, rng) -> list:
+    """T(·) of Eq. 8 for many (immigrant, emigrant) index pairs into `pool`: the immigrant's
+    front up to a random common node (start and goal excluded) + the emigrant's rest, or,
+    without one (or when that child is invalid), a random front segment of the immigrant
+    bridged to a random node of the emigrant by interpolation (``params.bridge_attempts``
+    draws). The grafts of all pairs are one kernel call each (`_common_picks`,
+    `_splice_many`)."""
+    if not pairs:
+        return []
+    cat, starts, ends = _joined_population(pool)
+    first, second = np.array(pairs, dtype=np.int64).reshape(-1, 2).T
+    (ia, ib), has = _common_picks(cat, ends, first, second, problem, rng)
+    a, b = first[has], second[has]
+    grafts = _splice_many(cat, np.stack([starts[a], starts[b] + ib], axis=1),
+                          np.stack([starts[a] + ia, ends[b]], axis=1), problem)
+    out = [None] * len(pairs)
+    for k, child in zip(np.flatnonzero(has).tolist(), grafts, strict=True):
+        out[k] = child
     lonely = [k for k, c in enumerate(out) if c is None]
     if lonely:
-        bridged = _bridge([pairs[k] for k in lonely], problem, rng, int(params.bridge_attempts))
+        jobs = [(pool[first[k]], pool[second[k]]) for k in lonely]
+        bridged = _bridge(jobs, problem, rng, int(params.bridge_attempts))
         for k, child in zip(lonely, bridged, strict=True):
             out[k] = child
     return out
@@ -395,7 +441,7 @@ def _change_paths(pairs, problem, params, rng) -> list:
 def change_path(immigrant: np.ndarray, emigrant: np.ndarray, problem, params, rng):
     """T(·) of Eq. 8: the immigrant learns the emigrant's later part (see `_change_paths`);
     None when no valid path results."""
-    return _change_paths([(immigrant, emigrant)], problem, params, rng)[0]
+    return _change_paths([immigrant, emigrant], [(0, 1)], problem, params, rng)[0]
 
 
 def migrate(population, costs, problem, params, rng, elite=None):
@@ -409,10 +455,9 @@ def migrate(population, costs, problem, params, rng, elite=None):
         pool_costs = np.append(pool_costs, elite[1])
     n = len(population)
     chosen = [(k, j) for k, j in migration_pairs(pool_costs, params, rng) if k < n]
-    pairs = [(population[k], pool[j]) for k, j in chosen]
     who = [k for k, _ in chosen]
     out = list(population)
-    for k, child in zip(who, _change_paths(pairs, problem, params, rng), strict=True):
+    for k, child in zip(who, _change_paths(pool, chosen, problem, params, rng), strict=True):
         if child is not None:
             out[k] = child
     return out
@@ -425,26 +470,33 @@ migrate.sees_elite = True
 def _cross_pairs(population, pairs, problem, params, rng, join: bool):
     """Exchange the tails of each pair at a random common node (start and goal excluded);
     without one, if `join`, a front segment of each parent is joined to a back segment of
-    the other by interpolation (``params.crossover_attempts`` draws), else no cross."""
+    the other by interpolation (``params.crossover_attempts`` draws), else no cross. The
+    common nodes, splices, loop removal and checks of all pairs are one kernel call each
+    (`planning.kernels.pair_common_kernel`, `splice_kernel`)."""
     out = list(population)
-    children, slots, lonely = [], [], []
-    common = problem.grid.common_nodes_many([population[i] for i, _ in pairs],
-                                            [population[j] for _, j in pairs])
-    for (i, j), (ia, ib) in zip(pairs, common, strict=True):
-        a, b = population[i], population[j]
-        if len(ia):
-            k = int(rng.integers(len(ia)))
-            children += [splice(a[:ia[k]], b[ib[k]:]), splice(b[:ib[k]], a[ia[k]:])]
-            slots += [i, j]
-        elif join:
-            lonely.append((i, j))
-    done = finish_many(children, problem)
-    if lonely:
-        jobs = []
-        for i, j in lonely:
-            jobs += [(population[i], population[j]), (population[j], population[i])]
-        done += _bridge(jobs, problem, rng, int(params.crossover_attempts))
-        slots += [s for pair in lonely for s in pair]
+    if not pairs:
+        return out
+    cat, starts, ends = _joined_population(population)
+    first, second = np.array(pairs, dtype=np.int64).T
+    pick, has = _common_picks(cat, ends, first, second, problem, rng)
+    a, b = first[has], second[has]
+    ia, ib = pick
+    # child 1: a[:ia] + b[ib:], child 2: b[:ib] + a[ia:], interleaved per pair
+    seg_lo = np.stack([np.stack([starts[a], starts[b] + ib], axis=1),
+                       np.stack([starts[b], starts[a] + ia], axis=1)], axis=1).reshape(-1, 2)
+    seg_hi = np.stack([np.stack([starts[a] + ia, ends[b]], axis=1),
+                       np.stack([starts[b] + ib, ends[a]], axis=1)], axis=1).reshape(-1, 2)
+    done = _splice_many(cat, seg_lo, seg_hi, problem)
+    slots = np.stack([a, b], axis=1).ravel().tolist()
+    if join:
+        lonely = [(i, j) for i, j, h in zip(first.tolist(), second.tolist(), has.tolist(),
+                                            strict=True) if not h]
+        if lonely:
+            jobs = []
+            for i, j in lonely:
+                jobs += [(population[i], population[j]), (population[j], population[i])]
+            done += _bridge(jobs, problem, rng, int(params.crossover_attempts))
+            slots += [s for pair in lonely for s in pair]
     for slot, child in zip(slots, done, strict=True):
         if child is not None:
             out[slot] = child
@@ -490,16 +542,19 @@ def _replace_segments(paths, problem, rng) -> list:
     and straighten the stretch), else a random cell of their bounding box grown by
     `MUTATION_MARGIN` cells (a blocked one replaced by a free cell around it, as in Eq. 3)."""
     grid = problem.grid
-    count = len(paths)
-    out = [None] * count
-    live = [k for k, p in enumerate(paths) if len(p) >= 3]
-    if not live:
+    out = [None] * len(paths)
+    if not out:
         return out
-    sizes = np.array([len(paths[k]) for k in live])
+    cat, starts, ends = _joined_population(paths)
+    lengths = ends - starts
+    live = np.flatnonzero(lengths >= 3)
+    if not len(live):
+        return out
+    sizes = lengths[live]
     i = rng.integers(0, sizes - 2)
     j = rng.integers(i + 2, sizes)
-    a_num = np.array([paths[k][x] for k, x in zip(live, i.tolist(), strict=True)])
-    b_num = np.array([paths[k][x] for k, x in zip(live, j.tolist(), strict=True)])
+    a_num = cat[starts[live] + i]
+    b_num = cat[starts[live] + j]
     a, b = grid.coords[a_num], grid.coords[b_num]
     kind = rng.random(len(live))
     corner = _octile_corners(a, b, rng)
@@ -514,14 +569,35 @@ def _replace_segments(paths, problem, rng) -> list:
         rep, found = free_around(mid[hit], a[hit], b[hit], grid, rng)
         mid[hit] = np.where(found, rep, a_num[hit])
     direct = (kind < DIRECT_SHARE) | (mid == a_num) | (mid == b_num)
-    seeds = [np.array([x, y]) if d else np.array([x, m, y])
-             for x, m, y, d in zip(a_num.tolist(), mid.tolist(), b_num.tolist(),
-                                   direct.tolist(), strict=True)]
-    pieces = interpolate(seeds, grid, rng)
-    for k, x, y, piece in zip(live, i.tolist(), j.tolist(), pieces, strict=True):
-        if piece is not None:
-            out[k] = splice(paths[k][:x], piece, paths[k][y + 1:])
-    return finish_many(out, problem)
+    # the seeds a → b (direct) or a → mid → b, joined
+    seed_sizes = np.where(direct, 2, 3)
+    seed_ends = np.cumsum(seed_sizes)
+    nodes = np.empty(int(seed_ends[-1]), dtype=np.int64)
+    nodes[seed_ends - seed_sizes] = a_num
+    nodes[seed_ends - 1] = b_num
+    nodes[(seed_ends - 2)[~direct]] = mid[~direct]
+    pieces, piece_ends, alive, bad = interpolate_joined(nodes, seed_sizes, grid, rng)
+    piece_starts = piece_ends - np.diff(piece_ends, prepend=0)
+    src, offset = [cat, pieces], len(cat) + len(pieces)
+    piece_lo = piece_starts + len(cat)
+    piece_hi = piece_ends + len(cat)
+    for s in np.flatnonzero(alive & bad).tolist():
+        fixed = grid.unsqueeze(pieces[piece_starts[s]:piece_ends[s]])
+        if fixed is None:
+            alive[s] = False
+            continue
+        src.append(fixed)
+        piece_lo[s], piece_hi[s] = offset, offset + len(fixed)
+        offset += len(fixed)
+    # children: path[:i] + piece + path[j + 1:]
+    done = np.flatnonzero(alive)
+    first = starts[live[done]]
+    seg_lo = np.stack([first, piece_lo[done], first + j[done] + 1], axis=1)
+    seg_hi = np.stack([first + i[done], piece_hi[done], ends[live[done]]], axis=1)
+    children = _splice_many(np.concatenate(src), seg_lo, seg_hi, problem)
+    for k, child in zip(live[done].tolist(), children, strict=True):
+        out[k] = child
+    return out
 
 
 def replace_segment(path: np.ndarray, problem, rng) -> np.ndarray | None:

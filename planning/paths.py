@@ -82,6 +82,9 @@ class Grid:
         self.turn_cost[np.ix_(codes, codes)] = turn_costs(self.ndim)
         self.scratch = np.full(self.size, -1, dtype=np.int64)
         self.move_ok = clearance_table(~blocked, clearance)
+        #: what the kernels take: whether moves are judged, and the table (a stand-in if not)
+        self.check_moves = self.move_ok is not None
+        self.move_table = self.move_ok if self.check_moves else _NO_TABLE
         self._routes: dict = {}
 
     # --- conversions -------------------------------------------------------------------------
@@ -356,15 +359,7 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     sizes = np.fromiter((len(s) for s in seeds), dtype=np.int64, count=count)
     nodes = (np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds]) if sizes.sum()
              else np.zeros(0, dtype=np.int64))
-    budgets = (np.full(1, -1.0) if budgets is None
-               else np.asarray(budgets, dtype=float).reshape(count))
-    levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
-    check = grid.move_ok is not None
-    out, ends, alive, bad = kernels.interpolate_kernel(
-        nodes, sizes, budgets, grid.coords, grid.blocked, grid.depth, grid.hi, grid.strides,
-        levels, rng, _AROUND_CHUNK, grid.move_ok if check else _NO_TABLE, grid.pow3, check,
-        np.zeros(0, dtype=np.int32 if grid.size < 2**31 else np.int64))
-    out.flags.writeable = False
+    out, ends, alive, bad = interpolate_joined(nodes, sizes, grid, rng, budgets)
     pieces = []
     a = 0
     for b, ok, squeezed in zip(ends.tolist(), alive.tolist(), bad.tolist(), strict=True):
@@ -376,6 +371,22 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
             pieces.append(out[a:b])
         a = b
     return pieces
+
+
+def interpolate_joined(nodes, sizes, grid: Grid, rng: np.random.Generator, budgets=None):
+    """`interpolate` of the seeds nodes[..] of lengths `sizes` (joined, int64): the pieces
+    joined (read-only; a failed seed's piece empty), each piece's end index, which succeeded
+    and which still break the clearance rule (to be passed through `Grid.unsqueeze`)."""
+    count = len(sizes)
+    budgets = (np.full(1, -1.0) if budgets is None
+               else np.asarray(budgets, dtype=float).reshape(count))
+    levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
+    out, ends, alive, bad = kernels.interpolate_kernel(
+        nodes, sizes, budgets, grid.coords, grid.blocked, grid.depth, grid.hi, grid.strides,
+        levels, rng, _AROUND_CHUNK, grid.move_table, grid.pow3, grid.check_moves,
+        np.zeros(0, dtype=np.int32 if grid.size < 2**31 else np.int64))
+    out.flags.writeable = False
+    return out, ends, alive, bad
 
 
 def connect(a: tuple, b: tuple, blocked: np.ndarray, rng: np.random.Generator,
