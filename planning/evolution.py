@@ -86,15 +86,15 @@ class _CostCache:
         self.alive: list = []
 
     def costs(self, population: list) -> np.ndarray:
-        missing = [ind for ind in population if id(ind) not in self.known]
+        ids = list(map(id, population))
+        known = self.known
+        missing = {i: ind for i, ind in zip(ids, population, strict=True) if i not in known}
         if missing:
-            unique = list({id(ind): ind for ind in missing}.values())
-            values = np.asarray(self.recipe.evaluate(unique, self.problem, self.params),
-                                dtype=float)
-            for ind, value in zip(unique, values, strict=True):
-                self.known[id(ind)] = float(value)
+            values = np.asarray(self.recipe.evaluate(list(missing.values()), self.problem,
+                                                     self.params), dtype=float)
+            known.update(zip(missing, values.tolist(), strict=True))
         self.alive.append(population)  # keep objects alive so their ids stay unique
-        return np.array([self.known[id(ind)] for ind in population], dtype=float)
+        return np.fromiter(map(known.__getitem__, ids), dtype=float, count=len(ids))
 
     def reset(self, population: list) -> None:
         keep = {id(ind): self.known[id(ind)] for ind in population if id(ind) in self.known}

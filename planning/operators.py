@@ -23,11 +23,13 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from planning import kernels
+from planning import paths as paths_module
 from planning.paths import (
     cut_and_check,
     free_around,
+    cell_proto,
     interpolate,
-    interpolate_joined,
+    interpolation_levels,
     joined,
 )
 from planning.selection import (
@@ -199,10 +201,11 @@ def _graph_pieces(pairs, problem, rng) -> list:
     random so the fallback carries no knowledge of the route start → goal)."""
     grid = problem.grid
     out = [None] * len(pairs)
-    gaps = [int(np.abs(grid.coords[a] - grid.coords[b]).max()) for a, b in pairs]
+    ab = np.array(pairs, dtype=np.int64).reshape(-1, 2)
+    gaps = np.abs(grid.coords[ab[:, 0]] - grid.coords[ab[:, 1]]).max(axis=1).tolist()
     chunk = int(min(GRAPH_CHUNK, max(1, GRAPH_CHUNK_CELLS // grid.size)))
-    exact = sorted(range(len(pairs)),
-                   key=lambda k: gaps[k])[:max(GRAPH_MIN_EXACT, GRAPH_WORK // grid.size)]
+    exact = np.argsort(gaps, kind="stable")[:max(GRAPH_MIN_EXACT, GRAPH_WORK // grid.size)]
+    exact = exact.tolist()
     for c0 in range(0, len(exact), chunk):
         part = exact[c0:c0 + chunk]
         sources = sorted({pairs[k][0] for k in part})
@@ -546,55 +549,21 @@ def _replace_segments(paths, problem, rng) -> list:
     if not out:
         return out
     cat, starts, ends = _joined_population(paths)
-    lengths = ends - starts
-    live = np.flatnonzero(lengths >= 3)
-    if not len(live):
-        return out
-    sizes = lengths[live]
-    i = rng.integers(0, sizes - 2)
-    j = rng.integers(i + 2, sizes)
-    a_num = cat[starts[live] + i]
-    b_num = cat[starts[live] + j]
-    a, b = grid.coords[a_num], grid.coords[b_num]
-    kind = rng.random(len(live))
-    corner = _octile_corners(a, b, rng)
-    lo = np.maximum(np.minimum(a, b) - MUTATION_MARGIN, 1)
-    hi = np.minimum(np.maximum(a, b) + MUTATION_MARGIN, grid.hi)
-    boxed = rng.integers(lo, hi + 1)
-    use_corner = (kind >= DIRECT_SHARE) & (kind < DIRECT_SHARE + CORNER_SHARE)
-    mid_c = np.where(use_corner[:, None], corner, boxed)
-    mid = grid.number(mid_c)
-    hit = np.flatnonzero(grid.blocked[mid] & (kind >= DIRECT_SHARE))
-    if len(hit):
-        rep, found = free_around(mid[hit], a[hit], b[hit], grid, rng)
-        mid[hit] = np.where(found, rep, a_num[hit])
-    direct = (kind < DIRECT_SHARE) | (mid == a_num) | (mid == b_num)
-    # the seeds a → b (direct) or a → mid → b, joined
-    seed_sizes = np.where(direct, 2, 3)
-    seed_ends = np.cumsum(seed_sizes)
-    nodes = np.empty(int(seed_ends[-1]), dtype=np.int64)
-    nodes[seed_ends - seed_sizes] = a_num
-    nodes[seed_ends - 1] = b_num
-    nodes[(seed_ends - 2)[~direct]] = mid[~direct]
-    pieces, piece_ends, alive, bad = interpolate_joined(nodes, seed_sizes, grid, rng)
-    piece_starts = piece_ends - np.diff(piece_ends, prepend=0)
+    live, seg_lo, seg_hi, pieces, _, alive, bad = kernels.replace_segments_kernel(
+        cat, starts, ends, grid.coords, grid.blocked, grid.depth, grid.hi, grid.strides, rng,
+        paths_module._AROUND_CHUNK, interpolation_levels(grid), grid.move_table, grid.pow3,
+        grid.check_moves, cell_proto(grid), MUTATION_MARGIN, DIRECT_SHARE, CORNER_SHARE)
     src, offset = [cat, pieces], len(cat) + len(pieces)
-    piece_lo = piece_starts + len(cat)
-    piece_hi = piece_ends + len(cat)
     for s in np.flatnonzero(alive & bad).tolist():
-        fixed = grid.unsqueeze(pieces[piece_starts[s]:piece_ends[s]])
+        fixed = grid.unsqueeze(pieces[seg_lo[s, 1] - len(cat):seg_hi[s, 1] - len(cat)])
         if fixed is None:
             alive[s] = False
             continue
         src.append(fixed)
-        piece_lo[s], piece_hi[s] = offset, offset + len(fixed)
+        seg_lo[s, 1], seg_hi[s, 1] = offset, offset + len(fixed)
         offset += len(fixed)
-    # children: path[:i] + piece + path[j + 1:]
     done = np.flatnonzero(alive)
-    first = starts[live[done]]
-    seg_lo = np.stack([first, piece_lo[done], first + j[done] + 1], axis=1)
-    seg_hi = np.stack([first + i[done], piece_hi[done], ends[live[done]]], axis=1)
-    children = _splice_many(np.concatenate(src), seg_lo, seg_hi, problem)
+    children = _splice_many(np.concatenate(src), seg_lo[done], seg_hi[done], problem)
     for k, child in zip(live[done].tolist(), children, strict=True):
         out[k] = child
     return out

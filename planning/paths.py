@@ -380,13 +380,22 @@ def interpolate_joined(nodes, sizes, grid: Grid, rng: np.random.Generator, budge
     count = len(sizes)
     budgets = (np.full(1, -1.0) if budgets is None
                else np.asarray(budgets, dtype=float).reshape(count))
-    levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
     out, ends, alive, bad = kernels.interpolate_kernel(
         nodes, sizes, budgets, grid.coords, grid.blocked, grid.depth, grid.hi, grid.strides,
-        levels, rng, _AROUND_CHUNK, grid.move_table, grid.pow3, grid.check_moves,
-        np.zeros(0, dtype=np.int32 if grid.size < 2**31 else np.int64))
+        interpolation_levels(grid), rng, _AROUND_CHUNK, grid.move_table, grid.pow3,
+        grid.check_moves, cell_proto(grid))
     out.flags.writeable = False
     return out, ends, alive, bad
+
+
+def interpolation_levels(grid: Grid) -> int:
+    """Levels `interpolate` allows: log2(longest side) + `LEVEL_SLACK`."""
+    return math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
+
+
+def cell_proto(grid: Grid) -> np.ndarray:
+    """The dtype of the interpolation's level arrays (int32 on grids below 2**31 cells)."""
+    return np.zeros(0, dtype=np.int32 if grid.size < 2**31 else np.int64)
 
 
 def connect(a: tuple, b: tuple, blocked: np.ndarray, rng: np.random.Generator,
