@@ -701,3 +701,56 @@ def replace_segments_kernel(cat, starts, ends, coords, blocked, depth, shape, st
         seg_hi[s, 1] = base + piece_ends[s]
         seg_lo[s, 2], seg_hi[s, 2] = first + j[s] + 1, ends[live[s]]
     return live, seg_lo, seg_hi, pieces, piece_ends, alive, bad
+
+
+@njit(cache=True)
+def draw_pairs(order, bounds, pc, rng):
+    """`planning.selection.random_pairs` of each group order[bounds[g]:bounds[g + 1]] (one
+    ``rng.permutation``), each pair kept when one ``rng.random()`` < pc (the group's pairs in
+    turn): the kept pairs' first and second members."""
+    first = np.empty(len(order) // 2 + 1, dtype=np.int64)
+    second = np.empty(len(order) // 2 + 1, dtype=np.int64)
+    n = 0
+    for g in range(len(bounds) - 1):
+        perm = rng.permutation(order[bounds[g]:bounds[g + 1]])
+        for t in range(len(perm) // 2):
+            if rng.random() < pc:
+                first[n] = perm[2 * t]
+                second[n] = perm[2 * t + 1]
+                n += 1
+    return first[:n], second[:n]
+
+
+@njit(cache=True)
+def cross_kernel(cat, starts, ends, first, second, both, rng, scratch, cut, start, goal,
+                 coords, blocked, move_ok, pow3, check_moves):
+    """Per pair (first[k], second[k]) of the joined paths: their common cells
+    (`pair_common_kernel`); where there are some, one drawn by ``rng.integers(count)`` (pairs
+    in order) and the child first[:ia] + second[ib:] (and, when `both`, second[:ib] +
+    first[ia:] after it) spliced, loop-cut and checked (`splice_kernel`). Returns the
+    children joined, their ends, which are valid, and which pairs had a common cell."""
+    ia, ib, offs = pair_common_kernel(cat, ends, first, second, scratch)
+    count = len(first)
+    has = np.zeros(count, dtype=np.bool_)
+    per = 2 if both else 1
+    seg_lo = np.empty((per * count, 2), dtype=np.int64)
+    seg_hi = np.empty((per * count, 2), dtype=np.int64)
+    n = 0
+    lo = 0
+    for k in range(count):
+        hits = offs[k] - lo
+        if hits > 0:
+            has[k] = True
+            at = lo + rng.integers(0, hits)
+            x, y = first[k], second[k]
+            seg_lo[n, 0], seg_hi[n, 0] = starts[x], starts[x] + ia[at]
+            seg_lo[n, 1], seg_hi[n, 1] = starts[y] + ib[at], ends[y]
+            n += 1
+            if both:
+                seg_lo[n, 0], seg_hi[n, 0] = starts[y], starts[y] + ib[at]
+                seg_lo[n, 1], seg_hi[n, 1] = starts[x] + ia[at], ends[x]
+                n += 1
+        lo = offs[k]
+    out, out_ends, ok = splice_kernel(cat, seg_lo[:n], seg_hi[:n], cut, scratch, start, goal,
+                                      coords, blocked, move_ok, pow3, check_moves)
+    return out, out_ends, ok, has

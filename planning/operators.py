@@ -35,8 +35,7 @@ from planning.paths import (
 from planning.selection import (
     exempt_count,
     migration_pairs,
-    random_pairs,
-    rank_groups,
+    rank_bounds,
 )
 
 #: rounds of interpolation (the failed connections' layer cells redrawn) before an initial
@@ -131,15 +130,14 @@ def _joined_population(paths):
     return cat, starts, ends
 
 
-def _common_picks(cat, ends, first, second, problem, rng):
-    """For pairs (first[k], second[k]) of joined paths: which share a cell (start and goal
-    excluded) and, for those, one shared cell drawn uniformly (one ``rng.integers(count)`` per
-    such pair, in pair order): its index in each path, ((ia, ib), has)."""
-    ia, ib, offs = kernels.pair_common_kernel(cat, ends, first, second, problem.grid.scratch)
-    counts = np.diff(offs, prepend=0)
-    has = counts > 0
-    at = offs[has] - counts[has] + rng.integers(0, counts[has])
-    return (ia[at], ib[at]), has
+def _children(out, ends, ok) -> list:
+    """Read-only views of the joined children out[ends[c-1]:ends[c]]; None where not ok."""
+    out.flags.writeable = False
+    children, lo = [], 0
+    for hi, good in zip(ends.tolist(), ok.tolist(), strict=True):
+        children.append(out[lo:hi] if good else None)
+        lo = hi
+    return children
 
 
 def _splice_many(src, seg_lo, seg_hi, problem) -> list:
@@ -147,17 +145,27 @@ def _splice_many(src, seg_lo, seg_hi, problem) -> list:
     ``problem.remove_loops``) and validated in one kernel call (`planning.kernels.splice_kernel`);
     read-only views, None where invalid."""
     grid = problem.grid
-    out, ends, ok = kernels.splice_kernel(
+    return _children(*kernels.splice_kernel(
         src, np.ascontiguousarray(seg_lo, dtype=np.int64),
         np.ascontiguousarray(seg_hi, dtype=np.int64), bool(problem.remove_loops),
         grid.scratch, int(problem.start_cell), int(problem.goal_cell), grid.coords,
-        grid.blocked, grid.move_table, grid.pow3, grid.check_moves)
-    out.flags.writeable = False
-    children, lo = [], 0
-    for hi, good in zip(ends.tolist(), ok.tolist(), strict=True):
-        children.append(out[lo:hi] if good else None)
-        lo = hi
-    return children
+        grid.blocked, grid.move_table, grid.pow3, grid.check_moves))
+
+
+def _cross(paths, first, second, both: bool, problem, rng):
+    """For pairs (first[k], second[k]) of `paths`: a random common cell each (start and goal
+    excluded; one ``rng.integers(count)`` per pair that has one, in pair order) and the child
+    first[:ia] + second[ib:] (with `both` also second[:ib] + first[ia:]), loop-cut and checked:
+    the children (None where invalid) in pair order, and which pairs had a common cell
+    (compiled: `planning.kernels.cross_kernel`)."""
+    grid = problem.grid
+    cat, starts, ends = _joined_population(paths)
+    out, out_ends, ok, has = kernels.cross_kernel(
+        cat, starts, ends, np.asarray(first, dtype=np.int64),
+        np.asarray(second, dtype=np.int64), both, rng, grid.scratch,
+        bool(problem.remove_loops), int(problem.start_cell), int(problem.goal_cell),
+        grid.coords, grid.blocked, grid.move_table, grid.pow3, grid.check_moves)
+    return _children(out, out_ends, ok), has
 
 
 def _bridge(jobs, problem, rng, attempts: int) -> list:
@@ -419,16 +427,11 @@ def _change_paths(pool, pairs, problem, params, rng) -> list:
     front up to a random common node (start and goal excluded) + the emigrant's rest, or,
     without one (or when that child is invalid), a random front segment of the immigrant
     bridged to a random node of the emigrant by interpolation (``params.bridge_attempts``
-    draws). The grafts of all pairs are one kernel call each (`_common_picks`,
-    `_splice_many`)."""
+    draws). The grafts of all pairs are one kernel call (`_cross`)."""
     if not pairs:
         return []
-    cat, starts, ends = _joined_population(pool)
     first, second = np.array(pairs, dtype=np.int64).reshape(-1, 2).T
-    (ia, ib), has = _common_picks(cat, ends, first, second, problem, rng)
-    a, b = first[has], second[has]
-    grafts = _splice_many(cat, np.stack([starts[a], starts[b] + ib], axis=1),
-                          np.stack([starts[a] + ia, ends[b]], axis=1), problem)
+    grafts, has = _cross(pool, first, second, False, problem, rng)
     out = [None] * len(pairs)
     for k, child in zip(np.flatnonzero(has).tolist(), grafts, strict=True):
         out[k] = child
@@ -470,27 +473,17 @@ migrate.sees_elite = True
 
 
 # --- crossover (Eq. 10) -----------------------------------------------------------------------
-def _cross_pairs(population, pairs, problem, params, rng, join: bool):
-    """Exchange the tails of each pair at a random common node (start and goal excluded);
-    without one, if `join`, a front segment of each parent is joined to a back segment of
-    the other by interpolation (``params.crossover_attempts`` draws), else no cross. The
-    common nodes, splices, loop removal and checks of all pairs are one kernel call each
-    (`planning.kernels.pair_common_kernel`, `splice_kernel`)."""
+def _cross_pairs(population, first, second, problem, params, rng, join: bool):
+    """Exchange the tails of each pair (first[k], second[k]) at a random common node (start
+    and goal excluded); without one, if `join`, a front segment of each parent is joined to
+    a back segment of the other by interpolation (``params.crossover_attempts`` draws), else
+    no cross. The common nodes, splices, loop removal and checks of all pairs are one kernel
+    call (`_cross`)."""
     out = list(population)
-    if not pairs:
+    if not len(first):
         return out
-    cat, starts, ends = _joined_population(population)
-    first, second = np.array(pairs, dtype=np.int64).T
-    pick, has = _common_picks(cat, ends, first, second, problem, rng)
-    a, b = first[has], second[has]
-    ia, ib = pick
-    # child 1: a[:ia] + b[ib:], child 2: b[:ib] + a[ia:], interleaved per pair
-    seg_lo = np.stack([np.stack([starts[a], starts[b] + ib], axis=1),
-                       np.stack([starts[b], starts[a] + ia], axis=1)], axis=1).reshape(-1, 2)
-    seg_hi = np.stack([np.stack([starts[a] + ia, ends[b]], axis=1),
-                       np.stack([starts[b] + ib, ends[a]], axis=1)], axis=1).reshape(-1, 2)
-    done = _splice_many(cat, seg_lo, seg_hi, problem)
-    slots = np.stack([a, b], axis=1).ravel().tolist()
+    done, has = _cross(population, first, second, True, problem, rng)
+    slots = np.stack([first[has], second[has]], axis=1).ravel().tolist()
     if join:
         lonely = [(i, j) for i, j, h in zip(first.tolist(), second.tolist(), has.tolist(),
                                             strict=True) if not h]
@@ -509,8 +502,9 @@ def _cross_pairs(population, pairs, problem, params, rng, join: bool):
 def crossover_common(population, costs, problem, params, rng):
     """Conventional crossover: pairs from the whole population; with probability Pc the tails
     are exchanged at a random common node (start and goal excluded); no common node, no cross."""
-    pairs = [p for p in random_pairs(np.arange(len(population)), rng) if rng.random() < params.pc]
-    return _cross_pairs(population, pairs, problem, params, rng, join=False)
+    n = len(population)
+    first, second = kernels.draw_pairs(np.arange(n), np.array([0, n]), float(params.pc), rng)
+    return _cross_pairs(population, first, second, problem, params, rng, join=False)
 
 
 def crossover_segmented(population, costs, problem, params, rng):
@@ -518,10 +512,9 @@ def crossover_segmented(population, costs, problem, params, rng):
     pair within a group; with probability Pc cross at a random common node, or, without one,
     join a front segment of one parent to a back segment of the other by interpolation (up to
     ``params.crossover_attempts`` tries, else the parents are kept)."""
-    pairs = []
-    for group in rank_groups(costs):
-        pairs += [p for p in random_pairs(group, rng) if rng.random() < params.pc]
-    return _cross_pairs(population, pairs, problem, params, rng, join=True)
+    order, bounds = rank_bounds(costs)
+    first, second = kernels.draw_pairs(order, bounds, float(params.pc), rng)
+    return _cross_pairs(population, first, second, problem, params, rng, join=True)
 
 
 # --- mutation (Eq. 11) ------------------------------------------------------------------------

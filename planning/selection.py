@@ -81,6 +81,15 @@ def rank_groups(costs) -> list[np.ndarray]:
     return np.array_split(np.argsort(costs, kind="stable"), RANK_GROUPS)
 
 
+def rank_bounds(costs) -> tuple[np.ndarray, np.ndarray]:
+    """`rank_groups` as the stable rank order and the groups' bounds: group g is
+    order[bounds[g]:bounds[g + 1]] (the first n mod `RANK_GROUPS` groups one longer)."""
+    order = np.argsort(costs, kind="stable")
+    size, extra = divmod(len(order), RANK_GROUPS)
+    sizes = [size + (g < extra) for g in range(RANK_GROUPS)]
+    return order, np.cumsum([0, *sizes])
+
+
 def exempt_count(n: int, params) -> int:
     """How many of the best individuals Eq. 11 exempts from mutation: ceil(elite_fraction · N),
     the paper's 1/5."""
