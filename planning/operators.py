@@ -29,6 +29,7 @@ from planning.paths import (
     free_around,
     cell_proto,
     interpolate,
+    interpolate_joined,
     interpolation_levels,
     joined,
 )
@@ -259,10 +260,13 @@ def initialize_paths(problem, params, rng) -> list:
     and the goal's layer (in order), consecutive nodes joined by mean-value interpolation
     (Eqs. 2-3), loop removal (see `_initialize`)."""
     layers = problem.layer_cells
+    flat = np.concatenate(layers).astype(np.int64) if layers else np.zeros(0, dtype=np.int64)
+    sizes = np.array([len(cells) for cells in layers], dtype=np.int64)
+    offsets = np.cumsum(sizes) - sizes
 
-    def draw(column, size):
-        cells = layers[column - 1]
-        return cells[rng.integers(len(cells), size=size)]
+    def draw(columns):
+        column = np.asarray(columns, dtype=np.int64) - 1
+        return flat[offsets[column] + rng.integers(0, sizes[column])]
 
     return _initialize(problem, params, rng, draw)
 
@@ -273,8 +277,8 @@ def initialize_random(problem, params, rng) -> list:
     free cell, in the order drawn, joined by the same interpolation (see `_initialize`)."""
     free = np.flatnonzero(~problem.grid.blocked)
 
-    def draw(column, size):
-        return free[rng.integers(len(free), size=size)]
+    def draw(columns):
+        return free[rng.integers(0, np.full(len(columns), len(free)))]
 
     return _initialize(problem, params, rng, draw)
 
@@ -289,6 +293,8 @@ def initialize_baseline(problem, params, rng) -> list:
 
 def _initialize(problem, params, rng, draw) -> list:
     """N paths start → draw(1) → … → draw(L) → goal, consecutive nodes joined by Eq. 3.
+    ``draw(columns)``: one cell for each entry of an array of layer numbers (1 .. L), one
+    ``rng.integers`` each, in order.
 
     All connections of the population are interpolated in one batch; when a connection fails
     the node it leads to is redrawn and both of that node's connections are redone
@@ -310,47 +316,69 @@ def _initialize(problem, params, rng, draw) -> list:
 
 
 def _draw_paths(n, problem, params, rng, draw) -> list:
+    """`_initialize`'s one round of n paths: the connections are tracked as ranges
+    piece_lo/hi of the joined interpolation (and graph) results, and the paths are spliced,
+    loop-cut and checked in one kernel call (`_splice_many`)."""
     columns = [np.full(n, problem.start_cell)]
     for column in range(1, len(problem.layer_cells) + 1):
-        columns.append(draw(column, n))
+        columns.append(draw(np.full(n, column)))
     columns.append(np.full(n, problem.goal_cell))
     nodes = np.stack(columns, axis=1)
     per = nodes.shape[1] - 1
-    pieces = [None] * (n * per)
-    pending = np.arange(n * per)
     if not params.init_fallback:
         return _draw_sequential(nodes, problem, rng, draw)
+    grid = problem.grid
+    piece_lo = np.zeros(n * per, dtype=np.int64)
+    piece_hi = np.zeros(n * per, dtype=np.int64)
+    have = np.zeros(n * per, dtype=bool)
+    buffers, offset = [], 0
+    pending = np.arange(n * per)
     for attempt in range(LAYER_ATTEMPTS):
         if attempt:
             # redraw the layer cell each failed connection leads to; its next one is redone
             row, col = np.divmod(pending, per)
             inner = col + 1 < per
-            for i, c in zip(row[inner].tolist(), (col[inner] + 1).tolist(), strict=True):
-                nodes[i, c] = draw(c, None)
-            redo = np.unique(np.concatenate([pending, (row * per + col + 1)[inner]]))
-            for k in redo.tolist():
-                pieces[k] = None
-            pending = redo
+            nodes[row[inner], col[inner] + 1] = draw(col[inner] + 1)
+            pending = np.unique(np.concatenate([pending, (row * per + col + 1)[inner]]))
+            have[pending] = False
         row, col = np.divmod(pending, per)
-        seeds = list(np.stack([nodes[row, col], nodes[row, col + 1]], axis=1))
-        for k, piece in zip(pending.tolist(), interpolate(seeds, problem.grid, rng), strict=True):
-            pieces[k] = piece
-        pending = np.array([k for k in pending.tolist() if pieces[k] is None], dtype=np.int64)
+        seeds = np.stack([nodes[row, col], nodes[row, col + 1]], axis=1)
+        out, ends, alive, bad = interpolate_joined(
+            seeds.ravel().astype(np.int64), np.full(len(pending), 2, dtype=np.int64), grid, rng)
+        buffers.append(out)
+        lo = ends - np.diff(ends, prepend=0)
+        piece_lo[pending] = offset + lo
+        piece_hi[pending] = offset + ends
+        have[pending] = alive
+        offset += len(out)
+        for s in np.flatnonzero(alive & bad).tolist():
+            k = pending[s]
+            fixed = grid.unsqueeze(out[lo[s]:ends[s]])
+            if fixed is None:
+                have[k] = False
+                continue
+            buffers.append(fixed)
+            piece_lo[k], piece_hi[k] = offset, offset + len(fixed)
+            offset += len(fixed)
+        pending = pending[~have[pending]]
         if not len(pending):
             break
-    if len(pending) and params.init_fallback:
+    if len(pending):
         row, col = np.divmod(pending, per)
         pairs = list(zip(nodes[row, col].tolist(), nodes[row, col + 1].tolist(), strict=True))
         for k, piece in zip(pending.tolist(), _graph_pieces(pairs, problem, rng), strict=True):
-            pieces[k] = piece
-    candidates = []
-    for i in range(n):
-        parts = pieces[i * per:(i + 1) * per]
-        if any(p is None for p in parts):
-            candidates.append(None)
-            continue
-        candidates.append(np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]))
-    return [p for p in finish_many(candidates, problem) if p is not None]
+            if piece is not None:
+                buffers.append(piece)
+                piece_lo[k], piece_hi[k] = offset, offset + len(piece)
+                have[k] = True
+                offset += len(piece)
+    # each complete path: its first piece, then every other piece without its first node
+    full = np.flatnonzero(have.reshape(n, per).all(axis=1))
+    seg_lo = piece_lo.reshape(n, per)[full].copy()
+    seg_lo[:, 1:] += 1
+    seg_hi = piece_hi.reshape(n, per)[full]
+    src = np.concatenate(buffers) if buffers else np.zeros(0, dtype=np.int64)
+    return [p for p in _splice_many(src, seg_lo, seg_hi, problem) if p is not None]
 
 
 def _draw_sequential(nodes, problem, rng, draw) -> list:
@@ -380,10 +408,10 @@ def _draw_sequential(nodes, problem, rng, draw) -> list:
                 continue
             fails[i] += 1
             if c + 1 < per and fails[i] < REDRAW_ATTEMPTS:
-                nodes[i, c + 1] = draw(c + 1, None)
+                nodes[i, c + 1] = draw(np.array([c + 1]))[0]
             elif c > 0:
                 # step back: redraw the node this connection leaves from
-                nodes[i, c] = draw(c, None)
+                nodes[i, c] = draw(np.array([c]))[0]
                 parts[i].pop()
                 front[i] -= 1
                 fails[i] = 0
