@@ -471,8 +471,12 @@ def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
         score = score_path(problem.gridmap, problem.grid.to_coords(best), problem.weights)
         return score.fitness, score.length_m
 
+    last: list = [None, None]  # the best reported last and its measure (often unchanged)
+
     def report(iteration, cost, best):
-        fitness, length = measure(best)
+        if best is not last[0]:
+            last[:] = [best, measure(best)]
+        fitness, length = last[1]
         fitness_history.append(fitness)
         lengths.append(length)
 
