@@ -604,24 +604,11 @@ def splice_kernel(src, seg_lo, seg_hi, cut, scratch, start, goal, coords, blocke
 
 
 @njit(cache=True)
-def replace_segments_kernel(cat, starts, ends, coords, blocked, depth, shape, strides, rng,
-                            chunk, levels, move_ok, pow3, check_moves, proto, margin,
-                            direct_share, corner_share):
-    """`planning.operators._replace_segments`'s draws and interpolation for the paths
-    cat[starts[k]:ends[k]], in the order the array formulation drew them: per path of at
-    least three nodes i, then j, the kind of connection, the corner's side, the box cell (axis
-    by axis), then `free_around_kernel` for the blocked intermediate cells and
-    `interpolate_kernel` for all. Returns those paths' indices, the segments path[:i], piece,
-    path[j + 1:] of each (the pieces numbered after cat), the pieces joined, their ends, and
-    which interpolations succeeded and which break the clearance table."""
-    ndim = coords.shape[1]
-    live = np.flatnonzero(ends - starts >= 3)
+def _segment_draws(cat, starts, ends, live, coords, shape, rng, margin):
+    """The mutation's draws for the paths `live`, each kind in turn over all paths: i, j, the
+    kind of connection, the corner's side (< 0.5: from a), the box cell (axis by axis)."""
     m = len(live)
-    seg_lo = np.zeros((m, 3), dtype=np.int64)
-    seg_hi = np.zeros((m, 3), dtype=np.int64)
-    if m == 0:
-        return (live, seg_lo, seg_hi, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
-                np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.bool_))
+    ndim = coords.shape[1]
     i = np.empty(m, dtype=np.int64)
     j = np.empty(m, dtype=np.int64)
     for s in range(m):
@@ -643,41 +630,37 @@ def replace_segments_kernel(cat, starts, ends, coords, blocked, depth, shape, st
     for s in range(m):
         for ax in range(ndim):
             x, y = coords[a_num[s], ax], coords[b_num[s], ax]
-            lo = max(min(x, y) - margin, 1)
-            hi = min(max(x, y) + margin, shape[ax])
-            boxed[s, ax] = rng.integers(lo, hi + 1)
-    mid = np.empty(m, dtype=np.int64)
-    hit = np.zeros(m, dtype=np.bool_)
-    for s in range(m):
-        # the corner: a diagonal run of the smallest non-zero |Δ| from a (or back from b)
-        k = -1
-        top = 0
-        for ax in range(ndim):
-            d = abs(coords[b_num[s], ax] - coords[a_num[s], ax])
-            top = max(top, d)
-            if d > 0 and (k < 0 or d < k):
-                k = d
-        if k < 0:
-            k = top
-        use_corner = kind[s] >= direct_share and kind[s] < direct_share + corner_share
-        cell = 0
-        for ax in range(ndim):
-            if use_corner:
-                x, y = coords[a_num[s], ax], coords[b_num[s], ax]
-                run = np.sign(y - x) * min(abs(y - x), k)
-                c = x + run if from_a[s] else y - run
-            else:
-                c = boxed[s, ax]
-            cell += (c - 1) * strides[ax]
-        mid[s] = cell
-        hit[s] = blocked[cell] and kind[s] >= direct_share
-    h = np.flatnonzero(hit)
-    if len(h):
-        rep = free_around_kernel(mid[h], coords[a_num[h]], coords[b_num[h]],
-                                 np.full(len(h), -1, dtype=np.int64), coords, blocked, depth,
-                                 shape, strides, rng, chunk)
-        for t in range(len(h)):
-            mid[h[t]] = rep[t] if rep[t] >= 0 else a_num[h[t]]
+            boxed[s, ax] = rng.integers(max(min(x, y) - margin, 1),
+                                        min(max(x, y) + margin, shape[ax]) + 1)
+    return i, j, a_num, b_num, kind, from_a, boxed
+
+
+@njit(cache=True)
+def _corner(coords, x, y, from_a, strides):
+    """The turn of a two-run path x → y (cell numbers): a diagonal run of the smallest
+    non-zero |Δ| steps from x (or, not `from_a`, back from y) meets a straighter run."""
+    ndim = coords.shape[1]
+    k = -1
+    top = 0
+    for ax in range(ndim):
+        d = abs(coords[y, ax] - coords[x, ax])
+        top = max(top, d)
+        if d > 0 and (k < 0 or d < k):
+            k = d
+    if k < 0:
+        k = top
+    cell = 0
+    for ax in range(ndim):
+        run = np.sign(coords[y, ax] - coords[x, ax]) * min(abs(coords[y, ax] - coords[x, ax]), k)
+        c = coords[x, ax] + run if from_a else coords[y, ax] - run
+        cell += (c - 1) * strides[ax]
+    return cell
+
+
+@njit(cache=True)
+def _mutation_seeds(a_num, b_num, mid, kind, direct_share):
+    """The seeds a → b (direct share, or mid on a or b) or a → mid → b, joined, and sizes."""
+    m = len(a_num)
     sizes = np.empty(m, dtype=np.int64)
     for s in range(m):
         direct = kind[s] < direct_share or mid[s] == a_num[s] or mid[s] == b_num[s]
@@ -690,15 +673,53 @@ def replace_segments_kernel(cat, starts, ends, coords, blocked, depth, shape, st
             nodes[n + 1] = mid[s]
         nodes[n + sizes[s] - 1] = b_num[s]
         n += sizes[s]
+    return nodes, sizes
+
+
+@njit(cache=True)
+def replace_segments_kernel(cat, starts, ends, coords, blocked, depth, shape, strides, rng,
+                            chunk, levels, move_ok, pow3, check_moves, proto, margin,
+                            direct_share, corner_share):
+    """`planning.operators._replace_segments`'s draws and interpolation for the paths
+    cat[starts[k]:ends[k]], in the order the array formulation drew them (`_segment_draws`),
+    then `free_around_kernel` for the blocked intermediate cells (the corner, `_corner`, or
+    the box cell) and `interpolate_kernel` for all. Returns those paths' indices (the paths
+    of at least three nodes), the segments path[:i], piece, path[j + 1:] of each (the pieces
+    numbered after cat), the pieces joined, their ends, and which interpolations succeeded
+    and which break the clearance table."""
+    live = np.flatnonzero(ends - starts >= 3)
+    m = len(live)
+    seg_lo = np.zeros((m, 3), dtype=np.int64)
+    seg_hi = np.zeros((m, 3), dtype=np.int64)
+    if m == 0:
+        return (live, seg_lo, seg_hi, np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64),
+                np.zeros(0, dtype=np.bool_), np.zeros(0, dtype=np.bool_))
+    i, j, a_num, b_num, kind, from_a, boxed = _segment_draws(cat, starts, ends, live, coords,
+                                                             shape, rng, margin)
+    mid = np.empty(m, dtype=np.int64)
+    hit = np.zeros(m, dtype=np.bool_)
+    for s in range(m):
+        if direct_share <= kind[s] < direct_share + corner_share:
+            mid[s] = _corner(coords, a_num[s], b_num[s], from_a[s], strides)
+        else:
+            mid[s] = _number(boxed[s], strides)
+        hit[s] = blocked[mid[s]] and kind[s] >= direct_share
+    h = np.flatnonzero(hit)
+    if len(h):
+        rep = free_around_kernel(mid[h], coords[a_num[h]], coords[b_num[h]],
+                                 np.full(len(h), -1, dtype=np.int64), coords, blocked, depth,
+                                 shape, strides, rng, chunk)
+        for t in range(len(h)):
+            mid[h[t]] = rep[t] if rep[t] >= 0 else a_num[h[t]]
+    nodes, sizes = _mutation_seeds(a_num, b_num, mid, kind, direct_share)
     pieces, piece_ends, alive, bad = interpolate_kernel(
         nodes, sizes, np.full(1, -1.0), coords, blocked, depth, shape, strides, levels, rng,
         chunk, move_ok, pow3, check_moves, proto)
-    base = len(cat)
     for s in range(m):
         first = starts[live[s]]
         seg_lo[s, 0], seg_hi[s, 0] = first, first + i[s]
-        seg_lo[s, 1] = base + (piece_ends[s - 1] if s > 0 else 0)
-        seg_hi[s, 1] = base + piece_ends[s]
+        seg_lo[s, 1] = len(cat) + (piece_ends[s - 1] if s > 0 else 0)
+        seg_hi[s, 1] = len(cat) + piece_ends[s]
         seg_lo[s, 2], seg_hi[s, 2] = first + j[s] + 1, ends[live[s]]
     return live, seg_lo, seg_hi, pieces, piece_ends, alive, bad
 

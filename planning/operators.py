@@ -25,9 +25,8 @@ from scipy.sparse.csgraph import dijkstra
 from planning import kernels
 from planning import paths as paths_module
 from planning.paths import (
-    cut_and_check,
-    free_around,
     cell_proto,
+    cut_and_check,
     interpolate,
     interpolate_joined,
     interpolation_levels,
@@ -63,7 +62,8 @@ GRAPH_CHUNK_CELLS = 2**20
 MUTATION_MARGIN = 4
 #: share of mutations that join the two chosen nodes directly by Eq. 3 (no intermediate cell)
 DIRECT_SHARE = 0.3
-#: share of mutations whose intermediate cell is the turn of a two-run path (`_octile_corners`)
+#: share of mutations whose intermediate cell is the turn of a two-run path
+#: (`planning.kernels._corner`)
 CORNER_SHARE = 0.5
 #: the population counts as converged when its median cost is within this share of the best
 CONVERGED_SPREAD = 0.01
@@ -546,25 +546,15 @@ def crossover_segmented(population, costs, problem, params, rng):
 
 
 # --- mutation (Eq. 11) ------------------------------------------------------------------------
-def _octile_corners(a: np.ndarray, b: np.ndarray, rng) -> np.ndarray:
-    """Per row: the turn of a two-run path a→b, i.e. a straight diagonal run of min |Δ| steps
-    from a (or, at random, back from b) meeting a straighter run to the other end (1-based
-    coordinates in, coordinates out)."""
-    delta = b - a
-    mag = np.abs(delta)
-    k = np.where(mag > 0, mag, mag.max(axis=1, keepdims=True)).min(axis=1, keepdims=True)
-    run = np.sign(delta) * np.minimum(mag, k)
-    from_a = rng.random(len(a))[:, None] < 0.5
-    return np.where(from_a, a + run, b - run)
-
-
 def _replace_segments(paths, problem, rng) -> list:
     """M_slice of Eq. 11 for many paths: replace the stretch between two random nodes i < j − 1
     by a new connection: with probability `DIRECT_SHARE` the two nodes are joined directly by
     Eq. 3 interpolation, otherwise through an intermediate cell: with probability
     `CORNER_SHARE` the turn of a two-run path between them (two straight runs, which shorten
     and straighten the stretch), else a random cell of their bounding box grown by
-    `MUTATION_MARGIN` cells (a blocked one replaced by a free cell around it, as in Eq. 3)."""
+    `MUTATION_MARGIN` cells (a blocked one replaced by a free cell around it, as in Eq. 3).
+    The draws and interpolations of all paths are one kernel call
+    (`planning.kernels.replace_segments_kernel`), the splices another (`_splice_many`)."""
     grid = problem.grid
     out = [None] * len(paths)
     if not out:

@@ -319,3 +319,283 @@ def common_nodes(grid, a, b):
     hit = s[a[1:-1]]
     ia = np.flatnonzero(hit >= 0)
     return ia + 1, hit[ia]
+
+
+
+# --- the operators' per-individual Python formulation (before the population kernels) -------
+# `planning.operators` as it was before crossover, migration, mutation and the initialization's
+# assembly became whole-population kernel calls (planning.kernels.cross_kernel, draw_pairs,
+# replace_segments_kernel, splice_kernel); tests/test_kernels.py checks the same children and
+# the same random stream afterwards.
+from planning import paths as _paths  # noqa: E402
+from planning.operators import (  # noqa: E402
+    CORNER_SHARE,
+    DIRECT_SHARE,
+    INIT_ROUNDS,
+    LAYER_ATTEMPTS,
+    MUTATION_MARGIN,
+    REDRAW_ATTEMPTS,
+    REDRAW_ROUNDS,
+    _bridge,
+    _graph_pieces,
+    finish_many,
+    splice,
+)
+from planning.selection import random_pairs, rank_groups  # noqa: E402
+
+
+def _draw_paths(n, problem, params, rng, draw) -> list:
+    columns = [np.full(n, problem.start_cell)]
+    for column in range(1, len(problem.layer_cells) + 1):
+        columns.append(draw(column, n))
+    columns.append(np.full(n, problem.goal_cell))
+    nodes = np.stack(columns, axis=1)
+    per = nodes.shape[1] - 1
+    pieces = [None] * (n * per)
+    pending = np.arange(n * per)
+    if not params.init_fallback:
+        return _draw_sequential(nodes, problem, rng, draw)
+    for attempt in range(LAYER_ATTEMPTS):
+        if attempt:
+            # redraw the layer cell each failed connection leads to; its next one is redone
+            row, col = np.divmod(pending, per)
+            inner = col + 1 < per
+            for i, c in zip(row[inner].tolist(), (col[inner] + 1).tolist(), strict=True):
+                nodes[i, c] = draw(c, None)
+            redo = np.unique(np.concatenate([pending, (row * per + col + 1)[inner]]))
+            for k in redo.tolist():
+                pieces[k] = None
+            pending = redo
+        row, col = np.divmod(pending, per)
+        seeds = list(np.stack([nodes[row, col], nodes[row, col + 1]], axis=1))
+        pieces_now = _paths.interpolate(seeds, problem.grid, rng)
+        for k, piece in zip(pending.tolist(), pieces_now, strict=True):
+            pieces[k] = piece
+        pending = np.array([k for k in pending.tolist() if pieces[k] is None], dtype=np.int64)
+        if not len(pending):
+            break
+    if len(pending) and params.init_fallback:
+        row, col = np.divmod(pending, per)
+        pairs = list(zip(nodes[row, col].tolist(), nodes[row, col + 1].tolist(), strict=True))
+        for k, piece in zip(pending.tolist(), _graph_pieces(pairs, problem, rng), strict=True):
+            pieces[k] = piece
+    candidates = []
+    for i in range(n):
+        parts = pieces[i * per:(i + 1) * per]
+        if any(p is None for p in parts):
+            candidates.append(None)
+            continue
+        candidates.append(np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]))
+    return [p for p in finish_many(candidates, problem) if p is not None]
+
+
+def initialize_paths(problem, params, rng) -> list:
+    """Section 3.1's initialization (GAM's): one random free cell per layer between the start's
+    and the goal's layer (in order), consecutive nodes joined by mean-value interpolation
+    (Eqs. 2-3), loop removal (see `_initialize`)."""
+    layers = problem.layer_cells
+
+    def draw(column, size):
+        cells = layers[column - 1]
+        return cells[rng.integers(len(cells), size=size)]
+
+    return _initialize(problem, params, rng, draw)
+
+
+def initialize_random(problem, params, rng) -> list:
+    """The conventional GA's initialization, "through pure randomness" (section 3.1): as many
+    intermediate nodes as `initialize_paths` has layers, each a uniformly random reachable
+    free cell, in the order drawn, joined by the same interpolation (see `_initialize`)."""
+    free = np.flatnonzero(~problem.grid.blocked)
+
+    def draw(column, size):
+        return free[rng.integers(len(free), size=size)]
+
+    return _initialize(problem, params, rng, draw)
+
+
+def _graft(immigrant, emigrant, common, rng):
+    """The immigrant's front up to a random common node + the emigrant's rest; None if the two
+    share no cell (start and goal excluded; ``common``: their `Grid.common_nodes`)."""
+    ia, ib = common
+    if not len(ia):
+        return None
+    k = int(rng.integers(len(ia)))
+    return splice(immigrant[:ia[k]], emigrant[ib[k]:])
+
+
+def _change_paths(pairs, problem, params, rng) -> list:
+    """T(·) of Eq. 8 for many (immigrant, emigrant) pairs: graft at a random common node, or,
+    without one, bridge a random front segment of the immigrant to a random node of the
+    emigrant by interpolation (``params.bridge_attempts`` draws)."""
+    common = problem.grid.common_nodes_many([a for a, _ in pairs], [b for _, b in pairs])
+    out = [_graft(a, b, c, rng) for (a, b), c in zip(pairs, common, strict=True)]
+    out = finish_many(out, problem)
+    lonely = [k for k, c in enumerate(out) if c is None]
+    if lonely:
+        bridged = _bridge([pairs[k] for k in lonely], problem, rng, int(params.bridge_attempts))
+        for k, child in zip(lonely, bridged, strict=True):
+            out[k] = child
+    return out
+
+
+def _cross_pairs(population, pairs, problem, params, rng, join: bool):
+    """Exchange the tails of each pair at a random common node (start and goal excluded);
+    without one, if `join`, a front segment of each parent is joined to a back segment of
+    the other by interpolation (``params.crossover_attempts`` draws), else no cross."""
+    out = list(population)
+    children, slots, lonely = [], [], []
+    common = problem.grid.common_nodes_many([population[i] for i, _ in pairs],
+                                            [population[j] for _, j in pairs])
+    for (i, j), (ia, ib) in zip(pairs, common, strict=True):
+        a, b = population[i], population[j]
+        if len(ia):
+            k = int(rng.integers(len(ia)))
+            children += [splice(a[:ia[k]], b[ib[k]:]), splice(b[:ib[k]], a[ia[k]:])]
+            slots += [i, j]
+        elif join:
+            lonely.append((i, j))
+    done = finish_many(children, problem)
+    if lonely:
+        jobs = []
+        for i, j in lonely:
+            jobs += [(population[i], population[j]), (population[j], population[i])]
+        done += _bridge(jobs, problem, rng, int(params.crossover_attempts))
+        slots += [s for pair in lonely for s in pair]
+    for slot, child in zip(slots, done, strict=True):
+        if child is not None:
+            out[slot] = child
+    return out
+
+
+def crossover_common(population, costs, problem, params, rng):
+    """Conventional crossover: pairs from the whole population; with probability Pc the tails
+    are exchanged at a random common node (start and goal excluded); no common node, no cross."""
+    pairs = [p for p in random_pairs(np.arange(len(population)), rng) if rng.random() < params.pc]
+    return _cross_pairs(population, pairs, problem, params, rng, join=False)
+
+
+def crossover_segmented(population, costs, problem, params, rng):
+    """GAM's segmented crossover (Eq. 10): rank by cost, split into good/medium/poor thirds,
+    pair within a group; with probability Pc cross at a random common node, or, without one,
+    join a front segment of one parent to a back segment of the other by interpolation (up to
+    ``params.crossover_attempts`` tries, else the parents are kept)."""
+    pairs = []
+    for group in rank_groups(costs):
+        pairs += [p for p in random_pairs(group, rng) if rng.random() < params.pc]
+    return _cross_pairs(population, pairs, problem, params, rng, join=True)
+
+
+def _octile_corners(a: np.ndarray, b: np.ndarray, rng) -> np.ndarray:
+    """Per row: the turn of a two-run path a→b, i.e. a straight diagonal run of min |Δ| steps
+    from a (or, at random, back from b) meeting a straighter run to the other end (1-based
+    coordinates in, coordinates out)."""
+    delta = b - a
+    mag = np.abs(delta)
+    k = np.where(mag > 0, mag, mag.max(axis=1, keepdims=True)).min(axis=1, keepdims=True)
+    run = np.sign(delta) * np.minimum(mag, k)
+    from_a = rng.random(len(a))[:, None] < 0.5
+    return np.where(from_a, a + run, b - run)
+
+
+def _replace_segments(paths, problem, rng) -> list:
+    """M_slice of Eq. 11 for many paths: replace the stretch between two random nodes i < j − 1
+    by a new connection: with probability `DIRECT_SHARE` the two nodes are joined directly by
+    Eq. 3 interpolation, otherwise through an intermediate cell: with probability
+    `CORNER_SHARE` the turn of a two-run path between them (two straight runs, which shorten
+    and straighten the stretch), else a random cell of their bounding box grown by
+    `MUTATION_MARGIN` cells (a blocked one replaced by a free cell around it, as in Eq. 3)."""
+    grid = problem.grid
+    count = len(paths)
+    out = [None] * count
+    live = [k for k, p in enumerate(paths) if len(p) >= 3]
+    if not live:
+        return out
+    sizes = np.array([len(paths[k]) for k in live])
+    i = rng.integers(0, sizes - 2)
+    j = rng.integers(i + 2, sizes)
+    a_num = np.array([paths[k][x] for k, x in zip(live, i.tolist(), strict=True)])
+    b_num = np.array([paths[k][x] for k, x in zip(live, j.tolist(), strict=True)])
+    a, b = grid.coords[a_num], grid.coords[b_num]
+    kind = rng.random(len(live))
+    corner = _octile_corners(a, b, rng)
+    lo = np.maximum(np.minimum(a, b) - MUTATION_MARGIN, 1)
+    hi = np.minimum(np.maximum(a, b) + MUTATION_MARGIN, grid.hi)
+    boxed = rng.integers(lo, hi + 1)
+    use_corner = (kind >= DIRECT_SHARE) & (kind < DIRECT_SHARE + CORNER_SHARE)
+    mid_c = np.where(use_corner[:, None], corner, boxed)
+    mid = grid.number(mid_c)
+    hit = np.flatnonzero(grid.blocked[mid] & (kind >= DIRECT_SHARE))
+    if len(hit):
+        rep, found = _paths.free_around(mid[hit], a[hit], b[hit], grid, rng)
+        mid[hit] = np.where(found, rep, a_num[hit])
+    direct = (kind < DIRECT_SHARE) | (mid == a_num) | (mid == b_num)
+    seeds = [np.array([x, y]) if d else np.array([x, m, y])
+             for x, m, y, d in zip(a_num.tolist(), mid.tolist(), b_num.tolist(),
+                                   direct.tolist(), strict=True)]
+    pieces = _paths.interpolate(seeds, grid, rng)
+    for k, x, y, piece in zip(live, i.tolist(), j.tolist(), pieces, strict=True):
+        if piece is not None:
+            out[k] = splice(paths[k][:x], piece, paths[k][y + 1:])
+    return finish_many(out, problem)
+
+
+def _initialize(problem, params, rng, draw) -> list:
+    """N paths start → draw(1) → … → draw(L) → goal, consecutive nodes joined by Eq. 3.
+
+    All connections of the population are interpolated in one batch; when a connection fails
+    the node it leads to is redrawn and both of that node's connections are redone
+    (`LAYER_ATTEMPTS` rounds in all; without the fallback node by node, `_draw_sequential`).
+    With ``params.init_fallback`` what still fails is joined on the grid graph
+    (`_graph_pieces`); without it the path is dropped and a new one drawn, up to `INIT_ROUNDS`
+    rounds (the population may then be smaller than N). Returns [] when
+    the goal cannot be reached from the start (or no path could be drawn).
+    """
+    if not problem.goal_reachable:
+        return []
+    target = int(params.population)
+    paths: list = []
+    for _ in range(1 if params.init_fallback else INIT_ROUNDS):
+        paths += _draw_paths(target - len(paths), problem, params, rng, draw)
+        if len(paths) >= target:
+            break
+    return paths
+
+
+def _draw_sequential(nodes, problem, rng, draw) -> list:
+    """The initialization without the graph fallback: each path is built node by node from
+    the start. A connection that fails (Eq. 3) redraws the node it leads to; after
+    `REDRAW_ATTEMPTS` failures in a row (at once when it leads into the goal) the path steps
+    back: the node it leaves from is redrawn and reconnected. All paths advance together, one
+    connection per round, for `REDRAW_ROUNDS` × the connections per path rounds; a path still
+    unfinished is dropped."""
+    n, width = nodes.shape
+    per = width - 1
+    parts = [[] for _ in range(n)]
+    front = np.zeros(n, dtype=np.int64)      # connections done per path
+    fails = np.zeros(n, dtype=np.int64)
+    for _ in range(REDRAW_ROUNDS * per):
+        rows = np.flatnonzero(front < per)
+        if not len(rows):
+            break
+        col = front[rows]
+        seeds = list(np.stack([nodes[rows, col], nodes[rows, col + 1]], axis=1))
+        for i, c, piece in zip(rows.tolist(), col.tolist(),
+                               _paths.interpolate(seeds, problem.grid, rng), strict=True):
+            if piece is not None:
+                parts[i].append(piece)
+                front[i] += 1
+                fails[i] = 0
+                continue
+            fails[i] += 1
+            if c + 1 < per and fails[i] < REDRAW_ATTEMPTS:
+                nodes[i, c + 1] = draw(c + 1, None)
+            elif c > 0:
+                # step back: redraw the node this connection leaves from
+                nodes[i, c] = draw(c, None)
+                parts[i].pop()
+                front[i] -= 1
+                fails[i] = 0
+    candidates = [np.concatenate([ps[0]] + [p[1:] for p in ps[1:]]) if front[i] == per
+                  else None for i, ps in enumerate(parts)]
+    return [p for p in finish_many(candidates, problem) if p is not None]

@@ -204,3 +204,154 @@ def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims):
         assert ok == (want is not None)
         assert cells[lo:hi].tolist() == ([] if want is None else want.tolist())
         lo = hi
+
+
+# --- the whole-population operators against their per-individual formulation ------------------
+def operator_problem(seed: int, dims, fraction: float, clearance: str, loops: bool):
+    """Tables of a random block map from corner to corner (`block_grid`), with or without
+    the remove-loops operator."""
+    import dataclasses
+
+    from pierpath.ground.gridmap import GridMap
+    from planning.algorithms import PathProblem
+
+    obstacle = block_grid(seed, dims, fraction).blocked.reshape(dims, order="F").copy()
+    start, goal = (1,) * len(dims), tuple(dims)
+    for corner in (start, goal):
+        obstacle[tuple(slice(max(c - 2, 0), c + 1) for c in corner)] = False
+    problem = PathProblem(GridMap(obstacle=obstacle), start, goal, clearance=clearance)
+    return dataclasses.replace(problem.tables, remove_loops=loops)
+
+
+operator_cases = dict(
+    seed=st.integers(0, 2**31), dims=st.sampled_from([(16, 16), (11, 23), (8, 8, 4)]),
+    fraction=st.floats(0.0, 0.35), clearance=st.sampled_from(gridgraph.CLEARANCES),
+    loops=st.booleans())
+
+
+def twin_rngs(seed):
+    return np.random.default_rng(seed), np.random.default_rng(seed)
+
+
+@settings(max_examples=25, deadline=None)
+@given(fallback=st.booleans(), shared=st.booleans(), **operator_cases)
+def test_initialization_equals_the_per_path_formulation(seed, dims, fraction, clearance, loops,
+                                                         fallback, shared):
+    from planning import operators as op
+    from planning.algorithms import GAParams
+
+    problem = operator_problem(seed, dims, fraction, clearance, loops)
+    params = GAParams(population=12, init_fallback=fallback)
+    for new, old in ((op.initialize_paths, ref.initialize_paths),
+                     (op.initialize_random, ref.initialize_random)):
+        r1, r2 = twin_rngs(seed + 1)
+        got, want = new(problem, params, r1), old(problem, params, r2)
+        assert len(got) == len(want) and same(want, got)
+        assert r1.random() == r2.random()
+
+
+def _population(problem, seed, size=16):
+    from planning import operators as op
+    from planning.algorithms import GAParams
+
+    return op.initialize_paths(problem, GAParams(population=size),
+                               np.random.default_rng(seed))
+
+
+@settings(max_examples=25, deadline=None)
+@given(pc=st.sampled_from([0.0, 0.5, 1.0]), **operator_cases)
+def test_crossover_kernels_equal_the_per_pair_formulation(seed, dims, fraction, clearance,
+                                                          loops, pc):
+    from planning import operators as op
+    from planning.algorithms import GAParams
+
+    problem = operator_problem(seed, dims, fraction, clearance, loops)
+    population = _population(problem, seed)
+    if not population:
+        return
+    costs = op.path_costs(population, problem, (1.0, 0.05))
+    params = GAParams(pc=pc, crossover_attempts=6)
+    for new, old in ((op.crossover_segmented, ref.crossover_segmented),
+                     (op.crossover_common, ref.crossover_common)):
+        r1, r2 = twin_rngs(seed + 2)
+        got = new(population, costs, problem, params, r1)
+        want = old(population, costs, problem, params, r2)
+        assert same(want, got)
+        assert r1.random() == r2.random()
+
+
+@settings(max_examples=25, deadline=None)
+@given(**operator_cases)
+def test_migration_grafts_equal_the_per_pair_formulation(seed, dims, fraction, clearance,
+                                                         loops):
+    from planning import operators as op
+    from planning.algorithms import GAParams
+
+    problem = operator_problem(seed, dims, fraction, clearance, loops)
+    pool = _population(problem, seed)
+    if not pool:
+        return
+    rng = np.random.default_rng(seed)
+    pairs = [(int(a), int(b)) for a, b in rng.integers(len(pool), size=(12, 2))]
+    params = GAParams(bridge_attempts=5)
+    r1, r2 = twin_rngs(seed + 3)
+    got = op._change_paths(pool, pairs, problem, params, r1)
+    want = ref._change_paths([(pool[a], pool[b]) for a, b in pairs], problem, params, r2)
+    assert same(want, got)
+    assert r1.random() == r2.random()
+    assert op._change_paths(pool, [], problem, params, r1) == []
+
+
+@settings(max_examples=25, deadline=None)
+@given(chunk=st.sampled_from([20000, 40]), **operator_cases)
+def test_mutation_kernel_equals_the_per_path_formulation(seed, dims, fraction, clearance, loops,
+                                                         chunk):
+    from planning import operators as op
+
+    problem = operator_problem(seed, dims, fraction, clearance, loops)
+    population = _population(problem, seed)
+    # short paths too (fewer than three nodes: never mutated) and a repeated one
+    population = [*population, *population[:2], paths.as_path([problem.start_cell])]
+    r1, r2 = twin_rngs(seed + 4)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(paths, "_AROUND_CHUNK", chunk)
+        got = op._replace_segments(population, problem, r1)
+        want = ref._replace_segments(population, problem, r2)
+    assert same(want, got)
+    assert r1.random() == r2.random()
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(12, 12), (7, 9, 4)]),
+       clearance=st.sampled_from(gridgraph.CLEARANCES), cut=st.booleans())
+def test_splice_and_pair_kernels_equal_splice_and_finish(seed, dims, clearance, cut):
+    from types import SimpleNamespace
+
+    from planning import operators as op
+
+    rng = np.random.default_rng(seed)
+    grid = paths.Grid(block_grid(seed, dims, 0.2).blocked.reshape(dims, order="F"), clearance)
+    walks = random_walks(grid, rng, 30)
+    start, goal = int(walks[0][0]), int(walks[0][-1])
+    walks = [paths.as_path(np.r_[start, w, goal]) for w in walks]
+    problem = SimpleNamespace(grid=grid, start_cell=start, goal_cell=goal, remove_loops=cut)
+    cat, ends = paths.joined(walks)
+    starts = ends - np.array([len(w) for w in walks])
+    first = rng.integers(len(walks), size=20)
+    second = rng.integers(len(walks), size=20)
+    ia, ib, offs = kernels.pair_common_kernel(cat, ends, first, second, grid.scratch)
+    lo = 0
+    for k in range(20):
+        wa, wb = ref.common_nodes(grid, walks[first[k]], walks[second[k]])
+        assert np.array_equal(ia[lo:offs[k]], wa) and np.array_equal(ib[lo:offs[k]], wb)
+        lo = offs[k]
+    jobs = [(a, b, int(rng.integers(0, len(walks[a]) + 1)),
+             int(rng.integers(0, len(walks[b]) + 1)))
+            for a, b in zip(first.tolist(), second.tolist(), strict=True)]
+    seg_lo = np.array([[starts[a], starts[b] + y] for a, b, _, y in jobs])
+    seg_hi = np.array([[starts[a] + x, ends[b]] for a, b, x, _ in jobs])
+    got = op._splice_many(cat, seg_lo, seg_hi, problem)
+    want = op.finish_many([op.splice(walks[a][:x], walks[b][y:]) for a, b, x, y in jobs],
+                          problem)
+    assert same(want, got)
+    assert any(p is not None for p in got) or not any(p is not None for p in want)
