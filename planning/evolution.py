@@ -115,18 +115,20 @@ def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
     initial_best = float(costs.min())
     initial_individual = population[int(np.argmin(costs))]
     history: list[float] = []
+    sees = [getattr(step, "sees_elite", False) for step in recipe.steps]
+    last = len(recipe.steps) - 1
     for iteration in range(1, iterations + 1):
         elite_index = int(np.argmin(costs))
         elite = population[elite_index]
         rest = population[:elite_index] + population[elite_index + 1:]
         rest_costs = np.delete(costs, elite_index)
-        for step in recipe.steps:
+        for k, step in enumerate(recipe.steps):
             if not rest:
                 break
-            extra = {"elite": (elite, float(costs[elite_index]))} \
-                if getattr(step, "sees_elite", False) else {}
+            extra = {"elite": (elite, float(costs[elite_index]))} if sees[k] else {}
             rest = list(step(rest, rest_costs, problem, params, rng, **extra))
-            rest_costs = cache.costs(rest)
+            if k < last:  # the last step's costs come with the whole population's below
+                rest_costs = cache.costs(rest)
         population = [elite, *rest]
         costs = cache.costs(population)
         cache.reset(population)
