@@ -4,9 +4,12 @@ Every operator is a plain function ``(population, costs, problem, params, rng) -
 (see `planning.evolution` for the loop's contract). A path is a read-only int64 array of cell
 numbers (Eq. 1; `planning.paths`). Operators return valid paths only: continuous (Eq. 2), in
 bounds, unblocked, loop-free, from ``problem.start`` to ``problem.goal``; a candidate that
-fails is dropped and its parent kept. Each operator builds the candidates of the whole
-population first and then interpolates (Eq. 3), removes loops and validates them in one
-pass over all (`planning.paths.interpolate`, `cut_and_check`; compiled: `planning.kernels`).
+fails is dropped and its parent kept. Each operator works on the whole population at once:
+its random draws, interpolations (Eq. 3), splices, loop removal and checks are a few kernel
+calls over the joined paths (`planning.kernels`: `cross_kernel` for crossover and migration,
+`replace_segments_kernel` for mutation, `splice_kernel`), drawing from ``rng`` in the order
+and with the values of the per-individual formulation they replaced
+(tests/reference_numpy.py).
 
 ``problem`` is a `PathTables`, the tables of one `planning.algorithms.PathProblem` the
 operators use (built once per problem: ``PathProblem.tables``). The generic selection and
