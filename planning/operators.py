@@ -23,7 +23,7 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
 from planning import kernels
-from planning.paths import cut_and_check, free_around, interpolate, joined
+from planning.paths import PATH_CHUNK, cut_and_check, free_around, interpolate, joined
 from planning.selection import (
     exempt_count,
     migration_pairs,
@@ -288,14 +288,20 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
         pairs = list(zip(nodes[row, col].tolist(), nodes[row, col + 1].tolist(), strict=True))
         for k, piece in zip(pending.tolist(), _graph_pieces(pairs, problem, rng), strict=True):
             pieces[k] = piece
-    candidates = []
+    # joined and cut about PATH_CHUNK nodes at a time: on big maps the uncut paths are far
+    # longer than the cut ones, so they are never all in memory at once
+    done, batch, size = [], [], 0
     for i in range(n):
         parts = pieces[i * per:(i + 1) * per]
         if any(p is None for p in parts):
-            candidates.append(None)
             continue
-        candidates.append(np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]))
-    return [p for p in finish_many(candidates, problem) if p is not None]
+        batch.append(np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]))
+        size += len(batch[-1])
+        if size >= PATH_CHUNK:
+            done += finish_many(batch, problem)
+            batch, size = [], 0
+    done += finish_many(batch, problem)
+    return [p for p in done if p is not None]
 
 
 def _draw_sequential(nodes, problem, rng, draw) -> list:

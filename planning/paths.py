@@ -203,16 +203,23 @@ PATH_CHUNK = 1 << 20
 def path_chunks(paths, budget: int = PATH_CHUNK) -> list[tuple[int, int]]:
     """Index ranges [a, b) of consecutive paths of about `budget` nodes in all (at least one
     path each)."""
-    if sum(len(p) for p in paths) <= budget:
-        return [(0, len(paths))] if len(paths) else []
-    out, a, total = [], 0, 0
-    for b, path in enumerate(paths):
-        if b > a and total + len(path) > budget:
+    return weight_chunks([len(p) for p in paths], budget)
+
+
+def weight_chunks(weights, budget: float) -> list[tuple[int, int]]:
+    """Index ranges [a, b) of consecutive items whose weights sum to at most `budget` (at
+    least one item each)."""
+    if np.sum(weights) <= budget:
+        return [(0, len(weights))] if len(weights) else []
+    weights = [float(w) for w in weights]
+    out, a, total = [], 0, 0.0
+    for b, weight in enumerate(weights):
+        if b > a and total + weight > budget:
             out.append((a, b))
-            a, total = b, 0
-        total += len(path)
-    if a < len(paths):
-        out.append((a, len(paths)))
+            a, total = b, 0.0
+        total += weight
+    if a < len(weights):
+        out.append((a, len(weights)))
     return out
 
 
@@ -235,6 +242,10 @@ def _cut(paths, size: int):
     """`_cut_loops` and the cut paths joined, with their ends."""
     cat, ends = joined(paths)
     out, out_ends, changed = kernels.cut_loops_kernel(cat, ends, _scratch(size))
+    if 2 * len(out) < len(cat):
+        # the kernel's result is a view of a buffer as long as the uncut paths: keep only
+        # the cut paths (big maps: initial paths lose most of their nodes)
+        out = out.copy()
     out.flags.writeable = False
     result, lo = list(paths), 0
     for k, (hi, cut) in enumerate(zip(out_ends.tolist(), changed.tolist(), strict=True)):
@@ -349,6 +360,12 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     fails fast and the caller retries. A move the clearance rule forbids is replaced by a
     detour inside its box (`Grid.unsqueeze`), or the seed fails. The result may contain
     loops. Compiled: `planning.kernels.interpolate_kernel`; the pieces are read-only views.
+
+    Bounded memory: the kernel keeps every inserted node of its batch until it assembles them
+    (about 32 bytes each), so a batch whose gaps sum to more than `INTERP_CHUNK` cells (big
+    maps only: a 1000×1000 initialization's gaps sum to about 17 M) is interpolated in
+    consecutive chunks of seeds within that sum, one after the other from the same `rng`;
+    the draws then follow the chunks, not one level of all seeds at a time.
     """
     count = len(seeds)
     if count == 0:
@@ -356,8 +373,35 @@ def interpolate(seeds, grid: Grid, rng: np.random.Generator, budgets=None) -> li
     sizes = np.fromiter((len(s) for s in seeds), dtype=np.int64, count=count)
     nodes = (np.concatenate([np.asarray(s, dtype=np.int64) for s in seeds]) if sizes.sum()
              else np.zeros(0, dtype=np.int64))
-    budgets = (np.full(1, -1.0) if budgets is None
-               else np.asarray(budgets, dtype=float).reshape(count))
+    budgets = (None if budgets is None else np.asarray(budgets, dtype=float).reshape(count))
+    starts = np.cumsum(sizes) - sizes
+    pieces = []
+    for a, b in weight_chunks(_gap_sums(nodes, starts, sizes, grid), INTERP_CHUNK):
+        lo, hi = int(starts[a]), int(starts[b - 1] + sizes[b - 1])
+        pieces += _interpolate(nodes[lo:hi], sizes[a:b],
+                               np.full(1, -1.0) if budgets is None else budgets[a:b], grid, rng)
+    return pieces
+
+
+#: cells of gap (summed Chebyshev distances of the seeds' consecutive nodes) above which
+#: `interpolate` works in chunks of seeds; it fixes which uniform draws are made
+INTERP_CHUNK = 1 << 24
+
+
+def _gap_sums(nodes, starts, sizes, grid: Grid) -> np.ndarray:
+    """Per seed: the Chebyshev distances of its consecutive nodes, summed (zeros when the
+    whole batch cannot exceed `INTERP_CHUNK`)."""
+    if len(nodes) * max(grid.shape) <= INTERP_CHUNK:
+        return np.zeros(len(sizes))
+    steps = np.zeros(len(nodes))
+    steps[:-1] = np.abs(np.diff(grid.coords[nodes], axis=0)).max(axis=1)
+    total = np.concatenate([[0.0], np.cumsum(steps)])
+    last = np.maximum(starts + sizes - 1, 0)
+    return np.where(sizes > 0, total[last] - total[starts], 0.0)
+
+
+def _interpolate(nodes, sizes, budgets, grid: Grid, rng) -> list:
+    """`interpolate` of the seeds joined in `nodes` (lengths `sizes`) in one kernel call."""
     levels = math.ceil(math.log2(max(grid.shape) + 1)) + LEVEL_SLACK
     check = grid.move_ok is not None
     out, ends, alive, bad = kernels.interpolate_kernel(

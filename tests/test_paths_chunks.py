@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 from scipy.sparse import csr_matrix
 
 from pierpath.ground.gridmap import GridMap
-from planning import gridgraph, paths
+from planning import gridgraph, operators, paths
 from planning.algorithms import GAParams, PathProblem
 from planning.registry import run_planner
 
@@ -38,12 +38,42 @@ def test_tiny_chunks_give_the_same_gam_run(monkeypatch):
         expected = run(problem, seed)
         paths._grid_cache_key.cache_clear()
         monkeypatch.setattr(paths, "PATH_CHUNK", 30)
+        monkeypatch.setattr(operators, "PATH_CHUNK", 30)
         monkeypatch.setattr(gridgraph, "EDGE_CHUNK", 17)
         again = run(block_problem(seed), seed)
         monkeypatch.undo()
         assert again == expected
         ran += 1
     assert ran
+
+
+def test_interpolation_in_chunks_is_the_chunks_interpolated_in_turn(monkeypatch):
+    problem = block_problem(1)
+    grid = problem.grid
+    rng = np.random.default_rng(3)
+    free = np.flatnonzero(~grid.blocked)
+    seeds = [free[rng.integers(len(free), size=int(rng.integers(1, 4)))] for _ in range(40)]
+    seeds.append(np.zeros(0, dtype=np.int64))
+    gaps = [np.abs(np.diff(grid.coords[s], axis=0)).max(axis=1).sum() if len(s) > 1 else 0
+            for s in seeds]
+    whole = paths.interpolate(seeds, grid, np.random.default_rng(9))
+    monkeypatch.setattr(paths, "INTERP_CHUNK", 90)
+    chunks = paths.weight_chunks(gaps, 90)
+    assert len(chunks) > 3
+    got = paths.interpolate(seeds, grid, np.random.default_rng(9))
+    monkeypatch.undo()
+    again = np.random.default_rng(9)
+    expected = [piece for a, b in chunks for piece in paths.interpolate(seeds[a:b], grid, again)]
+    assert len(got) == len(expected) == len(whole) == len(seeds)
+    assert any(x is None for x in got) and sum(x is not None for x in got) > 10
+    for seed, piece, want in zip(seeds, got, expected, strict=True):
+        assert (piece is None) == (want is None)
+        if piece is not None:
+            assert np.array_equal(piece, want)
+            if len(seed):
+                assert piece[0] == seed[0] and piece[-1] == seed[-1]
+            if len(seed) > 1 and np.all(np.diff(seed)):
+                assert grid.valid_mask([piece], seed[0], seed[-1])[0]
 
 
 def test_grid_edges_in_chunks_equal_one_pass(monkeypatch):
