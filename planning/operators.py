@@ -28,12 +28,14 @@ from scipy.sparse.csgraph import dijkstra
 from planning import kernels
 from planning import paths as paths_module
 from planning.paths import (
+    PATH_CHUNK,
     cell_proto,
     cut_and_check,
     interpolate,
-    interpolate_joined,
+    interpolate_chunks,
     interpolation_levels,
     joined,
+    weight_chunks,
 )
 from planning.selection import (
     exempt_count,
@@ -149,11 +151,17 @@ def _splice_many(src, seg_lo, seg_hi, problem) -> list:
     ``problem.remove_loops``) and validated in one kernel call (`planning.kernels.splice_kernel`);
     read-only views, None where invalid."""
     grid = problem.grid
-    return _children(*kernels.splice_kernel(
-        src, np.ascontiguousarray(seg_lo, dtype=np.int64),
-        np.ascontiguousarray(seg_hi, dtype=np.int64), bool(problem.remove_loops),
-        grid.scratch, int(problem.start_cell), int(problem.goal_cell), grid.coords,
-        grid.blocked, grid.move_table, grid.pow3, grid.check_moves))
+    seg_lo = np.ascontiguousarray(seg_lo, dtype=np.int64)
+    seg_hi = np.ascontiguousarray(seg_hi, dtype=np.int64)
+    out, ends, ok = kernels.splice_kernel(
+        src, seg_lo, seg_hi, bool(problem.remove_loops), grid.scratch, int(problem.start_cell),
+        int(problem.goal_cell), grid.coords, grid.blocked, grid.move_table, grid.pow3,
+        grid.check_moves)
+    if 2 * len(out) < np.maximum(seg_hi - seg_lo, 0).sum():
+        # the loop-cut children are a view of a buffer as long as the uncut ones: keep only
+        # the cut children (big maps: initial paths lose most of their nodes)
+        out = out.copy()
+    return _children(out, ends, ok)
 
 
 def _cross(paths, first, second, both: bool, problem, rng):
@@ -320,8 +328,9 @@ def _initialize(problem, params, rng, draw) -> list:
 
 def _draw_paths(n, problem, params, rng, draw) -> list:
     """`_initialize`'s one round of n paths: the connections are tracked as ranges
-    piece_lo/hi of the joined interpolation (and graph) results, and the paths are spliced,
-    loop-cut and checked in one kernel call (`_splice_many`)."""
+    piece_lo/hi of the joined interpolation (and graph) results (`buffers[piece_buf]`;
+    `interpolate_chunks`: one kernel call per chunk of seeds), and the paths are spliced,
+    loop-cut and checked one kernel call per `PATH_CHUNK` nodes (`_splice_many`)."""
     columns = [np.full(n, problem.start_cell)]
     for column in range(1, len(problem.layer_cells) + 1):
         columns.append(draw(np.full(n, column)))
@@ -331,10 +340,11 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
     if not params.init_fallback:
         return _draw_sequential(nodes, problem, rng, draw)
     grid = problem.grid
+    piece_buf = np.zeros(n * per, dtype=np.int64)
     piece_lo = np.zeros(n * per, dtype=np.int64)
     piece_hi = np.zeros(n * per, dtype=np.int64)
     have = np.zeros(n * per, dtype=bool)
-    buffers, offset = [], 0
+    buffers = []
     pending = np.arange(n * per)
     for attempt in range(LAYER_ATTEMPTS):
         if attempt:
@@ -346,23 +356,24 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
             have[pending] = False
         row, col = np.divmod(pending, per)
         seeds = np.stack([nodes[row, col], nodes[row, col + 1]], axis=1)
-        out, ends, alive, bad = interpolate_joined(
-            seeds.ravel().astype(np.int64), np.full(len(pending), 2, dtype=np.int64), grid, rng)
-        buffers.append(out)
-        lo = ends - np.diff(ends, prepend=0)
-        piece_lo[pending] = offset + lo
-        piece_hi[pending] = offset + ends
-        have[pending] = alive
-        offset += len(out)
-        for s in np.flatnonzero(alive & bad).tolist():
-            k = pending[s]
-            fixed = grid.unsqueeze(out[lo[s]:ends[s]])
-            if fixed is None:
-                have[k] = False
-                continue
-            buffers.append(fixed)
-            piece_lo[k], piece_hi[k] = offset, offset + len(fixed)
-            offset += len(fixed)
+        chunks = interpolate_chunks(seeds.ravel().astype(np.int64),
+                                    np.full(len(pending), 2, dtype=np.int64), grid, rng)
+        first = 0
+        for out, ends, alive, bad in chunks:
+            part = pending[first:first + len(ends)]
+            first += len(ends)
+            lo = ends - np.diff(ends, prepend=0)
+            piece_buf[part], piece_lo[part], piece_hi[part] = len(buffers), lo, ends
+            have[part] = alive
+            buffers.append(out)
+            for s in np.flatnonzero(alive & bad).tolist():
+                k = part[s]
+                fixed = grid.unsqueeze(out[lo[s]:ends[s]])
+                if fixed is None:
+                    have[k] = False
+                    continue
+                piece_buf[k], piece_lo[k], piece_hi[k] = len(buffers), 0, len(fixed)
+                buffers.append(fixed)
         pending = pending[~have[pending]]
         if not len(pending):
             break
@@ -371,17 +382,27 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
         pairs = list(zip(nodes[row, col].tolist(), nodes[row, col + 1].tolist(), strict=True))
         for k, piece in zip(pending.tolist(), _graph_pieces(pairs, problem, rng), strict=True):
             if piece is not None:
+                piece_buf[k], piece_lo[k], piece_hi[k] = len(buffers), 0, len(piece)
                 buffers.append(piece)
-                piece_lo[k], piece_hi[k] = offset, offset + len(piece)
                 have[k] = True
-                offset += len(piece)
-    # each complete path: its first piece, then every other piece without its first node
+    # each complete path: its first piece, then every other piece without its first node;
+    # spliced, loop-cut and checked about PATH_CHUNK nodes at a time (big maps: the uncut
+    # paths are far longer than the cut ones, so they are never all in memory at once)
     full = np.flatnonzero(have.reshape(n, per).all(axis=1))
+    seg_buf = piece_buf.reshape(n, per)[full]
     seg_lo = piece_lo.reshape(n, per)[full].copy()
     seg_lo[:, 1:] += 1
     seg_hi = piece_hi.reshape(n, per)[full]
-    src = np.concatenate(buffers) if buffers else np.zeros(0, dtype=np.int64)
-    return [p for p in _splice_many(src, seg_lo, seg_hi, problem) if p is not None]
+    size = np.maximum(seg_hi - seg_lo, 0).sum(axis=1)
+    done = []
+    for a, b in weight_chunks(size, PATH_CHUNK):
+        src = np.concatenate([np.zeros(0, dtype=np.int64)] + [
+            buffers[f][x:y] for f, x, y in zip(seg_buf[a:b].ravel().tolist(),
+                                               seg_lo[a:b].ravel().tolist(),
+                                               seg_hi[a:b].ravel().tolist(), strict=True)])
+        ends = np.cumsum(size[a:b])
+        done += _splice_many(src, (ends - size[a:b])[:, None], ends[:, None], problem)
+    return [p for p in done if p is not None]
 
 
 def _draw_sequential(nodes, problem, rng, draw) -> list:

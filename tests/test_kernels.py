@@ -250,6 +250,30 @@ def test_initialization_equals_the_per_path_formulation(seed, dims, fraction, cl
         assert r1.random() == r2.random()
 
 
+@settings(max_examples=15, deadline=None)
+@given(interp_chunk=st.sampled_from([1, 40, 200]), path_chunk=st.sampled_from([1, 30]),
+       **operator_cases)
+def test_initialization_in_chunks_equals_the_per_path_formulation(seed, dims, fraction,
+                                                                   clearance, loops,
+                                                                   interp_chunk, path_chunk):
+    """Interpolation in chunks of seeds (`paths.INTERP_CHUNK`, big maps) draws as
+    `paths.interpolate` does, and splicing `operators.PATH_CHUNK` nodes at a time changes
+    nothing."""
+    from planning import operators as op
+    from planning.algorithms import GAParams
+
+    problem = operator_problem(seed, dims, fraction, clearance, loops)
+    params = GAParams(population=12)
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(paths, "INTERP_CHUNK", interp_chunk)
+        patch.setattr(op, "PATH_CHUNK", path_chunk)
+        r1, r2 = twin_rngs(seed + 1)
+        got, want = op.initialize_paths(problem, params, r1), ref.initialize_paths(
+            problem, params, r2)
+    assert len(got) == len(want) and same(want, got)
+    assert r1.random() == r2.random()
+
+
 def _population(problem, seed, size=16):
     from planning import operators as op
     from planning.algorithms import GAParams
