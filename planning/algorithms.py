@@ -25,7 +25,7 @@ import functools
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import ndimage, sparse
+from scipy import sparse
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
@@ -157,6 +157,8 @@ def reach_component(free: np.ndarray, start: int, clearance: str) -> np.ndarray:
     that join its ends by axis moves, so the components are those of the axis neighbourhood
     (`planning.gridgraph.CLEARANCES`; tests/test_problem_setup.py checks it against the
     graph under each rule)."""
+    from scipy import ndimage  # here: the jobs that plan no GA skip its import
+
     free = np.asarray(free, dtype=bool)
     connectivity = free.ndim if gridgraph.check_clearance(clearance) == "corner-cut" else 1
     structure = ndimage.generate_binary_structure(free.ndim, connectivity)

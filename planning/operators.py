@@ -22,7 +22,7 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
-from planning import kernels
+from pierpath.ground.lazy import lazy_module
 from planning.paths import cut_and_check, free_around, interpolate, joined
 from planning.selection import (
     exempt_count,
@@ -30,6 +30,9 @@ from planning.selection import (
     random_pairs,
     rank_groups,
 )
+
+#: the compiled kernels (numba), loaded at the first GA call: other jobs skip the import
+kernels = lazy_module("planning.kernels")
 
 #: rounds of interpolation (the failed connections' layer cells redrawn) before an initial
 #: connection falls back to a grid-graph connection (`_graph_pieces`)

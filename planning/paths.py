@@ -18,10 +18,9 @@ import itertools
 import math
 
 import numpy as np
-from scipy import ndimage
 
 from pierpath.ground.gridmap import GridMap
-from planning import kernels
+from pierpath.ground.lazy import lazy_module
 from planning.gridgraph import (
     DEFAULT_CLEARANCE,
     box_corners,
@@ -31,6 +30,9 @@ from planning.gridgraph import (
     staircases,
     turn_costs,
 )
+
+#: the compiled kernels (numba), loaded at the first GA call: other jobs skip the import
+kernels = lazy_module("planning.kernels")
 
 
 def as_path(nodes) -> np.ndarray:
@@ -69,6 +71,8 @@ class Grid:
         if blocked.all():
             self.depth = np.full(self.size, max(self.shape), dtype=np.int64)
         else:
+            from scipy import ndimage  # here: the jobs that plan no GA skip its import
+
             self.depth = ndimage.distance_transform_cdt(
                 blocked, metric="chessboard").ravel(order="F").astype(np.int64)
         self.pow3 = 3 ** np.arange(self.ndim, dtype=np.int64)

@@ -255,10 +255,10 @@ def statistics(runs_by_algorithm: dict[str, list[dict]]) -> list[dict]:
     """Mean ± 95% t-interval per planner and metric, and the two-sided Mann-Whitney U test
     (scipy.stats.mannwhitneyu) of the proposed planner (GAM / TSP-GAM+GAM) against each
     baseline; empty unless every planner has at least STATS_MIN_TRIALS trials."""
-    from scipy import stats
-
     if not runs_by_algorithm or min(len(r) for r in runs_by_algorithm.values()) < STATS_MIN_TRIALS:
         return []
+    from scipy import stats  # only here: its import costs a report job about half a second
+
     proposed = next((a for a in PROPOSED if a in runs_by_algorithm), None)
     rows = []
     for metric, label in STATS_METRICS:

@@ -29,6 +29,6 @@ def test_jobs_run_as_submitted_processes(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert (workdir / "results" / "tiny_static" / "table.md").is_file()
     submissions = (log_dir / "submissions.txt").read_text().splitlines()
-    # gridmap, 3 planners, 2 exact references, report, folder: each submitted on its own
-    assert len(submissions) == 8
-    assert len({line.split()[0] for line in submissions}) == 8
+    # gridmap, 3 planners, the exact references (one job), report: each submitted on its own
+    assert len(submissions) == 6
+    assert len({line.split()[0] for line in submissions}) == 6

@@ -1,7 +1,7 @@
 """The pipeline's stages as library calls: what the workflow rules run.
 
-mesh → flow → gridmap → plan (one run per planner and trial, plus the exact references)
-→ report → assemble. Each function takes a scenario's settings
+mesh and flow → gridmap → plan (one run per planner and trial) and the exact references →
+report and its results folder. Each function takes a scenario's settings
 (`pierpath.app.settings.scenario_settings`) and file paths, and writes its outputs atomically.
 The settings become library objects in `pierpath.app.settings`; the report text is written
 by `pierpath.app.reports`.
@@ -238,10 +238,12 @@ def run_paths(run_dirs) -> list[Path]:
                                                  key=lambda p: int(p.stem[5:]))]
 
 
-def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
-    """One exact reference on the scenario's task; writes its JSON. When only the flow rule
-    blocks every path (e.g. a sweep's low vmax) the record says so instead of failing."""
-    gridmap = load_gridmap(gridmap_path)
+def exact_stage(settings: dict, gridmap, algorithm: str, out_json) -> dict:
+    """One exact reference on the scenario's task (its grid map: a GridMap or its file);
+    writes its JSON. When only the flow rule blocks every path (e.g. a sweep's low vmax) the
+    record says so instead of failing."""
+    if not isinstance(gridmap, GridMap):
+        gridmap = load_gridmap(gridmap)
     task = _task(settings)
     record = {"scenario": settings["name"], "algorithm": algorithm, "trial": None, "seed": None}
     try:
@@ -257,6 +259,15 @@ def exact_stage(settings: dict, gridmap_path, algorithm: str, out_json) -> dict:
                       reason=str(blocked))
     write_json(out_json, record)
     return record
+
+
+def exact_references_stage(settings: dict, gridmap_path, algorithms, out_dir) -> list[dict]:
+    """Every exact reference of the scenario (`algorithms`, as
+    `pierpath.app.settings.exact_algorithms` lists them) in one job:
+    ``out_dir/<reference>.json``, the folder renamed into place once all are written."""
+    gridmap = load_gridmap(gridmap_path)
+    with atomic_dir(Path(out_dir)) as tmp:
+        return [exact_stage(settings, gridmap, name, tmp / f"{name}.json") for name in algorithms]
 
 
 def read_runs(paths) -> list[dict]:
@@ -328,20 +339,20 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
                              if reference else "E = ω1·D + ω2·S of the best path")
 
 
-def assemble_stage(settings: dict, inputs: dict, out_dir) -> None:
-    """Assemble the scenario's results folder from the stages' outputs (rename into place)."""
+def assemble_stage(settings: dict, files, run_dirs, exact_paths, out_dir) -> None:
+    """Assemble the scenario's results folder (renamed into place once complete): `files`
+    (table, summary, figures, grid map) at its top, the runs under ``runs/<planner>/``, the
+    exact references under ``exact/``, and its README."""
     import shutil
 
     with atomic_dir(out_dir) as tmp:
-        for key, src in inputs.items():
-            if key in ("runs", "exact"):
-                continue
+        for src in files:
             shutil.copyfile(src, tmp / Path(src).name)
-        for src in run_paths(inputs.get("runs", [])):
+        for src in run_paths(run_dirs):
             dest = tmp / "runs" / src.parent.name / src.name
             dest.parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(src, dest)
-        for src in inputs.get("exact", []):
+        for src in exact_paths:
             (tmp / "exact").mkdir(exist_ok=True)
             shutil.copyfile(src, tmp / "exact" / Path(src).name)
         (tmp / "README.md").write_text(folder_readme(settings), encoding="utf-8")

@@ -9,7 +9,7 @@ def ablation_bases():
 rule ablation:
     input:
         runs=[d for name in ABLATION for d in run_dirs(name)],
-        exact=[f for base in ablation_bases() for f in exact_files(base)],
+        exact=[exact_dir(base) for base in ablation_bases()],
         gridmaps=[f"{WORK}/{base}/gridmap.npz" for base in ablation_bases()],
     output:
         directory("results/ablation"),
@@ -17,6 +17,7 @@ rule ablation:
         stage="ablation",
         settings={"name": "ablation"},
         variants=ABLATION,
+        exact=[f for base in ablation_bases() for f in exact_files(base)],
         bases={base: SETTINGS[base] for base in ablation_bases()},
     log:
         f"{WORK}/logs/ablation.log",

@@ -1,42 +1,46 @@
-# CFD stage: gmsh mesh, flow field (builtin | openfoam | export), planning grid.
-
-
-rule mesh:
-    output:
-        msh=f"{FLOWS}/{{case}}/mesh.msh",
-        vtu=f"{FLOWS}/{{case}}/mesh.vtu",
-    params:
-        stage="mesh",
-        settings=case_settings,
-    log:
-        f"{FLOWS}/{{case}}/logs/mesh.log",
-    benchmark:
-        f"{FLOWS}/{{case}}/benchmarks/mesh.tsv"
-    priority: PRIORITY["mesh"]
-    threads: 1
-    resources:
-        mem_mb=2000,
-        runtime=10,
-    script:
-        "../scripts/run_stage.py"
-
-
-def flow_inputs(wildcards):
-    source = CASE_SETTINGS[wildcards.case]["flow"]["source"]
-    return {"msh": f"{FLOWS}/{wildcards.case}/mesh.msh"} if source == "builtin" else {}
+# CFD stage: gmsh mesh and flow field (builtin | openfoam | export), planning grid.
+# The builtin solver's mesh is made in its flow job (one job start-up instead of two); an
+# OpenFOAM case meshes itself and an export needs no mesh.
+BUILTIN_CASES = sorted(c for c, s in CASE_SETTINGS.items() if s["flow"]["source"] == "builtin")
+OTHER_CASES = sorted(set(CASE_SETTINGS) - set(BUILTIN_CASES))
 
 
 def flow_threads(wildcards):
     return CASE_SETTINGS[wildcards.case]["flow"]["threads"]
 
 
+rule builtin_flow:
+    output:
+        msh=f"{FLOWS}/{{case}}/mesh.msh",
+        mesh_vtu=f"{FLOWS}/{{case}}/mesh.vtu",
+        vtu=f"{FLOWS}/{{case}}/flow.vtu",
+        png=report(f"{FLOWS}/{{case}}/flow.png", category="Flow fields",
+                   caption="../report/flow.rst"),
+    wildcard_constraints:
+        case="|".join(BUILTIN_CASES) or "(?!)",
+    params:
+        stage="builtin_flow",
+        settings=case_settings,
+    priority: PRIORITY["flow"]
+    threads: flow_threads
+    log:
+        f"{FLOWS}/{{case}}/logs/flow.log",
+    benchmark:
+        f"{FLOWS}/{{case}}/benchmarks/flow.tsv"
+    resources:
+        mem_mb=4000,
+        runtime=60,
+    script:
+        "../scripts/run_stage.py"
+
+
 rule flow:
-    input:
-        unpack(flow_inputs),
     output:
         vtu=f"{FLOWS}/{{case}}/flow.vtu",
         png=report(f"{FLOWS}/{{case}}/flow.png", category="Flow fields",
                    caption="../report/flow.rst"),
+    wildcard_constraints:
+        case="|".join(OTHER_CASES) or "(?!)",
     params:
         stage="flow",
         settings=case_settings,

@@ -9,7 +9,7 @@ FLOWS = f"{WORK}/flows"
 # then the exact references the single-target plans read; then the plans, the tours that plan
 # a GA leg per pair of targets (the longest jobs) before the rest, so that the longest job
 # does not start last; reports last.
-PRIORITY = {"mesh": 50, "flow": 50, "gridmap": 40, "exact": 30, "tour": 25, "plan": 20}
+PRIORITY = {"flow": 50, "gridmap": 40, "exact": 30, "tour": 25, "plan": 20}
 
 
 def plan_priority(wildcards):
@@ -37,6 +37,12 @@ def run_dirs(scenario):
                   algorithm=SETTINGS[scenario]["algorithms"])
 
 
+def exact_dir(scenario):
+    """The folder of the scenario's exact references, written by one `exact` job."""
+    return f"{WORK}/{scenario}/exact"
+
+
 def exact_files(scenario):
-    return expand(f"{WORK}/{scenario}/exact/{{algorithm}}.json",
+    """The files in it, in the order the report reads them (its first is drawn)."""
+    return expand(f"{exact_dir(scenario)}/{{algorithm}}.json",
                   algorithm=exact_algorithms(SETTINGS[scenario]))

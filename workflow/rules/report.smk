@@ -1,11 +1,21 @@
-# Reporting: the scenario's table and figures, then its results folder.
+# Reporting: the scenario's table and figures, and its results folder, in one job.
+
+
+def copied_inputs(wildcards):
+    """The stages' files shown in the results folder beside the report's own."""
+    base = f"{WORK}/{wildcards.scenario}"
+    files = [f"{base}/gridmap.npz", f"{base}/gridmap.png"]
+    if has_flow(wildcards.scenario):
+        files.append(f"{FLOWS}/{FLOW_CASE[wildcards.scenario]}/flow.png")
+    return files
 
 
 rule report:
     input:
         gridmap=f"{WORK}/{{scenario}}/gridmap.npz",
         runs=lambda wc: run_dirs(wc.scenario),
-        exact=lambda wc: exact_files(wc.scenario),
+        exact=lambda wc: exact_dir(wc.scenario),
+        copied=copied_inputs,
     output:
         csv=f"{WORK}/{{scenario}}/table.csv",
         md=f"{WORK}/{{scenario}}/table.md",
@@ -14,9 +24,11 @@ rule report:
                          subcategory="{scenario}", caption="../report/paths.rst"),
         convergence_png=report(f"{WORK}/{{scenario}}/convergence.png", category="Convergence",
                                subcategory="{scenario}", caption="../report/convergence.rst"),
+        folder=directory("results/{scenario}"),
     params:
         stage="report",
         settings=settings,
+        exact=lambda wc: exact_files(wc.scenario),
     log:
         f"{WORK}/{{scenario}}/logs/report.log",
     benchmark:
@@ -25,36 +37,6 @@ rule report:
     resources:
         mem_mb=1000,
         runtime=10,
-    script:
-        "../scripts/run_stage.py"
-
-
-def folder_inputs(wildcards):
-    base = f"{WORK}/{wildcards.scenario}"
-    files = {name: f"{base}/{name}" for name in
-             ("table.csv", "table.md", "summary.json", "paths.png", "convergence.png", "gridmap.npz",
-              "gridmap.png")}
-    if has_flow(wildcards.scenario):
-        files["flow.png"] = f"{FLOWS}/{FLOW_CASE[wildcards.scenario]}/flow.png"
-    return files
-
-
-rule scenario_folder:
-    input:
-        unpack(folder_inputs),
-        runs=lambda wc: run_dirs(wc.scenario),
-        exact=lambda wc: exact_files(wc.scenario),
-    output:
-        directory("results/{scenario}"),
-    params:
-        stage="assemble",
-        settings=settings,
-    log:
-        f"{WORK}/{{scenario}}/logs/assemble.log",
-    threads: 1
-    resources:
-        mem_mb=500,
-        runtime=5,
     script:
         "../scripts/run_stage.py"
 

@@ -16,23 +16,28 @@ stage = smk.params.stage
 for stale in stages.clear_stale_parts(smk.output):     # left by a killed run of this job
     logging.info("removed %s, left by an interrupted run", stale)
 try:
-    if stage == "mesh":
-        stages.mesh_stage(settings, smk.output.msh, smk.output.vtu)
+    if stage == "builtin_flow":      # mesh and solve in one job: one start-up, not two
+        stages.mesh_stage(settings, smk.output.msh, smk.output.mesh_vtu)
+        stages.flow_stage(settings, smk.output.vtu, smk.output.png, msh_path=smk.output.msh,
+                          threads=smk.threads)
     elif stage == "flow":
-        stages.flow_stage(settings, smk.output.vtu, smk.output.png,
-                          msh_path=smk.input.get("msh"), work_dir=smk.params.case,
+        stages.flow_stage(settings, smk.output.vtu, smk.output.png, work_dir=smk.params.case,
                           threads=smk.threads)
     elif stage == "gridmap":
         stages.gridmap_stage(settings, smk.output.npz, smk.output.png,
                              flow_path=smk.input.get("flow"))
     elif stage == "plan":
         stages.plan_trials_stage(settings, smk.input.gridmap, smk.wildcards.algorithm,
-                                 smk.output.runs, exact_json=smk.input.get("exact_fitness"))
+                                 smk.output.runs, exact_json=smk.params.exact_fitness)
     elif stage == "exact":
-        stages.exact_stage(settings, smk.input.gridmap, smk.wildcards.algorithm, smk.output.json)
-    elif stage == "report":
-        stages.report_stage(settings, smk.input.gridmap, smk.input.runs, smk.input.exact,
-                            dict(smk.output.items()))
+        stages.exact_references_stage(settings, smk.input.gridmap, smk.params.algorithms,
+                                      smk.output[0])
+    elif stage == "report":          # the table and figures, then the results folder
+        out = dict(smk.output.items())
+        stages.report_stage(settings, smk.input.gridmap, smk.input.runs, smk.params.exact, out)
+        folder = out.pop("folder")
+        stages.assemble_stage(settings, [*out.values(), *smk.input.copied], smk.input.runs,
+                              smk.params.exact, folder)
     elif stage == "tables":
         reports.tables_stage(smk.input.summaries, smk.output.tables, smk.output.report)
     elif stage == "sweep":
@@ -43,12 +48,10 @@ try:
     elif stage == "ablation":
         bases = {base: (smk.params.bases[base], path)
                  for base, path in zip(smk.params.bases, smk.input.gridmaps, strict=True)}
-        reports.ablation_stage(smk.params.variants, smk.input.runs, smk.input.exact,
+        reports.ablation_stage(smk.params.variants, smk.input.runs, smk.params.exact,
                                smk.output[0], bases)
     elif stage == "crosscheck":
         reports.crosscheck_report_stage(smk.input, smk.output[0])
-    elif stage == "assemble":
-        stages.assemble_stage(settings, dict(smk.input.items()), smk.output[0])
     else:
         raise RuntimeError(f"unknown stage {stage!r}")
 except UserError as error:
