@@ -4,15 +4,18 @@ import logging
 import sys
 
 from pierpath.app import reports, stages
-from pierpath.app.cli import quiet_vtk
 from pierpath.ground.errors import UserError
 
 smk = snakemake  # noqa: F821  (injected by Snakemake)
 logging.basicConfig(filename=smk.log[0] if smk.log else None, level=logging.INFO,
                     format="%(asctime)s %(name)s: %(message)s")
-quiet_vtk()
 settings = smk.params.settings
 stage = smk.params.stage
+# only the jobs that read or write VTK files import it (about half a second a job)
+if stage in ("builtin_flow", "flow", "gridmap", "crosscheck_case"):
+    from pierpath.app.cli import quiet_vtk
+
+    quiet_vtk()
 for stale in stages.clear_stale_parts(smk.output):     # left by a killed run of this job
     logging.info("removed %s, left by an interrupted run", stale)
 try:
