@@ -1,0 +1,55 @@
+"""Session set-up shared by the test modules.
+
+The numba kernels of `planning.kernels` compile into their on-disk cache once, in one
+process (tests/warm_kernels.py) started before the xdist workers: on a fresh clone both workers
+and every Snakemake job of the workflow tests would otherwise compile the same kernels at the
+same time. The workers collect while it runs and wait for it before their first test.
+"""
+
+import fcntl
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+LOCK_ENV = "PIERPATH_TEST_WARMUP_LOCK"
+_warmup = {}
+
+
+def pytest_configure(config):
+    if hasattr(config, "workerinput") or config.option.collectonly:
+        return      # an xdist worker: the controller started the warm-up (LOCK_ENV is set)
+    fd, lock = tempfile.mkstemp(prefix="pierpath-warmup-", suffix=".lock")
+    fcntl.flock(fd, fcntl.LOCK_EX)      # held by the warm-up process until it exits
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(ROOT), *filter(None, [os.environ.get("PYTHONPATH")])])}
+    _warmup["proc"] = subprocess.Popen(
+        [sys.executable, "-c", "from tests.warm_kernels import main; main(2); main(3)"],
+        cwd=ROOT, env=env, pass_fds=(fd,), stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL)
+    os.close(fd)
+    os.environ[LOCK_ENV] = lock
+    _warmup["lock"] = lock
+
+
+def pytest_unconfigure(config):
+    proc = _warmup.pop("proc", None)
+    if proc is not None and proc.poll() is None:
+        proc.kill()
+        proc.wait()
+    lock = _warmup.pop("lock", None)
+    if lock:
+        Path(lock).unlink(missing_ok=True)
+
+
+@pytest.fixture(scope="session", autouse=True)
+def compiled_kernels():
+    """Wait until the warm-up has filled the kernel cache (it holds the lock until then)."""
+    lock = os.environ.get(LOCK_ENV)
+    if lock and Path(lock).exists():
+        with open(lock) as handle:
+            fcntl.flock(handle, fcntl.LOCK_SH)

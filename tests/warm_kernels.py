@@ -1,0 +1,64 @@
+"""Compile planning.kernels' numba kernels into their on-disk cache once, before the test run.
+
+Run by tests/conftest.py ahead of the xdist workers (``python -m tests.warm_kernels``): on a
+fresh clone each worker and every Snakemake job would otherwise compile the same kernels at
+once. A warm-up only fills the cache; no test depends on it (a kernel it misses compiles on
+first use, as without it).
+"""
+
+import contextlib
+import sys
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import dijkstra
+
+from pierpath.ground.errors import UserError
+from pierpath.ground.gridmap import GridMap
+from planning import kernels, registry
+from planning.algorithms import GAParams
+from planning.exact import NoPath
+from planning.gridgraph import CLEARANCES
+
+TINY = GAParams(population=6, iterations=2)
+
+
+def _tasks(shape):
+    start, goal = (1,) * len(shape), shape
+    middle = tuple(max(1, s // 2) for s in shape)
+    for clearance in CLEARANCES:
+        extra = {"clearance": clearance}
+        yield registry.Task(start=start, goal=goal, **extra)
+        yield registry.Task(start=start, goal=goal, vmax=1.4, rule="physics", **extra)
+        yield registry.Task(start=start, goal=goal, vmax=1.4, **extra)
+        yield registry.Task(targets=(start, middle, goal), **extra)
+        yield registry.Task(targets=(start, middle, goal), vmax=1.4, **extra)
+
+
+def main(ndim: int) -> None:
+    """Every planner on a small 2-D (``ndim`` 2) or 3-D map."""
+    rng = np.random.default_rng(0)
+    for shape in {2: [(9, 9)], 3: [(6, 6, 3)]}[ndim]:
+        obstacle = rng.random(shape) < 0.15
+        obstacle[(0,) * len(shape)] = obstacle[tuple(s - 1 for s in shape)] = False
+        middle = tuple(max(1, s // 2) - 1 for s in shape)
+        obstacle[middle] = False
+        flow = {"u": rng.normal(0.3, 0.2, shape), "v": rng.normal(0.0, 0.2, shape)}
+        if len(shape) == 3:
+            flow["w"] = np.zeros(shape)
+        gridmap = GridMap(obstacle=obstacle, **flow)
+        for task in _tasks(shape):
+            for name in registry.names(tours=task.is_tour):
+                if registry.get(name).kind == "exact" and task.is_tour:
+                    continue
+                with contextlib.suppress(UserError, NoPath):     # an unplannable task
+                    registry.plan(name, gridmap, task, TINY,
+                                  lambda *tag: np.random.default_rng(len(tag)))
+    # the tree fallback of the bridge operator, reached on maps larger than these
+    _, pred = dijkstra(csr_matrix(np.array([[0.0, 1.0], [1.0, 0.0]])), directed=True,
+                       indices=0, return_predecessors=True)
+    kernels.tree_paths(pred, np.array([0]), np.array([1]), np.full(2, -1, dtype=np.int64))
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]))
