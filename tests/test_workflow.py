@@ -32,6 +32,10 @@ scenarios:
     goal: [8, 8]
 """
 
+# The interrupted-run tests need planner jobs that last long enough to be caught midway.
+KILL_CONFIG = TINY_CONFIG.replace("trials: 2", "trials: 6").replace(
+    "ga: {population: 12, iterations: 6}", "ga: {population: 30, iterations: 30}")
+
 pytestmark = pytest.mark.workflow
 
 
@@ -55,8 +59,40 @@ def digests(folder: Path) -> dict[str, str]:
             and p.name != ".snakemake_timestamp"}
 
 
-def test_static_scenario_end_to_end_and_byte_identical(tmp_path):
-    first = make_workdir(tmp_path / "a")
+def shared_run(tmp_path_factory, worker_id, name, build):
+    """A workdir built once per test session by `build(path)` and only read by the tests that
+    take it: under xdist the first worker to ask builds it, the others wait on a lock."""
+    import fcntl
+    import shutil
+
+    root = tmp_path_factory.getbasetemp()
+    if worker_id != "master":
+        root = root.parent          # the session's folder, above each worker's own
+    path = root / name
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        if not (root / f"{name}.done").exists():
+            shutil.rmtree(path, ignore_errors=True)
+            build(path)
+            (root / f"{name}.done").touch()
+    return path
+
+
+@pytest.fixture(scope="session")
+def clean_kill_run(tmp_path_factory, worker_id):
+    """results/tiny_static of KILL_CONFIG from scratch with one core: the reference every
+    interrupted-and-rerun test compares its bytes with."""
+    def build(path):
+        make_workdir(path, KILL_CONFIG)
+        proc = snakemake(path, "results/tiny_static", cores=1)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+
+    return shared_run(tmp_path_factory, worker_id, "clean-kill", build) / "results" / \
+        "tiny_static"
+
+
+def test_static_scenario_end_to_end_and_byte_identical(tmp_path, clean_kill_run):
+    first = make_workdir(tmp_path / "a", KILL_CONFIG)
     proc = snakemake(first, "all")
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = first / "results" / "tiny_static"
@@ -68,11 +104,8 @@ def test_static_scenario_end_to_end_and_byte_identical(tmp_path):
         assert (out / name).is_file(), name
     table = (out / "table.md").read_text()
     assert "| Optimal path length (m) |" in table and "exact shortest" in table
-    # a rerun from scratch with one core gives the same bytes
-    second = make_workdir(tmp_path / "b")
-    proc = snakemake(second, "results/tiny_static", cores=1)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    assert digests(out) == digests(second / "results" / "tiny_static")
+    # a run from scratch with one core (the shared clean run) gives the same bytes
+    assert digests(out) == digests(clean_kill_run)
 
 
 def test_bad_config_is_one_line(tmp_path):
@@ -93,14 +126,12 @@ def test_start_on_an_obstacle_fails_cleanly(tmp_path):
     assert list((workdir / "results").rglob("*.json")) == []
 
 
-def test_interrupted_run_leaves_nothing_trusted_and_the_rerun_completes(tmp_path):
+def test_interrupted_run_leaves_nothing_trusted_and_the_rerun_completes(tmp_path, clean_kill_run):
     import time
 
     import psutil
 
-    slow = TINY_CONFIG.replace("ga: {population: 12, iterations: 6}",
-                               "ga: {population: 40, iterations: 40}")
-    workdir = make_workdir(tmp_path / "killed", slow)
+    workdir = make_workdir(tmp_path / "killed", KILL_CONFIG)
     proc = subprocess.Popen(
         [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "-c1",
          "results/tiny_static"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -120,10 +151,7 @@ def test_interrupted_run_leaves_nothing_trusted_and_the_rerun_completes(tmp_path
     rerun = snakemake(workdir, "results/tiny_static")
     assert rerun.returncode == 0, rerun.stderr[-3000:]
     assert "rule plan:" in rerun.stderr          # the killed job's output was not trusted
-    clean = make_workdir(tmp_path / "clean", slow)
-    assert snakemake(clean, "results/tiny_static").returncode == 0
-    assert digests(workdir / "results" / "tiny_static") == digests(
-        clean / "results" / "tiny_static")
+    assert digests(workdir / "results" / "tiny_static") == digests(clean_kill_run)
 
 
 def write_fluent_export(path: Path) -> None:
@@ -140,6 +168,7 @@ def write_fluent_export(path: Path) -> None:
     path.write_text("\n".join(lines) + "\n")
 
 
+# The flow-aware planners only (the openfoam scenario below runs all four on a flow field).
 EXPORT_CONFIG = """\
 defaults:
   trials: 2
@@ -151,15 +180,34 @@ scenarios:
     vmax: 1.3
     start: [19, 8]
     goal: [1, 8]
+    algorithms: [gam, gam-physics]
 """
 
 
-def test_a_users_export_replaces_the_flow_source(tmp_path):
-    workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG)
-    write_fluent_export(workdir / "fluent.csv")
-    proc = snakemake(workdir, "results/from_fluent")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    out = workdir / "results" / "from_fluent"
+SWEEP_CONFIG = EXPORT_CONFIG + """\
+sweeps:
+  speed:
+    scenario: from_fluent
+    parameter: vmax
+    values: [0.5, 1.3]
+"""
+
+
+@pytest.fixture(scope="session")
+def fluent_run(tmp_path_factory, worker_id):
+    """One workdir on a user's Fluent export, its scenario and its sweep run by one snakemake
+    call; the export and sweep tests below only read it."""
+    def build(path):
+        make_workdir(path, SWEEP_CONFIG)
+        write_fluent_export(path / "fluent.csv")
+        proc = snakemake(path, "results/from_fluent", "sweeps")
+        assert proc.returncode == 0, proc.stderr[-3000:]
+
+    return shared_run(tmp_path_factory, worker_id, "fluent", build)
+
+
+def test_a_users_export_replaces_the_flow_source(fluent_run):
+    out = fluent_run / "results" / "from_fluent"
     table = (out / "table.md").read_text()
     assert "Travel time in the current" in table and "exact fastest" in table
     import numpy as np
@@ -213,20 +261,10 @@ def test_openfoam_flow_source_through_the_workflow(tmp_path):
     assert (workdir / "results" / "rans" / "table.md").is_file()
 
 
-def test_a_sweep_expands_and_summarizes(tmp_path):
-    workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG + """\
-sweeps:
-  speed:
-    scenario: from_fluent
-    parameter: vmax
-    values: [0.5, 1.3]
-""")
-    write_fluent_export(workdir / "fluent.csv")
-    proc = snakemake(workdir, "sweeps")
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    summary = (workdir / "results" / "sweeps" / "speed" / "summary.md").read_text()
+def test_a_sweep_expands_and_summarizes(fluent_run):
+    summary = (fluent_run / "results" / "sweeps" / "speed" / "summary.md").read_text()
     assert "| 0.5 | GAM |" in summary and "| 1.3 | GAM |" in summary
-    assert (workdir / "results" / "sweeps" / "speed" / "sweep.png").is_file()
+    assert (fluent_run / "results" / "sweeps" / "speed" / "sweep.png").is_file()
 
 
 @pytest.mark.parametrize("vmax", [None, 3.0, 1.0])
@@ -250,9 +288,6 @@ def test_exact_stage_returns_the_record_it_writes(tmp_path, vmax):
     assert (record["path"] is None) == (vmax == 1.0)
 
 
-KILL_CONFIG = TINY_CONFIG.replace("trials: 2", "trials: 6").replace(
-    "ga: {population: 12, iterations: 6}", "ga: {population: 30, iterations: 30}")
-
 
 def _wait_for(predicate, seconds=180):
     import time
@@ -267,7 +302,7 @@ def _wait_for(predicate, seconds=180):
 
 
 @pytest.mark.parametrize("how", ["main", "group", "report"])
-def test_kill_remove_snakemake_metadata_and_rerun(tmp_path, how):
+def test_kill_remove_snakemake_metadata_and_rerun(tmp_path, how, clean_kill_run):
     """Issue 15: kill snakemake (its main process, its whole process group, or the report job)
     midway, remove .snakemake so nothing remembers the interrupted jobs, rerun: the results are
     complete and byte-identical to a clean run, and no temporary file is left behind."""
@@ -308,10 +343,7 @@ def test_kill_remove_snakemake_metadata_and_rerun(tmp_path, how):
     left = [p for p in (workdir / "results").rglob(".*") if p.name != ".snakemake_timestamp"]
     assert left == [], left
     assert not list((workdir / "results").rglob("*.part.*"))
-    clean = make_workdir(tmp_path / "clean", KILL_CONFIG)
-    assert snakemake(clean, "results/tiny_static").returncode == 0
-    assert digests(workdir / "results" / "tiny_static") == digests(
-        clean / "results" / "tiny_static")
+    assert digests(workdir / "results" / "tiny_static") == digests(clean_kill_run)
     table = (workdir / "results" / "tiny_static" / "table.md").read_text()
     assert "2 trials" not in table
 
