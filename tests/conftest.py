@@ -3,7 +3,8 @@
 The numba kernels of `planning.kernels` compile into their on-disk cache once, in one
 process (tests/warm_kernels.py) started before the xdist workers: on a fresh clone both workers
 and every Snakemake job of the workflow tests would otherwise compile the same kernels at the
-same time. The workers collect while it runs and wait for it before their first test.
+same time. The workers collect while it runs, and wait for it before their first test that may
+run a kernel.
 """
 
 import fcntl
@@ -11,9 +12,8 @@ import os
 import subprocess
 import sys
 import tempfile
+import types
 from pathlib import Path
-
-import pytest
 
 ROOT = Path(__file__).resolve().parent.parent
 LOCK_ENV = "PIERPATH_TEST_WARMUP_LOCK"
@@ -46,10 +46,25 @@ def pytest_unconfigure(config):
         Path(lock).unlink(missing_ok=True)
 
 
-@pytest.fixture(scope="session", autouse=True)
-def compiled_kernels():
-    """Wait until the warm-up has filled the kernel cache (it holds the lock until then)."""
+def _may_run_kernels(module) -> bool:
+    """Whether a test module plans paths, in process or in a subprocess (CLI, Snakemake):
+    it imports planning, pierpath.app, subprocess or the workflow tests' helpers."""
+    for value in vars(module).values():
+        name = value.__name__ if isinstance(value, types.ModuleType) else \
+            getattr(value, "__module__", None) or ""
+        if name.split(".")[0] in ("planning", "subprocess") or name.startswith(
+                ("pierpath.app", "tests.test_workflow")):
+            return True
+    return False
+
+
+def pytest_runtest_setup(item):
+    """Before the first test that may run a kernel, wait until the warm-up has filled the
+    cache (it holds the lock until then); the other tests (flow solvers, readers) go ahead."""
     lock = os.environ.get(LOCK_ENV)
-    if lock and Path(lock).exists():
+    if _warmup.get("waited") or not lock or not _may_run_kernels(item.module):
+        return
+    if Path(lock).exists():
         with open(lock) as handle:
             fcntl.flock(handle, fcntl.LOCK_SH)
+    _warmup["waited"] = True
