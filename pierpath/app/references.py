@@ -165,8 +165,9 @@ def references_report(ref_dir, out_md) -> str:
             f"{'—' if st is None else f'{st:.3f}'} | {p['cd_mean']:.3f} | {amp} | {n} | "
             f"{'—' if yp is None else f'{yp:.0f}'} | "
             f"{p['seconds'].get('cpu_pimpleFoam', float('nan')):.0f} |")
-    study = ref_dir / "urans_mesh_study.json"
-    if study.is_file():
+    for study in (ref_dir / f"urans_mesh_study{s}.json" for s in ("", "_tandem_3d")):
+        if not study.is_file():
+            continue
         m = json.loads(study.read_text())
         lines += ["", f"## URANS mesh study ({m['layout']})", "",
                   "| level | cells | St | Cd | y+ mean | whole periods | mirror IoU m5 |",
@@ -366,6 +367,7 @@ def reference_mesh(lay, prov: dict, msh_path, ref_dir=REFERENCES) -> Path:
         data = gzip.decompress(stored.read_bytes())
         if mesh.get("msh_sha256") and hashlib.sha256(data).hexdigest() != mesh["msh_sha256"]:
             raise UserError(f"{stored}: not the reference's mesh (sha256 differs)")
+        Path(msh_path).parent.mkdir(parents=True, exist_ok=True)
         Path(msh_path).write_bytes(data)
         n_cells = _count_msh_cells(msh_path)
     else:
