@@ -1,6 +1,6 @@
 # RANS references (needs OpenFOAM): `snakemake -c2 references` runs the time-averaged URANS of
-# every protocol layout (cfd.references.LAYOUTS), the tandem (steady) and single-pier (URANS)
-# mesh studies into results/references/ (FRESH). The committed set the cross-check and the
+# every protocol layout (cfd.references.LAYOUTS), the tandem (steady), single-pier and tandem
+# (URANS) mesh studies into results/references/ (FRESH). The committed set the cross-check and the
 # tests read is data/references/ (REFERENCES): no rule writes there, so no run can rerun
 # OpenFOAM over it or delete it; a fresh reference is adopted by copying its files there
 # (data/references/README.md).
@@ -67,10 +67,28 @@ rule urans_mesh_study:
         "../scripts/run_reference.py"
 
 
+rule tandem_urans_mesh_study:
+    output:
+        f"{FRESH}/urans_mesh_study_tandem_3d.json",
+    params:
+        stage="urans_mesh_study",
+        layout="tandem_3d",
+        case=f"{WORK}/references/urans_mesh_study_tandem_3d",
+    log:
+        f"{WORK}/references/logs/urans_mesh_study_tandem_3d.log",
+    threads: 1
+    resources:
+        mem_mb=4000,
+        runtime=90,
+    script:
+        "../scripts/run_reference.py"
+
+
 rule references_report:
     input:
         expand(f"{REFERENCES}/{{layout}}.json", layout=LAYOUTS),
         f"{REFERENCES}/urans_mesh_study.json",
+        f"{REFERENCES}/urans_mesh_study_tandem_3d.json",
     output:
         "results/references/report.md",
     params:
@@ -84,4 +102,5 @@ rule references:
         expand(f"{FRESH}/{{layout}}.json", layout=LAYOUTS),
         f"{FRESH}/mesh_study.json",
         f"{FRESH}/urans_mesh_study.json",
+        f"{FRESH}/urans_mesh_study_tandem_3d.json",
         "results/references/report.md",

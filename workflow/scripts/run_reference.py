@@ -20,7 +20,10 @@ try:
     elif stage == "mesh_study":
         references.mesh_study_stage(smk.params.case, smk.output[0])
     elif stage == "urans_mesh_study":
-        references.urans_mesh_study_stage(smk.params.case, smk.output[0])
+        references.urans_mesh_study_stage(smk.params.case, smk.output[0],
+                                          smk.params.get("layout", "single_u1.2"),
+                                          steady_level=None if "layout" in smk.params.keys()
+                                          else "medium")
     elif stage == "references_report":
         references.references_report(references.REFERENCES, smk.output[0])
     elif stage == "crosscheck":
