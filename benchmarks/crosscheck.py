@@ -4,8 +4,8 @@ The references are the stored time-averaged URANS fields of `cfd.references.LAYO
 (data/references/, `snakemake -c2 references` makes them). The protocol:
 
 1. ``fit``: every knob of `cfd.builtin.WakeParams` (cd, k_width, x_origin, near_factor,
-   near_length, ambient_nu, follow_flow, and the separated near wake's bubble,
-   bubble_length, bubble_width, bubble_edge) is fitted on the TRAINING layouts only
+   near_length, ambient_nu, follow_flow, shelter_power, and the separated near wake's
+   bubble, bubble_length, bubble_width, bubble_edge) is fitted on the TRAINING layouts only
    (`training_names`; `Training` refuses any other layout): potential flow and a coarse
    grid (`GRID`), then Nelder–Mead from the best grid point, maximizing the
    mean over the training layouts of
@@ -48,9 +48,9 @@ from pierpath.ground.files import write_text_atomic
 ROOT = Path(__file__).resolve().parent.parent
 OUT = Path(__file__).resolve().parent / "out"
 KNOBS = ("cd", "k_width", "x_origin", "near_factor", "near_length", "ambient_nu", "bubble",
-         "bubble_length", "bubble_width", "bubble_edge")
-LOWER = np.array([0.02, 0.05, 0.25, 0.2, 0.1, 0.0, 0.0, 0.6, 0.5, 0.03])
-UPPER = np.array([1.5, 1.0, 8.0, 8.0, 6.0, 0.1, 1.2, 2.0, 1.5, 0.4])
+         "bubble_length", "bubble_width", "bubble_edge", "shelter_power")
+LOWER = np.array([0.02, 0.05, 0.25, 0.2, 0.1, 0.0, 0.0, 0.6, 0.5, 0.03, 0.0])
+UPPER = np.array([1.5, 1.0, 8.0, 8.0, 6.0, 0.1, 1.2, 2.0, 1.5, 0.4, 4.0])
 #: The fit before the near-wake bubble (straight Gaussian wakes with a near-wake displacement
 #: factor, fitted on the same training layouts), for the report's comparison.
 PREVIOUS_WAKE = WakeParams(cd=0.142, k_width=0.284, x_origin=3.8865, near_factor=3.9959,
@@ -124,10 +124,12 @@ def _from_z(z, base):
     return replace(base, **{k: float(round(v, 4)) for k, v in zip(KNOBS, x, strict=True)})
 
 
-#: The coarse grid of the fit's first stage (the other knobs at the start's values): the
-#: separated near wake's strength, length and width and the residual near-wake displacement.
-GRID = {"bubble": (0.6, 0.8, 1.0), "bubble_length": (0.9, 1.2), "bubble_width": (0.8, 1.0),
-        "near_factor": (1.0, 2.0, 3.0)}
+#: The coarse grid of the fit's first stage (the other knobs at the start's values): the far
+#: wake's drag coefficient (the fixed URANS set-up's single pier has Cd 0.84, the legacy one
+#: 0.13, so the start's value is not trusted), the separated near wake's strength and length,
+#: and the residual near-wake displacement.
+GRID = {"cd": (0.3, 0.6, 0.9), "bubble": (0.8, 1.0), "bubble_length": (0.9, 1.3),
+        "near_factor": (1.0, 2.0)}
 
 
 def fit(args):

@@ -28,7 +28,9 @@ fast zones beside the piers and the slow wake behind them.
    u_s/U∞ = sqrt(C_D·D/ξ) / (2·k·sqrt(π/ln2)) ≈ 0.94·sqrt(C_D·D/ξ) for k = 0.25
    (Schlichting: 0.98). It fades in over the pier's rear half (x_pier … x_pier + D/2) and is
    capped at `max_deficit`·U∞. A pier in the wake of another sees the slower approach speed
-   a·U∞ and sheds a wake of C_D·a² (drag ∝ approach speed²), `shelter`.
+   a·U∞ and sheds a wake of C_D·a^s (`shelter`; s = `shelter_power`, 2 when the drag goes
+   with the approach speed squared at an unchanged C_D; a rear pier buffeted by the front
+   pier's vortices keeps more of its drag, s < 2, a calibration knob).
    Mass conservation: because u_d enters the continuity equation, the wake's volume deficit
    (C_D·D·U∞/2 per pier) reappears as a distributed source in ∇²φ = ∂u_d/∂x: the classic
    result that a body with drag F is seen by the outer flow as a source of strength
@@ -116,7 +118,11 @@ class WakeParams:
     k_width: half-width growth, b = k·sqrt(C_D·D·ξ) (0.25 from Schlichting's plane wake).
     x_origin: virtual origin, in D, upstream of the pier centre (ξ = x − x_pier + x_origin·D).
     max_deficit: cap of the summed deficit as a fraction of U∞ (1: the wake may stagnate).
-    shelter: a pier in another's wake sheds a weaker wake (C_D·a², a its approach speed/U∞).
+    shelter: a pier in another's wake sheds a weaker wake (C_D·a^shelter_power, a its
+        approach speed/U∞).
+    shelter_power: the exponent s of the shelter (2: drag ∝ approach speed², the textbook
+        value; 0: no shelter). A calibration knob: a rear pier in a vortex street keeps more
+        drag than its mean approach speed says.
     conserve_mass: carry the wake's displacement into the potential (the source); False only
         to compare with plain superposition, which violates continuity.
     near_factor, near_length: near-wake displacement. Behind the pier the separated region
@@ -151,6 +157,7 @@ class WakeParams:
     x_origin: float = 1.0
     max_deficit: float = 1.0
     shelter: bool = True
+    shelter_power: float = 2.0
     conserve_mass: bool = True
     near_factor: float = 1.0
     near_length: float = 3.0
@@ -168,6 +175,8 @@ class WakeParams:
         if not self.near_factor > 0 or not self.near_length > 0:
             raise UserError(f"wake: near_factor and near_length must be positive, got "
                             f"{self.near_factor}, {self.near_length}")
+        if not 0 <= self.shelter_power <= 4:
+            raise UserError(f"wake: shelter_power must be in [0, 4], got {self.shelter_power}")
         if not self.ambient_nu >= 0:
             raise UserError(f"wake: ambient_nu must be non-negative, got {self.ambient_nu}")
         if not self.x_origin > 0:
@@ -201,7 +210,7 @@ CALIBRATED_WAKE = WakeParams(cd=0.14, k_width=0.2665, x_origin=3.8872, near_fact
 
 # ------------------------------------------------------------------------------------- wake
 def pier_drag_coefficients(domain: Domain, wake: WakeParams, lines=None) -> np.ndarray:
-    """Effective C_D of every pier: C_D·a² with a the approach speed left by upstream wakes
+    """Effective C_D of every pier: C_D·a^s with a the approach speed left by upstream wakes
     (`lines`: the wake centrelines of `wake_centrelines`, None for straight wakes)."""
     piers = domain.piers
     cd = np.full(len(piers), wake.cd)
@@ -215,7 +224,7 @@ def pier_drag_coefficients(domain: Domain, wake: WakeParams, lines=None) -> np.n
                                    None if lines is None else lines[j], domain.width)[0]
                       for j in upstream) if upstream else 0.0
         a = float(np.clip(1.0 - deficit / domain.inlet_speed, 0.0, 1.0))
-        cd[i] = wake.cd * a * a
+        cd[i] = wake.cd * a ** wake.shelter_power
     return cd
 
 

@@ -157,6 +157,12 @@ def test_shelter_weakens_the_rear_wake():
     cd = pier_drag_coefficients(dom, WakeParams())
     assert cd[0] == WakeParams().cd and 0 < cd[1] < cd[0]
     assert np.all(pier_drag_coefficients(dom, WakeParams(shelter=False)) == WakeParams().cd)
+    # the shelter's exponent: 0 is no shelter, 1 keeps more of the rear drag than 2
+    assert np.all(pier_drag_coefficients(dom, WakeParams(shelter_power=0.0)) == WakeParams().cd)
+    weaker = pier_drag_coefficients(dom, WakeParams(shelter_power=1.0))
+    assert cd[1] < weaker[1] < cd[0]
+    a = cd[1] / cd[0]
+    assert weaker[1] / weaker[0] == pytest.approx(a ** 0.5, rel=1e-12)
 
 
 def test_deterministic(tmp_path):
