@@ -253,3 +253,16 @@ def test_config_upper_bounds(edit, fragment):
                 "start": [1, 1], "goal": [2, 2], **edit}
     with pytest.raises(UserError, match=fragment):
         validate_config({"scenarios": {"s": scenario}})
+
+
+def test_every_wake_constant_is_a_config_key():
+    """`flow.wake` accepts each field of `cfd.builtin.WakeParams` (and only those), so the
+    schema cannot fall behind the model: every fitted constant can be set from a config."""
+    from cfd.builtin import CALIBRATED_WAKE, WakeParams
+
+    keys = set(SCHEMA["$defs"]["wake"]["properties"])
+    assert keys == {f.name for f in dataclasses.fields(WakeParams)}
+    config = copy.deepcopy(CONFIG)
+    config["scenarios"]["pier2_upstream"]["flow"]["wake"] = dataclasses.asdict(CALIBRATED_WAKE)
+    validate_config(config)
+

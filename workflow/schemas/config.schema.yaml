@@ -61,12 +61,17 @@ $defs:
       k_width: {type: number, exclusiveMinimum: 0}
       x_origin: {type: number, minimum: 0}
       max_deficit: {type: number, exclusiveMinimum: 0, maximum: 1}
-      near_factor: {type: number, minimum: 1}
+      near_factor: {type: number, exclusiveMinimum: 0}
       near_length: {type: number, exclusiveMinimum: 0}
       shelter: {type: boolean}
+      shelter_power: {type: number, minimum: 0, maximum: 4}
       conserve_mass: {type: boolean}
       follow_flow: {type: boolean}
       ambient_nu: {type: number, minimum: 0}
+      bubble: {type: number, minimum: 0, maximum: 1.5}
+      bubble_length: {type: number, exclusiveMinimum: 0}
+      bubble_width: {type: number, exclusiveMinimum: 0}
+      bubble_edge: {type: number, exclusiveMinimum: 0}
   flow:
     type: object
     additionalProperties: false
