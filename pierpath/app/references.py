@@ -579,11 +579,14 @@ def _reference_table(names, ref_dir) -> list[str]:
     from cfd.references import read_reference
 
     out = ["## The references", "",
-           "Time-averaged pimpleFoam (k-ω SST) from a uniform start; the steady simpleFoam "
-           "runs never reach their residual targets at this Reynolds number (data/references/"
-           "README.md). Halves: RMSE between the means of the window's two halves on the m5 "
-           "grid (statistical convergence); mirror IoU: the raw mean's strong cells (m5) "
-           "against their mirror image (symmetric layouts).", "",
+           "Time-averaged pimpleFoam (k-ω SST) over whole shedding periods (set-up 'wall "
+           "layers': quad wall layers, inlet ν_t/ν 10, a potentialFoam start; 'legacy': the "
+           "first set-up, triangles to the wall); the steady simpleFoam runs never reach their "
+           "residual targets at this Reynolds number (data/references/README.md). Halves: RMSE "
+           "between the means of the window's two halves on the m5 grid (the mean's own "
+           "statistical uncertainty: a builtin closer to the reference than this cannot be "
+           "told apart from it); mirror IoU: the raw mean's strong cells (m5) against their "
+           "mirror image (symmetric layouts).", "",
            "| layout | set-up | cells | St | Cd | periods averaged | whole periods | "
            "halves RMSE (m/s) | mirror IoU (raw) | pimpleFoam CPU s |",
            "|---|---|---|---|---|---|---|---|---|---|"]

@@ -56,6 +56,8 @@ rule urans_mesh_study:
         f"{FRESH}/urans_mesh_study.json",
     params:
         stage="urans_mesh_study",
+        layout="single_u1.2",
+        steady_level="medium",
         case=f"{WORK}/references/urans_mesh_study",
     log:
         f"{WORK}/references/logs/urans_mesh_study.log",
@@ -73,6 +75,7 @@ rule tandem_urans_mesh_study:
     params:
         stage="urans_mesh_study",
         layout="tandem_3d",
+        steady_level="",
         case=f"{WORK}/references/urans_mesh_study_tandem_3d",
     log:
         f"{WORK}/references/logs/urans_mesh_study_tandem_3d.log",

@@ -20,10 +20,8 @@ try:
     elif stage == "mesh_study":
         references.mesh_study_stage(smk.params.case, smk.output[0])
     elif stage == "urans_mesh_study":
-        references.urans_mesh_study_stage(smk.params.case, smk.output[0],
-                                          smk.params.get("layout", "single_u1.2"),
-                                          steady_level=None if "layout" in smk.params.keys()
-                                          else "medium")
+        references.urans_mesh_study_stage(smk.params.case, smk.output[0], smk.params.layout,
+                                          steady_level=smk.params.steady_level or None)
     elif stage == "references_report":
         references.references_report(references.REFERENCES, smk.output[0])
     elif stage == "crosscheck":
