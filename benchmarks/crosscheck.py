@@ -126,17 +126,21 @@ def _from_z(z, base):
 
 #: The coarse grid of the fit's first stage (the other knobs at the start's values): the far
 #: wake's drag coefficient (the fixed URANS set-up's single pier has Cd 0.84, the legacy one
-#: 0.13, so the start's value is not trusted), the separated near wake's strength and length,
-#: and the residual near-wake displacement.
-GRID = {"cd": (0.3, 0.6, 0.9), "bubble": (0.8, 1.0), "bubble_length": (0.9, 1.3),
-        "near_factor": (1.0, 2.0)}
+#: 0.13, so the start's value is not trusted), the separated near wake's length and the
+#: shelter's exponent. A first grid on the same training set (C_D 0.3/0.6/0.9, bubble 0.8/1,
+#: bubble_length 0.9/1.3, near_factor 1/2: best 1.020 at 0.6, 1, 1.3, 1) fixed the start's
+#: bubble 1 and near_factor 1 (benchmarks/README.md).
+GRID = {"cd": (0.4, 0.6, 0.8), "bubble_length": (1.3, 1.6), "shelter_power": (1.0, 2.0)}
+#: The fit's start: the bubble and near-wake displacement of the first grid's best.
+START = {"bubble": 1.0, "near_factor": 1.0}
 
 
 def fit(args):
     names = training_names()
     train = Training(names, OUT / "meshes")
     summary = {"training": names, "runs": [], "grid": []}
-    start = CALIBRATED_WAKE if args.start is None else WakeParams(**json.loads(args.start))
+    start = (replace(CALIBRATED_WAKE, **START) if args.start is None
+             else WakeParams(**json.loads(args.start)))
     # stage 1: potential flow and a coarse grid of wake strengths, training layouts only
     s0 = score(train.evaluate(None))
     summary["grid"].append({"wake": None, "score": s0})
@@ -185,8 +189,9 @@ def fit(args):
 
 
 #: The last stage: one knob at a time from the Nelder–Mead best (whose steps stall on the
-#: piecewise-constant IoU terms): the bubble's edge thickness, then sheltering.
-REFINE = {"bubble_edge": (0.03, 0.05, 0.07, 0.1, 0.2), "shelter": (True, False)}
+#: piecewise-constant IoU terms): the bubble's edge thickness and width, then sheltering.
+REFINE = {"bubble_edge": (0.03, 0.05, 0.07, 0.1, 0.2), "bubble_width": (0.7, 0.8, 0.9, 1.0),
+          "shelter": (True, False)}
 
 
 def refine(args):
@@ -250,7 +255,7 @@ def main():
     f = sub.add_parser("fit", help="fit the wake knobs on the training layouts")
     f.add_argument("--evals", type=int, default=150, help="Nelder-Mead evaluations per run")
     f.add_argument("--start", help="WakeParams fields as JSON to start from (default: "
-                   "CALIBRATED_WAKE)")
+                   "CALIBRATED_WAKE with START)")
     sub.add_parser("refine", help="one knob at a time (REFINE) from the stored fit's best")
     r = sub.add_parser("report", help="every layout's metrics for one wake")
     r.add_argument("--wake", choices=("calibrated", "textbook", "potential", "no-bubble"),

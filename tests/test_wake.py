@@ -65,7 +65,6 @@ def test_calibrated_deficit_is_zero_upstream_symmetric_and_recovers():
     assert np.all(np.diff(centre[far]) <= 1e-12)                   # recovers downstream
     at = {k: centre[np.argmin(abs(x - XP - k * D))] / U for k in (3, 8, 15)}
     assert at[3] > at[8] > at[15] > 0
-    assert 0.02 < at[8] < 0.14                                      # ~0.93 U at 8 D
     y = np.linspace(0.0, 20.0, 401)
     for xs in (XP + 0.8, XP + 4.0):
         prof = wake_deficit(np.column_stack([np.full_like(y, xs), y]), LONE, w)
@@ -169,3 +168,27 @@ def test_crosscheck_report_says_when_the_reference_set_mixes_set_ups(tmp_path):
     table = "\n".join(_reference_table(["single_u1.2", "row3_4d"], tmp_path))
     assert "| single_u1.2 | wall layers |" in table and "| row3_4d | legacy |" in table
     assert _setup_note(["row3_4d"], tmp_path) == []
+
+
+def test_calibrated_single_pier_wake_follows_its_urans_reference(tmp_path):
+    """On the reference's own mesh, the calibrated builtin's centreline speed behind one pier
+    (1.2 m/s) is within 0.08 U of the stored URANS mean from 2 D to 7 D downstream, and it
+    recovers as the reference does (the numbers of data/references/README.md)."""
+    from cfd.builtin import solve_builtin
+    from cfd.references import raster, read_reference
+    from pierpath.app.references import reference_mesh
+
+    lay = LAYOUTS["single_u1.2"]
+    _, fine, prov = read_reference(ROOT / "data" / "references", lay.name, symmetrize=True)
+    msh = reference_mesh(lay, prov, tmp_path / "m.msh", ROOT / "data" / "references")
+    ours = raster(solve_builtin(lay.domain(), msh_path=msh, wake=CALIBRATED_WAKE), lay)
+    x0, y0, _, _ = lay.window()
+    pier = lay.domain().piers[0]
+    j = int((pier.y - y0) / 0.25)
+    speeds = {}
+    for xd in (2, 3, 4, 5, 6, 7):
+        i = int((pier.x + xd * pier.d - x0) / 0.25)
+        speeds[xd] = [float(np.hypot(*f[i, j]) / lay.inlet_speed) for f in (fine, ours)]
+    for xd, (ref, cand) in speeds.items():
+        assert abs(ref - cand) < 0.08, (xd, ref, cand)
+    assert speeds[7][0] > speeds[2][0] and speeds[7][1] > speeds[2][1]  # both recover
