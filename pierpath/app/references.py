@@ -165,8 +165,9 @@ def references_report(ref_dir, out_md) -> str:
             f"{'—' if st is None else f'{st:.3f}'} | {p['cd_mean']:.3f} | {amp} | {n} | "
             f"{'—' if yp is None else f'{yp:.0f}'} | "
             f"{p['seconds'].get('cpu_pimpleFoam', float('nan')):.0f} |")
-    study = ref_dir / "urans_mesh_study.json"
-    if study.is_file():
+    for study in (ref_dir / f"urans_mesh_study{s}.json" for s in ("", "_tandem_3d")):
+        if not study.is_file():
+            continue
         m = json.loads(study.read_text())
         lines += ["", f"## URANS mesh study ({m['layout']})", "",
                   "| level | cells | St | Cd | y+ mean | whole periods | mirror IoU m5 |",
@@ -366,6 +367,7 @@ def reference_mesh(lay, prov: dict, msh_path, ref_dir=REFERENCES) -> Path:
         data = gzip.decompress(stored.read_bytes())
         if mesh.get("msh_sha256") and hashlib.sha256(data).hexdigest() != mesh["msh_sha256"]:
             raise UserError(f"{stored}: not the reference's mesh (sha256 differs)")
+        Path(msh_path).parent.mkdir(parents=True, exist_ok=True)
         Path(msh_path).write_bytes(data)
         n_cells = _count_msh_cells(msh_path)
     else:
@@ -577,11 +579,14 @@ def _reference_table(names, ref_dir) -> list[str]:
     from cfd.references import read_reference
 
     out = ["## The references", "",
-           "Time-averaged pimpleFoam (k-ω SST) from a uniform start; the steady simpleFoam "
-           "runs never reach their residual targets at this Reynolds number (data/references/"
-           "README.md). Halves: RMSE between the means of the window's two halves on the m5 "
-           "grid (statistical convergence); mirror IoU: the raw mean's strong cells (m5) "
-           "against their mirror image (symmetric layouts).", "",
+           "Time-averaged pimpleFoam (k-ω SST) over whole shedding periods (set-up 'wall "
+           "layers': quad wall layers, inlet ν_t/ν 10, a potentialFoam start; 'legacy': the "
+           "first set-up, triangles to the wall); the steady simpleFoam runs never reach their "
+           "residual targets at this Reynolds number (data/references/README.md). Halves: RMSE "
+           "between the means of the window's two halves on the m5 grid (the mean's own "
+           "statistical uncertainty: a builtin closer to the reference than this cannot be "
+           "told apart from it); mirror IoU: the raw mean's strong cells (m5) against their "
+           "mirror image (symmetric layouts).", "",
            "| layout | set-up | cells | St | Cd | periods averaged | whole periods | "
            "halves RMSE (m/s) | mirror IoU (raw) | pimpleFoam CPU s |",
            "|---|---|---|---|---|---|---|---|---|---|"]

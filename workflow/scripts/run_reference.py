@@ -20,7 +20,8 @@ try:
     elif stage == "mesh_study":
         references.mesh_study_stage(smk.params.case, smk.output[0])
     elif stage == "urans_mesh_study":
-        references.urans_mesh_study_stage(smk.params.case, smk.output[0])
+        references.urans_mesh_study_stage(smk.params.case, smk.output[0], smk.params.layout,
+                                          steady_level=smk.params.steady_level or None)
     elif stage == "references_report":
         references.references_report(references.REFERENCES, smk.output[0])
     elif stage == "crosscheck":
