@@ -83,7 +83,7 @@ class Training:
         for name in names:
             lay = LAYOUTS[name]
             self.refs[name], _, prov = read_reference(ROOT / REFERENCES, name, symmetrize=True)
-            msh = reference_mesh(lay, prov, Path(work) / f"{name}.msh")
+            msh = reference_mesh(lay, prov, Path(work) / f"{name}.msh", ROOT / REFERENCES)
             self.solvers[name] = BuiltinSolver(lay.domain(), msh_path=msh)
         self.evaluations = 0
 
