@@ -482,8 +482,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--profile", choices=("uniform", "inverse-c"), default=FLOW_DEFAULTS["profile"],
                    help="vertical inlet profile in 3D (inverse-c: fastest at mid-depth)")
     p.add_argument("--wake", choices=("calibrated", "law", "none"), default="calibrated",
-                   help="builtin: wake constants fitted to OpenFOAM on tandem piers (default), "
-                        "the textbook plane-wake law, or none (potential flow only)")
+                   help="builtin: wake constants fitted to time-averaged OpenFOAM URANS on "
+                        "the training layouts of cfd.references (default), the textbook "
+                        "plane-wake law, or none (potential flow only)")
     p.add_argument("--turbulence", choices=("kOmegaSST", "kOmega"),
                    default=FLOW_DEFAULTS["turbulence"],
                    help="openfoam: turbulence model (default %(default)s)")
