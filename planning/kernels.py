@@ -426,36 +426,6 @@ def terms_kernel(cat, ends, coords, pow3, step_length, turn_cost, flow_bad, smoo
     return length, smoothness, bad
 
 
-@njit(cache=True)
-def common_kernel(a_cat, a_ends, b_cat, b_ends, scratch):
-    """Per pair of paths: the indices (ia, ib) of the cells both share, their ends excluded
-    (ib: the last visit in b), in the order of a; joined, with each pair's end index."""
-    count = len(a_ends)
-    ia = np.empty(len(a_cat), dtype=np.int64)
-    ib = np.empty(len(a_cat), dtype=np.int64)
-    out_ends = np.empty(count, dtype=np.int64)
-    n = 0
-    a0 = 0
-    b0 = 0
-    for s in range(count):
-        a1 = a_ends[s]
-        b1 = b_ends[s]
-        for j in range(b0 + 1, b1 - 1):
-            scratch[b_cat[j]] = j - b0
-        for i in range(a0 + 1, a1 - 1):
-            hit = scratch[a_cat[i]]
-            if hit >= 0:
-                ia[n] = i - a0
-                ib[n] = hit
-                n += 1
-        for j in range(b0 + 1, b1 - 1):
-            scratch[b_cat[j]] = -1
-        out_ends[s] = n
-        a0 = a1
-        b0 = b1
-    return ia[:n], ib[:n], out_ends
-
-
 # --- grid-graph connections of the initialization's fallback -----------------------------------
 @njit(cache=True)
 def _room(out, n, need):
@@ -543,9 +513,10 @@ def tree_paths(pred, a, b, scratch):
 # --- whole-population operator glue (no random draws) ------------------------------------------
 @njit(cache=True)
 def pair_common_kernel(cat, ends, first, second, scratch):
-    """`common_kernel` for pairs of paths of one joined population: per pair k the indices
-    (ia, ib) of the cells paths first[k] and second[k] share, their ends excluded (ib: the last
-    visit), in the order of the first; joined, with each pair's end index."""
+    """Per pair k of paths of one joined population: the indices (ia, ib) of the cells paths
+    first[k] and second[k] share, their ends excluded (ib: the last visit), in the order of
+    the first; joined, with each pair's end index. ``scratch``: one int64 per cell, all −1
+    (left so)."""
     count = len(first)
     total = 0
     for s in range(count):

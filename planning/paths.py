@@ -159,20 +159,18 @@ class Grid:
         pieces.append(path[last:])
         return as_path(np.concatenate(pieces))
 
-    def common_nodes(self, a: np.ndarray, b: np.ndarray):
-        """Indices (ia, ib) of the cells two loop-free paths share, their ends excluded."""
-        return self.common_nodes_many([a], [b])[0]
-
     def common_nodes_many(self, first, second) -> list:
-        """`common_nodes` of each pair (first[k], second[k]) (compiled:
-        `planning.kernels.common_kernel`)."""
-        if not len(first):
+        """Per pair (first[k], second[k]) of loop-free paths: the indices (ia, ib) of the cells
+        both share, their ends excluded (compiled: `planning.kernels.pair_common_kernel`)."""
+        count = len(first)
+        if not count:
             return []
-        a_cat, a_ends = joined(first)
-        b_cat, b_ends = joined(second)
-        ia, ib, ends = kernels.common_kernel(a_cat, a_ends, b_cat, b_ends, self.scratch)
+        cat, ends = joined([*first, *second])
+        ia, ib, offs = kernels.pair_common_kernel(cat, ends, np.arange(count, dtype=np.int64),
+                                                  np.arange(count, 2 * count, dtype=np.int64),
+                                                  self.scratch)
         out, lo = [], 0
-        for hi in ends.tolist():
+        for hi in offs.tolist():
             out.append((ia[lo:hi], ib[lo:hi]))
             lo = hi
         return out

@@ -312,7 +312,7 @@ def path_terms(paths, grid, cell_size, flow_bad, smooth=True, flow=False):
 
 
 def common_nodes(grid, a, b):
-    """`planning.paths.Grid.common_nodes` through a scratch array."""
+    """The former `planning.paths.Grid.common_nodes` (one pair) through a scratch array."""
     s = np.full(grid.size, -1, dtype=np.int64)
     inner = b[1:-1]
     s[inner] = np.arange(1, len(b) - 1)
@@ -416,7 +416,7 @@ def initialize_random(problem, params, rng) -> list:
 
 def _graft(immigrant, emigrant, common, rng):
     """The immigrant's front up to a random common node + the emigrant's rest; None if the two
-    share no cell (start and goal excluded; ``common``: their `Grid.common_nodes`)."""
+    share no cell (start and goal excluded; ``common``: their `Grid.common_nodes_many`)."""
     ia, ib = common
     if not len(ia):
         return None
