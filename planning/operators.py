@@ -139,14 +139,14 @@ def _joined_population(paths):
     return cat, starts, ends
 
 
-def _children(out, ends, ok) -> list:
-    """Read-only views of the joined children out[ends[c-1]:ends[c]]; None where not ok."""
+def _views(out, ends, ok) -> list:
+    """Read-only views of the joined paths out[ends[c-1]:ends[c]]; None where not ok."""
     out.flags.writeable = False
-    children, lo = [], 0
+    views, lo = [], 0
     for hi, good in zip(ends.tolist(), ok.tolist(), strict=True):
-        children.append(out[lo:hi] if good else None)
+        views.append(out[lo:hi] if good else None)
         lo = hi
-    return children
+    return views
 
 
 def _splice_many(src, seg_lo, seg_hi, problem) -> list:
@@ -164,7 +164,7 @@ def _splice_many(src, seg_lo, seg_hi, problem) -> list:
         # the loop-cut children are a view of a buffer as long as the uncut ones: keep only
         # the cut children (big maps: initial paths lose most of their nodes)
         out = out.copy()
-    return _children(out, ends, ok)
+    return _views(out, ends, ok)
 
 
 def _cross(paths, first, second, both: bool, problem, rng):
@@ -180,7 +180,7 @@ def _cross(paths, first, second, both: bool, problem, rng):
         np.asarray(second, dtype=np.int64), both, rng, grid.scratch,
         bool(problem.remove_loops), int(problem.start_cell), int(problem.goal_cell),
         grid.coords, grid.blocked, grid.move_table, grid.pow3, grid.check_moves)
-    return _children(out, out_ends, ok), has
+    return _views(out, out_ends, ok), has
 
 
 def _bridge(jobs, problem, rng, attempts: int) -> list:
@@ -241,7 +241,7 @@ def _graph_pieces(pairs, problem, rng) -> list:
         b = np.array([pairs[k][1] for k in part], dtype=np.int64)
         rows = np.array([row[v] for v in a.tolist()], dtype=np.int64)
         cells, ends, found = kernels.chains(pred, rows, a, b)
-        for k, piece in zip(part, _pieces(cells, ends, found), strict=True):
+        for k, piece in zip(part, _views(cells, ends, found), strict=True):
             out[k] = piece
     rest = [k for k in range(len(pairs)) if out[k] is None]
     if not rest:
@@ -253,19 +253,9 @@ def _graph_pieces(pairs, problem, rng) -> list:
     a = np.array([pairs[k][0] for k in rest], dtype=np.int64)
     b = np.array([pairs[k][1] for k in rest], dtype=np.int64)
     cells, ends = kernels.tree_paths(pred, a, b, np.full(grid.size, -1, dtype=np.int64))
-    for k, piece in zip(rest, _pieces(cells, ends, np.ones(len(rest), dtype=bool)),
+    for k, piece in zip(rest, _views(cells, ends, np.ones(len(rest), dtype=bool)),
                         strict=True):
         out[k] = piece
-    return out
-
-
-def _pieces(cells, ends, found) -> list:
-    """Read-only views of the joined paths cells[ends[k-1]:ends[k]] (None where not found)."""
-    cells.flags.writeable = False
-    out, lo = [], 0
-    for hi, ok in zip(ends.tolist(), found.tolist(), strict=True):
-        out.append(cells[lo:hi] if ok else None)
-        lo = hi
     return out
 
 
