@@ -118,9 +118,8 @@ class Grid:
 
     def _valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
         cat, ends = joined(paths)
-        check = self.move_ok is not None
         return kernels.valid_kernel(cat, ends, int(start), int(goal), self.coords, self.blocked,
-                                    self.move_ok if check else _NO_TABLE, self.pow3, check)
+                                    self.move_table, self.pow3, self.check_moves)
 
     def forbidden(self, path: np.ndarray) -> np.ndarray:
         """Indices i of a cell-number path's moves i → i+1 the clearance rule forbids."""
@@ -265,8 +264,6 @@ def cut_and_check(paths, grid: Grid, start: int, goal: int, cut: bool = True):
     chunk of about `PATH_CHUNK` nodes: (paths, mask)."""
     paths = list(paths)
     out, masks = [], []
-    check = grid.move_ok is not None
-    table = grid.move_ok if check else _NO_TABLE
     for a, b in path_chunks(paths):
         if cut:
             part, cat, ends = _cut(paths[a:b], grid.size)
@@ -275,7 +272,8 @@ def cut_and_check(paths, grid: Grid, start: int, goal: int, cut: bool = True):
             cat, ends = joined(part)
         out += part
         masks.append(kernels.valid_kernel(cat, ends, int(start), int(goal), grid.coords,
-                                          grid.blocked, table, grid.pow3, check))
+                                          grid.blocked, grid.move_table, grid.pow3,
+                                          grid.check_moves))
     return out, (np.concatenate(masks) if masks else np.zeros(0, dtype=bool))
 
 
