@@ -1,12 +1,16 @@
-"""Compiled kernels (numba) of the GA's inner loops, called by `planning.paths`.
+"""Compiled kernels (numba) of the GA's inner loops, called by `planning.paths` and
+`planning.operators`.
 
 `interpolate_kernel` is Eq. 3's mean-value interpolation of many seeds, level by level, and
-`free_around_kernel` the free cell drawn around a blocked midpoint. They walk the same gaps,
-windows and candidates in the same order as the array formulation they replace, and draw
-from the caller's `numpy.random.Generator` (numba shares its bit generator: one
-``rng.random()`` per window cell, the stream of ``rng.random((rows, window))``), so the same
-seed gives the same paths. Compiled once per machine (``cache=True``).
-"""
+`free_around_kernel` the free cell drawn around a blocked midpoint; then, without random
+draws, the checks, loop removal and cost terms of many joined paths and the grid-graph
+connections of the initialization's fallback; last the whole-population operators
+(`draw_pairs`, `cross_kernel`, `replace_segments_kernel`, `splice_kernel`). They walk the
+same gaps, windows, candidates and pairs in the same order as the array and per-individual
+formulations they replace (tests/reference_numpy.py), and draw from the caller's
+`numpy.random.Generator` (numba shares its bit generator: one ``rng.random()`` per window
+cell, the stream of ``rng.random((rows, window))``), so the same seed gives the same paths.
+Compiled once per machine (``cache=True``)."""
 
 from __future__ import annotations
 

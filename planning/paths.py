@@ -8,7 +8,8 @@ only at the edges: `Grid.to_coords` / `Grid.to_cells`, and the coordinate-path h
 
 ``blocked`` is a boolean array of the grid's shape: True where a path may not go (obstacles,
 cells that cannot be reached from the start and, for the flow repair, strong-current cells).
-A `Grid` holds the tables of one such mask; everything here is vectorized over many paths.
+A `Grid` holds the tables of one such mask; everything here works on many paths at once
+(the loops compiled in `planning.kernels`).
 """
 
 from __future__ import annotations
@@ -108,7 +109,7 @@ class Grid:
         """Move code of each step (rows of −1/0/1)."""
         return (np.asarray(steps, dtype=np.int64) + 1) @ self.pow3
 
-    # --- vectorized checks -------------------------------------------------------------------
+    # --- checks of many paths ------------------------------------------------------------------
     def valid_mask(self, paths, start: int, goal: int) -> np.ndarray:
         """Per path: continuous (Eq. 2), unblocked, every move allowed by the clearance rule,
         from `start` to `goal` (loops not checked); paths checked in chunks of about
@@ -200,7 +201,7 @@ def grid_of(blocked: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> Grid:
 
 
 # --- loop removal ------------------------------------------------------------------------------
-#: nodes of the paths checked or cut in one vectorized pass (`Grid.valid_mask`, `cut_loops_many`)
+#: nodes of the paths checked or cut in one kernel call (`Grid.valid_mask`, `cut_loops_many`)
 PATH_CHUNK = 1 << 20
 
 
