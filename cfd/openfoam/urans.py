@@ -66,8 +66,12 @@ LITERATURE = {
     "strouhal": [0.2, 0.3], "cd_2d_urans_typical": [0.4, 0.6],
     "note": "2D URANS over-predicts Cd against experiment and LES after the drag crisis "
             "(Catalano, Wang, Iaccarino & Moin 2003, Int. J. Heat Fluid Flow 24, 463-469)"}
-#: Default transient (s), averaged periods and Courant number of `run_urans`.
-TRANSIENT, PERIODS, MAX_CO = 30.0, 5, 2.0
+#: Default transient (s), averaged periods and Courant number of `run_urans`. Twenty whole
+#: periods: with five, the groups' means were as noisy as the builtin's error there (the two
+#: half-windows' means differed by 0.06–0.11 m/s RMS on the planning grid, their strong-cell
+#: sets overlapped with IoU 0.30–0.60: row3_3d, row3_4d, grid2x2_*); a time mean's noise falls
+#: as 1/sqrt(periods).
+TRANSIENT, PERIODS, MAX_CO = 30.0, 20, 2.0
 #: Snapshots of the running mean per period (the window's ends snap to them).
 WRITES_PER_PERIOD = 8
 #: Probes sit this many diameters behind each pier centre.

@@ -56,6 +56,10 @@ def mesh_study_stage(work_dir, out_json, layout_name: str = "tandem_3d") -> dict
     return out
 
 
+#: Whole periods each level of a URANS mesh study averages (fewer than a reference's
+#: `cfd.openfoam.urans.PERIODS`: three levels, each alike; its changes between levels carry
+#: that window's noise, reported beside them as each level's halves agreement).
+MESH_STUDY_PERIODS = 5
 #: The URANS mesh study's levels on the single pier (name, mesh_size, near_size): the medium
 #: level is the references' mesh.
 URANS_LEVELS = (("coarse", 1.4, 0.14), ("medium", 1.0, 0.10), ("fine", 0.8, 0.08))
@@ -63,7 +67,8 @@ URANS_LEVELS = (("coarse", 1.4, 0.14), ("medium", 1.0, 0.10), ("fine", 0.8, 0.08
 
 def urans_mesh_study_stage(work_dir, out_json, layout_name: str = "single_u1.2",
                            levels=URANS_LEVELS, setup=None, transient: float | None = None,
-                           periods: int | None = None, steady_level: str | None = "medium",
+                           periods: int = MESH_STUDY_PERIODS,
+                           steady_level: str | None = "medium",
                            reuse: bool = False) -> dict:
     """The URANS reference (`reference_stage`) at three mesh levels: St, Cd, y+, cells,
     seconds per level, and the planning-grid metrics (strong-cell IoU at vmax, its minimum
