@@ -21,9 +21,12 @@ The references are the stored time-averaged URANS fields of `cfd.references.LAYO
 2. ``report``: the metrics of `pierpath.app.references.crosscheck_layout` (IoU, its minimum
    over vmax ±4 %, RMSE, plan on the builtin / fly on the reference, timings) for the given
    wake on every layout, training and validation apart, against the targets of issue 14.
+3. ``ceiling``: a diagnostic, not a calibration: the same search with the VALIDATION layouts
+   as its objective, so the model's best reach on them when nothing is held out.
 
     python benchmarks/crosscheck.py fit [--evals 150]
     python benchmarks/crosscheck.py refine
+    python benchmarks/crosscheck.py ceiling [--evals 80]   # diagnostic: fitted on validation
     python benchmarks/crosscheck.py report [--wake calibrated|textbook|potential|no-bubble]
 """
 
@@ -73,12 +76,13 @@ def training_names() -> list[str]:
 
 class Training:
     """The training layouts' references and builtin solvers (one mesh each); any layout not
-    of role "training" is refused, so no validation layout can enter the fit."""
+    of role `role` ("training" unless asked otherwise) is refused, so no validation layout
+    can enter the fit. Only `ceiling` asks for "validation"."""
 
-    def __init__(self, names, work):
-        others = [n for n in names if n not in LAYOUTS or LAYOUTS[n].role != "training"]
+    def __init__(self, names, work, role: str = "training"):
+        others = [n for n in names if n not in LAYOUTS or LAYOUTS[n].role != role]
         if others:
-            raise ValueError(f"fit: not training layouts: {', '.join(others)}")
+            raise ValueError(f"fit: not {role} layouts: {', '.join(others)}")
         self.names, self.refs, self.solvers = list(names), {}, {}
         for name in names:
             lay = LAYOUTS[name]
@@ -137,7 +141,30 @@ START = {"bubble": 1.0, "near_factor": 1.0}
 
 def fit(args):
     names = training_names()
-    train = Training(names, OUT / "meshes")
+    summary = _search(Training(names, OUT / "meshes"), args)
+    write_text_atomic(OUT / "wake_fit.json", json.dumps(summary, indent=1) + "\n")
+
+
+def ceiling(args):
+    """The model's ceiling, a diagnostic only: the same search as `fit`, its objective the
+    VALIDATION layouts themselves. No constant of it is used anywhere; it shows how far the
+    potential-plus-wake model can reach on those layouts when nothing is held out (if even
+    this misses issue 14's targets, the model, not the protocol, is the limit)."""
+    names = [n for n, lay in LAYOUTS.items() if lay.role == "validation"]
+    summary = _search(Training(names, OUT / "meshes", role="validation"), args)
+    summary["note"] = ("fitted on the validation layouts: a ceiling of the model class, "
+                       "not a calibration")
+    write_text_atomic(OUT / "wake_ceiling.json", json.dumps(summary, indent=1) + "\n")
+    rows = [crosscheck_layout(name, ROOT / REFERENCES, WakeParams(**summary["best"]),
+                              OUT / "meshes") for name in names]
+    _print_rows(rows, "validation", "ceiling")
+    _print_targets(rows)
+
+
+def _search(train, args) -> dict:
+    """Potential flow, the coarse `GRID`, then Nelder–Mead from its best, on `train`'s
+    layouts; the summary of every stage (best: the WakeParams fields)."""
+    names = train.names
     summary = {"training": names, "runs": [], "grid": []}
     start = (replace(CALIBRATED_WAKE, **START) if args.start is None
              else WakeParams(**json.loads(args.start)))
@@ -185,7 +212,7 @@ def fit(args):
               f"m1 IoU {r['m1']['iou']:.3f} min±4% {r['m1']['band_min']:.3f} | "
               f"RMSE {r['m1']['rmse']:.3f}")
     OUT.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(OUT / "wake_fit.json", json.dumps(summary, indent=1) + "\n")
+    return summary
 
 
 #: The last stage: one knob at a time from the Nelder–Mead best (whose steps stall on the
@@ -224,14 +251,26 @@ def report(args):
     rows = [crosscheck_layout(name, ROOT / REFERENCES, wake, OUT / "meshes")
             for name in LAYOUTS]
     for role in ("training", "validation"):
-        print(f"{role} ({args.wake}):")
-        for r in (r for r in rows if r["role"] == role):
-            g5, g1 = r["grids"]["m5"], r["grids"]["m1"]
-            fly = g5["fly"]
-            print(f"  {r['layout']:<16} m5 IoU {g5['iou']:.3f} min±4% {g5['iou_band_min']:.3f} | "
-                  f"m1 IoU {g1['iou']:.3f} min±4% {g1['iou_band_min']:.3f} | RMSE "
-                  f"{g5['rmse']:.3f} | fly {fly['n_flyable']}/{fly['n_pairs']} ratio "
-                  f"{fly['mean_time_ratio'] or float('nan'):.3f} | {r['speed_ratio'] or 0:.0f}×")
+        _print_rows(rows, role, args.wake)
+    _print_targets(rows)
+    OUT.mkdir(parents=True, exist_ok=True)
+    write_text_atomic(OUT / f"crosscheck_{args.wake}.json",
+                      json.dumps(rows, indent=1, default=float) + "\n")
+
+
+def _print_rows(rows, role, label):
+    print(f"{role} ({label}):")
+    for r in (r for r in rows if r["role"] == role):
+        g5, g1 = r["grids"]["m5"], r["grids"]["m1"]
+        fly = g5["fly"]
+        print(f"  {r['layout']:<16} m5 IoU {g5['iou']:.3f} min±4% {g5['iou_band_min']:.3f} | "
+              f"m1 IoU {g1['iou']:.3f} min±4% {g1['iou_band_min']:.3f} | RMSE "
+              f"{g5['rmse']:.3f} | fly {fly['n_flyable']}/{fly['n_pairs']} ratio "
+              f"{fly['mean_time_ratio'] or float('nan'):.3f} | {r['speed_ratio'] or 0:.0f}×")
+
+
+def _print_targets(rows):
+    """The validation layouts' figures against issue 14's `TARGETS`."""
     val = [r for r in rows if r["role"] == "validation"]
     if val:
         fl = sum(r["grids"]["m5"]["fly"]["n_flyable"] for r in val)
@@ -244,9 +283,6 @@ def report(args):
               f"{sum(r['grids']['m5']['iou_band_min'] >= TARGETS['iou_band_min'] for r in val)}"
               f"/{len(val)}, flyable {fl}/{n}, mean time ratio "
               f"{np.mean(ratios) if ratios else float('nan'):.3f}")
-    OUT.mkdir(parents=True, exist_ok=True)
-    write_text_atomic(OUT / f"crosscheck_{args.wake}.json",
-                      json.dumps(rows, indent=1, default=float) + "\n")
 
 
 def main():
@@ -256,12 +292,16 @@ def main():
     f.add_argument("--evals", type=int, default=150, help="Nelder-Mead evaluations per run")
     f.add_argument("--start", help="WakeParams fields as JSON to start from (default: "
                    "CALIBRATED_WAKE with START)")
+    c = sub.add_parser("ceiling", help="diagnostic: the same search fitted on the validation "
+                       "layouts themselves (the model's best reach there, not a calibration)")
+    c.add_argument("--evals", type=int, default=150, help="Nelder-Mead evaluations")
+    c.add_argument("--start", help="WakeParams fields as JSON to start from")
     sub.add_parser("refine", help="one knob at a time (REFINE) from the stored fit's best")
     r = sub.add_parser("report", help="every layout's metrics for one wake")
     r.add_argument("--wake", choices=("calibrated", "textbook", "potential", "no-bubble"),
                    default="calibrated")
     args = ap.parse_args()
-    {"fit": fit, "refine": refine, "report": report}[args.command](args)
+    {"fit": fit, "ceiling": ceiling, "refine": refine, "report": report}[args.command](args)
 
 
 if __name__ == "__main__":
