@@ -350,7 +350,8 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
                 layers: int | None = None, msh_version: float = 4.1, recombine: bool = False,
                 thickness: float | None = None, split: bool | int | None = None,
                 max_cells: float | None = None) -> MeshInfo:
-    """Mesh `domain` with gmsh; write `msh_path` (format `msh_version`) and `vtu_path`.
+    """Mesh `domain` with gmsh; write `msh_path` (format `msh_version`: 4.1 binary, 2.2
+    ASCII) and `vtu_path`.
 
     2D domain: triangles (quads with `recombine`). A 2D domain with `thickness` gives the
     one-cell-thick slab OpenFOAM wants (`layers` layers, default 1, groups back/front).
@@ -416,7 +417,9 @@ def mesh_domain(domain: Domain, mesh_size: float, near_size: float | None = None
         if msh_path is not None:
             gmsh.option.setNumber("Mesh.MshFileVersion", float(msh_version))
             gmsh.option.setNumber("Mesh.SaveAll", 0)
-            gmsh.option.setNumber("Mesh.Binary", 0)
+            # 4.1 binary: read about 9× faster (0.07 s against 0.63 s at 335k cells, meshio);
+            # 2.2 stays ASCII, the format OpenFOAM's gmshToFoam reads
+            gmsh.option.setNumber("Mesh.Binary", 1 if msh_version == 4.1 else 0)
             with atomic_path(msh_path) as tmp:
                 gmsh.write(str(tmp))
     finally:

@@ -469,7 +469,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--layers", type=int, metavar="K", help="layers over the height (3D)")
     _add_max_cells(p)
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MESH.msh",
-                   help="the gmsh mesh (msh 4.1); a .vtu copy is written beside it")
+                   help="the gmsh mesh (msh 4.1, binary); a .vtu copy is written beside it")
     p.set_defaults(func=cmd_mesh)
 
     p = sub.add_parser("flow", help="compute the current around the piers (.vtu)",
