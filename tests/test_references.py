@@ -11,6 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from cfd.openfoam.urans import PERIODS
 from cfd.references import (
     GRIDS,
     LAYOUTS,
@@ -166,7 +167,8 @@ def _fixed_setup(prov) -> bool:
 @pytest.mark.parametrize("name", list(LAYOUTS))
 def test_a_reference_of_the_fixed_setup_has_its_full_provenance(name):
     """References computed with the fixed set-up (wall layers) record the set-up, y+, the
-    upstream turbulence, the force normalisation and whole periods of the shedding."""
+    upstream turbulence, the force normalisation and `PERIODS` whole periods of the
+    shedding."""
     _, _, prov = read_reference(REFS, name)
     if not _fixed_setup(prov):
         pytest.skip(f"{name}: still the legacy set-up (see data/references/README.md)")
@@ -182,7 +184,7 @@ def test_a_reference_of_the_fixed_setup_has_its_full_provenance(name):
     assert prov["cd_mean"] == pytest.approx(prov["cd_mean_forceCoeffs"], rel=0.05)
     assert prov["whole_periods"]
     n = prov["whole_periods_averaged"]
-    assert n == prov["periods_asked"] and n >= 5
+    assert n == prov["periods_asked"] == PERIODS     # the default window of run_urans
     assert prov["averaged_periods"] == pytest.approx(n, abs=0.15)
     assert "experiment" in prov["literature"] and "urans_2d" in prov["literature"]
 
@@ -195,7 +197,8 @@ def test_the_single_pier_of_the_fixed_setup_sheds_like_a_cylinder():
         pytest.skip("single_u1.2: still the legacy set-up")
     assert 0.2 <= prov["strouhal"] <= 0.3
     assert 0.4 <= prov["cd_mean"] <= 1.0
-    assert prov["cl_amplitude_last_period"] > 0.8 * prov["cl_amplitude_first_period"]
+    # modulated from period to period (0.57-1.12 over 20), so quarters of the window
+    assert prov["cl_amplitude_last_quarter"] > 0.8 * prov["cl_amplitude_first_quarter"]
 
 
 def test_urans_mesh_study_has_three_levels_and_the_planning_metrics():

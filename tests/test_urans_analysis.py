@@ -52,6 +52,8 @@ def test_shedding_statistics_of_a_known_signal():
     assert s["cd_mean"] == pytest.approx(0.5, abs=1e-3)
     assert s["cl_amplitude_first_period"] == pytest.approx(0.4, rel=1e-3)
     assert s["cl_amplitude_last_period"] == pytest.approx(0.2, rel=1e-3)
+    assert s["cl_amplitude_first_quarter"] == pytest.approx(0.4, rel=1e-3)
+    assert s["cl_amplitude_last_quarter"] == pytest.approx(0.2, rel=1e-3)
     # time-weighted: a non-uniform sampling of the same signal gives the same mean
     tt = np.sort(np.r_[t[::7], t[t > 40]])
     s2 = urans.shedding_statistics(tc, tt,

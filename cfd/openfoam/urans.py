@@ -387,7 +387,10 @@ def _y_plus(case_dir: Path) -> dict | None:
 
 def shedding_statistics(crossings, t_force, coeffs, t_s, t_e, d, u) -> dict:
     """Strouhal number (from the up-crossings in [t_s, t_e]) and the force coefficients'
-    statistics over [t_s, t_e] (whole periods)."""
+    statistics over [t_s, t_e] (whole periods). The lift amplitude (half its range) per
+    period between up-crossings, meaned over the window's first and last quarter of periods
+    (at least one each): 2D URANS shedding is modulated from period to period (single pier:
+    0.57–1.12 over 20 periods), so one period against another says little about a decay."""
     tc = np.asarray(crossings, dtype=float)
     tc = tc[(tc >= t_s - 1e-9) & (tc <= t_e + 1e-9)]
     n = len(tc) - 1
@@ -407,6 +410,11 @@ def shedding_statistics(crossings, t_force, coeffs, t_s, t_e, d, u) -> dict:
         if first.any() and last.any():
             out["cl_amplitude_first_period"] = float(np.ptp(cl[first]) / 2)
             out["cl_amplitude_last_period"] = float(np.ptp(cl[last]) / 2)
+    amps = [float(np.ptp(cl[(tw >= a) & (tw < b)]) / 2) for a, b in zip(tc[:-1], tc[1:])
+            if np.any((tw >= a) & (tw < b))]
+    q = max(1, len(amps) // 4)
+    out["cl_amplitude_first_quarter"] = float(np.mean(amps[:q])) if amps else None
+    out["cl_amplitude_last_quarter"] = float(np.mean(amps[-q:])) if amps else None
     return out
 
 
@@ -544,6 +552,8 @@ def run_urans(domain: Domain, case_dir, mesh_size: float, near_size: float | Non
         "cd_mean_forceCoeffs": float(sig["cd"][m].mean()) if m.any() else None,
         "cl_amplitude_first_period": stats["cl_amplitude_first_period"],
         "cl_amplitude_last_period": stats["cl_amplitude_last_period"],
+        "cl_amplitude_first_quarter": stats["cl_amplitude_first_quarter"],
+        "cl_amplitude_last_quarter": stats["cl_amplitude_last_quarter"],
         "final_residuals": info["final_residuals"], "literature": LITERATURE,
         "seconds": {**seconds, "wall": time.perf_counter() - t_start,
                     "cpu_pimpleFoam": sum(_cpu_seconds(lg) for lg in logs)},

@@ -148,7 +148,7 @@ def references_report(ref_dir, out_md) -> str:
         f"{lit['experiment']['strouhal_above_3.5e6']}; 2D URANS ({lit['urans_2d']['source']}):"
         f" Cd {lit['urans_2d']['cd'][0]}–{lit['urans_2d']['cd'][1]}, St "
         f"{lit['urans_2d']['strouhal'][0]}–{lit['urans_2d']['strouhal'][1]}.", "",
-        "| layout | role | set-up | cells | St | Cd | Cl amplitude first → last period | "
+        "| layout | role | set-up | cells | St | Cd | Cl amplitude first → last quarter of the periods | "
         "whole periods averaged | y+ mean | pimpleFoam CPU s |",
         "|---|---|---|---|---|---|---|---|---|---|"]
     for name in LAYOUTS:
@@ -159,7 +159,7 @@ def references_report(ref_dir, out_md) -> str:
         p = json.loads(js.read_text())
         setup = reference_setup(p)
         st = p.get("strouhal")
-        a0, a1 = p.get("cl_amplitude_first_period"), p.get("cl_amplitude_last_period")
+        a0, a1 = p.get("cl_amplitude_first_quarter"), p.get("cl_amplitude_last_quarter")
         amp = "—" if a0 is None or a1 is None else f"{a0:.3f} → {a1:.3f}"
         yp = (p.get("y_plus") or {}).get("mean")
         n = p.get("whole_periods_averaged")
@@ -263,7 +263,8 @@ def reference_stage(name: str, case_dir, out_dir, mesh_size: float = 1.0,
         "schemes", "time_steps", "transient_end", "averaging_window", "period_transient",
         "period", "averaged_periods", "whole_periods", "strouhal", "strouhal_signal", "cd_mean",
         "cl_rms",
-        "cl_amplitude_first_period", "cl_amplitude_last_period", "final_residuals",
+        "cl_amplitude_first_period", "cl_amplitude_last_period", "cl_amplitude_first_quarter",
+        "cl_amplitude_last_quarter", "final_residuals",
         "literature", "seconds", "reynolds", "setup", "upstream_turbulence", "y_plus",
         "averaging_window_crossings", "periods_asked", "whole_periods_averaged",
         "force_normalisation", "cd_mean_forceCoeffs")}
