@@ -192,20 +192,21 @@ class WakeParams:
 #: The wake constants fitted on the TRAINING layouts of `cfd.references.LAYOUTS` only (single
 #: piers at 0.9/1.2/1.5 m/s, tandem 3D/5D, side by side 2.5D/4D, a staggered pair, three in a
 #: row at 3D, a 2 × 2 group) against their time-averaged URANS references (all of the fixed
-#: set-up), by `benchmarks/crosscheck.py fit` then `refine` (potential flow; a coarse grid of
-#: C_D, bubble length and the shelter's exponent; Nelder-Mead over every knob; one knob at a
-#: time; objective: strong-cell IoU and its minimum over vmax ±4 % on both planning grids,
-#: velocity RMSE, and builtin-planned paths flown on the reference; record:
-#: data/references/wake_fit.json). Training score 0.785 (potential flow alone 0.327): a
-#: stagnant bubble 1.3 D long and 0.8 D wide with edges 0.07 D thick, a far wake of C_D 0.60
-#: (the references' single pier: 0.84 total drag) that spreads with an ambient eddy viscosity,
-#: wakes along the potential streamlines, the rear pier's drag ∝ its approach speed². The
-#: validation layouts' figures are in results/crosscheck/report.md. The workflow's and the
-#: CLI's default; `WakeParams()` is the textbook law.
-CALIBRATED_WAKE = WakeParams(cd=0.6008, k_width=0.2666, x_origin=3.8874, near_factor=0.9255,
-                             near_length=2.9956, follow_flow=True, ambient_nu=0.0018,
-                             bubble=1.0017, bubble_length=1.3, bubble_width=0.7903,
-                             bubble_edge=0.07)
+#: set-up, 20 whole shedding periods), by `benchmarks/crosscheck.py fit` then `refine`
+#: (potential flow; a coarse grid of C_D, bubble length and the shelter's exponent; Nelder-Mead
+#: over every knob; one knob at a time; objective: strong-cell IoU and its minimum over
+#: vmax ±4 % on both planning grids, velocity RMSE, and builtin-planned paths flown on the
+#: reference; record: data/references/wake_fit.json). Training score 0.816 (potential flow
+#: alone 0.279): a stagnant bubble 1.3 D long and 0.83 D wide with edges 0.07 D thick, a far
+#: wake of C_D 0.61 (the references' single pier: 0.83–0.92 total drag) that spreads with an
+#: ambient eddy viscosity, wakes along the potential streamlines, the rear pier's drag about
+#: ∝ its approach speed (exponent 0.97). The validation layouts' figures are in
+#: results/crosscheck/report.md. The workflow's and the CLI's default; `WakeParams()` is the
+#: textbook law.
+CALIBRATED_WAKE = WakeParams(cd=0.6068, k_width=0.2495, x_origin=3.8722, near_factor=1.0545,
+                             near_length=2.9935, follow_flow=True, ambient_nu=0.0016,
+                             bubble=1.0196, bubble_length=1.3, bubble_width=0.8311,
+                             bubble_edge=0.0735, shelter_power=0.9703)
 
 
 # ------------------------------------------------------------------------------------- wake
