@@ -30,6 +30,7 @@ The literature the metadata records beside ours: `LITERATURE`.
 
 from __future__ import annotations
 
+import itertools
 import re
 import time
 from dataclasses import dataclass
@@ -410,7 +411,7 @@ def shedding_statistics(crossings, t_force, coeffs, t_s, t_e, d, u) -> dict:
         if first.any() and last.any():
             out["cl_amplitude_first_period"] = float(np.ptp(cl[first]) / 2)
             out["cl_amplitude_last_period"] = float(np.ptp(cl[last]) / 2)
-    amps = [float(np.ptp(cl[(tw >= a) & (tw < b)]) / 2) for a, b in zip(tc[:-1], tc[1:])
+    amps = [float(np.ptp(cl[(tw >= a) & (tw < b)]) / 2) for a, b in itertools.pairwise(tc)
             if np.any((tw >= a) & (tw < b))]
     q = max(1, len(amps) // 4)
     out["cl_amplitude_first_quarter"] = float(np.mean(amps[:q])) if amps else None

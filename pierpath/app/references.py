@@ -148,7 +148,7 @@ def references_report(ref_dir, out_md) -> str:
         f"{lit['experiment']['strouhal_above_3.5e6']}; 2D URANS ({lit['urans_2d']['source']}):"
         f" Cd {lit['urans_2d']['cd'][0]}–{lit['urans_2d']['cd'][1]}, St "
         f"{lit['urans_2d']['strouhal'][0]}–{lit['urans_2d']['strouhal'][1]}.", "",
-        "| layout | role | set-up | cells | St | Cd | Cl amplitude first → last quarter of the periods | "
+        "| layout | role | set-up | cells | St | Cd | Cl amplitude, first → last quarter | "
         "whole periods averaged | y+ mean | pimpleFoam CPU s |",
         "|---|---|---|---|---|---|---|---|---|---|"]
     for name in LAYOUTS:
