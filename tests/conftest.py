@@ -58,6 +58,23 @@ def _may_run_kernels(module) -> bool:
     return False
 
 
+def pytest_collection_modifyitems(config, items):
+    """In an xdist worker, order the tests so that each worker's first share starts with tests
+    that run no kernel: worksteal hands each of W workers a contiguous W-th of the list first,
+    and a worker whose share begins with kernel tests only waits for the warm-up (about 30 s
+    on a fresh clone). Order within each group is kept; every worker sorts alike."""
+    workers = int(getattr(config, "workerinput", {}).get("workercount", 1))
+    if workers < 2:
+        return
+    free = [it for it in items if not _may_run_kernels(it.module)]
+    kernel = [it for it in items if _may_run_kernels(it.module)]
+
+    def share(group, k):
+        return group[len(group) * k // workers:len(group) * (k + 1) // workers]
+
+    items[:] = [it for k in range(workers) for it in share(free, k) + share(kernel, k)]
+
+
 def pytest_runtest_setup(item):
     """Before the first test that may run a kernel, wait until the warm-up has filled the
     cache (it holds the lock until then); the other tests (flow solvers, readers) go ahead."""
