@@ -3,8 +3,8 @@
 The numba kernels of `planning.kernels` compile into their on-disk cache once, in one
 process (tests/warm_kernels.py) started before the xdist workers: on a fresh clone both workers
 and every Snakemake job of the workflow tests would otherwise compile the same kernels at the
-same time. The workers collect while it runs, and wait for it before their first test that may
-run a kernel.
+same time. The workers collect while it runs, start with tests that run no kernel, and wait
+for it before their first test that may run one.
 """
 
 import fcntl
