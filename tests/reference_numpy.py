@@ -334,12 +334,13 @@ from planning.operators import (  # noqa: E402
     INIT_ROUNDS,
     LAYER_ATTEMPTS,
     MUTATION_MARGIN,
-    REDRAW_ATTEMPTS,
-    REDRAW_ROUNDS,
     _bridge,
     _graph_pieces,
     finish_many,
     splice,
+)
+from planning.operators import (  # noqa: E402
+    _draw_sequential as _draw_sequential_now,
 )
 from planning.selection import random_pairs, rank_groups  # noqa: E402
 
@@ -563,39 +564,8 @@ def _initialize(problem, params, rng, draw) -> list:
 
 
 def _draw_sequential(nodes, problem, rng, draw) -> list:
-    """The initialization without the graph fallback: each path is built node by node from
-    the start. A connection that fails (Eq. 3) redraws the node it leads to; after
-    `REDRAW_ATTEMPTS` failures in a row (at once when it leads into the goal) the path steps
-    back: the node it leaves from is redrawn and reconnected. All paths advance together, one
-    connection per round, for `REDRAW_ROUNDS` × the connections per path rounds; a path still
-    unfinished is dropped."""
-    n, width = nodes.shape
-    per = width - 1
-    parts = [[] for _ in range(n)]
-    front = np.zeros(n, dtype=np.int64)      # connections done per path
-    fails = np.zeros(n, dtype=np.int64)
-    for _ in range(REDRAW_ROUNDS * per):
-        rows = np.flatnonzero(front < per)
-        if not len(rows):
-            break
-        col = front[rows]
-        seeds = list(np.stack([nodes[rows, col], nodes[rows, col + 1]], axis=1))
-        for i, c, piece in zip(rows.tolist(), col.tolist(),
-                               _paths.interpolate(seeds, problem.grid, rng), strict=True):
-            if piece is not None:
-                parts[i].append(piece)
-                front[i] += 1
-                fails[i] = 0
-                continue
-            fails[i] += 1
-            if c + 1 < per and fails[i] < REDRAW_ATTEMPTS:
-                nodes[i, c + 1] = draw(c + 1, None)
-            elif c > 0:
-                # step back: redraw the node this connection leaves from
-                nodes[i, c] = draw(c, None)
-                parts[i].pop()
-                front[i] -= 1
-                fails[i] = 0
-    candidates = [np.concatenate([ps[0]] + [p[1:] for p in ps[1:]]) if front[i] == per
-                  else None for i, ps in enumerate(parts)]
-    return [p for p in finish_many(candidates, problem) if p is not None]
+    """The node-by-node initialization (no kernel of its own): `planning.operators`' one,
+    given this module's draw(layer, n) as the draw(columns) it takes (one cell per call
+    there, so the same draws in the same order)."""
+    return _draw_sequential_now(nodes, problem, rng,
+                                lambda cols: np.array([draw(int(c), None) for c in cols]))
