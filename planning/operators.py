@@ -518,6 +518,16 @@ migrate.sees_elite = True
 
 
 # --- crossover (Eq. 10) -----------------------------------------------------------------------
+def join_lonely(population, lonely, problem, params, rng) -> tuple[list, list]:
+    """Crossover's pairs (i, j) without a common node, joined by `_bridge` in both orders,
+    (i, j) then (j, i): the children and the slots they go to."""
+    jobs = []
+    for i, j in lonely:
+        jobs += [(population[i], population[j]), (population[j], population[i])]
+    return (_bridge(jobs, problem, rng, int(params.crossover_attempts)),
+            [s for pair in lonely for s in pair])
+
+
 def _cross_pairs(population, first, second, problem, params, rng, join: bool):
     """Exchange the tails of each pair (first[k], second[k]) at a random common node (start
     and goal excluded); without one, if `join`, a front segment of each parent is joined to
@@ -533,11 +543,9 @@ def _cross_pairs(population, first, second, problem, params, rng, join: bool):
         lonely = [(i, j) for i, j, h in zip(first.tolist(), second.tolist(), has.tolist(),
                                             strict=True) if not h]
         if lonely:
-            jobs = []
-            for i, j in lonely:
-                jobs += [(population[i], population[j]), (population[j], population[i])]
-            done += _bridge(jobs, problem, rng, int(params.crossover_attempts))
-            slots += [s for pair in lonely for s in pair]
+            children, lonely_slots = join_lonely(population, lonely, problem, params, rng)
+            done += children
+            slots += lonely_slots
     for slot, child in zip(slots, done, strict=True):
         if child is not None:
             out[slot] = child

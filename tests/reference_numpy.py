@@ -337,6 +337,7 @@ from planning.operators import (  # noqa: E402
     _bridge,
     _graph_pieces,
     finish_many,
+    join_lonely,
     splice,
 )
 from planning.operators import (  # noqa: E402
@@ -458,11 +459,9 @@ def _cross_pairs(population, pairs, problem, params, rng, join: bool):
             lonely.append((i, j))
     done = finish_many(children, problem)
     if lonely:
-        jobs = []
-        for i, j in lonely:
-            jobs += [(population[i], population[j]), (population[j], population[i])]
-        done += _bridge(jobs, problem, rng, int(params.crossover_attempts))
-        slots += [s for pair in lonely for s in pair]
+        children, lonely_slots = join_lonely(population, lonely, problem, params, rng)
+        done += children
+        slots += lonely_slots
     for slot, child in zip(slots, done, strict=True):
         if child is not None:
             out[slot] = child
