@@ -411,8 +411,8 @@ def shedding_statistics(crossings, t_force, coeffs, t_s, t_e, d, u) -> dict:
         if first.any() and last.any():
             out["cl_amplitude_first_period"] = float(np.ptp(cl[first]) / 2)
             out["cl_amplitude_last_period"] = float(np.ptp(cl[last]) / 2)
-    amps = [float(np.ptp(cl[(tw >= a) & (tw < b)]) / 2) for a, b in itertools.pairwise(tc)
-            if np.any((tw >= a) & (tw < b))]
+    periods = ((tw >= a) & (tw < b) for a, b in itertools.pairwise(tc))
+    amps = [float(np.ptp(cl[m]) / 2) for m in periods if m.any()]
     q = max(1, len(amps) // 4)
     out["cl_amplitude_first_quarter"] = float(np.mean(amps[:q])) if amps else None
     out["cl_amplitude_last_quarter"] = float(np.mean(amps[-q:])) if amps else None
