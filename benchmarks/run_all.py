@@ -5,12 +5,15 @@
 - GAM on 1000² and 2000² maps, seconds and peak memory, against the exact shortest path on the
   same map (`bench_bigmaps.py --json`, each run its own subprocess);
 - `snakemake -c2 results/piers4` and `snakemake -c2 all` from scratch, each in a fresh
-  temporary copy of the project (results/ is left alone), wall seconds, and where the time of
-  `all` went (Snakemake's benchmark files per rule);
+  temporary copy of the project (results/ is left alone), twice: the copy's first run (no
+  numba cache: the jobs compile the kernels) and again with results/ removed (kernels cached),
+  wall seconds, and where the time went (Snakemake's benchmark files per rule);
 - the builtin solver at about 335k cells including meshing (`bench_cfd.py`), and its potential
-  solve against potentialFoam on the same mesh, wall and CPU seconds (`bench_openfoam.py`, where
+  solve against potentialFoam on the same mesh, wall and CPU seconds, and the default
+  (calibrated wake) solve including meshing (`bench_openfoam.py`, where
   OpenFOAM is installed); each ends with a ``SUMMARY key=value ...`` line read here;
-- with ``--pytest``, the wall time of ``python -m pytest -q`` (long).
+- with ``--pytest``, the wall time of ``python -m pytest -q`` here and on a fresh clone of
+  HEAD with ``CI=true`` (long).
 
 It ends with one table: what / measured / reference / ratio / target / met?
 
@@ -86,7 +89,8 @@ def gam_vs_exact(maps: int, repeats: int) -> None:
             run_planner(problem, "gam", GAParams(), np.random.default_rng(1000 * r + k))
             gam.append(time.perf_counter() - t0)
     g, e = statistics.median(gam), statistics.median(exact)
-    print(f"GAM median {g:.3f} s, exact Dijkstra median {e * 1000:.1f} ms, ratio {g / e:.0f}×")
+    print(f"GAM median {g:.3f} s, exact Dijkstra median {e * 1000:.1f} ms, ratio {g / e:.0f}× "
+          f"(the issue's target: ≤ 20×, 'about 0.05 s quiet' when its Dijkstra took ~2.5 ms)")
     row("GAM 30×30 (s), vs exact Dijkstra", f"{g:.3f} s", f"{e * 1000:.1f} ms", g / e,
         "≤ 20×", g / e <= 20)
 
@@ -126,29 +130,43 @@ def fresh_copy(tmp: str) -> Path:
     return copy
 
 
+def _rule_seconds(copy: Path) -> tuple[dict, float]:
+    """Seconds per rule (sum of Snakemake's benchmark files) and the largest job's max_rss."""
+    totals, peak = {}, 0.0
+    for tsv in sorted(copy.glob("results/_work/**/benchmarks/*.tsv")):
+        rule = tsv.stem.split("-")[0]
+        header, values_line = tsv.read_text().splitlines()[:2]
+        values = dict(zip(header.split("\t"), values_line.split("\t"), strict=True))
+        totals[rule] = totals.get(rule, 0.0) + float(values["s"])
+        peak = max(peak, float(values["max_rss"]))
+    return totals, peak
+
+
 def workflow(target: str, limit: float, cores: int = 2) -> None:
-    """`snakemake -c<cores> <target>` from scratch in a fresh copy; wall seconds (and, for
-    `all`, the seconds per rule from Snakemake's benchmark files)."""
+    """`snakemake -c<cores> <target>` from scratch in a fresh copy of the project, twice: first
+    with no numba cache (a fresh clone's first run: each job compiles the kernels it uses),
+    then with results/ and .snakemake removed and the kernels' cache kept (every later run
+    from scratch); wall seconds of both and, for the second, the seconds per rule."""
     with tempfile.TemporaryDirectory(prefix="pierpath-wf-") as tmp:
         copy = fresh_copy(tmp)
         env = {**os.environ, "PYTHONPATH": str(copy), "MPLBACKEND": "Agg"}
-        seconds, _ = run(f"snakemake -c{cores} {target} (fresh copy)",
-                         [sys.executable, "-m", "snakemake", f"-c{cores}", target, "--quiet",
-                          "all"], cwd=copy, env=env)
-        totals, peak = {}, 0.0
-        for tsv in sorted(copy.glob("results/_work/**/benchmarks/*.tsv")):
-            rule = tsv.stem.split("-")[0]
-            header, values_line = tsv.read_text().splitlines()[:2]
-            values = dict(zip(header.split("\t"), values_line.split("\t"), strict=True))
-            totals[rule] = totals.get(rule, 0.0) + float(values["s"])
-            peak = max(peak, float(values["max_rss"]))
-        print(f"snakemake -c{cores} {target}: {seconds:.0f} s wall, peak memory of one job "
-              f"{peak:.0f} MB (Snakemake's max_rss)")
-        print("seconds per rule (sum of Snakemake's benchmark files):")
+        command = [sys.executable, "-m", "snakemake", f"-c{cores}", target, "--quiet", "all"]
+        cold, _ = run(f"snakemake -c{cores} {target} (fresh copy, no kernel cache)", command,
+                      cwd=copy, env=env)
+        shutil.rmtree(copy / "results")
+        shutil.rmtree(copy / ".snakemake")
+        warm, _ = run(f"snakemake -c{cores} {target} (results removed, kernels cached)",
+                      command, cwd=copy, env=env)
+        totals, peak = _rule_seconds(copy)
+        print(f"snakemake -c{cores} {target}: {cold:.1f} s wall cold, {warm:.1f} s warm; peak "
+              f"memory of one job {peak:.0f} MB (Snakemake's max_rss)")
+        print("seconds per rule, warm run (sum of Snakemake's benchmark files):")
         for rule, s in sorted(totals.items(), key=lambda kv: -kv[1]):
             print(f"  {rule:10s} {s:7.1f} s")
-    row(f"snakemake -c{cores} {target} from scratch", f"{seconds:.0f} s", target=f"≤ {limit:g} s",
-        met=seconds <= limit)
+    row(f"snakemake -c{cores} {target} from scratch, kernels cached", f"{warm:.1f} s",
+        target=f"≤ {limit:g} s", met=warm <= limit)
+    row("  the same, first run of a fresh copy (compiles)", f"{cold:.1f} s",
+        target=f"≤ {limit:g} s", met=cold <= limit)
 
 
 SUMMARY = re.compile(r"^SUMMARY\s+(.*)$")
@@ -177,6 +195,10 @@ def cfd(quick: bool) -> None:
                 row(f"builtin solver, {cells} cells, incl. meshing ({kind})",
                     f"{total:.2f} s (mesh {builtin.get(mesh, '?')} s)", target="≤ 5 s",
                     met=total <= 5)
+        if "calibrated_total_s" in builtin:        # the default: potential flow plus the wake
+            total = float(builtin["calibrated_total_s"])
+            row(f"  the default (calibrated wake), {cells} cells, incl. meshing (wall)",
+                f"{total:.2f} s", target="≤ 5 s", met=total <= 5)
     else:
         row("builtin solver ~335k cells incl. meshing", "no SUMMARY line", target="≤ 5 s")
     if shutil.which("potentialFoam") is None:
@@ -199,8 +221,19 @@ def cfd(quick: bool) -> None:
 
 
 def pytest_wall() -> None:
+    """``python -m pytest -q`` here (kernels cached) and on a fresh clone of HEAD with
+    ``CI=true`` (what .ci/run runs: the numba kernels compile during the suite)."""
     seconds, _ = run("test suite", [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"])
-    row("python -m pytest", f"{seconds:.0f} s", target="≤ 120 s", met=seconds <= 120)
+    row("python -m pytest, kernels cached", f"{seconds:.0f} s", target="≤ 120 s",
+        met=seconds <= 120)
+    with tempfile.TemporaryDirectory(prefix="pierpath-clone-") as tmp:
+        clone = Path(tmp) / "clone"
+        subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
+        env = {**os.environ, "CI": "true", "PYTHONPATH": str(clone)}
+        fresh, _ = run("test suite, fresh clone", [sys.executable, "-m", "pytest", "-q"],
+                       cwd=clone, env=env)
+    row("python -m pytest, fresh clone (CI=true)", f"{fresh:.0f} s", target="≤ 120 s",
+        met=fresh <= 120)
 
 
 def print_table() -> None:
