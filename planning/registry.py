@@ -132,7 +132,7 @@ PLANNERS: tuple[Planner, ...] = (
             needs_vmax=True, exact=_exact_time,
             strategy=tsp.TourStrategy("exact-time", "legs", "held-karp", _exact_leg(_exact_time),
                                       leg_flow_aware=True, leg_cost="travel_time_s",
-                                      needs_vmax=True), colour="tab:purple"),
+                                      needs_vmax=True, rule="physics"), colour="tab:purple"),
     Planner("ga+ga", "tour", "GA+GA", flow_aware=False, tours=True,
             strategy=tsp.TourStrategy("ga+ga", "euclidean", "tsp-ga", _GA_LEG,
                                       leg_flow_aware=False), colour="tab:blue"),

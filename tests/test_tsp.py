@@ -288,3 +288,22 @@ def test_known_legs_are_used_as_given():
     again = registry.plan_tour(g, TARGETS[:3], "ga+ga", SMALL, _rng_for(2), vmax=1.4,
                                known_legs=known)
     assert json.dumps(again.to_dict()) == json.dumps(fresh.to_dict())
+
+
+def test_exact_time_tour_obeys_the_physics_rule_under_any_threshold():
+    """The fastest tour's legs are flyable by construction (physics rule): its reachability
+    check and its record's flow rule are the physics rule's, not the task's. At a threshold
+    of 60° the paper's rule forbids the only move through a current of 1.1 m/s at 62° to it,
+    which a 1 m/s vehicle flies (ground speed 0.75 m/s); the single leg is planned, so the
+    tour must be too."""
+    u, v = np.zeros((5, 1)), np.zeros((5, 1))
+    u[2, 0], v[2, 0] = 1.1 * math.cos(math.radians(62)), 1.1 * math.sin(math.radians(62))
+    g = GridMap(obstacle=np.zeros((5, 1), bool), u=u, v=v)
+    leg = registry.plan("exact-time", g, registry.Task(start=(1, 1), goal=(5, 1), vmax=1.0,
+                                                       threshold_deg=60.0, rule="paper"))
+    tour = registry.plan("exact-time", g, registry.Task(targets=((1, 1), (5, 1)), vmax=1.0,
+                                                        threshold_deg=60.0, rule="paper"))
+    assert leg["flow_rule"] == tour["flow_rule"] == "physics"
+    assert tour["flyable"] and not tour["paper_rule_feasible"]
+    assert tour["travel_time_s"] == leg["travel_time_s"]
+    assert tour["path"] == leg["path"] == [[x, 1] for x in range(1, 6)]
