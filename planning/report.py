@@ -19,8 +19,11 @@ can be flown), and carries the standard deviation over those trials (``± SD``):
 - length gap: (length − L*) / L*, %; fitness gap: (E − E*) / E*, %, with E = ω1·D + ω2·S
   recomputed with the scenario's weights. L* and E* are the optima under the rule the planner
   obeys: the flow rule for the flow-aware planners, none for the flow-blind GAs (their paths
-  may cross strong current, so the rule-abiding optimum is no bound for them). A tour's E is
-  the sum of its legs' E (the order's cost) and E* the Held-Karp minimum over exact min-E legs.
+  may cross strong current, so the rule-abiding optimum is no bound for them). Both gaps are
+  over the trials whose path keeps the rule its planner obeys (`obeys_rule`): a path that
+  breaks it is no longer bounded by that optimum, and its gap could be negative. A tour's E
+  is the sum of its legs' E (the order's cost) and E* the Held-Karp minimum over exact min-E
+  legs.
 """
 
 from __future__ import annotations
@@ -89,6 +92,17 @@ def cost_of(record: dict, weights) -> float:
 def feasible(record: dict) -> bool:
     """A record's verdict under the paper's rule (``paper_rule_feasible``)."""
     return bool(record.get("paper_rule_feasible"))
+
+
+def obeys_rule(record: dict) -> bool:
+    """A record's path keeps the flow rule its planner obeyed (``flow_rule``: paper, physics;
+    None, a flow-blind run: every path does), so the optimum under that rule bounds it."""
+    rule = record.get("flow_rule")
+    if rule == "physics":
+        return record.get("flyable") is True
+    if rule == "paper":
+        return feasible(record)
+    return True
 
 
 def infeasible_segments(record: dict) -> list:
@@ -191,13 +205,14 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
                 mean_of("travel_time_ratio", [t / fastest for t in times])
         elif flow:
             out["travel_time_s"] = "unreachable"
+        bounded = [r for r in with_path if obeys_rule(r)]
         if "exact" in refs:
             ref = refs["exact"]["length_m"]
-            mean_of("length_gap_pct", (lengths - ref) / ref * 100)
+            mean_of("length_gap_pct", [(r["length_m"] - ref) / ref * 100 for r in bounded])
         if "exact-fitness" in refs:
             ref = refs["exact-fitness"]["fitness"]
             mean_of("fitness_gap_pct", [(cost_of(r, weights) - ref) / ref * 100
-                                        for r in with_path])
+                                        for r in bounded])
     mean_of("average_iteration", [r.get("converged_iteration") for r in runs])
     measures = [r.get("convergence") or {} for r in runs]
     mean_of("first_at_best_length", [m.get("best_length") for m in measures])

@@ -1,8 +1,12 @@
 """The ablation table's rows: gaps and shares computed as the scenario tables compute them."""
 
+import numpy as np
 import pytest
 
 from pierpath.app.reports import ablation_rows
+from pierpath.ground.gridmap import GridMap
+from planning import registry
+from planning.algorithms import GAParams
 
 VARIANTS = {"abl-t-paper": {"base": "t", "variant": "paper", "algorithms": ["tsp-gam+gam"]},
             "abl-p-paper": {"base": "p", "variant": "paper", "algorithms": ["gam"]}}
@@ -46,3 +50,25 @@ def test_a_flow_blind_planner_is_measured_against_the_optimum_it_obeys():
     assert rows["gam"]["e_gap_pct"][0] == pytest.approx(5.0)
     without = {r["planner"]: r for r in ablation_rows(variants, [ga, gam], exact)}
     assert without["ga"]["length_gap_pct"][0] == pytest.approx(-25.0)
+
+
+def test_a_path_that_breaks_its_planners_rule_has_no_gap():
+    """GAM runs on a map whose rule-abiding path goes round a 2 m/s current (86.46 m, vmax
+    1 m/s): a short run's path straight across breaks the rule GAM obeys and is shorter than
+    that optimum; the gaps are over the runs that keep the rule (no negative gap)."""
+    u = np.zeros((20, 40))
+    u[8:10, :39] = 2.0
+    g = GridMap(obstacle=np.zeros((20, 40), bool), u=u, v=np.zeros((20, 40)))
+    task = registry.Task(start=(20, 1), goal=(1, 1), vmax=1.0)
+    exact = {"f": {name: registry.plan(name, g, task) for name in ("exact", "exact-fitness")}}
+    runs = [{**registry.plan("gam", g, task, GAParams(population=20, iterations=10),
+                             lambda *tag, s=seed: np.random.default_rng(s)),
+             "scenario": "abl-f-paper"} for seed in range(3)]
+    assert any(not r["paper_rule_feasible"] and r["length_m"] < exact["f"]["exact"]["length_m"]
+               for r in runs)
+    variants = {"abl-f-paper": {"base": "f", "variant": "paper", "algorithms": ["gam"]}}
+    row = ablation_rows(variants, runs, exact)[0]
+    kept = [r["length_m"] for r in runs if r["paper_rule_feasible"]]
+    assert row["length_gap_pct"][0] == pytest.approx(
+        100 * (np.mean(kept) / exact["f"]["exact"]["length_m"] - 1))
+    assert row["e_gap_pct"][0] >= 0

@@ -3,7 +3,9 @@
 import numpy as np
 import pytest
 
-from planning import report
+from pierpath.ground.gridmap import GridMap
+from planning import registry, report
+from planning.algorithms import GAParams
 
 
 def fake_runs(algorithm, n, rng, iteration_mean):
@@ -192,3 +194,28 @@ def test_report_md_has_table_parts_and_says_the_travel_time_plainly(tmp_path):
             "range 100–103 s), 1.3× the exact fastest; the exact min E path takes 900 s "
             "(11.2×)") in text
     assert "| noise |" in text
+
+
+def test_a_path_that_breaks_its_planners_rule_has_no_gap_to_the_rule_abiding_optimum():
+    """A current of 2 m/s across x = 9..10 everywhere but the top row: against it the
+    1 m/s vehicle must go round by the top (86.46 m). A short GAM run can end with a path
+    straight across (51.63 m, breaking the paper's rule its planner obeys): its gap to
+    the rule-abiding optimum would be −40 %; the gaps are over the rule-abiding trials."""
+    u = np.zeros((20, 40))
+    u[8:10, :39] = 2.0
+    g = GridMap(obstacle=np.zeros((20, 40), bool), u=u, v=np.zeros((20, 40)))
+    task = registry.Task(start=(20, 1), goal=(1, 1), vmax=1.0)
+    exact = [{**registry.plan(name, g, task), "trial": 0} for name in ("exact", "exact-fitness")]
+    runs = [{**registry.plan("gam", g, task, GAParams(population=20, iterations=10),
+                             lambda *tag, s=seed: np.random.default_rng(s)), "trial": seed}
+            for seed in range(3)]
+    broken = [r for r in runs if not r["paper_rule_feasible"]]
+    assert broken and min(r["length_m"] for r in broken) < exact[0]["length_m"]
+    settings = {"name": "across", "algorithms": ["gam"], "vmax": 1.0,
+                "weights": {"length": 1.0, "smoothness": 0.05}}
+    gam = report.scenario_table(settings, runs, exact, {}).ours["gam"]
+    kept = [r for r in runs if r["paper_rule_feasible"]]
+    assert gam["spread"]["length_gap_pct"]["n"] == len(kept)
+    assert gam["length_gap_pct"] == pytest.approx(np.mean(
+        [(r["length_m"] - exact[0]["length_m"]) / exact[0]["length_m"] * 100 for r in kept]))
+    assert min(gam["values"]["length_gap_pct"] + gam["values"]["fitness_gap_pct"]) >= 0

@@ -291,8 +291,10 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict,
     iterations under every measure, gaps to the exact optima and inflections (mean ± 95% t
     half-width). ``exact``: base scenario → {reference: record}; ``blind``: the same without
     the flow rule, for a flow task's flow-blind planners, whose gaps are taken against the
-    optimum they obey (as in the scenario tables, planning.report), so no gap is negative."""
-    from planning.report import references_for
+    optimum they obey (as in the scenario tables, planning.report), and only over the paths
+    that keep the rule their planner obeys (`planning.report.obeys_rule`), so no gap is
+    negative."""
+    from planning.report import obeys_rule, references_for
 
     by = {}
     for r in runs:
@@ -306,6 +308,7 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict,
             min_e = _tour_or_path_e(refs.get("exact-fitness"))
             group = by.get((name, planner), [])
             ok = [r for r in group if r.get("path")]
+            bounded = [r for r in ok if obeys_rule(r)]
             conv = [r.get("convergence") or {} for r in ok]
             within = [c.get("within_2pct_e") for c in conv]
             share = _share_ci(sum(bool(r.get("paper_rule_feasible"))
@@ -323,10 +326,10 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict,
                 "never_within_2pct": (sum(w is None for w in within) / len(within)
                                       if within and min_e is not None
                                       and any("within_2pct_e" in c for c in conv) else None),
-                "length_gap_pct": _mean_ci([100 * (r["length_m"] / shortest - 1) for r in ok]
-                                           if shortest else []),
-                "e_gap_pct": _mean_ci([100 * (_tour_or_path_e(r) / min_e - 1) for r in ok]
-                                      if min_e else []),
+                "length_gap_pct": _mean_ci([100 * (r["length_m"] / shortest - 1)
+                                            for r in bounded] if shortest else []),
+                "e_gap_pct": _mean_ci([100 * (_tour_or_path_e(r) / min_e - 1)
+                                       for r in bounded] if min_e else []),
                 "inflections": _mean_ci([r.get("inflections") for r in ok]),
             })
     return rows
