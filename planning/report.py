@@ -18,8 +18,10 @@ can be flown), and carries the standard deviation over those trials (``± SD``):
   flown) and travel time over the exact fastest path's (the fastest order, for a tour);
 - length gap: (length − L*) / L*, %; fitness gap: (E − E*) / E*, %, with E = ω1·D + ω2·S
   recomputed with the scenario's weights. L* and E* are the optima under the rule the planner
-  obeys: the flow rule for the flow-aware planners, none for the flow-blind GAs (their paths
-  may cross strong current, so the rule-abiding optimum is no bound for them). Both gaps are
+  obeys: the flow rule for the flow-aware planners (the physics rule's optima for a planner
+  with its own physics rule, `gam-physics`, on a task of the paper's rule), none for the
+  flow-blind GAs (their paths may cross strong current, so the rule-abiding optimum is no
+  bound for them). Both gaps are
   over the trials whose path keeps the rule its planner obeys (`obeys_rule`): a path that
   breaks it is no longer bounded by that optimum, and its gap could be negative. A tour's E
   is the sum of its legs' E (the order's cost) and E* the Held-Karp minimum over exact min-E
@@ -151,16 +153,21 @@ def iterations_to_near(history, reference: float, tol: float = NEAR_OPTIMUM,
     return None
 
 
-def references_for(algorithm: str, exact: dict, blind: dict | None) -> dict:
-    """The exact references under the rule `algorithm` obeys (see the module docstring)."""
+def references_for(algorithm: str, exact: dict, blind: dict | None,
+                   physics: dict | None = None) -> dict:
+    """The exact references under the rule `algorithm` obeys (see the module docstring):
+    ``blind`` for a flow-blind planner, ``physics`` (the optima under the physics rule) for
+    one with its own physics rule, when given; ``exact`` otherwise."""
     planner = BY_NAME.get(algorithm)
     if blind and planner is not None and not planner.flow_aware:
         return blind
+    if physics and planner is not None and planner.rule == "physics":
+        return physics
     return exact
 
 
 def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = False,
-              blind: dict | None = None) -> dict:
+              blind: dict | None = None, physics: dict | None = None) -> dict:
     """The metrics of one planner's trials (`flow`: the task has a current and a vmax, so a
     path without a finite travel time is unreachable). The values are means (or the given
     statistic); ``spread[metric]`` has n, SD, min and max; ``text[metric]`` the table cell."""
@@ -169,7 +176,7 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
     lengths = np.array([r["length_m"] for r in with_path])
     out = {"trials": n, "spread": {}, "text": {}, "values": {}}
     algorithm = runs[0]["algorithm"] if runs else ""
-    refs = references_for(algorithm, exact, blind)
+    refs = references_for(algorithm, exact, blind, physics)
 
     def mean_of(metric, values):
         values = [v for v in values if v is not None]
@@ -316,7 +323,8 @@ def _verdicts(rec: dict) -> str:
 @dataclass
 class ScenarioTable:
     """A scenario's table: planner rows beside the paper's, and the exact references
-    (``exact`` under the flow rule, ``blind`` without it, for the flow-blind planners)."""
+    (``exact`` under the flow rule, ``blind`` without it, for the flow-blind planners,
+    ``physics`` under the physics rule, for the planners with their own physics rule)."""
 
     scenario: str
     title: str
@@ -329,6 +337,14 @@ class ScenarioTable:
     unsolved: list
     blind: dict = field(default_factory=dict)
     measures: list = field(default_factory=list)
+    physics: dict = field(default_factory=dict)
+
+    def _physics_differs(self) -> bool:
+        """The physics rule's optima differ from the task rule's (else the table shows one)."""
+        return any(alg not in self.exact
+                   or not math.isclose(rec["fitness"], self.exact[alg]["fitness"])
+                   or not math.isclose(rec["length_m"], self.exact[alg]["length_m"])
+                   for alg, rec in self.physics.items())
 
     def metrics(self) -> list[str]:
         """The rows to show: the paper's metrics first, then ours, each if any planner has it."""
@@ -341,6 +357,9 @@ class ScenarioTable:
         rows = [(LABELS.get(alg, alg), rec, False) for alg, rec in self.exact.items()]
         rows += [(f"{LABELS.get(alg, alg)}, no flow rule", rec, True)
                  for alg, rec in self.blind.items()]
+        if self._physics_differs():
+            rows += [(f"{LABELS.get(alg, alg)}, physics rule", rec, False)
+                     for alg, rec in self.physics.items()]
         return rows
 
     def to_csv(self) -> str:
@@ -390,6 +409,24 @@ class ScenarioTable:
                 "exact_no_flow_rule": blind, "unsolved": self.unsolved,
                 "markdown": self.to_markdown(), "csv": self.to_csv()}
 
+    def _reference_notes(self) -> list[str]:
+        """The notes naming the planners whose gaps are to other optima than the task rule's."""
+        notes = []
+        if self.blind:
+            blind = [LABELS.get(a, a) for a in self.algorithms
+                     if references_for(a, self.exact, self.blind) is self.blind]
+            if blind:
+                notes.append(f"Gaps of the flow-blind planners ({', '.join(blind)}) are to the "
+                             f"exact optima without the flow rule (the rule they obey); the "
+                             f"flow-aware planners' are to the rule-abiding optima.")
+        if self._physics_differs():
+            own = [LABELS.get(a, a) for a in self.algorithms
+                   if references_for(a, self.exact, self.blind, self.physics) is self.physics]
+            if own:
+                notes.append(f"Gaps of the planners with the physics rule ({', '.join(own)}) "
+                             f"are to the exact optima under the physics rule.")
+        return notes
+
     def to_markdown(self) -> str:
         head = f"Table {self.table_number}" if self.table_number else "Table"
         counts = ", ".join(f"{LABELS.get(a, a)}: {self.ours[a]['trials']} trials"
@@ -423,13 +460,7 @@ class ScenarioTable:
                   "every measure a record carries. "
                   "Iterations to within 2%: the first iteration (0: the initial population) "
                   "whose best path's E ≤ 1.02·E*, averaged over the trials that get there.")]
-        if self.blind:
-            blind = [LABELS.get(a, a) for a in self.algorithms
-                     if references_for(a, self.exact, self.blind) is self.blind]
-            if blind:
-                notes.append(f"Gaps of the flow-blind planners ({', '.join(blind)}) are to the "
-                             f"exact optima without the flow rule (the rule they obey); the "
-                             f"flow-aware planners' are to the rule-abiding optima.")
+        notes += self._reference_notes()
         if "exact-time" in self.exact:
             notes.append("Travel time ÷ exact fastest's: each flyable trial's travel time over "
                          "the exact fastest " + ("tour's (its own order)" if any(
@@ -475,9 +506,12 @@ def _with_fitness(records: dict, weights) -> dict:
 
 
 def scenario_table(settings: dict, runs: list[dict], exact_runs: list[dict],
-                   paper_tables: dict, blind_runs: list[dict] | None = None) -> ScenarioTable:
+                   paper_tables: dict, blind_runs: list[dict] | None = None,
+                   physics_runs: list[dict] | None = None) -> ScenarioTable:
     """Summarize a scenario's runs into its table. `blind_runs`: the exact references without
-    the flow rule (a flow task with flow-blind planners), the optima those planners obey."""
+    the flow rule (a flow task with flow-blind planners), the optima those planners obey;
+    `physics_runs`: those under the physics rule (a task of the paper's rule with planners of
+    their own physics rule)."""
     name = settings["name"]
     weights = (settings["weights"]["length"], settings["weights"]["smoothness"])
     unsolved = [r["algorithm"] for r in exact_runs if not r.get("path")]
@@ -487,10 +521,13 @@ def scenario_table(settings: dict, runs: list[dict], exact_runs: list[dict],
     algorithms = list(settings["algorithms"])
     by_algorithm = {alg: [r for r in runs if r["algorithm"] == alg] for alg in algorithms}
     flow = settings.get("vmax") is not None
-    ours = {alg: summarize(by_algorithm[alg], exact, weights, flow, blind) for alg in algorithms}
+    physics = _with_fitness({r["algorithm"]: r for r in physics_runs or () if r.get("path")},
+                            weights)
+    ours = {alg: summarize(by_algorithm[alg], exact, weights, flow, blind, physics)
+            for alg in algorithms}
     paper = {metric: row for (scenario, metric), row in paper_tables.items() if scenario == name}
     return ScenarioTable(scenario=name, title=settings.get("title", name),
                          table_number=settings.get("table"), algorithms=algorithms, ours=ours,
                          paper=paper, exact=exact, stats=statistics(by_algorithm),
                          unsolved=unsolved, blind=blind,
-                         measures=[r.get("convergence") or {} for r in runs])
+                         measures=[r.get("convergence") or {} for r in runs], physics=physics)

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from pierpath.app import stages
 from pierpath.ground.gridmap import GridMap
 from planning import registry, report
 from planning.algorithms import GAParams
@@ -219,3 +220,38 @@ def test_a_path_that_breaks_its_planners_rule_has_no_gap_to_the_rule_abiding_opt
     assert gam["length_gap_pct"] == pytest.approx(np.mean(
         [(r["length_m"] - exact[0]["length_m"]) / exact[0]["length_m"] * 100 for r in kept]))
     assert min(gam["values"]["length_gap_pct"] + gam["values"]["fitness_gap_pct"]) >= 0
+
+
+def test_a_physics_rule_planner_is_measured_against_the_physics_rule_optimum():
+    """A 2 m/s current up x = 4 (all but the top row), vmax 1 m/s, the paper's rule: its
+    shortest path (7.66 m) crosses the current diagonally at 45°, which the vehicle cannot fly;
+    under the physics rule the optimum goes round by the top (10.49 m). GAM with the physics
+    rule is measured against that one (the workflow's report stage adds it), not against
+    a path it must not take (a gap of 37 % or more)."""
+    v = np.zeros((7, 5))
+    v[3, :4] = 2.0
+    g = GridMap(obstacle=np.zeros((7, 5), bool), u=np.zeros((7, 5)), v=v)
+    settings = {"name": "across", "algorithms": ["gam-physics"], "vmax": 1.0, "rule": "paper",
+                "threshold_deg": 90.0, "clearance": "no-squeeze", "start": [1, 1],
+                "goal": [7, 1], "weights": {"length": 1.0, "smoothness": 0.05},
+                "ga": {"population": 10, "iterations": 10}}
+    task = stages._task(settings)
+    exact = [registry.plan(name, g, task) for name in ("exact", "exact-fitness")]
+    physics = stages.physics_references(settings, g)
+    assert exact[0]["length_m"] == pytest.approx(2 + 4 * 2 ** 0.5) and not exact[0]["flyable"]
+    assert physics[0]["length_m"] == pytest.approx(2 + 6 * 2 ** 0.5) and physics[0]["flyable"]
+    runs = [{**registry.plan("gam-physics", g, task, stages.ga_params(settings),
+                             lambda *tag, s=seed: np.random.default_rng(s)), "trial": seed}
+            for seed in range(3)]
+    assert all(r["flyable"] for r in runs)
+    table = report.scenario_table(settings, runs, exact, {}, None, physics)
+    gaps = table.ours["gam-physics"]["values"]
+    assert gaps["length_gap_pct"] == pytest.approx(
+        [(r["length_m"] - physics[0]["length_m"]) / physics[0]["length_m"] * 100 for r in runs])
+    assert min(gaps["length_gap_pct"] + gaps["fitness_gap_pct"]) >= 0
+    md = table.to_markdown()
+    assert "| exact shortest, physics rule | 10.49 |" in md
+    assert "Gaps of the planners with the physics rule (GAM (physics rule))" in md
+    # where the optima agree (the reproduction's flows) the table shows one set, as before
+    same = report.scenario_table(settings, runs, exact, {}, None, exact)
+    assert same.to_markdown() == report.scenario_table(settings, runs, exact, {}).to_markdown()

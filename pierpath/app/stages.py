@@ -25,6 +25,7 @@ from pierpath.app.settings import (
     wake_of,
     weights_of,
 )
+from pierpath.ground.errors import UserError
 from pierpath.ground.files import atomic_dir, write_text_atomic
 from pierpath.ground.gridmap import GridMap, load_gridmap
 from pierpath.ground.seeding import rng_for, seed_int
@@ -290,6 +291,26 @@ def blind_references(settings: dict, gridmap) -> list[dict]:
     return records
 
 
+def physics_references(settings: dict, gridmap) -> list[dict]:
+    """The exact shortest and min-E references under the physics rule, for a flow task of
+    another rule with planners of their own physics rule (the optima those obey); []
+    otherwise."""
+    if settings["vmax"] is None or settings["rule"] == "physics" or all(
+            registry.get(a).rule != "physics" for a in settings["algorithms"]):
+        return []
+    task = dataclasses.replace(_task(settings), rule="physics")
+    records = []
+    for name in ("exact", "exact-fitness"):
+        record = {"scenario": settings["name"], "algorithm": name}
+        try:
+            record.update(registry.plan(name, gridmap, task, ga_params(settings),
+                                        lambda *tag: rng_for(settings["name"], *tag)))
+        except UserError:         # NoPath too: no path obeys the physics rule
+            continue
+        records.append(record)
+    return records
+
+
 def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict) -> None:
     """The scenario's table (CSV + Markdown), path and convergence figures."""
     from planning import figures, report
@@ -298,7 +319,8 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
     exact = read_runs(exact_paths)
     gridmap = load_gridmap(gridmap_path)
     blind = blind_references(settings, gridmap)
-    table = report.scenario_table(settings, runs, exact, report.load_paper_tables(), blind)
+    table = report.scenario_table(settings, runs, exact, report.load_paper_tables(), blind,
+                                  physics_references(settings, gridmap))
     write_text_atomic(out["csv"], table.to_csv())
     write_text_atomic(out["md"], table.to_markdown())
     write_json(out["summary"], table.summary())
@@ -328,7 +350,7 @@ def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict)
         histories.setdefault(name, []).append(r.get("fitness_history") or r.get("history", []))
         marked.setdefault(name, []).append(report.marked(r))
     for alg in settings["algorithms"]:
-        refs = report.references_for(alg, table.exact, table.blind)
+        refs = report.references_for(alg, table.exact, table.blind, table.physics)
         if "exact-fitness" in refs:
             reference[label(alg, alg)] = refs["exact-fitness"]["fitness"]
     title = settings["title"] + ("\n(flow-blind planners: gap to the optimum without the "
