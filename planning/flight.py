@@ -2,8 +2,10 @@
 
 A path planned on one grid map (say the builtin solver's) is judged on another of the same
 shape (say a RANS reference's): which of its cells are obstacles there, the paper's verdict
-(Algorithm 2, Eqs. 12-13), whether every move can be flown (`planning.flowrule`), the ground
-speed in both halves of every segment and the travel time. Beyond the paper.
+(Algorithm 2, Eqs. 12-13), which diagonal moves squeeze between its obstacles against the
+clearance rule (`planning.gridgraph.clearance_ok`), whether every move can be flown
+(`planning.flowrule`), the ground speed in both halves of every segment and the travel time.
+Beyond the paper.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning import flowrule
+from planning import flowrule, gridgraph
 from planning.scoring import round_sig
 
 
@@ -22,9 +24,11 @@ from planning.scoring import round_sig
 class Flight:
     """What flying `path` over a grid map gives (segment i joins node i to node i+1).
 
-    ``ground_speed_m_s``: (segments, 2), the ground speed along the move in the segment's first
-    and second half (NaN where the vehicle makes no headway); ``segment_time_s``: inf where a
-    segment cannot be flown."""
+    ``squeezed_segments``: the diagonal moves that break the clearance rule on this map's
+    obstacles (the vehicle would pass between two of them); ``ground_speed_m_s``:
+    (segments, 2), the ground speed along the move in the segment's first and second half
+    (NaN where the vehicle makes no headway); ``segment_time_s``: inf where a segment cannot
+    be flown."""
 
     path: np.ndarray
     obstacle_nodes: list
@@ -32,10 +36,13 @@ class Flight:
     unflyable_segments: list
     ground_speed_m_s: np.ndarray
     segment_time_s: np.ndarray
+    squeezed_segments: list
+    clearance: str = gridgraph.DEFAULT_CLEARANCE
 
     @property
     def flyable(self) -> bool:
-        return not self.obstacle_nodes and not self.unflyable_segments
+        """No cell on an obstacle, no squeeze between obstacles, every move flown."""
+        return not (self.obstacle_nodes or self.squeezed_segments or self.unflyable_segments)
 
     @property
     def travel_time_s(self) -> float:
@@ -48,6 +55,8 @@ class Flight:
             "flyable": self.flyable,
             "travel_time_s": round_sig(self.travel_time_s),
             "obstacle_nodes": self.obstacle_nodes,
+            "clearance": self.clearance,
+            "squeezed_segments": self.squeezed_segments,
             "paper_rule_feasible": not self.paper_rule_infeasible_segments,
             "paper_rule_infeasible_segments": self.paper_rule_infeasible_segments,
             "unflyable_segments": self.unflyable_segments,
@@ -78,9 +87,24 @@ def check_path_on(gridmap: GridMap, path, where: str = "path") -> np.ndarray:
     return coords
 
 
+def squeezed_segments(gridmap: GridMap, coords: np.ndarray, clearance: str) -> list[int]:
+    """Indices of the segments of `coords` (1-based cells, checked neighbours) whose move
+    breaks the clearance rule against `gridmap`'s obstacles."""
+    free = ~np.asarray(gridmap.obstacle, dtype=bool)
+    steps = np.diff(coords, axis=0)
+    bad = []
+    for i, (cell, step) in enumerate(zip(coords[:-1] - 1, steps, strict=True)):
+        if not gridgraph.clearance_ok(free, cell, step, clearance)[0]:
+            bad.append(i)
+    return bad
+
+
 def fly(gridmap: GridMap, path, vmax: float,
-        threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> Flight:
-    """Fly `path` (1-based coordinates) over `gridmap`'s current at vehicle speed `vmax`."""
+        threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG,
+        clearance: str = gridgraph.DEFAULT_CLEARANCE) -> Flight:
+    """Fly `path` (1-based coordinates) over `gridmap`'s current at vehicle speed `vmax`,
+    its diagonal moves judged by the `clearance` rule (`planning.gridgraph.CLEARANCES`)."""
+    gridgraph.check_clearance(clearance)
     if not gridmap.has_flow:
         raise UserError("the grid map carries no current to fly in (make it with "
                         "`pierpath gridmap` from a flow field)")
@@ -99,4 +123,6 @@ def fly(gridmap: GridMap, path, vmax: float,
             int(i) for i in flowrule.infeasible_segments(gridmap, coords, vmax, threshold_deg)],
         unflyable_segments=[int(i) for i in flowrule.unflyable_segments(gridmap, coords, vmax)],
         ground_speed_m_s=speeds,
-        segment_time_s=flowrule.segment_times(gridmap, coords, vmax))
+        segment_time_s=flowrule.segment_times(gridmap, coords, vmax),
+        squeezed_segments=squeezed_segments(gridmap, coords, clearance),
+        clearance=clearance)

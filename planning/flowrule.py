@@ -65,6 +65,10 @@ def infeasible_segments(gridmap: GridMap, path: np.ndarray, vmax: float,
     return np.flatnonzero(bad)
 
 
+#: relative rounding of vmax² − |c|² + (c·e)² taken as 0 (a cross-current of exactly vmax)
+DISC_ROUNDING = 1e-12
+
+
 def ground_speed(directions: np.ndarray, currents: np.ndarray, vmax: float) -> np.ndarray:
     """Ground speed g along unit `directions` in `currents` (NaN where unreachable)."""
     e = np.asarray(directions, dtype=float)
@@ -72,6 +76,8 @@ def ground_speed(directions: np.ndarray, currents: np.ndarray, vmax: float) -> n
     c = np.asarray(currents, dtype=float)
     ce = np.einsum("...i,...i->...", c, e)
     disc = vmax**2 - np.einsum("...i,...i->...", c, c) + ce**2
+    # a cross-current of exactly vmax leaves disc 0 up to rounding: the vehicle still flies
+    disc = np.where((disc < 0) & (disc > -DISC_ROUNDING * vmax**2), 0.0, disc)
     with np.errstate(invalid="ignore"):
         g = ce + np.sqrt(disc)
     return np.where((disc >= 0) & (g > 1e-12), g, np.nan)

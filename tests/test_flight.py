@@ -60,6 +60,39 @@ def test_obstacles_on_the_other_map_make_the_path_unflyable():
     assert flight.obstacle_nodes == [2] and not flight.flyable
 
 
+def test_a_diagonal_between_two_corner_touching_obstacles_is_not_flyable():
+    """(1,1) → (2,2) passes between obstacles at (1,2) and (2,1): no free staircase, so the
+    default no-squeeze rule refuses it, as the planners do; corner-cut lets it through and
+    no-corner-cut refuses it too."""
+    obstacle = np.zeros(SHAPE, bool)
+    obstacle[0, 1] = obstacle[1, 0] = True                  # cells (1, 2) and (2, 1)
+    gridmap = uniform(0.0, 0.0, obstacle)
+    path = [(1, 1), (2, 2), (3, 3)]
+    squeezed = fly(gridmap, path, vmax=1.0)
+    assert squeezed.squeezed_segments == [0] and squeezed.obstacle_nodes == []
+    assert squeezed.unflyable_segments == [] and not squeezed.flyable
+    assert squeezed.to_dict()["squeezed_segments"] == [0]
+    assert math.isinf(squeezed.travel_time_s)
+    assert fly(gridmap, path, vmax=1.0, clearance="corner-cut").flyable
+    assert fly(gridmap, path, vmax=1.0, clearance="no-corner-cut").squeezed_segments == [0]
+    obstacle[1, 0] = False                                  # one staircase is free again
+    assert fly(uniform(0.0, 0.0, obstacle), path, vmax=1.0).flyable
+    assert fly(uniform(0.0, 0.0, obstacle), path, vmax=1.0,
+               clearance="no-corner-cut").squeezed_segments == [0]
+
+
+def test_a_cross_current_of_exactly_vmax_is_flown_at_the_along_current_speed():
+    """|c⊥| = vmax: the vehicle heads straight across to cancel the drift and rides the
+    along-move part of the current, c·e. vmax² − |c|² + (c·e)² is 0 only up to rounding here
+    (c at 60° to a diagonal), which must not make the move unflyable."""
+    angle = math.radians(45 + 60)
+    c = 1.0 / math.sin(math.radians(60))                    # |c| sin 60° = vmax = 1
+    gridmap = uniform(c * math.cos(angle), c * math.sin(angle))
+    flight = fly(gridmap, [(1, 1), (2, 2)], vmax=1.0)
+    along = c * math.cos(math.radians(60))
+    assert flight.flyable and np.allclose(flight.ground_speed_m_s, along)
+
+
 @pytest.mark.parametrize("path, message", [
     ([(1, 1), (3, 1)], "not neighbours"),
     ([(1, 1), (7, 1)], "outside"),
@@ -100,3 +133,20 @@ def test_cli_mistakes_are_one_line(tmp_path):
         proc = run_cli("fly", tmp_path / plan, calm, "--vmax", "1")
         assert proc.returncode == 1 and proc.stdout == ""
         assert proc.stderr.count("\n") == 1 and plan in proc.stderr, proc.stderr
+
+
+def test_cli_names_the_squeeze_and_takes_the_clearance_rule(tmp_path):
+    obstacle = np.zeros(SHAPE, bool)
+    obstacle[0, 1] = obstacle[1, 0] = True
+    walls = tmp_path / "walls.npz"
+    uniform(0.0, 0.0, obstacle).save(walls)
+    (tmp_path / "plan.json").write_text(json.dumps({"path": [[1, 1], [2, 2], [3, 3]]}))
+    strict = run_cli("fly", tmp_path / "plan.json", walls, "--vmax", "1")
+    assert strict.returncode == 0, strict.stderr
+    assert "NOT flyable" in strict.stdout and "squeezed   1 diagonal moves" in strict.stdout
+    paper = run_cli("fly", tmp_path / "plan.json", walls, "--vmax", "1", "--clearance",
+                    "corner-cut", "--json")
+    assert paper.returncode == 0, paper.stderr
+    record = json.loads(paper.stdout)
+    assert record["flyable"] and record["clearance"] == "corner-cut"
+    assert record["squeezed_segments"] == []

@@ -363,7 +363,7 @@ def cmd_fly(args) -> int:
     check_task(args.vmax, None, args.threshold, flow_map=gridmap, name="--vmax",
                where=f"{args.map}: ")
     check_path_on(gridmap, path, where=f"{args.plan}: path on {args.map}")
-    flight = fly(gridmap, path, args.vmax, args.threshold)
+    flight = fly(gridmap, path, args.vmax, args.threshold, args.clearance)
     if args.json:
         sys.stdout.write(json.dumps(flight.to_dict(), sort_keys=True) + "\n")
         return 0
@@ -379,6 +379,10 @@ def cmd_fly(args) -> int:
         if flight.obstacle_nodes:
             lines.append(f"  obstacles  {len(flight.obstacle_nodes)} of the path's cells are "
                          f"obstacles on this map (first node {flight.obstacle_nodes[0]})")
+        if flight.squeezed_segments:
+            lines.append(f"  squeezed   {len(flight.squeezed_segments)} diagonal moves pass "
+                         f"between obstacles against the {flight.clearance} rule (first: "
+                         f"{flight.squeezed_segments[:5]})")
     lines.append(f"  paper rule {len(flight.paper_rule_infeasible_segments)} infeasible segments")
     finite = flight.ground_speed_m_s[np.isfinite(flight.ground_speed_m_s)]
     if finite.size:
@@ -602,7 +606,8 @@ def build_parser() -> argparse.ArgumentParser:
                                    "map of the same shape (for example one made from a better "
                                    "flow field): whether every move can be flown, the travel "
                                    "time, the paper's rule's infeasible segments, obstacles on "
-                                   "the path and the ground speed of every segment.")
+                                   "the path, diagonal moves that squeeze between obstacles and "
+                                   "the ground speed of every segment.")
     p.add_argument("plan", type=pathlib.Path, metavar="PATH.json",
                    help="the JSON `pierpath plan --json` wrote (its 'path' is flown)")
     p.add_argument("map", type=pathlib.Path, metavar="MAP",
@@ -611,10 +616,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="vehicle speed through the water, m/s")
     p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
                    metavar="DEG", help="the paper's rule's angle, degrees (default %(default)s)")
+    p.add_argument("--clearance", choices=CLEARANCES, default=SCENARIO_DEFAULTS["clearance"],
+                   help="diagonal moves between this map's obstacles: no-squeeze, corner-cut "
+                        "or no-corner-cut, as for `pierpath plan` (default %(default)s); a "
+                        "move that breaks it makes the path not flyable")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: flyable, travel_time_s, obstacle_nodes, "
-                        "paper_rule_infeasible_segments, unflyable_segments, ground_speed_m_s "
-                        "(both halves of each segment; null where no headway), segment_time_s")
+                        "clearance, squeezed_segments, paper_rule_infeasible_segments, "
+                        "unflyable_segments, ground_speed_m_s (both halves of each segment; "
+                        "null where no headway), segment_time_s")
     p.set_defaults(func=cmd_fly)
     return parser
 
