@@ -459,7 +459,8 @@ class ScenarioTable:
                                            "config/README.md)") + "; the rows below give "
                   "every measure a record carries. "
                   "Iterations to within 2%: the first iteration (0: the initial population) "
-                  "whose best path's E ≤ 1.02·E*, averaged over the trials that get there.")]
+                  "whose best path's E ≤ 1.02·E*, E* the optimum under the rule the planner "
+                  "obeys (as for its gaps), averaged over the trials that get there.")]
         notes += self._reference_notes()
         if "exact-time" in self.exact:
             notes.append("Travel time ÷ exact fastest's: each flyable trial's travel time over "

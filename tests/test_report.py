@@ -255,3 +255,29 @@ def test_a_physics_rule_planner_is_measured_against_the_physics_rule_optimum():
     # where the optima agree (the reproduction's flows) the table shows one set, as before
     same = report.scenario_table(settings, runs, exact, {}, None, exact)
     assert same.to_markdown() == report.scenario_table(settings, runs, exact, {}).to_markdown()
+
+
+def test_the_within_2pct_measure_counts_against_the_optimum_of_the_planners_rule(tmp_path):
+    """The map of the test above: the paper's rule lets the 45° crossing through, the physics
+    rule does not, and without the current the straight line is best. Each planner's
+    within-2% reference is the min E under the rule it obeys, as its gaps are."""
+    import json
+
+    v = np.zeros((7, 5))
+    v[3, :4] = 2.0
+    g = GridMap(obstacle=np.zeros((7, 5), bool), u=np.zeros((7, 5)), v=v)
+    settings = {"name": "across", "algorithms": ["gam", "gam-physics", "ga"], "vmax": 1.0,
+                "rule": "paper", "threshold_deg": 90.0, "clearance": "no-squeeze",
+                "start": [1, 1], "goal": [7, 1], "weights": {"length": 1.0, "smoothness": 0.05},
+                "ga": {"population": 10, "iterations": 10}}
+    task = stages._task(settings)
+    paper = registry.plan("exact-fitness", g, task)
+    (tmp_path / "exact-fitness.json").write_text(json.dumps(paper))
+    physics = stages.physics_references(settings, g)[1]
+    blind = stages.blind_references(settings, g)[1]
+    assert blind["fitness"] < paper["fitness"] < physics["fitness"]
+    got = {alg: stages.convergence_reference(settings, g, alg, tmp_path / "exact-fitness.json")
+           for alg in settings["algorithms"]}
+    assert got == {"gam": paper["fitness"], "gam-physics": physics["fitness"],
+                   "ga": blind["fitness"]}
+    assert stages.convergence_reference(settings, g, "ga", None) is None

@@ -190,17 +190,49 @@ def reference_fitness(exact_json) -> float | None:
     return record.get("fitness") if record.get("path") else None
 
 
+def own_rule_task(settings: dict, algorithm: str):
+    """The scenario's task under the flow rule `algorithm` obeys where that is not the task's:
+    without the current for a flow-blind planner on a flow task, under the physics rule for a
+    planner with its own physics rule on a task of the paper's; None otherwise."""
+    if settings["vmax"] is None:
+        return None
+    planner = registry.get(algorithm)
+    if not planner.flow_aware:
+        return dataclasses.replace(_task(settings), vmax=None)
+    if planner.rule == "physics" and settings["rule"] != "physics":
+        return dataclasses.replace(_task(settings), rule="physics")
+    return None
+
+
+def convergence_reference(settings: dict, gridmap, algorithm: str, exact_json) -> float | None:
+    """The exact min E a planner's within-2% measure counts against: the optimum under the rule
+    it obeys (as its gaps in the table, planning.report), which is the scenario's own
+    (`exact_json`) unless `own_rule_task` says otherwise; None without a reference."""
+    if not exact_json:
+        return None
+    task = own_rule_task(settings, algorithm)
+    if task is None:
+        return reference_fitness(exact_json)
+    try:
+        record = registry.plan("exact-fitness", gridmap, task, ga_params(settings),
+                               lambda *tag: rng_for(settings["name"], *tag))
+    except UserError:                 # NoPath too: no path obeys that rule
+        return None
+    return record.get("fitness") if record.get("path") else None
+
+
 def plan_trials_stage(settings: dict, gridmap_path, algorithm: str, out_dir,
                       exact_json=None) -> list[dict]:
     """All trials of one planner: ``out_dir/trial<k>.json`` for k = 0 … trials − 1;
-    ``exact_json``: the scenario's exact min-E reference (the within-2% measure).
+    ``exact_json``: the scenario's exact min-E reference (the within-2% measure, taken under
+    the rule the planner obeys: `convergence_reference`).
 
     The trials are written into a temporary folder beside `out_dir`, renamed into place once
     all are done: a killed run leaves no `out_dir` with some of the trials (which a rerun
     without Snakemake's metadata would take as complete)."""
     out_dir = Path(out_dir)
     gridmap = load_gridmap(gridmap_path)
-    exact_fitness = reference_fitness(exact_json)
+    exact_fitness = convergence_reference(settings, gridmap, algorithm, exact_json)
     shared = SharedSetup()
     records = []
     with atomic_dir(out_dir) as tmp:
