@@ -193,9 +193,14 @@ def detect_format(path) -> str:
 
 # ------------------------------------------------------------------------------ text formats
 
+#: The longest line a text export may have: real ones hold a few kB (one value per column); a
+#: file without line breaks would otherwise be split into millions of fields (minutes, GBs).
+MAX_LINE = 1 << 20
+
+
 def _read_text(path: Path) -> str:
     try:
-        data = path.read_bytes()
+        data = _read_lines_bounded(path)
     except OSError as exc:
         raise UserError(f"{path}: cannot read the file ({exc.strerror})") from None
     if b"\0" in data[:65536]:
@@ -207,6 +212,29 @@ def _read_text(path: Path) -> str:
             return data.decode("latin-1")
         except UnicodeDecodeError:
             raise UserError(f"{path}: not a readable text file") from None
+
+
+def _read_lines_bounded(path: Path) -> bytes:
+    """The file's bytes, read in blocks of MAX_LINE; UserError at the first line (ended by LF or
+    CR) longer than MAX_LINE, before the rest is read."""
+    chunks: list[bytes] = []
+    run = 0                                         # bytes since the last line break
+    with path.open("rb") as stream:
+        while chunk := stream.read(MAX_LINE):
+            breaks = [i for i in (chunk.find(b"\n"), chunk.find(b"\r")) if i >= 0]
+            longest = run + (min(breaks) if breaks else len(chunk))
+            if breaks:
+                run = len(chunk) - 1 - max(chunk.rfind(b"\n"), chunk.rfind(b"\r"))
+            else:
+                run = longest
+            if longest > MAX_LINE:
+                before = b"".join(chunks)
+                line = (before.count(b"\n") or before.count(b"\r")) + 1
+                raise UserError(f"{path}: line {line} is longer than {MAX_LINE >> 20} MB without "
+                                f"a line break: not a text export (binary data, or a file "
+                                f"written without line breaks?)")
+            chunks.append(chunk)
+    return b"".join(chunks)
 
 
 def _split(line: str) -> list[str]:

@@ -168,6 +168,20 @@ def test_unknown_format(tmp_path):
         read_export(DATA / "plain_xyuv.csv", fmt="tecplot")
 
 
+@pytest.mark.parametrize("head, body", [("x,y,u,v\n", b"1.0,"), ("x,y,u,v", b",p")])
+def test_a_line_without_breaks_is_refused_before_it_is_split(tmp_path, head, body):
+    """A 3 MB row (or header) without a line break: one line naming it, not millions of fields
+    (a 200 MB one took 40 s and 4 GB as a row, hung with 8 GB as a header)."""
+    path = tmp_path / "oneline.csv"
+    path.write_bytes(head.encode() + body * (3_000_000 // len(body)))
+    line = 2 if head.endswith("\n") else 1
+    with pytest.raises(UserError, match=rf"oneline\.csv: line {line} is longer than 1 MB without "
+                                        r"a line break"):
+        read_export(path)
+    path.write_bytes(b"x,y,u,v\r" + b"0,0,1,0\r1,0,1,0\r0,1,1,0\r1,1,1,0\r" * 1)
+    assert len(read_export(path).points) == 4          # CR line breaks (old Mac) still lines
+
+
 def test_binary_file(tmp_path):
     path = tmp_path / "flow.dat"
     path.write_bytes(bytes(range(256)) * 8)
