@@ -8,8 +8,8 @@ Formats (`FORMATS`, detected from the content when ``fmt="auto"``):
 - ``cfdpost``: ANSYS CFD-Post CSV with ``[Name]``/``[Data]`` sections, headers with units in
   brackets (``X [ m ]``, ``Velocity u [ m s^-1 ]``); lengths in m/cm/mm/km/in/ft, velocities
   in m/cm/mm per second, km/h and knots are converted to SI; ``[Faces]`` sections are ignored.
-- ``paraview``: ParaView's CSV (``"Points:0","Points:1","Points:2","U:0","U:1","U:2"``) or a
-  plain ``x,y[,z],u,v[,w]`` CSV.
+- ``paraview``: ParaView's CSV (``"Points:0","Points:1","Points:2","U:0","U:1","U:2"``; tabs
+  instead of commas when saved as .tsv) or a plain ``x,y[,z],u,v[,w]`` CSV.
 - ``vtk``: .vtu/.vtk/.vtp/.vtm/.vts/.vtr (pyvista), a vector named U, Velocity or velocity as
   point or cell data.
 - ``openfoam``: an OpenFOAM case folder (or its .foam / controlDict file): U at the cell
@@ -237,10 +237,19 @@ def _read_lines_bounded(path: Path) -> bytes:
     return b"".join(chunks)
 
 
+def _delimiter(line: str) -> str | None:
+    """The field delimiter of a line: a comma, else a tab (ParaView's .tsv), else None (blanks:
+    Fluent's space-delimited export)."""
+    return "," if "," in line else "\t" if "\t" in line else "," if '"' in line else None
+
+
 def _split(line: str) -> list[str]:
-    """Split one line on commas (CSV rules, quotes allowed) or, without commas, on blanks."""
-    if "," in line or '"' in line:
-        return [c.strip() for c in next(csv.reader(io.StringIO(line), skipinitialspace=True))]
+    """Split one line on commas or tabs (CSV rules, quotes allowed) or, without either, on
+    blanks."""
+    delimiter = _delimiter(line)
+    if delimiter:
+        return [c.strip() for c in next(csv.reader(io.StringIO(line), delimiter=delimiter,
+                                                   skipinitialspace=True))]
     return line.split()
 
 
@@ -349,8 +358,9 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int
         raise UserError(f"{path}: no data rows after the header (empty or truncated file)")
     ncol = len(names)
     lines = [line for _, line in rows]
-    if any("," in line for line in lines[:1]):
-        table = list(csv.reader(lines, skipinitialspace=True))
+    delimiter = "," if "," in lines[0] else "\t" if "\t" in lines[0] else None
+    if delimiter:
+        table = list(csv.reader(lines, delimiter=delimiter, skipinitialspace=True))
     else:
         table = [line.split() for line in lines]
     for (lineno, _), fields in zip(rows, table, strict=True):

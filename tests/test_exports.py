@@ -54,6 +54,20 @@ def test_fluent_3d_cellnumber_export():
     np.testing.assert_allclose(flow.velocity[:, 2], 0.01 * flow.points[:, 2])
 
 
+def test_paraview_tsv_is_read_like_its_csv(tmp_path):
+    """ParaView's Save Data writes tabs for a .tsv name (strings quoted, as in its CSV)."""
+    csv_text = (DATA / "paraview_points.csv").read_text()
+    path = tmp_path / "plane.tsv"
+    path.write_text("".join(ln.replace(",", "\t") + "\n" for ln in csv_text.splitlines()))
+    flow, expect = read_export(path), read_export(DATA / "paraview_points.csv")
+    assert flow.metadata["format"] == "paraview"
+    np.testing.assert_array_equal(flow.points, expect.points)
+    np.testing.assert_array_equal(flow.velocity, expect.velocity)
+    path.write_text('"Points:0"\t"Points:1"\t"U:0"\t"U:1"\t"Block Name"\n'
+                    '0\t0\t1\t0\t"block 1"\n1\t0\t1\t0\t"block 1"\n0\t1\t1\t0\t"block 1"\n')
+    assert len(read_export(path, "paraview").points) == 3
+
+
 def test_vtk_cell_data_named_velocity():
     flow = read_export(DATA / "quads_cells.vtk")
     assert flow.metadata["format"] == "vtk"
