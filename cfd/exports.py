@@ -7,7 +7,8 @@ Formats (`FORMATS`, detected from the content when ``fmt="auto"``):
   x-velocity, y-velocity[, z-velocity], …``; SI units.
 - ``cfdpost``: ANSYS CFD-Post CSV with ``[Name]``/``[Data]`` sections, headers with units in
   brackets (``X [ m ]``, ``Velocity u [ m s^-1 ]``); lengths in m/cm/mm/km/in/ft, velocities
-  in m/cm/mm per second, km/h and knots are converted to SI; ``[Faces]`` sections are ignored.
+  in m/cm/mm per second, km/h and knots are converted to SI; ``[Faces]`` sections are ignored;
+  several locations exported to one file (a ``[Name]``/``[Data]`` pair each) are read together.
 - ``paraview``: ParaView's CSV (``"Points:0","Points:1","Points:2","U:0","U:1","U:2"``; tabs
   instead of commas when saved as .tsv) or a plain ``x,y[,z],u,v[,w]`` CSV.
 - ``vtk``: .vtu/.vtk/.vtp/.vtm/.vts/.vtr (pyvista), a vector named U, Velocity or velocity as
@@ -310,14 +311,24 @@ def _parse_cfdpost(path: Path, text: str):
     # a spreadsheet re-save pads every line with commas (`[Data],,,,,`, `1,2,3,`): drop them
     text = "\n".join(_TRAILING_COMMAS.sub("", ln) for ln in text.splitlines())
     lines = text.splitlines()
-    data_idx = next((i for i, ln in enumerate(lines) if ln.strip() == "[Data]"), None)
-    if data_idx is None:
+    sections = [i for i, ln in enumerate(lines) if ln.strip() == "[Data]"]
+    if not sections:
         raise UserError(f"{path}: CFD-Post export without a [Data] section")
-    hdr = next((i for i in range(data_idx + 1, len(lines)) if lines[i].strip()), None)
-    if hdr is None or lines[hdr].strip().startswith("["):
-        raise UserError(f"{path}: CFD-Post [Data] section has no header line (truncated file?)")
-    names = _split(lines[hdr])
-    return names, list(_data_lines(text, hdr + 1, True)), hdr + 2
+    # several locations exported together: one [Name]/[Data] pair each, the same columns
+    names, rows = None, []
+    for data_idx in sections:
+        hdr = next((i for i in range(data_idx + 1, len(lines)) if lines[i].strip()), None)
+        if hdr is None or lines[hdr].strip().startswith("["):
+            raise UserError(f"{path}: CFD-Post [Data] section at line {data_idx + 1} has no "
+                            f"header line (truncated file?)")
+        if names is None:
+            names = _split(lines[hdr])
+        elif [_normalize(n) for n in _split(lines[hdr])] != [_normalize(n) for n in names]:
+            raise UserError(f"{path}: the [Data] section at line {data_idx + 1} has other "
+                            f"columns than the first (line {sections[0] + 1}); export the "
+                            f"same variables for every location")
+        rows += _data_lines(text, hdr + 1, True)
+    return names, rows, sections[0] + 2
 
 
 _TRAILING_COMMAS = re.compile(r"(\s*,)+\s*$")

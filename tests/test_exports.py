@@ -47,6 +47,27 @@ def test_cfdpost_converts_mm_and_cm_per_s():
     assert flow.velocity[0, 0] == pytest.approx(1.2)             # 120 cm/s
 
 
+def test_cfdpost_locations_exported_together_are_all_read(tmp_path):
+    """CFD-Post writes a [Name]/[Data] pair per location (and [Faces] after each): the second
+    plane was silently dropped; other columns in a later section are refused."""
+    header = "X [ m ], Y [ m ], Z [ m ], Velocity u [ m s^-1 ], Velocity v [ m s^-1 ]\n"
+
+    def block(name, xs, head=header):
+        rows = "".join(f"{x}, {y}, 0, {1 + 0.1 * x}, 0\n" for y in range(3) for x in xs)
+        return f"[Name]\n{name}\n\n[Data]\n{head}{rows}\n[Faces]\n0, 1, 4, 3\n\n"
+
+    path = tmp_path / "planes.csv"
+    path.write_text("\n" + block("Plane left", range(3)) + block("Plane right", range(3, 6)))
+    flow = read_export(path)
+    assert len(flow.points) == 18 and sorted(set(flow.points[:, 0])) == list(range(6))
+    np.testing.assert_allclose(flow.velocity[:, 0], 1 + 0.1 * flow.points[:, 0])
+    path.write_text("\n" + block("Plane left", range(3))
+                    + block("Plane right", range(3, 6), header.replace("[ m ]", "[ mm ]")))
+    with pytest.raises(UserError, match=r"planes\.csv: the \[Data\] section at line 23 has other "
+                                        r"columns than the first \(line 5\)"):
+        read_export(path)
+
+
 def test_fluent_3d_cellnumber_export():
     flow = read_export(DATA / "fluent_3d.csv")
     assert flow.metadata["ndim"] == 3
