@@ -172,10 +172,10 @@ def detect_format(path) -> str:
     if b"\0" in head:
         raise UserError(f"{path}: a binary file of unknown format (expected a Fluent, CFD-Post "
                         f"or ParaView CSV, a VTK file or an OpenFOAM case)")
-    try:
-        lines = head.decode("utf-8-sig").splitlines()
-    except UnicodeDecodeError:
-        raise UserError(f"{path}: not a text file (not UTF-8) and not a VTK file") from None
+    text = _decode_head(head)
+    if text is None:
+        raise UserError(f"{path}: not a text file (not UTF-8) and not a VTK file")
+    lines = text.splitlines()
     nonblank = [ln.strip() for ln in lines if ln.strip()]
     if not nonblank:
         raise UserError(f"{path}: the file is empty (only blanks)")
@@ -190,6 +190,21 @@ def detect_format(path) -> str:
     raise UserError(f"{path}: unknown export format (its first line is no Fluent, CFD-Post "
                     f"or ParaView header with x and u columns); give the format explicitly, "
                     f"one of {', '.join(FORMATS[1:])}")
+
+
+_CONTROL = re.compile(rb"[\x00-\x08\x0e-\x19\x1b-\x1f]")
+
+
+def _decode_head(head: bytes) -> str | None:
+    """The first block of a file as `_read_text` decodes the whole: UTF-8 (a character cut at
+    the block's end dropped), else Latin-1 (a Windows tool's code page); None for binary bytes
+    (control characters) that are not UTF-8."""
+    try:
+        return head.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        if exc.reason == "unexpected end of data":
+            return head[:exc.start].decode("utf-8-sig", errors="replace")
+        return None if _CONTROL.search(head) else head.decode("latin-1")
 
 
 # ------------------------------------------------------------------------------ text formats

@@ -68,6 +68,21 @@ def test_cfdpost_locations_exported_together_are_all_read(tmp_path):
         read_export(path)
 
 
+@pytest.mark.parametrize("encoding, cut", [("utf-8", True), ("cp1252", False)])
+def test_a_non_ascii_location_name_is_detected(tmp_path, encoding, cut):
+    """Detection reads the first 4096 bytes: a UTF-8 'é' cut there, or a Windows code page
+    (which the reader itself accepts), was refused as 'not a text file (not UTF-8)'."""
+    text = (DATA / "cfdpost_plane.csv").read_text().replace("Plane 1", "Coupe à mi-hauteur")
+    if cut:
+        at = text.index("à")
+        text = text[:at] + "x" * (4095 - len(text[:at].encode())) + text[at:]
+        assert text.encode(encoding)[4095:4097] == "à".encode()
+    path = tmp_path / "coupe.csv"
+    path.write_bytes(text.encode(encoding))
+    flow = read_export(path)
+    assert flow.metadata["format"] == "cfdpost" and len(flow.points) == 24
+
+
 def test_fluent_3d_cellnumber_export():
     flow = read_export(DATA / "fluent_3d.csv")
     assert flow.metadata["ndim"] == 3
