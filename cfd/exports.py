@@ -11,8 +11,8 @@ Formats (`FORMATS`, detected from the content when ``fmt="auto"``):
   several locations exported to one file (a ``[Name]``/``[Data]`` pair each) are read together.
 - ``paraview``: ParaView's CSV (``"Points:0","Points:1","Points:2","U:0","U:1","U:2"``; tabs
   instead of commas when saved as .tsv) or a plain ``x,y[,z],u,v[,w]`` CSV.
-- ``vtk``: .vtu/.vtk/.vtp/.vtm/.vts/.vtr (pyvista), a vector named U, Velocity or velocity as
-  point or cell data.
+- ``vtk``: .vtu/.vtk/.vtp/.vtm/.vts/.vtr/.vti (pyvista; under another name by its content), a
+  vector named U, Velocity or velocity as point or cell data.
 - ``openfoam``: an OpenFOAM case folder (or its .foam / controlDict file): U at the cell
   centres of the latest time.
 
@@ -38,7 +38,7 @@ from cfd.vtkprobe import probe_vtk
 from pierpath.ground.errors import UserError
 
 FORMATS = ("auto", "fluent", "cfdpost", "paraview", "vtk", "openfoam")
-VTK_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vtm", ".vts", ".vtr", ".pvtu", ".pvd")
+VTK_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vtm", ".vts", ".vtr", ".vti", ".pvtu", ".pvd")
 #: ParaView's JSON file series (``case.vtm.series``: files with their times).
 SERIES_SUFFIX = ".series"
 VECTOR_NAMES = ("U", "Velocity", "velocity", "UMean", "U_mean", "vel")
@@ -617,7 +617,7 @@ def _vtk_ext(path: Path) -> str:
     head = path.read_bytes()[:4096].lstrip()
     if head.startswith(b"# vtk DataFile"):
         return ".vtk"
-    m = re.search(rb'<VTKFile[^>]*type="(\w+)"', head)
+    m = re.search(rb'<VTKFile[^>]*?\stype="(\w+)"', head)   # not header_type="UInt64"
     if m and m.group(1).decode() in _XML_TYPES:
         return _XML_TYPES[m.group(1).decode()]
     raise UserError(f"{path}: a VTK XML file of unknown type")

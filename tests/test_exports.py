@@ -119,6 +119,23 @@ def test_vtu_point_data_u():
     np.testing.assert_allclose(flow.velocity[1], [1.3, 0.05, 0])
 
 
+def test_vtk_xml_named_by_its_content(tmp_path):
+    """The type of a VTK XML file under another name (or a .vti) comes from <VTKFile type=…>,
+    not from its header_type="UInt64" attribute (which made every such file 'unknown')."""
+    import pyvista as pv
+
+    grid = pv.ImageData(dimensions=(4, 3, 1), spacing=(1.0, 1.0, 1.0))
+    grid.point_data["U"] = np.tile([1.2, 0.1, 0.0], (grid.n_points, 1))
+    grid.save(tmp_path / "image.vti")
+    grid.cast_to_unstructured_grid().save(tmp_path / "grid.vtu")
+    (tmp_path / "grid.vtu").rename(tmp_path / "grid.xml")
+    for name in ("image.vti", "grid.xml"):
+        assert b'header_type="UInt' in (tmp_path / name).read_bytes()[:300]
+        flow = read_export(tmp_path / name)
+        assert flow.metadata["format"] == "vtk" and len(flow.points) == 12
+        np.testing.assert_allclose(flow.velocity[:, 0], 1.2)
+
+
 def test_openfoam_case_folder_and_controldict():
     flow = read_export(DATA / "openfoam_case")
     assert flow.metadata["format"] == "openfoam" and flow.metadata["ndim"] == 2
