@@ -87,7 +87,7 @@ def read_export(path, fmt: str = "auto", time: float | None = None) -> FlowField
         raise UserError(f"{path}: unknown export format '{fmt}' (choose from "
                         f"{', '.join(FORMATS)})")
     if not path.exists():
-        raise UserError(f"{path}: no such file or folder")
+        raise UserError(f"{path}: {_missing(path)}")
     check_regular(path)
     if fmt == "auto":
         fmt = detect_format(path)
@@ -110,6 +110,23 @@ def read_export(path, fmt: str = "auto", time: float | None = None) -> FlowField
     flow.metadata.setdefault("ndim", flow.ndim)
     _check_extent(path, flow)
     return flow
+
+
+def _missing(path: Path) -> str:
+    """Why `path` does not exist: no entry, a symbolic link to nothing, or a loop of links."""
+    import errno
+    import os
+
+    if not path.is_symlink():
+        return "no such file or folder"
+    try:
+        path.resolve(strict=True)
+    except RuntimeError:                        # Python < 3.13 on a loop
+        return "a loop of symbolic links"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "a loop of symbolic links"
+    return f"a symbolic link to {os.readlink(path)}, which does not exist"
 
 
 def check_regular(path: Path) -> None:
@@ -147,6 +164,10 @@ def _check_extent(path: Path, flow: FlowField) -> None:
                         f"not a horizontal x-y plane: export a plane of constant z or a volume")
 
 
+#: The magic bytes of archives and compressed files (a CFD export is often sent packed).
+_PACKED = ((b"\x1f\x8b", "gzip"), (b"PK\x03\x04", "zip"), (b"\xfd7zXZ\x00", "xz"))
+
+
 def detect_format(path) -> str:
     """Guess the export format from the content (and the suffix where content is binary)."""
     path = Path(path)
@@ -169,6 +190,10 @@ def detect_format(path) -> str:
         return "vtk"
     if path.suffix.lower() in VTK_SUFFIXES or path.name.lower().endswith(SERIES_SUFFIX):
         return "vtk"
+    packed = next((k for m, k in _PACKED if head.startswith(m)), None)
+    if packed:
+        raise UserError(f"{path}: a compressed file ({packed}): unpack the export first and "
+                        f"give the file inside")
     if b"\0" in head:
         raise UserError(f"{path}: a binary file of unknown format (expected a Fluent, CFD-Post "
                         f"or ParaView CSV, a VTK file or an OpenFOAM case)")

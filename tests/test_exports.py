@@ -292,6 +292,27 @@ def test_missing_file_and_bad_folder(tmp_path):
         read_export(case)
 
 
+def test_links_to_nothing_and_packed_exports_say_so(tmp_path):
+    import gzip
+    import zipfile
+
+    (tmp_path / "a.csv").symlink_to(tmp_path / "b.csv")
+    (tmp_path / "b.csv").symlink_to(tmp_path / "a.csv")
+    with pytest.raises(UserError, match=r"a\.csv: a loop of symbolic links"):
+        read_export(tmp_path / "a.csv")
+    (tmp_path / "c.csv").symlink_to(tmp_path / "gone.csv")
+    with pytest.raises(UserError, match=r"c\.csv: a symbolic link to .*gone\.csv, which does "
+                                        r"not exist"):
+        read_export(tmp_path / "c.csv")
+    text = (DATA / "fluent_ascii.csv").read_bytes()
+    (tmp_path / "f.csv").write_bytes(gzip.compress(text))
+    with zipfile.ZipFile(tmp_path / "f.zip", "w") as archive:
+        archive.writestr("fluent_ascii.csv", text)
+    for name, kind in (("f.csv", "gzip"), ("f.zip", "zip")):
+        with pytest.raises(UserError, match=rf"{name}: a compressed file \({kind}\): unpack"):
+            read_export(tmp_path / name)
+
+
 @settings(max_examples=25, deadline=None)
 @given(st.lists(st.tuples(st.integers(-500, 500), st.integers(-500, 500),
                           st.floats(-5, 5, allow_nan=False), st.floats(-5, 5, allow_nan=False)),
