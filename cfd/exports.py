@@ -209,9 +209,9 @@ def detect_format(path) -> str:
     first = nonblank[0].lower()
     if first.startswith(("nodenumber", "cellnumber")):
         return "fluent"
-    header = [_normalize(c) for c in _split(nonblank[0])]
-    if "x" in _roles(header) and "u" in _roles(header):
-        return "paraview"
+    roles = _roles([_normalize(c) for c in _split(nonblank[0])])
+    if {"x", "u"} <= set(roles) or {"x", "y"} <= set(roles) or {"u", "v"} <= set(roles):
+        return "paraview"      # with half of x, y, u, v: the reader names what is missing
     raise UserError(f"{path}: unknown export format (its first line is no Fluent, CFD-Post "
                     f"or ParaView header with x and u columns); give the format explicitly, "
                     f"one of {', '.join(FORMATS[1:])}")
@@ -403,6 +403,9 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int
         shown = ", ".join(f"'{DISPLAY[fmt][r]}'" for r in missing)
         found = (f"columns found: {', '.join(n.strip() for n in names) or 'none'}" if roles
                  else "no coordinate or velocity column in the header: not an export?")
+        if fmt == "paraview" and "x" not in roles and "u" in roles:
+            found += ("; ParaView saves no coordinates with cell data: save point data, or "
+                      "apply Cell Centers first")
         raise UserError(f"{path}: missing column{'s' if len(missing) > 1 else ''} {shown} "
                         f"({found})")
     if not rows:

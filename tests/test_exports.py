@@ -189,6 +189,19 @@ def test_missing_columns_are_named(tmp_path):
         read_export(path)
 
 
+def test_paraview_csv_with_half_of_the_columns_names_the_missing_ones(tmp_path):
+    """Speed only (U_Magnitude), or cell data (ParaView then writes no Points columns): the
+    missing columns are named, not 'unknown export format'."""
+    path = write(tmp_path, '"Points:0","Points:1","Points:2","U_Magnitude"\n0,0,0,1\n1,0,0,1\n')
+    with pytest.raises(UserError, match=r"f\.csv: missing columns 'U:0 \(or u\)', 'U:1 \(or v\)' "
+                                        r"\(columns found: Points:0, .*U_Magnitude\)"):
+        read_export(path)
+    path = write(tmp_path, '"U:0","U:1","U:2","p","vtkOriginalIndices"\n1,0,0,0,0\n1,0,0,0,1\n')
+    with pytest.raises(UserError, match=r"missing columns 'Points:0 \(or x\)', 'Points:1 \(or y\)'"
+                                        r".*no coordinates with cell data"):
+        read_export(path)
+
+
 def test_nan_and_inf_are_counted_with_the_first_line(tmp_path):
     path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,nan,0\n2,0,1,0\n3,0,1,inf\n")
     with pytest.raises(UserError, match=r"2 row\(s\) with NaN or infinite values, the first at "
