@@ -419,8 +419,10 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int
         table = [line.split() for line in lines]
     for (lineno, _), fields in zip(rows, table, strict=True):
         if len(fields) != ncol:
+            why = ("truncated file?" if len(fields) < ncol else
+                   "more than the header names: a trailing comma, or decimal commas?")
             raise UserError(f"{path}: line {lineno} has {len(fields)} values, expected {ncol} "
-                            f"(truncated file?)")
+                            f"({why})")
     used = [r for r in ROLES if r in roles]
     cols = [roles[r] for r in used]
     raw = np.asarray(table, dtype=object)[:, cols].astype(str)

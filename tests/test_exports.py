@@ -230,6 +230,13 @@ def test_truncated_file(tmp_path):
         read_export(write(tmp_path, "[Name]\nPlane 1\n\n[Data]\n"), "cfdpost")
 
 
+def test_a_row_longer_than_the_header_is_not_called_truncated(tmp_path):
+    path = write(tmp_path, "x,y,u,v\n0,0,1,0,\n1,0,1,0,\n")
+    with pytest.raises(UserError, match=r"line 2 has 5 values, expected 4 \(more than the "
+                                        r"header names: a trailing comma"):
+        read_export(path)
+
+
 def test_duplicate_points_are_counted(tmp_path):
     path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,1,0\n0,0,1,0\n1,0,2,0\n2,0,1,0\n")
     with pytest.raises(UserError, match=r"2 duplicate point\(s\).*line 4"):
