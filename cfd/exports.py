@@ -411,25 +411,27 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int
     if not rows:
         raise UserError(f"{path}: no data rows after the header (empty or truncated file)")
     ncol = len(names)
-    lines = [line for _, line in rows]
-    delimiter = "," if "," in lines[0] else "\t" if "\t" in lines[0] else None
+    used = [r for r in ROLES if r in roles]
+    cols = [roles[r] for r in used]
+    lines = (line for _, line in rows)
+    first = rows[0][1]
+    delimiter = "," if "," in first else "\t" if "\t" in first else None
     if delimiter:
-        table = list(csv.reader(lines, delimiter=delimiter, skipinitialspace=True))
+        table = csv.reader(lines, delimiter=delimiter, skipinitialspace=True)
     else:
-        table = [line.split() for line in lines]
+        table = (line.split() for line in lines)
+    picked = []                     # only the used columns: a row's others are dropped at once
     for (lineno, _), fields in zip(rows, table, strict=True):
         if len(fields) != ncol:
             why = ("truncated file?" if len(fields) < ncol else
                    "more than the header names: a trailing comma, or decimal commas?")
             raise UserError(f"{path}: line {lineno} has {len(fields)} values, expected {ncol} "
                             f"({why})")
-    used = [r for r in ROLES if r in roles]
-    cols = [roles[r] for r in used]
-    raw = np.asarray(table, dtype=object)[:, cols].astype(str)
+        picked.append([fields[c] for c in cols])
     try:
-        values = raw.astype(float)
+        values = np.asarray(picked, dtype=float)
     except ValueError:
-        for i, row in enumerate(raw):
+        for i, row in enumerate(picked):
             for j, cell in enumerate(row):
                 try:
                     float(cell)
