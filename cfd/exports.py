@@ -319,16 +319,12 @@ def _roles(names: list[str]) -> dict[str, int]:
     return found
 
 
-def _data_lines(text: str, start: int, stop_at_section: bool):
-    """(line number, line) of the non-blank data lines from line index `start` on."""
-    lines = text.splitlines()
+def _data_lines(lines: list[str], start: int, stop_at_section: bool):
+    """(line number, line) of the non-blank data lines from line index `start` on (up to the
+    next ``[Section]`` with `stop_at_section`); blank lines are skipped."""
     for i in range(start, len(lines)):
         line = lines[i].strip()
         if not line:
-            if stop_at_section:
-                rest = [ln.strip() for ln in lines[i + 1:] if ln.strip()]
-                if not rest or rest[0].startswith("["):
-                    return
             continue
         if stop_at_section and line.startswith("["):
             return
@@ -344,13 +340,12 @@ def _parse_fluent(path: Path, text: str):
         raise UserError(f"{path}: not a Fluent ASCII export (the header should start with "
                         f"'nodenumber' or 'cellnumber')")
     names = _split(lines[idx])
-    return names, list(_data_lines(text, idx + 1, False)), idx + 2
+    return names, list(_data_lines(lines, idx + 1, False)), idx + 2
 
 
 def _parse_cfdpost(path: Path, text: str):
     # a spreadsheet re-save pads every line with commas (`[Data],,,,,`, `1,2,3,`): drop them
-    text = "\n".join(_TRAILING_COMMAS.sub("", ln) for ln in text.splitlines())
-    lines = text.splitlines()
+    lines = [ln.rstrip(" \t,") for ln in text.splitlines()]
     sections = [i for i, ln in enumerate(lines) if ln.strip() == "[Data]"]
     if not sections:
         raise UserError(f"{path}: CFD-Post export without a [Data] section")
@@ -367,11 +362,9 @@ def _parse_cfdpost(path: Path, text: str):
             raise UserError(f"{path}: the [Data] section at line {data_idx + 1} has other "
                             f"columns than the first (line {sections[0] + 1}); export the "
                             f"same variables for every location")
-        rows += _data_lines(text, hdr + 1, True)
+        rows += _data_lines(lines, hdr + 1, True)
     return names, rows, sections[0] + 2
 
-
-_TRAILING_COMMAS = re.compile(r"(\s*,)+\s*$")
 
 
 def _parse_paraview(path: Path, text: str):
@@ -380,7 +373,7 @@ def _parse_paraview(path: Path, text: str):
     if idx is None:
         raise UserError(f"{path}: the file is empty")
     names = _split(lines[idx])
-    return names, list(_data_lines(text, idx + 1, False)), idx + 2
+    return names, list(_data_lines(lines, idx + 1, False)), idx + 2
 
 
 def _unit_scale(path: Path, raw: str, role: str) -> float:

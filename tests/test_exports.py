@@ -83,6 +83,23 @@ def test_a_non_ascii_location_name_is_detected(tmp_path, encoding, cut):
     assert flow.metadata["format"] == "cfdpost" and len(flow.points) == 24
 
 
+def test_cfdpost_blank_lines_between_rows_read_in_linear_time(tmp_path):
+    """CR CR LF line endings (a CRLF file converted again) put a blank line after every row:
+    each blank line rescanned the rest of the file (40k rows took 48 s). A long run of commas
+    cost as much in the trailing-comma regex."""
+    import time
+
+    rows = "".join(f"{x}, {y}, 0, 1.2, 0.1\n" for y in range(150) for x in range(200))
+    text = ("\n[Name]\nPlane 1\n\n[Data]\nX [ m ], Y [ m ], Z [ m ], Velocity u [ m s^-1 ], "
+            "Velocity v [ m s^-1 ]\n" + rows + "\n[Faces]\n0, 1, 2\n")
+    path = tmp_path / "crcrlf.csv"
+    path.write_bytes(text.replace("\n", "\r\r\n").encode() + b"," * 50_000 + b"x\r\n")
+    t0 = time.perf_counter()
+    flow = read_export(path)
+    assert time.perf_counter() - t0 < 10
+    assert len(flow.points) == 30_000 and np.all(flow.velocity[:, 0] == 1.2)
+
+
 def test_fluent_3d_cellnumber_export():
     flow = read_export(DATA / "fluent_3d.csv")
     assert flow.metadata["ndim"] == 3
