@@ -168,13 +168,26 @@ def _check_extent(path: Path, flow: FlowField) -> None:
 _PACKED = ((b"\x1f\x8b", "gzip"), (b"PK\x03\x04", "zip"), (b"\xfd7zXZ\x00", "xz"))
 
 
+def _detect_folder(path: Path) -> str:
+    """``openfoam`` for a case folder; else a UserError, naming the VTK files in the folder
+    (foamToVTK's VTK/ folder given for the case)."""
+    if (path / "system" / "controlDict").is_file():
+        return "openfoam"
+    try:
+        inside = sorted(f.name for f in path.iterdir() if f.is_file() and (
+            f.suffix.lower() in VTK_SUFFIXES or f.name.lower().endswith(SERIES_SUFFIX)))
+    except OSError:
+        inside = []
+    hint = (f"; give one of its files instead: {', '.join(inside[:3])}"
+            f"{', …' if len(inside) > 3 else ''}" if inside else "")
+    raise UserError(f"{path}: a folder but not an OpenFOAM case (no system/controlDict){hint}")
+
+
 def detect_format(path) -> str:
     """Guess the export format from the content (and the suffix where content is binary)."""
     path = Path(path)
     if path.is_dir():
-        if (path / "system" / "controlDict").is_file():
-            return "openfoam"
-        raise UserError(f"{path}: a folder but not an OpenFOAM case (no system/controlDict)")
+        return _detect_folder(path)
     if path.suffix.lower() in (".foam", ".openfoam") or (
             path.name == "controlDict" and path.parent.name == "system"):
         return "openfoam"

@@ -316,8 +316,16 @@ def test_vtk_nan(tmp_path):
 def test_missing_file_and_bad_folder(tmp_path):
     with pytest.raises(UserError, match="no such file"):
         read_export(tmp_path / "nothing.csv")
-    with pytest.raises(UserError, match="not an OpenFOAM case"):
+    with pytest.raises(UserError, match=r"not an OpenFOAM case \(no system/controlDict\)$"):
         read_export(tmp_path)
+    vtk = tmp_path / "VTK"                      # foamToVTK's output folder given for the case
+    vtk.mkdir()
+    shutil.copy(DATA / "cloud_points.vtu", vtk / "case_30.vtm")
+    (vtk / "case.vtm.series").write_text('{"files": [{"name": "case_30.vtm", "time": 30}]}')
+    with pytest.raises(UserError, match=r"VTK: a folder but not an OpenFOAM case \(no "
+                                        r"system/controlDict\); give one of its files instead: "
+                                        r"case.vtm.series, case_30.vtm$"):
+        read_export(vtk)
     case = tmp_path / "case"
     shutil.copytree(DATA / "openfoam_case", case)
     shutil.rmtree(case / "constant")
