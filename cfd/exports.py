@@ -104,8 +104,8 @@ def read_export(path, fmt: str = "auto", time: float | None = None) -> FlowField
         text = _read_text(path)
         reader = {"fluent": _parse_fluent, "cfdpost": _parse_cfdpost,
                   "paraview": _parse_paraview}[fmt]
-        names, rows, first_line = reader(path, text)
-        flow = _table_to_flow(path, fmt, names, rows, first_line)
+        names, rows, delimiter = reader(path, text)
+        flow = _table_to_flow(path, fmt, names, rows, delimiter)
     flow.metadata.update({"source": "export", "file": str(path), "format": fmt})
     flow.metadata.setdefault("ndim", flow.ndim)
     _check_extent(path, flow)
@@ -352,8 +352,7 @@ def _parse_fluent(path: Path, text: str):
     if not lines[idx].strip().lower().startswith(("nodenumber", "cellnumber")):
         raise UserError(f"{path}: not a Fluent ASCII export (the header should start with "
                         f"'nodenumber' or 'cellnumber')")
-    names = _split(lines[idx])
-    return names, list(_data_lines(lines, idx + 1, False)), idx + 2
+    return _split(lines[idx]), list(_data_lines(lines, idx + 1, False)), _delimiter(lines[idx])
 
 
 def _parse_cfdpost(path: Path, text: str):
@@ -370,13 +369,13 @@ def _parse_cfdpost(path: Path, text: str):
             raise UserError(f"{path}: CFD-Post [Data] section at line {data_idx + 1} has no "
                             f"header line (truncated file?)")
         if names is None:
-            names = _split(lines[hdr])
+            names, delimiter = _split(lines[hdr]), _delimiter(lines[hdr])
         elif [_normalize(n) for n in _split(lines[hdr])] != [_normalize(n) for n in names]:
             raise UserError(f"{path}: the [Data] section at line {data_idx + 1} has other "
                             f"columns than the first (line {sections[0] + 1}); export the "
                             f"same variables for every location")
         rows += _data_lines(lines, hdr + 1, True)
-    return names, rows, sections[0] + 2
+    return names, rows, delimiter
 
 
 
@@ -385,8 +384,7 @@ def _parse_paraview(path: Path, text: str):
     idx = next((i for i, ln in enumerate(lines) if ln.strip()), None)
     if idx is None:
         raise UserError(f"{path}: the file is empty")
-    names = _split(lines[idx])
-    return names, list(_data_lines(lines, idx + 1, False)), idx + 2
+    return _split(lines[idx]), list(_data_lines(lines, idx + 1, False)), _delimiter(lines[idx])
 
 
 def _unit_scale(path: Path, raw: str, role: str) -> float:
@@ -400,8 +398,10 @@ def _unit_scale(path: Path, raw: str, role: str) -> float:
     return table[unit]
 
 
-def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int) -> FlowField:
-    """Check and convert a parsed table (header names, numbered data lines) into a FlowField."""
+def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
+                   delimiter: str | None) -> FlowField:
+    """Check and convert a parsed table (header names, numbered data lines split on the
+    header's `delimiter`, `_delimiter`) into a FlowField."""
     normalized = [_normalize(n) for n in names]
     roles = _roles(normalized)
     missing = [r for r in ("x", "y", "u", "v") if r not in roles]
@@ -420,8 +420,6 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows, first_line: int
     used = [r for r in ROLES if r in roles]
     cols = [roles[r] for r in used]
     lines = (line for _, line in rows)
-    first = rows[0][1]
-    delimiter = "," if "," in first else "\t" if "\t" in first else None
     if delimiter:
         table = csv.reader(lines, delimiter=delimiter, skipinitialspace=True)
     else:

@@ -119,6 +119,9 @@ def test_paraview_tsv_is_read_like_its_csv(tmp_path):
     path.write_text('"Points:0"\t"Points:1"\t"U:0"\t"U:1"\t"Block Name"\n'
                     '0\t0\t1\t0\t"block 1"\n1\t0\t1\t0\t"block 1"\n0\t1\t1\t0\t"block 1"\n')
     assert len(read_export(path, "paraview").points) == 3
+    # the rows are split as the header is: a comma inside a quoted string is no delimiter
+    path.write_text(path.read_text().replace('"block 1"', '"inlet, left"'))
+    assert len(read_export(path, "paraview").points) == 3
 
 
 def test_vtk_cell_data_named_velocity():
