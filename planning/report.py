@@ -224,14 +224,17 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
     measures = [r.get("convergence") or {} for r in runs]
     mean_of("first_at_best_length", [m.get("best_length") for m in measures])
     mean_of("first_at_best_cost", [m.get("best_cost") for m in measures])
-    if "exact-fitness" in refs and runs:
+    # within 2% of E*: over the trials whose path keeps its planner's rule, as the gaps
+    # (a path that breaks it may lie below E*); a trial without a path never gets there
+    kept = [(r, m) for r, m in zip(runs, measures, strict=True)
+            if not r.get("path") or obeys_rule(r)]
+    if "exact-fitness" in refs and kept:
         ref = refs["exact-fitness"]["fitness"]
         reached = [iterations_to_near(r.get("fitness_history"), ref,
-                                      initial=m.get("initial_fitness"))
-                   for r, m in zip(runs, measures, strict=True)]
-        out["never_near_share"] = sum(v is None for v in reached) / n
+                                      initial=m.get("initial_fitness")) for r, m in kept]
+        out["never_near_share"] = sum(v is None for v in reached) / len(kept)
         mean_of("iterations_to_2pct", reached)
-        never = f"never: {sum(v is None for v in reached)}/{n}"
+        never = f"never: {sum(v is None for v in reached)}/{len(kept)}"
         if "iterations_to_2pct" in out:
             out["text"]["iterations_to_2pct"] = f"{_cell('iterations_to_2pct', out)}; {never}"
         else:
@@ -460,7 +463,8 @@ class ScenarioTable:
                   "every measure a record carries. "
                   "Iterations to within 2%: the first iteration (0: the initial population) "
                   "whose best path's E ≤ 1.02·E*, E* the optimum under the rule the planner "
-                  "obeys (as for its gaps), averaged over the trials that get there.")]
+                  "obeys, averaged over the trials that get there; like the gaps, over the "
+                  "trials whose path keeps that rule (never: of those).")]
         notes += self._reference_notes()
         if "exact-time" in self.exact:
             notes.append("Travel time ÷ exact fastest's: each flyable trial's travel time over "

@@ -281,3 +281,28 @@ def test_the_within_2pct_measure_counts_against_the_optimum_of_the_planners_rule
     assert got == {"gam": paper["fitness"], "gam-physics": physics["fitness"],
                    "ga": blind["fitness"]}
     assert stages.convergence_reference(settings, g, "ga", None) is None
+
+
+def test_within_2pct_counts_only_the_trials_that_keep_their_planners_rule():
+    """The 2 m/s band of the gap test: a GAM trial that ends straight across (breaking the
+    paper's rule, E far below the rule-abiding E*) is not a trial that "got within 2%"; the
+    measure is over the rule-keeping trials, as the gaps are."""
+    u = np.zeros((20, 40))
+    u[8:10, :39] = 2.0
+    g = GridMap(obstacle=np.zeros((20, 40), bool), u=u, v=np.zeros((20, 40)))
+    task = registry.Task(start=(20, 1), goal=(1, 1), vmax=1.0)
+    exact = [{**registry.plan(name, g, task), "trial": 0} for name in ("exact", "exact-fitness")]
+    runs = [{**registry.plan("gam", g, task, GAParams(population=20, iterations=10),
+                             lambda *tag, s=seed: np.random.default_rng(s)), "trial": seed}
+            for seed in range(3)]
+    kept = [r for r in runs if r["paper_rule_feasible"]]
+    assert 0 < len(kept) < len(runs)
+    settings = {"name": "across", "algorithms": ["gam"], "vmax": 1.0,
+                "weights": {"length": 1.0, "smoothness": 0.05}}
+    gam = report.scenario_table(settings, runs, exact, {}).ours["gam"]
+    reached = [report.iterations_to_near(r["fitness_history"], exact[1]["fitness"],
+                                         initial=r["convergence"]["initial_fitness"])
+               for r in kept]
+    assert gam["text"]["iterations_to_2pct"].endswith(
+        f"never: {sum(v is None for v in reached)}/{len(kept)}")
+    assert gam["never_near_share"] == sum(v is None for v in reached) / len(kept)

@@ -310,7 +310,7 @@ def ablation_rows(variants: dict, runs: list[dict], exact: dict,
             ok = [r for r in group if r.get("path")]
             bounded = [r for r in ok if obeys_rule(r)]
             conv = [r.get("convergence") or {} for r in ok]
-            within = [c.get("within_2pct_e") for c in conv]
+            within = [(r.get("convergence") or {}).get("within_2pct_e") for r in bounded]
             share = _share_ci(sum(bool(r.get("paper_rule_feasible"))
                                   for r in ok), len(group))
             flyable = [r.get("flyable") for r in ok]
@@ -355,14 +355,14 @@ reading of every `ga` switch, config/README.md); each other variant flips one sw
 value (`ours`: all of them), and runs only the planners it changes, with the same seeds as
 `paper`. Success: the share of trials with a path that obeys the paper's flow rule
 (Algorithm 2), and flyable: every move flyable (– without a current), each with its 95%
-Wilson interval. The other columns: mean ± the 95% t half-width
-over the trials with a path, rule-breaking ones included (a flow-blind planner's on a flow
-task). Iterations: `length`, the first iteration from which the best path has its final
-length (the default measure), `cost`, the first at the planner's final own cost, `≤2% E`,
+Wilson interval. The other columns: mean ± the 95% t half-width. Iterations `length`, the
+first iteration from which the best path has its final length (the default measure), and
+`cost`, the first at the planner's final own cost, are over the trials with a path. `≤2% E`,
 the first iteration whose best path is within 2% of the exact min E (over the trials that get
-there; `never`: the share that never does). Gaps: to the exact shortest path and the exact min
-E under the rule the planner obeys: the task's flow rule for the flow-aware planners, none for
-the flow-blind ones (as in the scenario tables), so no gap is negative.
+there; `never`: the share that never does), and the gaps, to the exact shortest path and the
+exact min E, are over the trials whose path keeps the rule its planner obeys, against the
+optimum under that rule: the task's flow rule for the flow-aware planners, none for the
+flow-blind ones (every trial of theirs), as in the scenario tables, so no gap is negative.
 
 """ + ("| scenario | variant | planner | trials | success (paper rule) | flyable "
        "| iter. length | iter. cost | iter. ≤2% E | never ≤2% | length gap | E gap "
