@@ -143,10 +143,24 @@ def test_cli_names_the_squeeze_and_takes_the_clearance_rule(tmp_path):
     (tmp_path / "plan.json").write_text(json.dumps({"path": [[1, 1], [2, 2], [3, 3]]}))
     strict = run_cli("fly", tmp_path / "plan.json", walls, "--vmax", "1")
     assert strict.returncode == 0, strict.stderr
-    assert "NOT flyable" in strict.stdout and "squeezed   1 diagonal moves" in strict.stdout
+    assert "NOT flyable" in strict.stdout
+    assert "clearance  1 segment against the no-squeeze rule" in strict.stdout
     paper = run_cli("fly", tmp_path / "plan.json", walls, "--vmax", "1", "--clearance",
                     "corner-cut", "--json")
     assert paper.returncode == 0, paper.stderr
     record = json.loads(paper.stdout)
     assert record["flyable"] and record["clearance"] == "corner-cut"
     assert record["squeezed_segments"] == []
+    # without --clearance, the rule the plan was made with (its record says) is the default
+    plan = run_cli("plan", walls, "--start", "1,1", "--goal", "3,3", "--clearance",
+                   "corner-cut", "--algorithm", "exact", "--json")
+    assert plan.returncode == 0, plan.stderr
+    assert json.loads(plan.stdout)["clearance"] == "corner-cut"
+    (tmp_path / "cut.json").write_text(plan.stdout)
+    own = run_cli("fly", tmp_path / "cut.json", walls, "--vmax", "1", "--json")
+    assert own.returncode == 0, own.stderr
+    assert json.loads(own.stdout)["clearance"] == "corner-cut"
+    (tmp_path / "odd.json").write_text(json.dumps({"path": [[1, 1], [2, 2]], "clearance": "x"}))
+    odd = run_cli("fly", tmp_path / "odd.json", walls, "--vmax", "1")
+    assert odd.returncode == 1 and odd.stderr.count("\n") == 1
+    assert "odd.json: clearance 'x' is not one of" in odd.stderr

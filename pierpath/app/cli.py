@@ -363,7 +363,11 @@ def cmd_fly(args) -> int:
     check_task(args.vmax, None, args.threshold, flow_map=gridmap, name="--vmax",
                where=f"{args.map}: ")
     check_path_on(gridmap, path, where=f"{args.plan}: path on {args.map}")
-    flight = fly(gridmap, path, args.vmax, args.threshold, args.clearance)
+    clearance = args.clearance or record.get("clearance") or SCENARIO_DEFAULTS["clearance"]
+    if clearance not in CLEARANCES:
+        raise UserError(f"{args.plan}: clearance {clearance!r} is not one of "
+                        f"{', '.join(CLEARANCES)}")
+    flight = fly(gridmap, path, args.vmax, args.threshold, clearance)
     if args.json:
         sys.stdout.write(json.dumps(flight.to_dict(), sort_keys=True) + "\n")
         return 0
@@ -380,8 +384,8 @@ def cmd_fly(args) -> int:
             lines.append(f"  obstacles  {len(flight.obstacle_nodes)} of the path's cells are "
                          f"obstacles on this map (first node {flight.obstacle_nodes[0]})")
         if flight.squeezed_segments:
-            lines.append(f"  squeezed   {len(flight.squeezed_segments)} diagonal moves pass "
-                         f"between obstacles against the {flight.clearance} rule (first: "
+            lines.append(f"  clearance  {_segments(len(flight.squeezed_segments))} against the "
+                         f"{flight.clearance} rule near this map's obstacles (first: "
                          f"{flight.squeezed_segments[:5]})")
     lines.append(f"  paper rule {len(flight.paper_rule_infeasible_segments)} infeasible segments")
     finite = flight.ground_speed_m_s[np.isfinite(flight.ground_speed_m_s)]
@@ -616,10 +620,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help="vehicle speed through the water, m/s")
     p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
                    metavar="DEG", help="the paper's rule's angle, degrees (default %(default)s)")
-    p.add_argument("--clearance", choices=CLEARANCES, default=SCENARIO_DEFAULTS["clearance"],
-                   help="diagonal moves between this map's obstacles: no-squeeze, corner-cut "
-                        "or no-corner-cut, as for `pierpath plan` (default %(default)s); a "
-                        "move that breaks it makes the path not flyable")
+    p.add_argument("--clearance", choices=CLEARANCES, default=None,
+                   help="the rule for diagonal moves near this map's obstacles: no-squeeze, "
+                        "corner-cut or no-corner-cut, as for `pierpath plan` (default: the "
+                        "one the plan was made with, from its record, else "
+                        f"{SCENARIO_DEFAULTS['clearance']}); a move that breaks it makes the "
+                        "path not flyable")
     p.add_argument("--json", action="store_true",
                    help="print one JSON object: flyable, travel_time_s, obstacle_nodes, "
                         "clearance, squeezed_segments, paper_rule_infeasible_segments, "
