@@ -8,12 +8,14 @@
   temporary copy of the project (results/ is left alone), twice: the copy's first run (no
   numba cache: the jobs compile the kernels) and again with results/ removed (kernels cached),
   wall seconds, and where the time went (Snakemake's benchmark files per rule);
-- the builtin solver at about 335k cells including meshing (`bench_cfd.py`), and its potential
-  solve against potentialFoam on the same mesh, wall and CPU seconds, and the default
-  (calibrated wake) solve including meshing (`bench_openfoam.py`, where
-  OpenFOAM is installed); each ends with a ``SUMMARY key=value ...`` line read here;
+- the builtin solver at about 335k cells including meshing, potential flow and the default
+  (calibrated wake) solve (`bench_cfd.py`), and its potential solve against potentialFoam on
+  the same mesh, wall and CPU seconds (`bench_openfoam.py`, where OpenFOAM is installed);
+  each ends with a ``SUMMARY key=value ...`` line read here;
 - with ``--pytest``, the wall time of ``python -m pytest -q`` here and on a fresh clone of
-  HEAD with ``CI=true`` (long).
+  HEAD (with ``CI=true`` where OpenFOAM is installed, as in CI; long).
+
+A command that fails is shown as failed, never as a time that meets its target.
 
 It ends with one table: what / measured / reference / ratio / target / met?
 
@@ -47,8 +49,9 @@ def row(what, measured, reference="-", ratio=None, target="-", met=None) -> None
                  "-" if met is None else ("yes" if met else "no")))
 
 
-def run(title: str, command: list[str], cwd: Path = ROOT, env=None) -> tuple[float, str]:
-    """Run a command, echoing its output; returns (wall seconds, its stdout)."""
+def run(title: str, command: list[str], cwd: Path = ROOT, env=None) -> tuple[float, str, bool]:
+    """Run a command, echoing its output; returns (wall seconds, its stdout, whether it
+    exited 0)."""
     print(f"\n=== {title}: {' '.join(map(str, command))}", flush=True)
     start = time.perf_counter()
     done = subprocess.run(command, cwd=cwd, env=env, stdout=subprocess.PIPE, text=True)
@@ -56,7 +59,7 @@ def run(title: str, command: list[str], cwd: Path = ROOT, env=None) -> tuple[flo
     print(done.stdout, end="", flush=True)
     if done.returncode:
         print(f"(exit status {done.returncode})")
-    return seconds, done.stdout
+    return seconds, done.stdout, done.returncode == 0
 
 
 def gam_vs_exact(maps: int, repeats: int) -> None:
@@ -97,7 +100,7 @@ def gam_vs_exact(maps: int, repeats: int) -> None:
 
 def bigmaps(sizes: list[int]) -> None:
     """GAM and exact on big maps: seconds and peak RSS (`bench_bigmaps.py`)."""
-    _, out = run("big maps", [sys.executable, str(HERE / "bench_bigmaps.py"), "--json",
+    _, out, _ = run("big maps", [sys.executable, str(HERE / "bench_bigmaps.py"), "--json",
                               "--sizes", *map(str, sizes)])
     records = {}
     for line in out.splitlines():
@@ -151,22 +154,27 @@ def workflow(target: str, limit: float, cores: int = 2) -> None:
         copy = fresh_copy(tmp)
         env = {**os.environ, "PYTHONPATH": str(copy), "MPLBACKEND": "Agg"}
         command = [sys.executable, "-m", "snakemake", f"-c{cores}", target, "--quiet", "all"]
-        cold, _ = run(f"snakemake -c{cores} {target} (fresh copy, no kernel cache)", command,
-                      cwd=copy, env=env)
-        shutil.rmtree(copy / "results")
-        shutil.rmtree(copy / ".snakemake")
-        warm, _ = run(f"snakemake -c{cores} {target} (results removed, kernels cached)",
-                      command, cwd=copy, env=env)
+        cold, _, cold_ok = run(f"snakemake -c{cores} {target} (fresh copy, no kernel cache)",
+                               command, cwd=copy, env=env)
+        shutil.rmtree(copy / "results", ignore_errors=True)
+        shutil.rmtree(copy / ".snakemake", ignore_errors=True)
+        warm, _, warm_ok = run(f"snakemake -c{cores} {target} (results removed, kernels cached)",
+                               command, cwd=copy, env=env)
         totals, peak = _rule_seconds(copy)
         print(f"snakemake -c{cores} {target}: {cold:.1f} s wall cold, {warm:.1f} s warm; peak "
               f"memory of one job {peak:.0f} MB (Snakemake's max_rss)")
         print("seconds per rule, warm run (sum of Snakemake's benchmark files):")
         for rule, s in sorted(totals.items(), key=lambda kv: -kv[1]):
             print(f"  {rule:10s} {s:7.1f} s")
-    row(f"snakemake -c{cores} {target} from scratch, kernels cached", f"{warm:.1f} s",
-        target=f"≤ {limit:g} s", met=warm <= limit)
-    row("  the same, first run of a fresh copy (compiles)", f"{cold:.1f} s",
-        target=f"≤ {limit:g} s", met=cold <= limit)
+    row(f"snakemake -c{cores} {target} from scratch, kernels cached", _timed(warm, warm_ok),
+        target=f"≤ {limit:g} s", met=warm_ok and warm <= limit)
+    row("  the same, first run of a fresh copy (compiles)", _timed(cold, cold_ok),
+        target=f"≤ {limit:g} s", met=cold_ok and cold <= limit)
+
+
+def _timed(seconds: float, ok: bool) -> str:
+    """A measured wall time, or that its command failed (its time then means nothing)."""
+    return f"{seconds:.1f} s" if ok else f"failed after {seconds:.0f} s"
 
 
 SUMMARY = re.compile(r"^SUMMARY\s+(.*)$")
@@ -221,19 +229,23 @@ def cfd(quick: bool) -> None:
 
 
 def pytest_wall() -> None:
-    """``python -m pytest -q`` here (kernels cached) and on a fresh clone of HEAD with
-    ``CI=true`` (what .ci/run runs: the numba kernels compile during the suite)."""
-    seconds, _ = run("test suite", [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"])
-    row("python -m pytest, kernels cached", f"{seconds:.0f} s", target="≤ 120 s",
-        met=seconds <= 120)
+    """``python -m pytest -q`` here (kernels cached) and on a fresh clone of HEAD, with
+    ``CI=true`` where OpenFOAM is installed (what .ci/run runs: the numba kernels compile
+    during the suite)."""
+    seconds, _, ok = run("test suite",
+                         [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider"])
+    row("python -m pytest, kernels cached", _timed(seconds, ok), target="≤ 120 s",
+        met=ok and seconds <= 120)
     with tempfile.TemporaryDirectory(prefix="pierpath-clone-") as tmp:
         clone = Path(tmp) / "clone"
         subprocess.run(["git", "clone", "-q", str(ROOT), str(clone)], check=True)
-        env = {**os.environ, "CI": "true", "PYTHONPATH": str(clone)}
-        fresh, _ = run("test suite, fresh clone", [sys.executable, "-m", "pytest", "-q"],
-                       cwd=clone, env=env)
-    row("python -m pytest, fresh clone (CI=true)", f"{fresh:.0f} s", target="≤ 120 s",
-        met=fresh <= 120)
+        # CI=true makes a missing OpenFOAM a failure (as in CI); without it, its tests skip
+        ci = shutil.which("simpleFoam") is not None
+        env = {**os.environ, "PYTHONPATH": str(clone), **({"CI": "true"} if ci else {})}
+        fresh, _, ok = run("test suite, fresh clone", [sys.executable, "-m", "pytest", "-q"],
+                           cwd=clone, env=env)
+    row(f"python -m pytest, fresh clone{' (CI=true)' if ci else ' (no OpenFOAM)'}",
+        _timed(fresh, ok), target="≤ 120 s", met=ok and fresh <= 120)
 
 
 def print_table() -> None:
