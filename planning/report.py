@@ -407,10 +407,14 @@ class ScenarioTable:
                 "paper_rule_feasible", "flyable")
         exact = {alg: {k: rec.get(k) for k in keys} for alg, rec in self.exact.items()}
         blind = {alg: {k: rec.get(k) for k in keys} for alg, rec in self.blind.items()}
-        return {"scenario": self.scenario, "title": self.title, "table": self.table_number,
-                "algorithms": self.algorithms, "ours": self.ours, "exact": exact,
-                "exact_no_flow_rule": blind, "unsolved": self.unsolved,
-                "markdown": self.to_markdown(), "csv": self.to_csv()}
+        out = {"scenario": self.scenario, "title": self.title, "table": self.table_number,
+               "algorithms": self.algorithms, "ours": self.ours, "exact": exact,
+               "exact_no_flow_rule": blind, "unsolved": self.unsolved,
+               "markdown": self.to_markdown(), "csv": self.to_csv()}
+        if self._physics_differs():          # as in the table: only where they differ
+            out["exact_physics_rule"] = {alg: {k: rec.get(k) for k in keys}
+                                         for alg, rec in self.physics.items()}
+        return out
 
     def _reference_notes(self) -> list[str]:
         """The notes naming the planners whose gaps are to other optima than the task rule's."""

@@ -252,9 +252,11 @@ def test_a_physics_rule_planner_is_measured_against_the_physics_rule_optimum():
     md = table.to_markdown()
     assert "| exact shortest, physics rule | 10.49 |" in md
     assert "Gaps of the planners with the physics rule (GAM (physics rule))" in md
+    assert table.summary()["exact_physics_rule"]["exact"]["length_m"] == physics[0]["length_m"]
     # where the optima agree (the reproduction's flows) the table shows one set, as before
     same = report.scenario_table(settings, runs, exact, {}, None, exact)
     assert same.to_markdown() == report.scenario_table(settings, runs, exact, {}).to_markdown()
+    assert "exact_physics_rule" not in same.summary()
 
 
 def test_the_within_2pct_measure_counts_against_the_optimum_of_the_planners_rule(tmp_path):
