@@ -307,40 +307,38 @@ def read_runs(paths) -> list[dict]:
     return [json.loads(Path(p).read_text(encoding="utf-8")) for p in paths]
 
 
-def blind_references(settings: dict, gridmap) -> list[dict]:
-    """The exact shortest and min-E references without the flow rule, for a flow task with
-    flow-blind planners (the optima those planners obey); [] otherwise."""
-    if settings["vmax"] is None or all(registry.get(a).flow_aware
-                                       for a in settings["algorithms"]):
-        return []
-    task = dataclasses.replace(_task(settings), vmax=None)
-    records = []
-    for name in ("exact", "exact-fitness"):
-        record = {"scenario": settings["name"], "algorithm": name, "flow_rule": False}
-        record.update(registry.plan(name, gridmap, task, ga_params(settings),
-                                    lambda *tag: rng_for(settings["name"], *tag)))
-        records.append(record)
-    return records
-
-
-def physics_references(settings: dict, gridmap) -> list[dict]:
-    """The exact shortest and min-E references under the physics rule, for a flow task of
-    another rule with planners of their own physics rule (the optima those obey); []
-    otherwise."""
-    if settings["vmax"] is None or settings["rule"] == "physics" or all(
-            registry.get(a).rule != "physics" for a in settings["algorithms"]):
-        return []
-    task = dataclasses.replace(_task(settings), rule="physics")
+def references_under(settings: dict, gridmap, task) -> list[dict]:
+    """The exact shortest and min-E references of the scenario under `task` (its task under
+    another rule, `own_rule_task`); a reference no path obeys is left out."""
     records = []
     for name in ("exact", "exact-fitness"):
         record = {"scenario": settings["name"], "algorithm": name}
         try:
             record.update(registry.plan(name, gridmap, task, ga_params(settings),
                                         lambda *tag: rng_for(settings["name"], *tag)))
-        except UserError:         # NoPath too: no path obeys the physics rule
+        except UserError:         # NoPath too: no path obeys the rule
             continue
         records.append(record)
     return records
+
+
+def blind_references(settings: dict, gridmap) -> list[dict]:
+    """The exact shortest and min-E references without the flow rule, for a flow task with
+    flow-blind planners (the optima those planners obey); [] otherwise."""
+    blind = [a for a in settings["algorithms"] if not registry.get(a).flow_aware]
+    if settings["vmax"] is None or not blind:
+        return []
+    return references_under(settings, gridmap, own_rule_task(settings, blind[0]))
+
+
+def physics_references(settings: dict, gridmap) -> list[dict]:
+    """The exact shortest and min-E references under the physics rule, for a flow task of
+    another rule with planners of their own physics rule (the optima those obey); []
+    otherwise."""
+    own = [a for a in settings["algorithms"] if registry.get(a).flow_aware
+           and registry.get(a).rule == "physics"]
+    task = own_rule_task(settings, own[0]) if own else None
+    return references_under(settings, gridmap, task) if task is not None else []
 
 
 def report_stage(settings: dict, gridmap_path, run_dirs, exact_paths, out: dict) -> None:
