@@ -201,12 +201,12 @@ def detect_format(path) -> str:
     text_head = head.lstrip()
     if text_head.startswith((b"# vtk DataFile", b"<?xml", b"<VTKFile")):
         return "vtk"
-    if path.suffix.lower() in VTK_SUFFIXES or path.name.lower().endswith(SERIES_SUFFIX):
-        return "vtk"
     packed = next((k for m, k in _PACKED if head.startswith(m)), None)
-    if packed:
+    if packed:              # before the suffix: a packed `case.vtu.gz` renamed `case.vtu`
         raise UserError(f"{path}: a compressed file ({packed}): unpack the export first and "
                         f"give the file inside")
+    if path.suffix.lower() in VTK_SUFFIXES or path.name.lower().endswith(SERIES_SUFFIX):
+        return "vtk"
     if b"\0" in head:
         raise UserError(f"{path}: a binary file of unknown format (expected a Fluent, CFD-Post "
                         f"or ParaView CSV, a VTK file or an OpenFOAM case)")

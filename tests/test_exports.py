@@ -356,7 +356,8 @@ def test_links_to_nothing_and_packed_exports_say_so(tmp_path):
     (tmp_path / "f.csv").write_bytes(gzip.compress(text))
     with zipfile.ZipFile(tmp_path / "f.zip", "w") as archive:
         archive.writestr("fluent_ascii.csv", text)
-    for name, kind in (("f.csv", "gzip"), ("f.zip", "zip")):
+    (tmp_path / "f.vtu").write_bytes(gzip.compress((DATA / "cloud_points.vtu").read_bytes()))
+    for name, kind in (("f.csv", "gzip"), ("f.zip", "zip"), ("f.vtu", "gzip")):
         with pytest.raises(UserError, match=rf"{name}: a compressed file \({kind}\): unpack"):
             read_export(tmp_path / name)
 
