@@ -398,6 +398,27 @@ def _unit_scale(path: Path, raw: str, role: str) -> float:
     return table[unit]
 
 
+#: rows converted to floats at a time: the strings of a whole big export at once took 8× its
+#: size in memory
+TABLE_BLOCK = 100_000
+
+
+def _floats(path: Path, picked: list, rows, first: int, names, cols) -> np.ndarray:
+    """The picked cells of rows[first:first + len(picked)] as floats; UserError naming the
+    line and column of the first cell that is not a number."""
+    try:
+        return np.asarray(picked, dtype=float)
+    except ValueError:
+        for i, row in enumerate(picked):
+            for j, cell in enumerate(row):
+                try:
+                    float(cell)
+                except ValueError:
+                    raise UserError(f"{path}: line {rows[first + i][0]}, column "
+                                    f"'{names[cols[j]].strip()}': not a number '{cell}'") from None
+        raise
+
+
 def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
                    delimiter: str | None) -> FlowField:
     """Check and convert a parsed table (header names, numbered data lines split on the
@@ -424,7 +445,7 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
         table = csv.reader(lines, delimiter=delimiter, skipinitialspace=True)
     else:
         table = (line.split() for line in lines)
-    picked = []                     # only the used columns: a row's others are dropped at once
+    blocks, picked = [], []         # only the used columns, as floats a block at a time
     for (lineno, _), fields in zip(rows, table, strict=True):
         if len(fields) != ncol:
             why = ("truncated file?" if len(fields) < ncol else
@@ -432,17 +453,12 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
             raise UserError(f"{path}: line {lineno} has {len(fields)} values, expected {ncol} "
                             f"({why})")
         picked.append([fields[c] for c in cols])
-    try:
-        values = np.asarray(picked, dtype=float)
-    except ValueError:
-        for i, row in enumerate(picked):
-            for j, cell in enumerate(row):
-                try:
-                    float(cell)
-                except ValueError:
-                    raise UserError(f"{path}: line {rows[i][0]}, column "
-                                    f"'{names[cols[j]].strip()}': not a number '{cell}'") from None
-        raise
+        if len(picked) == TABLE_BLOCK:
+            blocks.append(_floats(path, picked, rows, sum(map(len, blocks)), names, cols))
+            picked = []
+    if picked:
+        blocks.append(_floats(path, picked, rows, sum(map(len, blocks)), names, cols))
+    values = np.concatenate(blocks)
     bad = ~np.isfinite(values).all(axis=1)
     if bad.any():
         first = rows[int(np.argmax(bad))][0]

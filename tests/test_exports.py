@@ -388,3 +388,23 @@ def test_cfd_modules_import_no_cycle():
     graph = grimp.build_graph("cfd")
     edges = [(m, i) for m in graph.modules for i in graph.find_modules_directly_imported_by(m)]
     assert edges and list(nx.simple_cycles(nx.DiGraph(edges))) == []
+
+
+def test_rows_converted_in_blocks_name_the_right_line(tmp_path, monkeypatch):
+    """Rows become floats TABLE_BLOCK at a time (memory); a bad cell in a later block is
+    still named by its own line, and the blocks join into the same field."""
+    from cfd import exports
+
+    text = (DATA / "fluent_ascii.csv").read_text()
+    whole = read_export(DATA / "fluent_ascii.csv")
+    monkeypatch.setattr(exports, "TABLE_BLOCK", 2)
+    again = read_export(DATA / "fluent_ascii.csv")
+    np.testing.assert_array_equal(again.points, whole.points)
+    np.testing.assert_array_equal(again.velocity, whole.velocity)
+    lines = text.splitlines()
+    last = lines[-1].split(",")
+    last[3] = "oops"
+    (tmp_path / "bad.csv").write_text("\n".join([*lines[:-1], ",".join(last)]) + "\n")
+    with pytest.raises(UserError, match=rf"bad\.csv: line {len(lines)}, column '.*': "
+                                        r"not a number 'oops'"):
+        read_export(tmp_path / "bad.csv")
