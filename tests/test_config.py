@@ -2,6 +2,7 @@
 
 import copy
 import dataclasses
+import re
 
 import jsonschema
 import pytest
@@ -266,3 +267,51 @@ def test_every_wake_constant_is_a_config_key():
     config["scenarios"]["pier2_upstream"]["flow"]["wake"] = dataclasses.asdict(CALIBRATED_WAKE)
     validate_config(config)
 
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda c: c["scenarios"]["pier2_upstream"].update(vmax=float("nan")),
+     "scenarios.pier2_upstream.vmax: nan is not a finite number"),
+    (lambda c: c["scenarios"]["grid20"].update(threshold_deg=float("nan")),
+     "scenarios.grid20.threshold_deg: nan is not a finite number"),
+    (lambda c: c["scenarios"]["grid20"].update(weights={"smoothness": float("inf")}),
+     "scenarios.grid20.weights.smoothness: inf is not a finite number"),
+    (lambda c: c["scenarios"]["piers4"]["gridmap"].update(window=[18, 13, float("nan"), 43]),
+     "scenarios.piers4.gridmap.window.2: nan is not a finite number"),
+    (lambda c: c["sweeps"].update(s={"scenario": "grid20", "parameter": "trials",
+                                     "values": [float("nan")]}),
+     "sweeps.s.values.0: nan is not a finite number"),
+])
+def test_non_finite_numbers_are_refused(edit, message):
+    """YAML's .nan passes every bound of the schema (NaN compares false): refused by key, on
+    start, rather than mid-run (a sweep's NaN trials crashed the Snakefile with a traceback)."""
+    config = copy.deepcopy(CONFIG)
+    edit(config)
+    with pytest.raises(UserError, match=re.escape(message)) as info:
+        validate_config(config, source="config/config.yaml")
+    assert str(info.value).startswith("config/config.yaml: ")
+
+
+def test_a_whole_float_count_is_an_integer():
+    """`trials: 2.0` passed jsonschema's 'integer' and crashed the plan job (range(2.0))."""
+    config = copy.deepcopy(CONFIG)
+    config["scenarios"]["grid20"].update(trials=3.0, ga={"population": 12.0})
+    config["defaults"] = {"trials": "2.0"}                 # as `--config` hands it over
+    validate_config(config)
+    assert type(config["scenarios"]["grid20"]["trials"]) is int
+    assert type(config["scenarios"]["grid20"]["ga"]["population"]) is int
+    assert config["defaults"]["trials"] == 2 and type(config["defaults"]["trials"]) is int
+    config["scenarios"]["grid20"]["trials"] = 2.5
+    with pytest.raises(UserError, match=r"scenarios\.grid20\.trials: 2\.5 is not of type"):
+        validate_config(config)
+
+
+@pytest.mark.parametrize("ablation, message", [
+    ({"nope": 3}, "config/config.yaml: ablation.scenarios: unknown scenario 'nope'"),
+    ({"grid20": 10 ** 9}, "ablation.scenarios.grid20: 1000000000 is greater than the maximum"),
+])
+def test_bad_ablation(ablation, message):
+    config = copy.deepcopy(CONFIG)
+    config["ablation"] = {"scenarios": ablation}
+    with pytest.raises(UserError, match=re.escape(message)):
+        validate_config(config, source="config/config.yaml")

@@ -117,6 +117,22 @@ def test_bad_config_is_one_line(tmp_path):
     assert not (workdir / "results").exists()
 
 
+@pytest.mark.parametrize("extra, message", [
+    ("ablation:\n  scenarios: {nope: 3}\n", "ablation.scenarios: unknown scenario 'nope'"),
+    ("sweeps:\n  s: {scenario: tiny_static, parameter: trials, values: [.nan]}\n",
+     "sweeps.s.values.0: nan is not a finite number"),
+])
+def test_config_mistakes_beyond_the_schema_are_one_line(tmp_path, extra, message):
+    """Both ended in a Python error with its frames (an ablation of an unknown scenario was
+    only caught after validation, a NaN sweep value crashed it)."""
+    workdir = make_workdir(tmp_path, TINY_CONFIG + extra)
+    proc = snakemake(workdir, "-n", "results/tiny_static")
+    assert proc.returncode != 0
+    assert f"pierpath: config/config.yaml: {message}" in proc.stderr
+    assert 'File "' not in proc.stdout + proc.stderr and "Traceback" not in proc.stderr
+    assert not (workdir / "results").exists()
+
+
 def test_start_on_an_obstacle_fails_cleanly(tmp_path):
     workdir = make_workdir(tmp_path, TINY_CONFIG.replace("start: [1, 1]", "start: [3, 7]"))
     proc = snakemake(workdir, "results/tiny_static")

@@ -7,6 +7,7 @@ A scenario's defaults and their merging are `pierpath.app.settings.scenario_sett
 from __future__ import annotations
 
 import copy
+import math
 from pathlib import Path
 
 import yaml
@@ -64,21 +65,28 @@ _JSON_TYPES = {"integer": int, "number": (int, float), "boolean": bool, "object"
 def coerce_overrides(config: dict, validator) -> int:
     """Type the strings of ``snakemake --config`` overrides in place: Snakemake reads
     ``defaults={"trials": 5}`` with YAML's BaseLoader, so 5 arrives as '5'. A string where the
-    schema wants another type is replaced by its YAML value when that value has the type.
-    Returns how many values were typed."""
+    schema wants another type is replaced by its YAML value when that value has the type; a
+    whole float (``trials: 2.0``, or '2.0') where it wants an integer becomes that integer (the
+    stages count with it). Returns how many values were typed."""
     typed = 0
     for _ in range(100):                         # nested strings appear once their parent is typed
         fixes = []
         for error in validator.iter_errors(config):
-            if error.validator != "type" or not isinstance(error.instance, str) or \
-                    not error.absolute_path:
+            if error.validator != "type" or not error.absolute_path:
                 continue
-            try:
-                value = yaml.safe_load(error.instance)
-            except yaml.YAMLError:
+            if isinstance(error.instance, float):
+                value = error.instance
+            elif not isinstance(error.instance, str):
                 continue
+            else:
+                try:
+                    value = yaml.safe_load(error.instance)
+                except yaml.YAMLError:
+                    continue
             wanted = error.validator_value
             wanted = [wanted] if isinstance(wanted, str) else wanted
+            if isinstance(value, float) and value.is_integer() and "integer" in wanted:
+                value = int(value)
             if any(isinstance(value, _JSON_TYPES[w]) and not (
                     w in ("integer", "number") and isinstance(value, bool)) for w in wanted):
                 fixes.append((list(error.absolute_path), value))
@@ -93,18 +101,50 @@ def coerce_overrides(config: dict, validator) -> int:
     return typed
 
 
+def _validator(schema):
+    """The schema's validator, whose 'integer' is an int only (jsonschema's also takes 2.0,
+    which `range` and the GA then refuse mid-run): `coerce_overrides` types a whole float."""
+    import jsonschema
+
+    base = jsonschema.Draft202012Validator
+    checker = base.TYPE_CHECKER.redefine(
+        "integer", lambda _, value: isinstance(value, int) and not isinstance(value, bool))
+    return jsonschema.validators.extend(base, type_checker=checker)(schema)
+
+
+def _non_finite(value, path=()):
+    """The key path and value of the first NaN or infinite number in `value`, else None
+    (YAML's .nan passes every bound of the schema: NaN compares false)."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return path, value
+    items = value.items() if isinstance(value, dict) else \
+        enumerate(value) if isinstance(value, list) else ()
+    for key, item in items:
+        found = _non_finite(item, (*path, key))
+        if found:
+            return found
+    return None
+
+
 def validate_config(config: dict, source: str = "config") -> dict:
     """Check `config` against the schema and the cross-key rules; UserError naming the key.
     Strings from ``--config`` overrides are typed first (`coerce_overrides`)."""
     import jsonschema
 
     schema = yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
-    validator = jsonschema.Draft202012Validator(schema)
+    validator = _validator(schema)
     coerce_overrides(config, validator)
     errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
     if errors:
         best = jsonschema.exceptions.best_match(errors)
         raise UserError(f"{source}: {_schema_message(best)}")
+    found = _non_finite(config)
+    if found:
+        raise UserError(f"{source}: {_where(found[0])}: {found[1]} is not a finite number")
+    for base in ((config.get("ablation") or {}).get("scenarios") or {}):
+        if base not in config["scenarios"]:
+            raise UserError(f"{source}: ablation.scenarios: unknown scenario {base!r} "
+                            f"(configured: {', '.join(config['scenarios'])})")
     expanded = expand_sweeps(config, source)
     for name in expanded["scenarios"]:
         settings = scenario_settings(expanded, name)

@@ -131,7 +131,7 @@ properties:
     properties:
       scenarios:
         type: object
-        additionalProperties: {type: integer, minimum: 1}
+        additionalProperties: {type: integer, minimum: 1, maximum: 10000}
   sweeps:
     type: object
     propertyNames: {pattern: "^[A-Za-z][A-Za-z0-9_-]*$"}
