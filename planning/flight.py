@@ -68,10 +68,22 @@ class Flight:
 def check_path_on(gridmap: GridMap, path, where: str = "path") -> np.ndarray:
     """The path as (n, ndim) 1-based coordinates, checked against the map: the right number of
     coordinates, inside the grid, consecutive cells neighbours (Eq. 2). UserError otherwise."""
+    grid = "×".join(map(str, gridmap.shape))
+    values = [v for cell in path for v in cell] if isinstance(path, list | tuple) and all(
+        isinstance(cell, list | tuple) for cell in path) else None
+    if values is not None and values and all(type(v) is int for v in values) and \
+            max(map(abs, values)) > 2 ** 62:                  # whole, beyond int64
+        raise UserError(f"{where}: a cell lies outside the {grid} grid map")
     try:
-        coords = np.asarray(path, dtype=np.int64)
-    except (TypeError, ValueError):
-        raise UserError(f"{where}: not a list of integer cells") from None
+        raw = np.asarray(path)
+    except ValueError:                                        # ragged
+        raw = None
+    whole = raw is not None and (raw.dtype.kind in "iu" or (raw.dtype.kind == "f" and bool(
+        np.all(np.isfinite(raw)) and np.all(raw == np.round(raw)))))
+    if not whole or any(isinstance(v, bool | np.bool_) for v in values or ()):
+        raise UserError(f"{where}: not a list of integer cells (1.5, '1' or true are no "
+                        f"coordinates)")
+    coords = raw.astype(np.int64)
     if coords.ndim != 2 or coords.shape[1] != gridmap.ndim or len(coords) < 2:
         raise UserError(f"{where}: needs at least two cells of {gridmap.ndim} coordinates each "
                         f"to fly on a {gridmap.ndim}D map")

@@ -98,6 +98,11 @@ def test_a_cross_current_of_exactly_vmax_is_flown_at_the_along_current_speed():
     ([(1, 1), (7, 1)], "outside"),
     ([(1, 1)], "at least two cells"),
     ([(1, 1, 1), (2, 1, 1)], "at least two cells"),
+    # a hand-edited record: flown after truncation (1.5 → 1), as 1, or an OverflowError
+    ([[1.5, 1], [2, 1]], "not a list of integer cells"),
+    ([["1", "1"], ["2", "1"]], "not a list of integer cells"),
+    ([[True, 1], [2, 1]], "not a list of integer cells"),
+    ([[10 ** 30, 1], [2, 1]], "a cell lies outside the 6×4 grid map"),
 ])
 def test_paths_that_do_not_fit_the_map_are_refused(path, message):
     with pytest.raises(UserError, match=message):
@@ -164,3 +169,7 @@ def test_cli_names_the_squeeze_and_takes_the_clearance_rule(tmp_path):
     odd = run_cli("fly", tmp_path / "odd.json", walls, "--vmax", "1")
     assert odd.returncode == 1 and odd.stderr.count("\n") == 1
     assert "odd.json: clearance 'x' is not one of" in odd.stderr
+
+
+def test_a_whole_float_path_is_flown_as_integers():
+    assert fly(uniform(0.5, 0.0), [[1.0, 1.0], [2.0, 1.0]], vmax=1.0).flyable
