@@ -254,6 +254,16 @@ def _distances(inflate, near, where: str) -> tuple[float, float | None]:
     return inflate, near
 
 
+def _check_samples(where: str, cells: int, refined: int, m: int, limit: int) -> None:
+    """UserError when the cells and the m × m sub-points of the `refined` ones exceed `limit`
+    (before the sub-points' arrays are made: m = 10⁵ asked for 75 GB)."""
+    samples = cells + refined * m * m
+    if samples > limit:
+        raise UserError(f"{where}: {cells:.3g} cells with {m}×{m} sub-points in {refined} near "
+                        f"the piers are {samples:.3g} samples (limit {limit:.3g}): use a "
+                        f"smaller m or n, or raise the limit (--max-cells)")
+
+
 def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float = 0.0,
                     near: float | None = None, k: int | None = None, file=None,
                     max_cells: int | None = None) -> GridMap:
@@ -263,8 +273,9 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     to each pier radius before the obstacle test; `near`: distance from a pier wall within
     which free cells take the strongest of m × m sub-samples (default: one pier diameter);
     `k`: number of layers of a 3D window (default: cubic cells). See the module docstring for
-    the rules. Raises UserError on a bad window, counts, a grid above `max_cells` (default
-    MAX_GRID_CELLS, checked before any array is made) or a window mostly without data.
+    the rules. Raises UserError on a bad window, counts, a grid (its cells, or its cells plus
+    sub-points) above `max_cells` (default MAX_GRID_CELLS, checked before any large array is
+    made) or a window mostly without data.
     """
     where = _label(flow, file)
     if len(flow.points) == 0:
@@ -317,6 +328,8 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     near_by = radius if near is None else np.full(len(pier), near)
     near_foot = np.zeros_like(pier_foot) if m == 1 else (
         np.any(dist <= (radius + near_by)[:, None, None], axis=0) & ~pier_foot)
+
+    _check_samples(where, cells, layers * int(near_foot.sum()), m, limit)
 
     # Query points: every cell centre, then the sub-points of the refined cells, one call.
     def with_z(xy: np.ndarray) -> np.ndarray:

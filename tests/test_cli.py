@@ -133,6 +133,11 @@ def test_tour_mistakes(args, message, capsys):
     (["--start", "inf,1", "--goal", "20,20"], "a cell is integer grid coordinates"),
     (["--start", "1,1", "--goal", "20,20", "--w-length", "nan"], "must be ω1 > 0"),
     (["--start", "1,1", "--goal", "20,20", "--w-length", "0"], "must be ω1 > 0"),
+    # the config's GA limits: beyond them a MemoryError traceback after minutes
+    (["--start", "1,1", "--goal", "20,20", "--population", "1000000"],
+     "--population: 1000000 is above the limit 100000"),
+    (["--start", "1,1", "--goal", "20,20", "--population", "10000", "--iterations", "100000"],
+     "--population × --iterations = 1e+09 is above the limit"),
 ])
 def test_bad_numbers_are_one_line(args, message):
     proc = run_cli("plan", MAP20, *args)

@@ -61,9 +61,14 @@ def test_flow_gridmap_plan_3d(field3d, tmp_path, capsys):
     (["--window", "4,2,24,18", "--n", "0"], "--n and --m must be at least 1"),
     (["--window", "4,2,24,18", "--n", "20", "--m", "0"], "--n and --m must be at least 1"),
     (["--window", "4,2,24,18", "--n", "20", "--format", "fluent"], None),
+    # m × m sub-points were not counted against the limit: a MemoryError traceback
+    (["--window", "4,2,24,18", "--n", "20", "--m", "100000"], "100000×100000 sub-points"),
+    # the figure was written over the grid map
+    (["--window", "4,2,24,18", "--n", "20", "--png", "{out}"], "--png and -o name the same"),
 ])
 def test_gridmap_mistakes(field2d, tmp_path, capsys, args, message):
     out = tmp_path / "bad.npz"
+    args = [a.replace("{out}", str(out)) for a in args]
     assert main(["gridmap", str(field2d), *args, "-o", str(out)]) == 1
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith("pierpath: error:")
@@ -114,10 +119,24 @@ def test_3d_map_refused_by_a_2d_only_format(map3d, tmp_path):
     (["--domain", "40,20", "--pier", "12,10,2", "--inlet", "0"],
      "--inlet: expected a finite positive number"),
     (["--domain", "40,20"], "at least one --pier"),
+    # a field of inf was written (the schema's inlet_speed maximum)
+    (["--domain", "40,20", "--pier", "12,10,2", "--inlet", "1e300"], "at most 100 m/s"),
+    (["--domain", "40,20", "--pier", "12,10,2", "--png", "{out}"], "--png and -o name the same"),
 ])
 def test_flow_mistakes(tmp_path, capsys, args, message):
     out = tmp_path / "f.vtu"
+    args = [a.replace("{out}", str(out)) for a in args]
     assert main(["flow", *args, "-o", str(out)]) == 1
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
     assert not out.exists()
+
+
+def test_the_inlet_limit_is_the_schema_s():
+    import yaml
+
+    from pierpath.app.cli import MAX_INLET_SPEED
+    from pierpath.app.config import SCHEMA_PATH
+
+    schema = yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8"))
+    assert schema["$defs"]["flow"]["properties"]["inlet_speed"]["maximum"] == MAX_INLET_SPEED

@@ -92,6 +92,19 @@ def _positive(text: str) -> float:
     return value
 
 
+#: The largest inlet speed, the schema's `flow.inlet_speed` maximum (beyond it the solver
+#: overflows and writes a field of inf).
+MAX_INLET_SPEED = 100.0
+
+
+def _inlet(text: str) -> float:
+    value = _positive(text)
+    if value > MAX_INLET_SPEED:
+        raise argparse.ArgumentTypeError(f"an inlet speed is at most {MAX_INLET_SPEED:g} m/s, "
+                                         f"got {text!r}")
+    return value
+
+
 def _seed(text: str) -> int:
     try:
         value = int(text)
@@ -124,6 +137,12 @@ def _check_output(path: Path, what: str, inputs=()) -> None:
                         f"({exc.strerror or type(exc).__name__})") from None
 
 
+def _check_distinct(output: Path, png: Path | None) -> None:
+    """UserError when the figure would be written over the output (the last write won)."""
+    if png is not None and Path(png).absolute() == Path(output).absolute():
+        raise UserError(f"{png}: --png and -o name the same file; give the figure its own")
+
+
 def _cell(text: str) -> tuple[int, ...]:
     values = _floats(text, (2, 3), "a cell", finite=False)
     if any(not math.isfinite(v) or v != int(v) for v in values):
@@ -154,7 +173,7 @@ def _add_domain_options(p: argparse.ArgumentParser) -> None:
                    help="channel size; a HEIGHT makes the domain 3D")
     g.add_argument("--pier", type=_pier, action="append", metavar="X,Y,D",
                    help="a pier centre and diameter (repeat for several piers)")
-    g.add_argument("--inlet", type=_positive, default=FLOW_DEFAULTS["inlet_speed"], metavar="U",
+    g.add_argument("--inlet", type=_inlet, default=FLOW_DEFAULTS["inlet_speed"], metavar="U",
                    help="inlet speed in m/s (default %(default)s, the paper's)")
     g.add_argument("--height", type=_positive, metavar="Z",
                    help="domain height in metres with --layout (3D; the paper's is 5D = 10 m)")
@@ -204,6 +223,7 @@ def cmd_flow(args) -> int:
         raise UserError(f"{args.output}: the flow field is written as .vtu")
     domain = _domain_from(args)
     _check_output(args.output, "the flow field")
+    _check_distinct(args.output, args.png)
     if args.png:
         _check_output(args.png, "the figure")
     if args.solver == "builtin":
@@ -261,6 +281,7 @@ def cmd_gridmap(args) -> int:
     if suffix not in (".npz", ".csv"):
         raise UserError(f"{args.output}: a grid map is written as .npz or .csv")
     _check_output(args.output, "the grid map", inputs=[args.field])
+    _check_distinct(args.output, args.png)
     if args.png:
         _check_output(args.png, "the figure", inputs=[args.field])
     if args.format == "auto" and args.field.suffix.lower() == ".vtu" and args.time is None:
@@ -296,6 +317,7 @@ def cmd_plan(args) -> int:
     from pierpath.ground.seeding import rng_for
     from planning.checks import check_task
 
+    _check_ga_size(args)
     if args.png:
         _check_output(args.png, "the figure", inputs=[args.map])
     gridmap = load_gridmap(args.map)
@@ -409,6 +431,20 @@ def _plan_figure(gridmap, record: dict, args) -> None:
                goal=None if tour else tuple(args.goal),
                targets=[tuple(args.start)] + [tuple(v) for v in args.via] if tour else None,
                vmax=args.vmax)
+
+
+def _check_ga_size(args) -> None:
+    """The config's limits on --population, --iterations and their product (beyond them a
+    plan runs for hours or dies of a MemoryError)."""
+    from pierpath.app.config import MAX_GA_WORK, MAX_ITERATIONS, MAX_POPULATION
+
+    if args.population > MAX_POPULATION:
+        raise UserError(f"--population: {args.population} is above the limit {MAX_POPULATION}")
+    if args.iterations > MAX_ITERATIONS:
+        raise UserError(f"--iterations: {args.iterations} is above the limit {MAX_ITERATIONS}")
+    if args.population * args.iterations > MAX_GA_WORK:
+        raise UserError(f"--population × --iterations = {args.population * args.iterations:.3g} "
+                        f"is above the limit {MAX_GA_WORK:.3g} path evaluations")
 
 
 def _ga_params(args):
