@@ -197,11 +197,10 @@ def test_report_md_has_table_parts_and_says_the_travel_time_plainly(tmp_path):
     assert "| noise |" in text
 
 
-def test_a_path_that_breaks_its_planners_rule_has_no_gap_to_the_rule_abiding_optimum():
-    """A current of 2 m/s across x = 9..10 everywhere but the top row: against it the
-    1 m/s vehicle must go round by the top (86.46 m). A short GAM run can end with a path
-    straight across (51.63 m, breaking the paper's rule its planner obeys): its gap to
-    the rule-abiding optimum would be −40 %; the gaps are over the rule-abiding trials."""
+def _band_exact_and_gam_runs():
+    """A 2 m/s current across x = 9..10 of a 20 × 40 map (but its top row), vmax 1 m/s: the
+    exact shortest and min-E records and three short GAM runs, some ending straight across
+    against the paper's rule."""
     u = np.zeros((20, 40))
     u[8:10, :39] = 2.0
     g = GridMap(obstacle=np.zeros((20, 40), bool), u=u, v=np.zeros((20, 40)))
@@ -210,6 +209,15 @@ def test_a_path_that_breaks_its_planners_rule_has_no_gap_to_the_rule_abiding_opt
     runs = [{**registry.plan("gam", g, task, GAParams(population=20, iterations=10),
                              lambda *tag, s=seed: np.random.default_rng(s)), "trial": seed}
             for seed in range(3)]
+    return exact, runs
+
+
+def test_a_path_that_breaks_its_planners_rule_has_no_gap_to_the_rule_abiding_optimum():
+    """A current of 2 m/s across x = 9..10 everywhere but the top row: against it the
+    1 m/s vehicle must go round by the top (86.46 m). A short GAM run can end with a path
+    straight across (51.63 m, breaking the paper's rule its planner obeys): its gap to
+    the rule-abiding optimum would be −40 %; the gaps are over the rule-abiding trials."""
+    exact, runs = _band_exact_and_gam_runs()
     broken = [r for r in runs if not r["paper_rule_feasible"]]
     assert broken and min(r["length_m"] for r in broken) < exact[0]["length_m"]
     settings = {"name": "across", "algorithms": ["gam"], "vmax": 1.0,
@@ -289,14 +297,7 @@ def test_within_2pct_counts_only_the_trials_that_keep_their_planners_rule():
     """The 2 m/s band of the gap test: a GAM trial that ends straight across (breaking the
     paper's rule, E far below the rule-abiding E*) is not a trial that "got within 2%"; the
     measure is over the rule-keeping trials, as the gaps are."""
-    u = np.zeros((20, 40))
-    u[8:10, :39] = 2.0
-    g = GridMap(obstacle=np.zeros((20, 40), bool), u=u, v=np.zeros((20, 40)))
-    task = registry.Task(start=(20, 1), goal=(1, 1), vmax=1.0)
-    exact = [{**registry.plan(name, g, task), "trial": 0} for name in ("exact", "exact-fitness")]
-    runs = [{**registry.plan("gam", g, task, GAParams(population=20, iterations=10),
-                             lambda *tag, s=seed: np.random.default_rng(s)), "trial": seed}
-            for seed in range(3)]
+    exact, runs = _band_exact_and_gam_runs()
     kept = [r for r in runs if r["paper_rule_feasible"]]
     assert 0 < len(kept) < len(runs)
     settings = {"name": "across", "algorithms": ["gam"], "vmax": 1.0,
