@@ -315,3 +315,31 @@ def test_bad_ablation(ablation, message):
     config["ablation"] = {"scenarios": ablation}
     with pytest.raises(UserError, match=re.escape(message)):
         validate_config(config, source="config/config.yaml")
+
+
+def test_a_static_scenarios_task_points_are_checked_on_its_map_on_start():
+    """Start, goal and targets of a static map are checked when the config is read, as the
+    planning jobs would check them, so the mistake is one line before any job runs."""
+    import numpy as np
+
+    from pierpath.app.settings import resolve
+    from pierpath.ground.gridmap import load_gridmap
+
+    grid = load_gridmap(resolve(CONFIG["scenarios"]["grid20"]["map"]))
+    blocked = tuple(int(c) + 1 for c in np.argwhere(grid.obstacle)[0])
+    cases = [({"start": list(blocked)}, rf"grid20: start \({blocked[0]}, {blocked[1]}\) is on "
+                                        r"an obstacle of config/maps/grid20\.txt"),
+             ({"goal": [21, 1]}, r"grid20: goal \(21, 1\) is outside the 20×20 grid"),
+             ({"goal": [1, 1]}, r"grid20: start and goal are the same cell \(1, 1\)")]
+    for edit, message in cases:
+        config = copy.deepcopy(CONFIG)
+        config["scenarios"]["grid20"].update(edit)
+        with pytest.raises(UserError, match=message) as info:
+            validate_config(config, source="config/config.yaml")
+        assert "\n" not in str(info.value)
+    config = copy.deepcopy(CONFIG)
+    scenario = config["scenarios"]["grid20"]
+    del scenario["start"], scenario["goal"]
+    scenario.update(targets=[[1, 1], [20, 20], [1, 1]], algorithms=["ga+ga"])
+    with pytest.raises(UserError, match=r"targets\[0\] and targets\[2\] are the same cell"):
+        validate_config(config, source="config/config.yaml")

@@ -7,6 +7,7 @@ A scenario's defaults and their merging are `pierpath.app.settings.scenario_sett
 from __future__ import annotations
 
 import copy
+import functools
 import math
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from pierpath.app.settings import (
     STATIC_ALGORITHMS,
     TOUR_STRATEGIES,
     crosscheck_settings,
+    resolve,
     scenario_settings,
 )
 from pierpath.ground.errors import UserError
@@ -197,6 +199,8 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
                             f"start) or 'start' and 'goal'")
     elif not ("start" in s and "goal" in s):
         raise UserError(f"{where}: needs 'start' and 'goal' (or 'targets')")
+    if has_map:
+        _check_points_on_map(where, s)
     flow = s["flow"] if has_flow else {"source": None, "layout": None}
     if flow["source"] == "export" and "path" not in flow:
         raise UserError(f"{where}.flow: source 'export' needs 'path' (the exported file)")
@@ -209,6 +213,38 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
         if algorithm not in known:
             raise UserError(f"{where}.algorithms: unknown planner {algorithm!r} "
                             f"(known: {', '.join(known)})")
+
+
+def _check_points_on_map(where: str, s: dict) -> None:
+    """A static scenario's start, goal or targets checked on its map file on start, as the
+    planning jobs would check them: inside the grid, free, and not the same cell twice (a
+    mistake there is one line before any job runs, and nothing is written)."""
+    gridmap = _static_map(resolve(s["map"]))
+    points = ([("start", s["start"]), ("goal", s["goal"])] if "targets" not in s else
+              [(f"targets[{k}]", t) for k, t in enumerate(s["targets"])])
+    seen = {}
+    for what, point in points:
+        try:
+            cell = gridmap.check_cell(point, what)
+        except UserError as error:
+            raise UserError(f"{where}: {error} of {s['map']}") from None
+        if cell in seen:
+            raise UserError(f"{where}: {seen[cell]} and {what} are the same cell {cell}")
+        seen[cell] = what
+
+
+def _static_map(path: Path):
+    """The static map at `path` (`pierpath.ground.gridmap.load_gridmap`), read once per file
+    version: sweeps and ablation variants check the same map."""
+    stat = path.stat()
+    return _load_map(str(path), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=16)
+def _load_map(path: str, mtime_ns: int, size: int):
+    from pierpath.ground.gridmap import load_gridmap
+
+    return load_gridmap(path)
 
 
 INTEGER_PARAMETERS = ("trials", "gridmap.n")
