@@ -313,11 +313,13 @@ def _check_reachable(gridmap, start, targets, clearance: str) -> None:
 
 
 def cmd_plan(args) -> int:
+    from pierpath.app.config import check_ga_size
     from pierpath.ground.gridmap import load_gridmap
     from pierpath.ground.seeding import rng_for
     from planning.checks import check_task
 
-    _check_ga_size(args)
+    check_ga_size(args.population, args.iterations,
+                  ("--population", "--iterations", "--population × --iterations"))
     if args.png:
         _check_output(args.png, "the figure", inputs=[args.map])
     gridmap = load_gridmap(args.map)
@@ -431,20 +433,6 @@ def _plan_figure(gridmap, record: dict, args) -> None:
                goal=None if tour else tuple(args.goal),
                targets=[tuple(args.start)] + [tuple(v) for v in args.via] if tour else None,
                vmax=args.vmax)
-
-
-def _check_ga_size(args) -> None:
-    """The config's limits on --population, --iterations and their product (beyond them a
-    plan runs for hours or dies of a MemoryError)."""
-    from pierpath.app.config import MAX_GA_WORK, MAX_ITERATIONS, MAX_POPULATION
-
-    if args.population > MAX_POPULATION:
-        raise UserError(f"--population: {args.population} is above the limit {MAX_POPULATION}")
-    if args.iterations > MAX_ITERATIONS:
-        raise UserError(f"--iterations: {args.iterations} is above the limit {MAX_ITERATIONS}")
-    if args.population * args.iterations > MAX_GA_WORK:
-        raise UserError(f"--population × --iterations = {args.population * args.iterations:.3g} "
-                        f"is above the limit {MAX_GA_WORK:.3g} path evaluations")
 
 
 def _ga_params(args):

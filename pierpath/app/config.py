@@ -168,23 +168,27 @@ def validate_config(config: dict, source: str = "config") -> dict:
 MAX_POPULATION, MAX_ITERATIONS, MAX_GA_WORK = 100_000, 1_000_000, 100_000_000
 
 
-def _check_ga_size(where: str, ga: dict) -> None:
-    population, iterations = ga.get("population"), ga.get("iterations")
+def check_ga_size(population, iterations, labels=("ga.population", "ga.iterations",
+                                                 "ga: population × iterations")) -> None:
+    """UserError when a GA's population, iterations or their product is above the limits
+    (`MAX_POPULATION`, `MAX_ITERATIONS`, `MAX_GA_WORK`); `labels` name the three in the
+    message (the config's keys, or the CLI's options)."""
     if isinstance(population, int) and population > MAX_POPULATION:
-        raise UserError(f"{where}.ga.population: {population} is above the limit "
-                        f"{MAX_POPULATION}")
+        raise UserError(f"{labels[0]}: {population} is above the limit {MAX_POPULATION}")
     if isinstance(iterations, int) and iterations > MAX_ITERATIONS:
-        raise UserError(f"{where}.ga.iterations: {iterations} is above the limit "
-                        f"{MAX_ITERATIONS}")
+        raise UserError(f"{labels[1]}: {iterations} is above the limit {MAX_ITERATIONS}")
     if isinstance(population, int) and isinstance(iterations, int) and \
             population * iterations > MAX_GA_WORK:
-        raise UserError(f"{where}.ga: population × iterations = {population * iterations:.3g} "
-                        f"is above the limit {MAX_GA_WORK:.3g} path evaluations per trial")
+        raise UserError(f"{labels[2]} = {population * iterations:.3g} is above the limit "
+                        f"{MAX_GA_WORK:.3g} path evaluations per trial")
 
 
 def _check_scenario(name: str, s: dict, source: str) -> None:
     where = f"{source}: scenarios.{name}"
-    _check_ga_size(where, s.get("ga") or {})
+    ga = s.get("ga") or {}
+    check_ga_size(ga.get("population"), ga.get("iterations"),
+                  (f"{where}.ga.population", f"{where}.ga.iterations",
+                   f"{where}.ga: population × iterations"))
     has_map, has_flow = "map" in s, "flow" in s
     if has_map == has_flow:
         raise UserError(f"{where}: give exactly one of 'map' (a static grid map) or 'flow' "
