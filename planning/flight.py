@@ -105,10 +105,11 @@ def squeezed_segments(gridmap: GridMap, coords: np.ndarray, clearance: str) -> l
     free = ~np.asarray(gridmap.obstacle, dtype=bool)
     steps = np.diff(coords, axis=0)
     bad = []
-    for i, (cell, step) in enumerate(zip(coords[:-1] - 1, steps, strict=True)):
-        if not gridgraph.clearance_ok(free, cell, step, clearance)[0]:
-            bad.append(i)
-    return bad
+    for move in np.unique(steps, axis=0):          # one call per kind of move, not per segment
+        rows = np.flatnonzero((steps == move).all(axis=1))
+        ok = gridgraph.clearance_ok(free, coords[rows] - 1, move, clearance)
+        bad += rows[~ok].tolist()
+    return sorted(bad)
 
 
 def fly(gridmap: GridMap, path, vmax: float,
