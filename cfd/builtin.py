@@ -83,6 +83,7 @@ from cfd.boundaries import INLET, INTERIOR, OUTLET, PIER, classify_boxes, tolera
 from cfd.geometry import Domain
 from cfd.mesh import mesh_domain
 from pierpath.ground.errors import UserError
+from pierpath.ground.lazy import lazy_module
 
 log = logging.getLogger(__name__)
 
@@ -327,11 +328,19 @@ class _FVMesh:
     kind: np.ndarray           # (F,) INTERIOR, INLET, OUTLET, SIDE, PIER
 
 
-def _fv_mesh(nodes: np.ndarray, blocks: list[np.ndarray], domain: Domain, where: str) -> _FVMesh:
-    """Faces, normals, centroids and boundary kinds of a plane polygon mesh (CCW fixed here)."""
+def _plane_geometry(nodes: np.ndarray, blocks: list[np.ndarray]):
+    """Cells and faces of a plane polygon mesh, each cell turned counter-clockwise: (centroid,
+    area, owner, neighbour (−1 on the boundary), face midpoint, face normal S, the largest
+    number of cells sharing one edge). Faces in the order of a stable sort by (lower node,
+    higher node); above ND_ABOVE cells the same arrays come from `cfd.kernels.plane_faces`."""
+    if sum(len(c) for c in blocks) > ND_ABOVE:
+        cell_nodes = np.concatenate([c.ravel() for c in blocks]).astype(np.int64)
+        sizes = np.concatenate([np.full(len(c), c.shape[1]) for c in blocks])
+        cell_ptr = np.concatenate([[0], np.cumsum(sizes)])
+        return lazy_module("cfd.kernels").plane_faces(np.ascontiguousarray(nodes, dtype=float),
+                                                      cell_ptr, cell_nodes)
     cents, areas, edges_a, edges_b, edge_cell = [], [], [], [], []
     offset = 0
-    fixed = []
     for conn in blocks:
         p = nodes[conn]
         x, y = p[..., 0], p[..., 1]
@@ -339,7 +348,6 @@ def _fv_mesh(nodes: np.ndarray, blocks: list[np.ndarray], domain: Domain, where:
         cross = x * yn - xn * y
         a2 = cross.sum(axis=1)
         conn = np.where((a2 < 0)[:, None], conn[:, ::-1], conn)
-        fixed.append(conn)
         p = nodes[conn]
         x, y = p[..., 0], p[..., 1]
         xn, yn = np.roll(x, -1, axis=1), np.roll(y, -1, axis=1)
@@ -356,23 +364,29 @@ def _fv_mesh(nodes: np.ndarray, blocks: list[np.ndarray], domain: Domain, where:
         offset += len(conn)
     centroid = np.concatenate(cents)
     area = np.concatenate(areas)
-    if np.any(area <= 0):
-        raise UserError(f"{where}: the mesh has degenerate (zero-area) cells")
     ea, eb, ec = map(np.concatenate, (edges_a, edges_b, edge_cell))
     key = np.minimum(ea, eb) * len(nodes) + np.maximum(ea, eb)
     order = np.argsort(key, kind="stable")
     key_s = key[order]
     start = np.flatnonzero(np.r_[True, key_s[1:] != key_s[:-1]])
     counts = np.diff(np.r_[start, len(key_s)])
-    if np.any(counts > 2):
-        raise UserError(f"{where}: the mesh is not manifold (an edge shared by 3+ cells)")
     first = order[start]
     owner = ec[first]
     neigh = np.where(counts == 2, ec[order[np.minimum(start + 1, len(order) - 1)]], -1)
     pa, pb = nodes[ea[first]], nodes[eb[first]]
     S = np.column_stack([pb[:, 1] - pa[:, 1], -(pb[:, 0] - pa[:, 0])])
     mid = 0.5 * (pa + pb)
-    kind = np.full(len(first), INTERIOR, dtype=np.int8)
+    return centroid, area, owner, neigh, mid, S, int(counts.max())
+
+
+def _fv_mesh(nodes: np.ndarray, blocks: list[np.ndarray], domain: Domain, where: str) -> _FVMesh:
+    """Faces, normals, centroids and boundary kinds of a plane polygon mesh (CCW fixed here)."""
+    centroid, area, owner, neigh, mid, S, shared = _plane_geometry(nodes, blocks)
+    if np.any(area <= 0):
+        raise UserError(f"{where}: the mesh has degenerate (zero-area) cells")
+    if shared > 2:
+        raise UserError(f"{where}: the mesh is not manifold (an edge shared by 3+ cells)")
+    kind = np.full(len(owner), INTERIOR, dtype=np.int8)
     bnd = neigh < 0
     kind[bnd] = classify_boxes(mid[bnd], mid[bnd], domain)
     tol = tolerance(domain)
@@ -403,8 +417,6 @@ def _lsq_gradient(m: _FVMesh):
     Nx, Ny) where (Nx, Ny)·q adds the Neumann normal gradients q (per face) to g.
     """
     n = len(m.area)
-    if n > ND_ABOVE:
-        return _lsq_gradient_faces(m)
     inner = m.neigh >= 0
     P = m.owner
     other = np.where(inner, m.neigh, -1)
@@ -436,14 +448,15 @@ def _lsq_gradient(m: _FVMesh):
     return G[0], G[1], Nq[0], Nq[1]
 
 
-def _lsq_gradient_faces(m: _FVMesh):
-    """`_lsq_gradient` for large meshes, the same operators built face by face: the 2×2
-    normal matrices summed by bincount and inverted in closed form, the CSR arrays of G
-    written directly (the diagonal summed per cell), N as one entry per Neumann face."""
+def _lsq_face_coefficients(m: _FVMesh, fid: np.ndarray, fi: np.ndarray):
+    """`_lsq_gradient` for large meshes as per-face coefficients, for `cfd.kernels`: kP
+    (len(fid), 2) of the interior and outlet faces, kN (len(fi), 2) of the interior ones
+    (G·φ = `cfd.kernels.lsq_gradient`), and the Neumann operators (Nx, Ny) as sparse
+    columns, one entry per Neumann face. The 2×2 normal matrices are summed by bincount and
+    inverted in closed form."""
     n, nf = len(m.area), len(m.owner)
     inner = m.neigh >= 0
     P = m.owner
-    fi = np.flatnonzero(inner)
     N = m.neigh[fi]
     xo = m.mid.copy()
     xo[fi] = m.centroid[N]
@@ -462,28 +475,19 @@ def _lsq_gradient_faces(m: _FVMesh):
     ixx, ixy, iyy = myy / det, -mxy / det, mxx / det
 
     def times_inverse(cells, v):
-        return np.column_stack([ixx[cells] * v[:, 0] + ixy[cells] * v[:, 1],
-                                ixy[cells] * v[:, 0] + iyy[cells] * v[:, 1]])
+        out = np.empty((len(cells), 2))
+        out[:, 0] = ixx[cells] * v[:, 0] + ixy[cells] * v[:, 1]
+        out[:, 1] = ixy[cells] * v[:, 0] + iyy[cells] * v[:, 1]
+        return out
 
     w = d / dist2[:, None]
-    kP = times_inverse(P, w)
+    kP = times_inverse(P[fid], w[fid])
     kN = times_inverse(N, w[fi])
-    fd = np.flatnonzero(m.kind == OUTLET)
-    r = np.concatenate([P[fi], N, np.arange(n)])
-    c = np.concatenate([N, P[fi], np.arange(n)])
-    order = np.argsort(r, kind="stable")
-    indptr = np.concatenate([[0], np.cumsum(np.bincount(r, minlength=n))])
-    G = []
-    for ax in (0, 1):
-        diag = (np.bincount(N, kN[:, ax], n) - np.bincount(P[fi], kP[fi, ax], n)
-                - np.bincount(P[fd], kP[fd, ax], n))
-        v = np.concatenate([kP[fi, ax], -kN[:, ax], diag])
-        G.append(sp.csr_matrix((v[order], c[order], indptr), shape=(n, n)))
     fn = np.flatnonzero(neu)
     kq = times_inverse(P[fn], unit_n[fn])
     colptr = np.concatenate([[0], np.cumsum(neu)])
     Nq = [sp.csc_matrix((kq[:, ax], P[fn], colptr), shape=(n, nf)) for ax in (0, 1)]
-    return G[0], G[1], Nq[0], Nq[1]
+    return kP, kN, Nq[0], Nq[1]
 
 
 @contextlib.contextmanager
@@ -501,8 +505,10 @@ def _blas_threads(n_cells: int):
         yield
 
 
-def nested_dissection(xy: np.ndarray, A, leaf: int = ND_LEAF) -> np.ndarray:
-    """A fill-reducing elimination order of the symmetric matrix `A` on points `xy` (N, 2).
+def nested_dissection(xy: np.ndarray, i: np.ndarray, j: np.ndarray,
+                      leaf: int = ND_LEAF) -> np.ndarray:
+    """A fill-reducing elimination order of a symmetric matrix on points `xy` (N, 2) whose
+    off-diagonal entries are (i[k], j[k]) and (j[k], i[k]), each pair once.
 
     Geometric nested dissection: the cells are bisected at the median of the longer side of
     their box, recursively, until about `leaf` cells remain per part; of every matrix edge
@@ -528,8 +534,6 @@ def nested_dissection(xy: np.ndarray, A, leaf: int = ND_LEAF) -> np.ndarray:
         code = code * 2 + (idx >= first_half)
     part = np.empty(n, dtype=np.int64)
     part[order] = code
-    up = sp.triu(A, k=1, format="coo")
-    i, j = up.row, up.col
     cut = part[i] ^ part[j]
     keep = cut != 0
     i, j, cut = i[keep], j[keep], cut[keep]
@@ -575,17 +579,9 @@ def right_gmres(apply, psolve, b, x0=None, rtol=GMRES_RTOL, restart=GMRES_RESTAR
             if small or H[j + 1, j] == 0.0:
                 break
             V.append(w / H[j + 1, j])
-        x = x + y @ np.array(Z)
+        for yi, zi in zip(y, Z, strict=True):
+            x += yi * zi
     return x, iterations, float(np.linalg.norm(b - apply(x))) <= rtol * bnorm
-
-
-def _two_point(n, P, N, fi, fid, coef):
-    """COO (rows, cols, values) of the two-point matrix Dv·C, straight from the faces: −coef
-    on both cells' diagonals (the owner's only on outlet faces), +coef between neighbours."""
-    diag = -(np.bincount(P[fid], coef[fid], n) + np.bincount(N[fi], coef[fi], n))
-    ri = np.arange(n)
-    return (np.concatenate([P[fi], N[fi], ri]), np.concatenate([N[fi], P[fi], ri]),
-            np.concatenate([coef[fi], coef[fi], diag]))
 
 
 class _Potential:
@@ -614,34 +610,42 @@ class _Potential:
         self.Slen = np.sqrt(S2)
         self.f_neu = np.where(m.kind == INLET, -u_inf * self.Slen, 0.0)  # total flux u·S
         self.Sx, self.T, self.fid, self.fi, self.m = m.S[:, 0], T, fid, fi, m
-        self.Gx, self.Gy, self.Nx, self.Ny = _lsq_gradient(m)
-        nid = len(fid)
-        ri = np.arange(nid)
-        rows = np.concatenate([ri, ri[:len(fi)]])
-        cols = np.concatenate([P[fid], N[fi]])
-        # face flux F = C·φ + Tcorr·(interp of G·φ + g0) on interior + outlet faces
-        self.C = sp.csr_matrix((np.concatenate([-coef[fid], coef[fi]]), (rows, cols)),
-                               shape=(nid, n))
-        self.Ix = sp.csr_matrix((np.concatenate([lam[fid], 1.0 - lam[fi]]), (rows, cols)),
-                                shape=(nid, n))
-        self.Dv = sp.csr_matrix((np.concatenate([np.ones(nid), -np.ones(len(fi))]),
-                                 (cols, rows)), shape=(n, nid))
+        if n > ND_ABOVE:
+            self.kernels = lazy_module("cfd.kernels")
+            self.kP, self.kN, self.Nx, self.Ny = _lsq_face_coefficients(m, fid, fi)
+        else:
+            self.Gx, self.Gy, self.Nx, self.Ny = _lsq_gradient(m)
+        if n <= ND_ABOVE:
+            nid = len(fid)
+            ri = np.arange(nid)
+            rows = np.concatenate([ri, ri[:len(fi)]])
+            cols = np.concatenate([P[fid], N[fi]])
+            # face flux F = C·φ + Tcorr·(interp of G·φ + g0) on interior + outlet faces
+            self.C = sp.csr_matrix((np.concatenate([-coef[fid], coef[fi]]), (rows, cols)),
+                                   shape=(nid, n))
+            self.Ix = sp.csr_matrix((np.concatenate([lam[fid], 1.0 - lam[fi]]),
+                                     (rows, cols)), shape=(nid, n))
+            self.Dv = sp.csr_matrix((np.concatenate([np.ones(nid), -np.ones(len(fi))]),
+                                     (cols, rows)), shape=(n, nid))
         self.neu_flux = np.zeros(n)
         np.add.at(self.neu_flux, P[self.neu], self.f_neu[self.neu])
         t0 = time.perf_counter()
         if n > ND_ABOVE:
-            # no sparse products: A is applied face by face (`_apply`), the two-point part
-            # is assembled from the faces once, already in the LU's order
-            self.Tf = T[fid]
+            # no sparse operators: G, K and A are applied face by face (`cfd.kernels`), the
+            # two-point part is assembled from the faces once, already in the LU's order
+            self.faces = (np.ascontiguousarray(P[fid]), np.ascontiguousarray(N[fi]), len(fi))
+            self.coef_f, self.lam_f = coef[fid], lam[fid]
+            self.Tf = np.ascontiguousarray(T[fid])
             self.K = None
             self.A = spla.LinearOperator((n, n), matvec=self._apply, dtype=float)
-            r, c, v = _two_point(n, P, N, fi, fid, coef)
-            self.perm = nested_dissection(m.centroid, sp.coo_matrix((v, (r, c)), shape=(n, n)))
+            self.perm = nested_dissection(m.centroid, P[fi], N[fi])
             inv = np.empty(n, dtype=np.int64)
             inv[self.perm] = np.arange(n)
             # single precision: a preconditioner needs no more, and its triangular solves
             # move half the bytes (GMRES keeps the double-precision residual)
-            A0p = sp.csc_matrix((v.astype(np.float32), (inv[r], inv[c])), shape=(n, n))
+            fP, fN, n_inner = self.faces
+            A0p = sp.csc_matrix(self.kernels.two_point_csc(fP, fN, n_inner, self.coef_f, inv, n),
+                                shape=(n, n))
             spec, self.linear_solver = "NATURAL", LINEAR_SOLVER_ND
         else:
             Tx, Ty = sp.diags(T[fid, 0]), sp.diags(T[fid, 1])
@@ -665,16 +669,42 @@ class _Potential:
             self._lines = wake_centrelines(self.m.centroid, grad0, domain)
         return self._lines
 
-    def _correction(self, phi):
-        """K·φ: the non-orthogonal flux correction T·(face interpolation of G·φ)."""
+    def gradient(self, phi):
+        """G·φ: the least-squares cell gradient (N, 2) without its Neumann rows."""
         if self.K is not None:
-            return self.K @ phi
-        g = self.Ix @ np.column_stack([self.Gx @ phi, self.Gy @ phi])
-        return self.Tf[:, 0] * g[:, 0] + self.Tf[:, 1] * g[:, 1]
+            return np.column_stack([self.Gx @ phi, self.Gy @ phi])
+        fP, fN, n_inner = self.faces
+        return self.kernels.lsq_gradient(phi, fP, fN, n_inner, self.kP, self.kN, len(phi))
+
+    def fluxes(self, phi):
+        """C·φ + K·φ: the two-point flux and the non-orthogonal correction T·(face
+        interpolation of G·φ) on the interior and outlet faces."""
+        if self.K is not None:
+            return self.C @ phi + self.K @ phi
+        fP, fN, n_inner = self.faces
+        return self.kernels.face_fluxes(phi, self.gradient(phi), fP, fN, n_inner,
+                                        self.coef_f, self.lam_f, self.Tf)
 
     def _apply(self, phi):
         """A·φ without A: the divergence of the face fluxes C·φ + K·φ."""
-        return self.Dv @ (self.C @ phi + self._correction(phi))
+        fP, fN, n_inner = self.faces
+        return self.kernels.apply_operator(phi, fP, fN, n_inner, self.kP, self.kN,
+                                           self.coef_f, self.lam_f, self.Tf)
+
+    def _correction_of(self, g0x, g0y):
+        """T·(face interpolation of g0): the known part of the non-orthogonal correction."""
+        if self.K is not None:
+            return self.T[self.fid, 0] * (self.Ix @ g0x) + self.T[self.fid, 1] * (self.Ix @ g0y)
+        fP, fN, n_inner = self.faces
+        return self.kernels.face_fluxes(np.zeros(len(g0x)), np.column_stack([g0x, g0y]), fP,
+                                        fN, n_inner, self.coef_f, self.lam_f, self.Tf)
+
+    def _divergence(self, flux):
+        """Dv·F: the net outflow of each cell through the interior and outlet faces."""
+        if self.K is not None:
+            return self.Dv @ flux
+        fP, fN, n_inner = self.faces
+        return self.kernels.divergence(flux, fP, fN, n_inner, len(self.m.area))
 
     def _precondition(self, r):
         out = np.empty_like(r)
@@ -683,13 +713,12 @@ class _Potential:
 
     def solve(self, ud_face: np.ndarray):
         """(φ, cell gradient (N, 2), face total flux, solver info) for the face deficit."""
-        fid, T = self.fid, self.T
+        fid = self.fid
         q = np.where(self.neu, self.f_neu / self.Slen + ud_face * self.Sx / self.Slen, 0.0)
         g0x, g0y = self.Nx @ q, self.Ny @ q   # ∇φ·n = u·n + u_d n_x on Neumann faces
-        k0 = T[fid, 0] * (self.Ix @ g0x) + T[fid, 1] * (self.Ix @ g0y)
-        b = self.Dv @ (ud_face[fid] * self.Sx[fid]) - self.neu_flux - self.Dv @ k0
+        k0 = self._correction_of(g0x, g0y)
+        b = self._divergence(ud_face[fid] * self.Sx[fid]) - self.neu_flux - self._divergence(k0)
         t0 = time.perf_counter()
-        M = spla.LinearOperator(self.A.shape, self._precondition)
         iters = [0]
 
         def count(_):
@@ -700,6 +729,7 @@ class _Potential:
                 phi, iters[0], ok = right_gmres(self._apply, self._precondition, b, self._phi)
                 status = 0 if ok else GMRES_MAXITER
             else:
+                M = spla.LinearOperator(self.A.shape, self._precondition)
                 phi, status = spla.gmres(self.A, b, x0=self._phi, M=M, rtol=GMRES_RTOL,
                                          atol=0.0, restart=GMRES_RESTART,
                                          maxiter=GMRES_MAXITER, callback=count,
@@ -709,12 +739,15 @@ class _Potential:
         self._phi = phi
         res = float(np.linalg.norm(self.A @ phi - b) / max(np.linalg.norm(b), 1e-300))
         flux = np.zeros(len(self.m.owner))
-        flux[fid] = self.C @ phi + self._correction(phi) + k0 - ud_face[fid] * self.Sx[fid]
+        flux[fid] = self.fluxes(phi) + k0 - ud_face[fid] * self.Sx[fid]
         flux[self.neu] = self.f_neu[self.neu]
         info = {"linear_solver": self.linear_solver,
                 "gmres_iterations": iters[0], "relative_residual": res,
                 "solve_seconds": round(self.setup_seconds + time.perf_counter() - t0, 3)}
-        return phi, np.column_stack([self.Gx @ phi + g0x, self.Gy @ phi + g0y]), flux, info
+        grad = self.gradient(phi)
+        grad[:, 0] += g0x
+        grad[:, 1] += g0y
+        return phi, grad, flux, info
 
 
 def solve_plane(m: _FVMesh, domain: Domain, wake: WakeParams | None,

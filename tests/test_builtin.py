@@ -281,8 +281,8 @@ def test_nested_dissection_path_gives_the_same_flow(monkeypatch, tmp_path):
     rng = np.random.default_rng(0)
     xy = rng.random((500, 2))
     graph = sp.random(500, 500, density=0.01, random_state=rng)
-    graph = graph + graph.T
-    order = builtin.nested_dissection(xy, graph, leaf=8)
+    up = sp.triu(graph + graph.T, k=1, format="coo")
+    order = builtin.nested_dissection(xy, up.row, up.col, leaf=8)
     assert sorted(order.tolist()) == list(range(500))
 
 
@@ -301,7 +301,13 @@ def test_large_mesh_assembly_matches_the_sparse_products(monkeypatch):
     x = np.random.default_rng(1).standard_normal(ref.A.shape[0])
     ax = ref.A @ x
     assert np.abs(new.A @ x - ax).max() <= 1e-12 * np.abs(ax).max()
-    assert np.abs(new._correction(x) - ref.K @ x).max() <= 1e-12 * np.abs(ref.K @ x).max()
+    flux = ref.C @ x + ref.K @ x
+    assert np.abs(new.fluxes(x) - flux).max() <= 1e-12 * np.abs(flux).max()
+    assert np.abs(new._divergence(flux) - ref.Dv @ flux).max() <= 1e-12 * np.abs(ax).max()
+    g0 = np.random.default_rng(5).standard_normal((len(x), 2))
+    known = ref._correction_of(g0[:, 0], g0[:, 1])
+    moved = np.abs(new._correction_of(g0[:, 0], g0[:, 1]) - known).max()
+    assert moved <= 1e-12 * np.abs(known).max()
     two_point = (ref.Dv @ ref.C).tocsr()
     y = np.random.default_rng(2).standard_normal(len(x))
     assert new.lu_dtype == np.float32                  # a single-precision preconditioner
@@ -313,14 +319,49 @@ def test_large_mesh_assembly_matches_the_sparse_products(monkeypatch):
 
 
 def test_large_mesh_gradient_matches_the_small_mesh_one(monkeypatch):
-    """`_lsq_gradient_faces` (above ND_ABOVE) gives the operators of `_lsq_gradient`."""
+    """Above ND_ABOVE the least-squares gradient is applied face by face (`cfd.kernels`): the
+    same G·φ, Neumann operators and LU matrix as the sparse operators of the small meshes."""
     import cfd.builtin as builtin
 
-    m = builtin.BuiltinSolver(CYL, mesh_size=0.6, near_size=0.1).m
-    ref = builtin._lsq_gradient(m)
+    ref = builtin.BuiltinSolver(CYL, mesh_size=0.6, near_size=0.1).potential
     monkeypatch.setattr(builtin, "ND_ABOVE", 0)
-    new = builtin._lsq_gradient(m)
-    for a, b in zip(ref, new, strict=True):
+    new = builtin._Potential(ref.m, U)
+    x = np.random.default_rng(3).standard_normal(ref.A.shape[0])
+    g = np.column_stack([ref.Gx @ x, ref.Gy @ x])
+    assert np.abs(new.gradient(x) - g).max() <= 1e-12 * np.abs(g).max()
+    for a, b in ((ref.Nx, new.Nx), (ref.Ny, new.Ny)):
         assert a.shape == b.shape
         assert abs(a - b).max() <= 1e-12 * abs(a).max()
-    assert (new[0] != 0).nnz == (ref[0] != 0).nnz
+    two_point = (ref.Dv @ ref.C).tocsc()
+    inv = np.empty(len(x), dtype=np.int64)
+    inv[new.perm] = np.arange(len(x))
+    lu_matrix = two_point[new.perm][:, new.perm].astype(np.float32)
+    fP, fN, n_inner = new.faces
+    data, indices, indptr = new.kernels.two_point_csc(fP, fN, n_inner, new.coef_f, inv, len(x))
+    built = builtin.sp.csc_matrix((data, indices, indptr), shape=lu_matrix.shape)
+    assert built.has_sorted_indices and abs(built - lu_matrix).max() <= 1e-6 * abs(lu_matrix).max()
+
+def test_large_mesh_geometry_matches_the_numpy_one(monkeypatch):
+    """Above ND_ABOVE the cells and faces come from `cfd.kernels.plane_faces`: the same arrays,
+    bit for bit and in the same face order, as the numpy formulation, on triangles and quads
+    (some given clockwise) together."""
+    import cfd.builtin as builtin
+
+    rng = np.random.default_rng(4)
+    xs, ys = np.meshgrid(np.linspace(0, 3, 7), np.linspace(0, 2, 5), indexing="ij")
+    nodes = np.column_stack([xs.ravel(), ys.ravel()]) + rng.normal(0, 0.02, (35, 2))
+    idx = np.arange(35).reshape(7, 5)
+    quads = np.column_stack([idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(),
+                             idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()])
+    tris = np.concatenate([quads[:12, [0, 1, 2]], quads[:12, [0, 2, 3]]])
+    blocks = [tris, quads[12:]]
+    blocks[0][::3] = blocks[0][::3, ::-1]              # some clockwise cells
+    ref = builtin._plane_geometry(nodes, blocks)
+    monkeypatch.setattr(builtin, "ND_ABOVE", 0)
+    new = builtin._plane_geometry(nodes, blocks)
+    for a, b in zip(ref, new, strict=True):
+        assert np.array_equal(a, b)
+    assert len(ref[2]) == 70 and (ref[3] >= 0).sum() == 50   # 38 grid edges + 12 diagonals
+    assert ref[6] == 2 and (ref[1] > 0).all()
+    doubled = [np.concatenate([tris, tris[:1]]), quads[12:]]  # an edge of 3 cells
+    assert builtin._plane_geometry(nodes, doubled)[6] == 3

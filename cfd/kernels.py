@@ -1,0 +1,214 @@
+"""Compiled kernels (numba) of the builtin solver's large meshes (above `ND_ABOVE` cells,
+`cfd.builtin`): the finite-volume operators applied face by face instead of as sparse
+matrices, and the two-point matrix assembled straight into compressed columns.
+
+Faces come as `cfd.builtin._Potential` keeps them: the interior faces first (owner `P`,
+neighbour `N`), then the outlet faces (owner only; φ = 0 on the face). Each kernel is one
+pass over the faces, in face order. Compiled once per machine (``cache=True``); loaded at the
+first large mesh (`pierpath.ground.lazy`), so the workflow's meshes never import numba here.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+
+@njit(cache=True)
+def lsq_gradient(phi, P, N, n_inner, kP, kN, n_cells):
+    """G·φ, the least-squares cell gradient (n_cells, 2) without its Neumann rows: each
+    interior face adds kP·(φ_N − φ_P) to its owner and kN·(φ_N − φ_P) to its neighbour, each
+    outlet face −kP·φ_P to its owner."""
+    g = np.zeros((n_cells, 2))
+    for f in range(n_inner):
+        p, q = P[f], N[f]
+        dphi = phi[q] - phi[p]
+        g[p, 0] += kP[f, 0] * dphi
+        g[p, 1] += kP[f, 1] * dphi
+        g[q, 0] += kN[f, 0] * dphi
+        g[q, 1] += kN[f, 1] * dphi
+    for f in range(n_inner, len(P)):
+        p = P[f]
+        g[p, 0] -= kP[f, 0] * phi[p]
+        g[p, 1] -= kP[f, 1] * phi[p]
+    return g
+
+
+@njit(cache=True)
+def face_fluxes(phi, g, P, N, n_inner, coef, lam, T):
+    """C·φ + K·φ on the interior and outlet faces: the two-point flux coef·(φ_N − φ_P) (−coef·φ_P
+    on the outlet) plus the non-orthogonal correction T·(λ·g_P + (1 − λ)·g_N), g = G·φ."""
+    flux = np.empty(len(P))
+    for f in range(n_inner):
+        p, q = P[f], N[f]
+        a, b = lam[f], 1.0 - lam[f]
+        gx = a * g[p, 0] + b * g[q, 0]
+        gy = a * g[p, 1] + b * g[q, 1]
+        flux[f] = coef[f] * (phi[q] - phi[p]) + T[f, 0] * gx + T[f, 1] * gy
+    for f in range(n_inner, len(P)):
+        p = P[f]
+        flux[f] = -coef[f] * phi[p] + T[f, 0] * g[p, 0] + T[f, 1] * g[p, 1]
+    return flux
+
+
+@njit(cache=True)
+def apply_operator(phi, P, N, n_inner, kP, kN, coef, lam, T):
+    """A·φ = Dv·(C·φ + K·φ): `face_fluxes` of `lsq_gradient`, each flux leaving its owner and
+    entering its neighbour as it is computed (no flux array)."""
+    n_cells = len(phi)
+    g = lsq_gradient(phi, P, N, n_inner, kP, kN, n_cells)
+    out = np.zeros(n_cells)
+    for f in range(n_inner):
+        p, q = P[f], N[f]
+        a, b = lam[f], 1.0 - lam[f]
+        gx = a * g[p, 0] + b * g[q, 0]
+        gy = a * g[p, 1] + b * g[q, 1]
+        flux = coef[f] * (phi[q] - phi[p]) + T[f, 0] * gx + T[f, 1] * gy
+        out[p] += flux
+        out[q] -= flux
+    for f in range(n_inner, len(P)):
+        p = P[f]
+        out[p] += -coef[f] * phi[p] + T[f, 0] * g[p, 0] + T[f, 1] * g[p, 1]
+    return out
+
+
+@njit(cache=True)
+def divergence(flux, P, N, n_inner, n_cells):
+    """Dv·F: each face's flux leaves its owner and enters its neighbour."""
+    out = np.zeros(n_cells)
+    for f in range(len(P)):
+        out[P[f]] += flux[f]
+    for f in range(n_inner):
+        out[N[f]] -= flux[f]
+    return out
+
+
+@njit(cache=True)
+def two_point_csc(P, N, n_inner, coef, inv, n_cells):
+    """(data, indices, indptr) of the symmetric two-point matrix Dv·C in single precision,
+    renumbered by `inv` (cell → position), rows sorted within each column: −coef on both
+    cells' diagonals (the owner's only on outlet faces), +coef between neighbours."""
+    owned, neighboured = np.zeros(n_cells), np.zeros(n_cells)
+    for f in range(len(P)):
+        owned[P[f]] += coef[f]
+    for f in range(n_inner):
+        neighboured[N[f]] += coef[f]
+    indptr = np.ones(n_cells + 1, dtype=np.int32)
+    indptr[0] = 0
+    for f in range(n_inner):
+        indptr[inv[P[f]] + 1] += 1
+        indptr[inv[N[f]] + 1] += 1
+    for j in range(n_cells):
+        indptr[j + 1] += indptr[j]
+    fill = indptr[:-1].copy()
+    indices = np.empty(indptr[-1], dtype=np.int32)
+    data = np.empty(indptr[-1], dtype=np.float32)
+    for i in range(n_cells):
+        j = inv[i]
+        indices[fill[j]] = j
+        data[fill[j]] = -(owned[i] + neighboured[i])
+        fill[j] += 1
+    for f in range(n_inner):
+        a, b = inv[P[f]], inv[N[f]]
+        indices[fill[a]] = b
+        data[fill[a]] = coef[f]
+        fill[a] += 1
+        indices[fill[b]] = a
+        data[fill[b]] = coef[f]
+        fill[b] += 1
+    for j in range(n_cells):
+        for k in range(indptr[j] + 1, indptr[j + 1]):
+            row, value = indices[k], data[k]
+            m = k - 1
+            while m >= indptr[j] and indices[m] > row:
+                indices[m + 1] = indices[m]
+                data[m + 1] = data[m]
+                m -= 1
+            indices[m + 1] = row
+            data[m + 1] = value
+    return data, indices, indptr
+
+
+@njit(cache=True)
+def plane_faces(nodes, cell_ptr, cell_nodes):
+    """Cells and faces of a plane polygon mesh (cell c has nodes cell_nodes[cell_ptr[c]:
+    cell_ptr[c + 1]]), as `cfd.builtin._plane_geometry` computes them with numpy: each cell
+    turned counter-clockwise, its centroid and area (shoelace), then its edges matched into
+    faces in the order of a stable sort by (lower node, higher node). Returns (centroid,
+    area, owner, neighbour (−1 on the boundary), face midpoint, face normal S (outward from
+    the owner, |S| = length), the largest number of cells sharing one edge)."""
+    n_cells, n_nodes = len(cell_ptr) - 1, len(nodes)
+    conn = cell_nodes.copy()
+    centroid = np.empty((n_cells, 2))
+    area = np.empty(n_cells)
+    for c in range(n_cells):
+        s, e = cell_ptr[c], cell_ptr[c + 1]
+        for turn in range(2):
+            a2, cx, cy = 0.0, 0.0, 0.0
+            for k in range(s, e):
+                i, j = conn[k], conn[k + 1 if k + 1 < e else s]
+                cross = nodes[i, 0] * nodes[j, 1] - nodes[j, 0] * nodes[i, 1]
+                a2 += cross
+                cx += (nodes[i, 0] + nodes[j, 0]) * cross
+                cy += (nodes[i, 1] + nodes[j, 1]) * cross
+            if turn == 0 and a2 < 0:
+                conn[s:e] = conn[s:e][::-1].copy()
+            else:
+                break
+        centroid[c, 0] = cx / (3.0 * a2)
+        centroid[c, 1] = cy / (3.0 * a2)
+        area[c] = 0.5 * a2
+    n_edges = len(conn)
+    lo_start = np.zeros(n_nodes + 1, dtype=np.int64)
+    edge_a = np.empty(n_edges, dtype=np.int64)
+    edge_b = np.empty(n_edges, dtype=np.int64)
+    edge_cell = np.empty(n_edges, dtype=np.int64)
+    for c in range(n_cells):
+        s, e = cell_ptr[c], cell_ptr[c + 1]
+        for k in range(s, e):
+            edge_a[k], edge_b[k], edge_cell[k] = conn[k], conn[k + 1 if k + 1 < e else s], c
+            lo_start[min(edge_a[k], edge_b[k]) + 1] += 1
+    for v in range(n_nodes):
+        lo_start[v + 1] += lo_start[v]
+    fill = lo_start[:-1].copy()
+    order = np.empty(n_edges, dtype=np.int64)
+    for k in range(n_edges):                     # counting sort by the lower node, stable
+        v = min(edge_a[k], edge_b[k])
+        order[fill[v]] = k
+        fill[v] += 1
+    for v in range(n_nodes):                     # then by the higher node, stable
+        for m in range(lo_start[v] + 1, lo_start[v + 1]):
+            k = order[m]
+            hi = max(edge_a[k], edge_b[k])
+            t = m - 1
+            while t >= lo_start[v] and max(edge_a[order[t]], edge_b[order[t]]) > hi:
+                order[t + 1] = order[t]
+                t -= 1
+            order[t + 1] = k
+    owner = np.empty(n_edges, dtype=np.int64)
+    neigh = np.empty(n_edges, dtype=np.int64)
+    first = np.empty(n_edges, dtype=np.int64)
+    n_faces, shared = 0, 1
+    m = 0
+    while m < n_edges:
+        k = order[m]
+        key_lo, key_hi = min(edge_a[k], edge_b[k]), max(edge_a[k], edge_b[k])
+        run = 1
+        while (m + run < n_edges and min(edge_a[order[m + run]], edge_b[order[m + run]]) == key_lo
+               and max(edge_a[order[m + run]], edge_b[order[m + run]]) == key_hi):
+            run += 1
+        shared = max(shared, run)
+        first[n_faces] = k
+        owner[n_faces] = edge_cell[k]
+        neigh[n_faces] = edge_cell[order[m + 1]] if run == 2 else -1
+        n_faces += 1
+        m += run
+    mid = np.empty((n_faces, 2))
+    S = np.empty((n_faces, 2))
+    for f in range(n_faces):
+        a, b = edge_a[first[f]], edge_b[first[f]]
+        S[f, 0] = nodes[b, 1] - nodes[a, 1]
+        S[f, 1] = -(nodes[b, 0] - nodes[a, 0])
+        mid[f, 0] = 0.5 * (nodes[a, 0] + nodes[b, 0])
+        mid[f, 1] = 0.5 * (nodes[a, 1] + nodes[b, 1])
+    return (centroid, area, owner[:n_faces], neigh[:n_faces], mid, S, shared)
