@@ -122,6 +122,8 @@ def test_3d_map_refused_by_a_2d_only_format(map3d, tmp_path):
     # a field of inf was written (the schema's inlet_speed maximum)
     (["--domain", "40,20", "--pier", "12,10,2", "--inlet", "1e300"], "at most 100 m/s"),
     (["--domain", "40,20", "--pier", "12,10,2", "--png", "{out}"], "--png and -o name the same"),
+    # the third --domain value silently won over --height
+    (["--domain", "40,20,6", "--height", "8", "--pier", "12,10,2"], "give it once"),
 ])
 def test_flow_mistakes(tmp_path, capsys, args, message):
     out = tmp_path / "f.vtu"

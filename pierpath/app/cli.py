@@ -193,6 +193,9 @@ def _domain_from(args):
     if not args.domain or not args.pier:
         raise UserError("the pier domain needs --domain LENGTH,WIDTH[,HEIGHT] and at least one "
                         "--pier X,Y,D (or --layout single|tandem|four)")
+    if len(args.domain) == 3 and args.height is not None and args.height != args.domain[2]:
+        raise UserError(f"--domain gives the height {args.domain[2]:g} m and --height "
+                        f"{args.height:g} m: give it once")
     height = args.domain[2] if len(args.domain) == 3 else args.height
     return geometry.custom_piers(args.domain[0], args.domain[1], args.pier,
                                  inlet_speed=args.inlet, height=height)
