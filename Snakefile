@@ -22,8 +22,11 @@ from pierpath.ground.errors import UserError
 configfile: "config/config.yaml"
 
 
+CONFIG_SOURCE = ", ".join(map(str, workflow.configfiles)) or "config"
+if workflow.config_settings.config:        # values given on the command line win over the files
+    CONFIG_SOURCE += f" with --config {', '.join(workflow.config_settings.config)}"
 try:
-    validate_config(config, source=", ".join(map(str, workflow.configfiles)) or "config")
+    validate_config(config, source=CONFIG_SOURCE)
 except UserError as error:
     sys.stderr.write(f"pierpath: {error}\n")
     sys.exit(1)

@@ -378,6 +378,7 @@ def test_a_yaml_typed_config_override_is_accepted(tmp_path):
         text=True, timeout=300)
     assert bad.returncode != 0 and "defaults.trials: 'many' is not of type 'integer'" in \
         bad.stderr and "Traceback" not in bad.stderr
+    assert "with --config defaults: " in bad.stderr      # not blamed on the config file alone
 
 
 def test_config_upper_bounds_fail_on_start(tmp_path):
