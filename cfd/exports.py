@@ -596,24 +596,32 @@ def _series_file(path: Path, time: float | None) -> Path:
 def _main_block(path: Path, blocks):
     """The flow part of a multiblock: its leaves of the highest cell dimension that carry a
     velocity (foamToVTK's ``internal``, not the boundary patches), merged if several."""
-    leaves = []
+    leaves, names = [], []
 
     def walk(block):
-        for item in block:
+        for k, item in enumerate(block):
             if item is None:
                 continue
             if hasattr(item, "n_blocks"):
                 walk(item)
             elif item.n_points:
                 leaves.append(item)
+                names.append(block.get_block_name(k) or f"block {k}")
 
     walk(blocks)
-    with_u = [b for b in leaves if any(n in b.point_data or n in b.cell_data
-                                       for n in VECTOR_NAMES)]
+    with_u = [(b, nm) for b, nm in zip(leaves, names, strict=True)
+              if any(n in b.point_data or n in b.cell_data for n in VECTOR_NAMES)]
     if not with_u:
         return leaves[0] if leaves else None
-    dims = [_cell_dim(b) for b in with_u]
-    top = [b for b, d in zip(with_u, dims, strict=True) if d == max(dims)]
+    dims = [_cell_dim(b) for b, _ in with_u]
+    top = [b for (b, _), d in zip(with_u, dims, strict=True) if d == max(dims)]
+    z = np.concatenate([np.asarray(b.points)[:, 2] for b in top])
+    if max(dims) == 2 and len(top) > 1 and np.ptp(z) > 0:
+        shown = ", ".join(nm for (_, nm), d in zip(with_u, dims, strict=True) if d == 2)
+        raise UserError(f"{path}: its blocks with a velocity are surfaces that are not one "
+                        f"horizontal plane ({shown}): boundary patches (foamToVTK's "
+                        f"boundary.vtm?), not the flow field; give the internal field "
+                        f"(foamToVTK's internal.vtu, or the case's .vtm.series)")
     if len(top) == 1:
         return top[0]
     import pyvista as pv

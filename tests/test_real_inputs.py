@@ -11,6 +11,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from pierpath.app.cli import main
@@ -270,6 +271,24 @@ def test_a_pyvista_multiblock_is_read(tmp_path):
     blocks.save(tmp_path / "mine.vtm")
     flow = read_export(tmp_path / "mine.vtm")
     assert flow.ndim == 2 and len(flow.points) == 375
+
+
+def test_foamtovtk_boundary_patches_are_named_as_such(tmp_path):
+    """foamToVTK's boundary.vtm (patches with U) was read as a field and refused as 'no flow
+    data in the window'; a multiblock of two horizontal slices is still a field."""
+    import pyvista as pv
+
+    from cfd.exports import read_export
+
+    one_line_error(run_cli("gridmap", FOAM_VTK / "case_30" / "boundary.vtm", "--window",
+                           "0,0,20,10", "--n", "10", "-o", tmp_path / "g.npz", timeout=60),
+                   "boundary patches (foamToVTK's boundary.vtm?)")
+    assert not (tmp_path / "g.npz").exists()
+    plane = pv.Plane(center=(5, 5, 0), i_size=10, j_size=10, i_resolution=8, j_resolution=8)
+    plane.point_data["U"] = np.tile([1.0, 0.0, 0.0], (plane.n_points, 1))
+    slices = pv.MultiBlock({"left": plane, "right": plane.translate((10, 0, 0), inplace=False)})
+    slices.save(tmp_path / "slices.vtm")
+    assert read_export(tmp_path / "slices.vtm").ndim == 2
 
 
 CFDPOST = ("[Name],,,,,\r\nplane 1,,,,,\r\n,,,,,\r\n[Data],,,,,\r\n"
