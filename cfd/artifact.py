@@ -25,7 +25,7 @@ import numpy as np
 
 from cfd.vtkprobe import probe_vtk
 from pierpath.ground.errors import UserError
-from pierpath.ground.files import atomic_path
+from pierpath.ground.files import atomic_path, why_missing
 
 METADATA_KEY = "pierpath"
 
@@ -107,7 +107,9 @@ def read_flow(path) -> FlowField:
 
     path = Path(path)
     if not path.exists():
-        raise UserError(f"{path}: no such flow file")
+        reason = why_missing(path)
+        raise UserError(f"{path}: " + ("no such flow file" if reason.startswith("no such")
+                                       else reason))
     if not stat.S_ISREG(path.stat().st_mode):
         raise UserError(f"{path}: not a regular file (a FIFO or a device), not a flow field")
     probe_vtk(path, path.suffix.lower())      # a malformed file can crash VTK's reader itself

@@ -36,6 +36,7 @@ from cfd.artifact import FlowField
 from cfd.openfoam.results import read_foam_case
 from cfd.vtkprobe import probe_vtk
 from pierpath.ground.errors import UserError
+from pierpath.ground.files import why_missing
 
 FORMATS = ("auto", "fluent", "cfdpost", "paraview", "vtk", "openfoam")
 VTK_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vtm", ".vts", ".vtr", ".vti", ".pvtu", ".pvd")
@@ -87,7 +88,7 @@ def read_export(path, fmt: str = "auto", time: float | None = None) -> FlowField
         raise UserError(f"{path}: unknown export format '{fmt}' (choose from "
                         f"{', '.join(FORMATS)})")
     if not path.exists():
-        raise UserError(f"{path}: {_missing(path)}")
+        raise UserError(f"{path}: {why_missing(path)}")
     check_regular(path)
     if fmt == "auto":
         fmt = detect_format(path)
@@ -110,23 +111,6 @@ def read_export(path, fmt: str = "auto", time: float | None = None) -> FlowField
     flow.metadata.setdefault("ndim", flow.ndim)
     _check_extent(path, flow)
     return flow
-
-
-def _missing(path: Path) -> str:
-    """Why `path` does not exist: no entry, a symbolic link to nothing, or a loop of links."""
-    import errno
-    import os
-
-    if not path.is_symlink():
-        return "no such file or folder"
-    try:
-        path.resolve(strict=True)
-    except RuntimeError:                        # Python < 3.13 on a loop
-        return "a loop of symbolic links"
-    except OSError as exc:
-        if exc.errno == errno.ELOOP:
-            return "a loop of symbolic links"
-    return f"a symbolic link to {os.readlink(path)}, which does not exist"
 
 
 def check_regular(path: Path) -> None:

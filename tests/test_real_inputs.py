@@ -376,6 +376,12 @@ def test_dev_zero_and_a_fifo_are_refused_at_once(tmp_path):
 
     with pytest.raises(Exception, match="not a regular file"):
         read_flow(Path("/dev/zero"))
+    (tmp_path / "a.vtu").symlink_to(tmp_path / "b.vtu")
+    (tmp_path / "b.vtu").symlink_to(tmp_path / "a.vtu")
+    with pytest.raises(Exception, match=r"a\.vtu: a loop of symbolic links"):
+        read_flow(tmp_path / "a.vtu")                   # it said "no such flow file"
+    with pytest.raises(Exception, match=r"gone\.vtu: no such flow file"):
+        read_flow(tmp_path / "gone.vtu")
 
 
 # --- the flow artifact ------------------------------------------------------------------------

@@ -1,4 +1,5 @@
-"""Writing outputs so that a failure never leaves a half-written file behind."""
+"""Writing outputs so that a failure never leaves a half-written file behind, and saying why an
+input path does not exist."""
 
 from __future__ import annotations
 
@@ -59,3 +60,20 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
     """Write `text` to `path` atomically (UTF-8, '\\n' line ends)."""
     with atomic_path(path) as tmp:
         tmp.write_text(text, encoding="utf-8", newline="\n")
+
+
+def why_missing(path: str | os.PathLike) -> str:
+    """Why `path` does not exist: no entry, a symbolic link to nothing, or a loop of links."""
+    import errno
+
+    path = Path(path)
+    if not path.is_symlink():
+        return "no such file or folder"
+    try:
+        path.resolve(strict=True)
+    except RuntimeError:                        # Python < 3.13 on a loop
+        return "a loop of symbolic links"
+    except OSError as exc:
+        if exc.errno == errno.ELOOP:
+            return "a loop of symbolic links"
+    return f"a symbolic link to {os.readlink(path)}, which does not exist"
