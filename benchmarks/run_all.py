@@ -10,8 +10,10 @@
   wall seconds, and where the time went (Snakemake's benchmark files per rule);
 - the builtin solver at about 335k cells including meshing, potential flow and the default
   (calibrated wake) solve (`bench_cfd.py`), and its potential solve against potentialFoam on
-  the same mesh, wall and CPU seconds (`bench_openfoam.py`, where OpenFOAM is installed);
-  each ends with a ``SUMMARY key=value ...`` line read here;
+  the same mesh, wall and CPU seconds, medians of 3 alternating runs (`bench_openfoam.py
+  --sizes "" --repeat 3`, where OpenFOAM is installed; its simpleFoam table is no row of the
+  issue's, run bench_openfoam.py alone for it); each ends with a ``SUMMARY key=value ...``
+  line read here;
 - with ``--pytest``, the wall time of ``python -m pytest -q`` here and on a fresh clone of
   HEAD (with ``CI=true`` where OpenFOAM is installed, as in CI; long).
 
@@ -19,8 +21,8 @@ A command that fails is shown as failed, never as a time that meets its target.
 
 It ends with one table: what / measured / reference / ratio / target / met?
 
-    python benchmarks/run_all.py                 # everything but the test suite (~15-25 min)
-    python benchmarks/run_all.py --quick         # fewer repeats, 1000² only, OpenFOAM at 2 sizes
+    python benchmarks/run_all.py                 # everything but the test suite (~10 min)
+    python benchmarks/run_all.py --quick         # fewer repeats, 1000² only, one potential run
     python benchmarks/run_all.py --pytest        # also the test suite's wall time
 """
 
@@ -213,8 +215,9 @@ def cfd(quick: bool) -> None:
         row("builtin potential solve vs potentialFoam", "OpenFOAM not installed",
             target="≤ potentialFoam")
         return
-    foam = _summary(run("OpenFOAM against builtin", [py, str(HERE / "bench_openfoam.py")]
-                        + (["--sizes", "2,1"] if quick else []))[1])
+    foam = _summary(run("OpenFOAM against builtin", [py, str(HERE / "bench_openfoam.py"),
+                                                     "--sizes", "", "--repeat",
+                                                     "1" if quick else "3"])[1])
     if "potentialFoam_s" not in foam:
         row("builtin potential solve vs potentialFoam", "no SUMMARY line",
             target="≤ potentialFoam")
