@@ -17,8 +17,9 @@ fast zones beside the piers and the slow wake behind them.
    Linear solver: GMRES on the full matrix, preconditioned by a sparse LU (SuperLU, after a
    reverse Cuthill-McKee renumbering, MMD ordering; above ND_ABOVE cells after a geometric
    nested dissection, BLAS on one thread, single precision, the full matrix applied face by
-   face and GMRES preconditioned on the right) of the symmetric two-point part; about ten
-   iterations (timings and the pyamg comparison: benchmarks/README.md).
+   face by the numba kernels of `cfd.kernels` and GMRES preconditioned on the right) of the
+   symmetric two-point part; about ten iterations (timings and the pyamg comparison:
+   benchmarks/README.md).
 
 2. Wake (`WakeParams`). Each pier sheds the turbulent plane wake of Schlichting's similarity
    law (Boundary-Layer Theory, 8th ed., ch. 22 "free turbulent flows", plane wake behind a
