@@ -928,9 +928,12 @@ class BuiltinSolver:
             f = (inverse_c_factor(z, domain.height, profile_a) if profile == "inverse-c"
                  else np.ones(len(z)))
             vel = np.column_stack([vel2[column] * f[:, None], np.zeros(len(z))])
-        points = _centroids_of(grid)
-        if column is None:
-            points[:, :2] = m.centroid
+        if column is None and not np.asarray(grid.points)[:, 2].any():
+            points = np.column_stack([m.centroid, np.zeros(len(m.centroid))])  # a plane at z = 0
+        else:
+            points = _centroids_of(grid)
+            if column is None:
+                points[:, :2] = m.centroid
         dom = {"length": domain.length, "width": domain.width}
         if domain.height is not None:
             dom["height"] = domain.height
