@@ -343,3 +343,24 @@ def test_a_static_scenarios_task_points_are_checked_on_its_map_on_start():
     scenario.update(targets=[[1, 1], [20, 20], [1, 1]], algorithms=["ga+ga"])
     with pytest.raises(UserError, match=r"targets\[0\] and targets\[2\] are the same cell"):
         validate_config(config, source="config/config.yaml")
+
+
+def test_a_scenario_may_not_take_a_folder_of_the_workflow_s_own():
+    """A scenario named `tables` shared results/tables with the six tables (and `flows` its
+    work folder with the flow cases); every results/ or results/_work/ folder the rules write
+    is reserved."""
+    from pathlib import Path
+
+    from pierpath.app.config import RESERVED_NAMES
+
+    rules = "".join(p.read_text() for p in [Path("Snakefile"), *Path("workflow/rules").glob(
+        "*.smk")])
+    written = set(re.findall(r'"results/([A-Za-z][A-Za-z0-9_-]*)["/]', rules))
+    written |= set(re.findall(r'\{WORK\}/([A-Za-z][A-Za-z0-9_-]*)', rules))
+    assert written == set(RESERVED_NAMES)
+    for name in ("tables", "flows"):
+        config = copy.deepcopy(CONFIG)
+        config["scenarios"][name] = config["scenarios"]["grid20"]
+        with pytest.raises(UserError, match=rf"scenarios\.{name}: the name of one of the "
+                                            r"workflow's own result folders"):
+            validate_config(config)

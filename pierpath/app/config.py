@@ -128,6 +128,13 @@ def _non_finite(value, path=()):
     return None
 
 
+#: The folders of results/ and results/_work/ that the workflow's own rules write: a scenario
+#: of one of these names would share its folder with them (tests/test_config.py reads the
+#: rules to keep this list whole).
+RESERVED_NAMES = ("ablation", "crosscheck", "crosscheck_steady", "flows", "logs", "references",
+                  "sweeps", "tables")
+
+
 def validate_config(config: dict, source: str = "config") -> dict:
     """Check `config` against the schema and the cross-key rules; UserError naming the key.
     Strings from ``--config`` overrides are typed first (`coerce_overrides`)."""
@@ -149,6 +156,9 @@ def validate_config(config: dict, source: str = "config") -> dict:
                             f"(configured: {', '.join(config['scenarios'])})")
     expanded = expand_sweeps(config, source)
     for name in expanded["scenarios"]:
+        if name in RESERVED_NAMES:
+            raise UserError(f"{source}: scenarios.{name}: the name of one of the workflow's own "
+                            f"result folders ({', '.join(RESERVED_NAMES)}); rename the scenario")
         settings = scenario_settings(expanded, name)
         _check_scenario(name, settings, source)
     for name in crosscheck_settings(config)["scenarios"]:
