@@ -366,7 +366,8 @@ def _plane_geometry(nodes: np.ndarray, blocks: list[np.ndarray]):
     centroid = np.concatenate(cents)
     area = np.concatenate(areas)
     ea, eb, ec = map(np.concatenate, (edges_a, edges_b, edge_cell))
-    key = np.minimum(ea, eb) * len(nodes) + np.maximum(ea, eb)
+    low = np.minimum(ea, eb).astype(np.int64)          # int64: no overflow for int32 cells
+    key = low * len(nodes) + np.maximum(ea, eb)
     order = np.argsort(key, kind="stable")
     key_s = key[order]
     start = np.flatnonzero(np.r_[True, key_s[1:] != key_s[:-1]])
@@ -616,7 +617,6 @@ class _Potential:
             self.kP, self.kN, self.Nx, self.Ny = _lsq_face_coefficients(m, fid, fi)
         else:
             self.Gx, self.Gy, self.Nx, self.Ny = _lsq_gradient(m)
-        if n <= ND_ABOVE:
             nid = len(fid)
             ri = np.arange(nid)
             rows = np.concatenate([ri, ri[:len(fi)]])

@@ -599,11 +599,11 @@ def _main_block(path: Path, blocks):
         return leaves[0] if leaves else None
     dims = [_cell_dim(b) for b, _ in with_u]
     top = [b for (b, _), d in zip(with_u, dims, strict=True) if d == max(dims)]
-    z = np.concatenate([np.asarray(b.points)[:, 2] for b in top])
-    if max(dims) == 2 and len(top) > 1 and np.ptp(z) > 0:
+    if max(dims) == 2 and len(top) > 1 and any(np.ptp(np.asarray(b.points)[:, 2]) > 0
+                                                for b in top):
         shown = ", ".join(nm for (_, nm), d in zip(with_u, dims, strict=True) if d == 2)
-        raise UserError(f"{path}: its blocks with a velocity are surfaces that are not one "
-                        f"horizontal plane ({shown}): boundary patches (foamToVTK's "
+        raise UserError(f"{path}: its blocks with a velocity are surfaces, not all "
+                        f"horizontal planes ({shown}): boundary patches (foamToVTK's "
                         f"boundary.vtm?), not the flow field; give the internal field "
                         f"(foamToVTK's internal.vtu, or the case's .vtm.series)")
     if len(top) == 1:

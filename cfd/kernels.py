@@ -129,14 +129,16 @@ def two_point_csc(P, N, n_inner, coef, inv, n_cells):
     return data, indices, indptr
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def plane_faces(nodes, cell_ptr, cell_nodes):
     """Cells and faces of a plane polygon mesh (cell c has nodes cell_nodes[cell_ptr[c]:
     cell_ptr[c + 1]]), as `cfd.builtin._plane_geometry` computes them with numpy: each cell
     turned counter-clockwise, its centroid and area (shoelace), then its edges matched into
     faces in the order of a stable sort by (lower node, higher node). Returns (centroid,
     area, owner, neighbour (−1 on the boundary), face midpoint, face normal S (outward from
-    the owner, |S| = length), the largest number of cells sharing one edge)."""
+    the owner, |S| = length), the largest number of cells sharing one edge). A zero-area cell
+    gets a NaN or infinite centroid, as with numpy (`error_model="numpy"`), and is refused by
+    the caller."""
     n_cells, n_nodes = len(cell_ptr) - 1, len(nodes)
     conn = cell_nodes.copy()
     centroid = np.empty((n_cells, 2))

@@ -339,7 +339,11 @@ def test_large_mesh_gradient_matches_the_small_mesh_one(monkeypatch):
     fP, fN, n_inner = new.faces
     data, indices, indptr = new.kernels.two_point_csc(fP, fN, n_inner, new.coef_f, inv, len(x))
     built = builtin.sp.csc_matrix((data, indices, indptr), shape=lu_matrix.shape)
-    assert built.has_sorted_indices and abs(built - lu_matrix).max() <= 1e-6 * abs(lu_matrix).max()
+    lu_matrix.sort_indices()
+    assert built.has_sorted_indices and np.array_equal(built.indptr, lu_matrix.indptr)
+    assert np.array_equal(built.indices, lu_matrix.indices)
+    assert np.array_equal(built.data, lu_matrix.data)
+
 
 def test_large_mesh_geometry_matches_the_numpy_one(monkeypatch):
     """Above ND_ABOVE the cells and faces come from `cfd.kernels.plane_faces`: the same arrays,
@@ -365,3 +369,8 @@ def test_large_mesh_geometry_matches_the_numpy_one(monkeypatch):
     assert ref[6] == 2 and (ref[1] > 0).all()
     doubled = [np.concatenate([tris, tris[:1]]), quads[12:]]  # an edge of 3 cells
     assert builtin._plane_geometry(nodes, doubled)[6] == 3
+    flat = nodes.copy()
+    flat[idx[1, 1]] = 0.5 * (flat[idx[0, 1]] + flat[idx[2, 1]])   # collinear: zero area
+    line = [np.array([[idx[0, 1], idx[1, 1], idx[2, 1]]]), quads[12:]]
+    with pytest.raises(UserError, match="degenerate"):    # a ZeroDivisionError in the kernel
+        builtin._fv_mesh(flat, line, CYL, "x.msh")

@@ -364,3 +364,8 @@ def test_a_scenario_may_not_take_a_folder_of_the_workflow_s_own():
         with pytest.raises(UserError, match=rf"scenarios\.{name}: the name of one of the "
                                             r"workflow's own result folders"):
             validate_config(config)
+    config = copy.deepcopy(CONFIG)                      # silently replaced by the variant
+    config["scenarios"]["abl-grid20-paper"] = config["scenarios"]["grid20"]
+    with pytest.raises(UserError, match=r"scenarios\.abl-grid20-paper: the name of one of the "
+                                        r"ablation's scenarios"):
+        validate_config(config)

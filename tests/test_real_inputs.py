@@ -289,6 +289,10 @@ def test_foamtovtk_boundary_patches_are_named_as_such(tmp_path):
     slices = pv.MultiBlock({"left": plane, "right": plane.translate((10, 0, 0), inplace=False)})
     slices.save(tmp_path / "slices.vtm")
     assert read_export(tmp_path / "slices.vtm").ndim == 2
+    depths = pv.MultiBlock({"z2": plane.translate((0, 0, 2), inplace=False),
+                            "z5": plane.translate((0, 0, 5), inplace=False)})
+    depths.save(tmp_path / "depths.vtm")                 # horizontal slices at two depths
+    assert read_export(tmp_path / "depths.vtm").ndim == 3
 
 
 CFDPOST = ("[Name],,,,,\r\nplane 1,,,,,\r\n,,,,,\r\n[Data],,,,,\r\n"

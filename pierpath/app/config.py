@@ -155,6 +155,10 @@ def validate_config(config: dict, source: str = "config") -> dict:
             raise UserError(f"{source}: ablation.scenarios: unknown scenario {base!r} "
                             f"(configured: {', '.join(config['scenarios'])})")
     expanded = expand_sweeps(config, source)
+    for name in ablation_variants(config):
+        if name in expanded["scenarios"]:
+            raise UserError(f"{source}: scenarios.{name}: the name of one of the ablation's "
+                            f"scenarios ('abl-<scenario>-<variant>'); rename the scenario")
     for name in expanded["scenarios"]:
         if name in RESERVED_NAMES:
             raise UserError(f"{source}: scenarios.{name}: the name of one of the workflow's own "

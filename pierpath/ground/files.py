@@ -63,7 +63,8 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 
 
 def why_missing(path: str | os.PathLike) -> str:
-    """Why `path` does not exist: no entry, a symbolic link to nothing, or a loop of links."""
+    """Why `path`, which does not exist (``not path.exists()``), is missing: no entry, a
+    symbolic link to nothing, or a loop of links."""
     import errno
 
     path = Path(path)
