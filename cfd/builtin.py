@@ -454,41 +454,14 @@ def _lsq_face_coefficients(m: _FVMesh, fid: np.ndarray, fi: np.ndarray):
     """`_lsq_gradient` for large meshes as per-face coefficients, for `cfd.kernels`: kP
     (len(fid), 2) of the interior and outlet faces, kN (len(fi), 2) of the interior ones
     (G·φ = `cfd.kernels.lsq_gradient`), and the Neumann operators (Nx, Ny) as sparse
-    columns, one entry per Neumann face. The 2×2 normal matrices are summed by bincount and
-    inverted in closed form."""
+    columns, one entry per Neumann face (`cfd.kernels.lsq_coefficients`)."""
     n, nf = len(m.area), len(m.owner)
-    inner = m.neigh >= 0
-    P = m.owner
-    N = m.neigh[fi]
-    xo = m.mid.copy()
-    xo[fi] = m.centroid[N]
-    d = xo - m.centroid[P]
-    dist2 = (d * d).sum(axis=1)
-    neu = (~inner) & (m.kind != OUTLET)
-    unit_n = m.S / np.linalg.norm(m.S, axis=1)[:, None]
-    rows = np.where(neu[:, None], unit_n, d / np.sqrt(dist2)[:, None])
-    rx, ry = rows[:, 0], rows[:, 1]
-
-    def per_cell(w):
-        return np.bincount(P, w, n) + np.bincount(N, w[fi], n)
-
-    mxx, mxy, myy = per_cell(rx * rx), per_cell(rx * ry), per_cell(ry * ry)
-    det = mxx * myy - mxy * mxy
-    ixx, ixy, iyy = myy / det, -mxy / det, mxx / det
-
-    def times_inverse(cells, v):
-        out = np.empty((len(cells), 2))
-        out[:, 0] = ixx[cells] * v[:, 0] + ixy[cells] * v[:, 1]
-        out[:, 1] = ixy[cells] * v[:, 0] + iyy[cells] * v[:, 1]
-        return out
-
-    w = d / dist2[:, None]
-    kP = times_inverse(P[fid], w[fid])
-    kN = times_inverse(N, w[fi])
-    fn = np.flatnonzero(neu)
-    kq = times_inverse(P[fn], unit_n[fn])
+    neu = (m.neigh < 0) & (m.kind != OUTLET)
+    kP, kN, kq = lazy_module("cfd.kernels").lsq_coefficients(
+        m.centroid, m.mid, m.S, m.owner, m.neigh, neu, fid, n)
     colptr = np.concatenate([[0], np.cumsum(neu)])
-    Nq = [sp.csc_matrix((kq[:, ax], P[fn], colptr), shape=(n, nf)) for ax in (0, 1)]
+    rows = m.owner[neu]
+    Nq = [sp.csc_matrix((kq[:, ax], rows, colptr), shape=(n, nf)) for ax in (0, 1)]
     return kP, kN, Nq[0], Nq[1]
 
 
@@ -516,33 +489,19 @@ def nested_dissection(xy: np.ndarray, i: np.ndarray, j: np.ndarray,
     their box, recursively, until about `leaf` cells remain per part; of every matrix edge
     that crosses a cut, the cell on the cut's first side joins that cut's separator. Each
     part is ordered before its separator, so the fill stays inside the parts (George 1973).
+    The bisections and the separators are `cfd.kernels` (`bisection_parts`,
+    `separator_heights`).
     """
     n = len(xy)
     levels = max(1, math.ceil(math.log2(max(n / leaf, 2.0))))
     lo = xy.min(axis=0)
     span = np.maximum(xy.max(axis=0) - lo, 1e-300)
-    ux, uy = ((xy - lo) / span * 0.999).T.copy()      # in [0, 1): sort key within a part
-    order = np.arange(n)
-    code = np.zeros(n, dtype=np.int64)                # part of order[k], non-decreasing in k
-    idx = np.arange(n)
-    for _ in range(levels):
-        start = np.flatnonzero(np.diff(code, prepend=-1))
-        counts = np.diff(start, append=n)
-        ex = (np.maximum.reduceat(ux, start) - np.minimum.reduceat(ux, start)) * span[0]
-        ey = (np.maximum.reduceat(uy, start) - np.minimum.reduceat(uy, start)) * span[1]
-        o2 = np.argsort(code + np.where(np.repeat(ey > ex, counts), uy, ux))
-        first_half = np.repeat(start + counts // 2, counts)
-        order, ux, uy = order[o2], ux[o2], uy[o2]
-        code = code * 2 + (idx >= first_half)
-    part = np.empty(n, dtype=np.int64)
-    part[order] = code
-    cut = part[i] ^ part[j]
-    keep = cut != 0
-    i, j, cut = i[keep], j[keep], cut[keep]
-    bit = np.floor(np.log2(cut)).astype(np.int64)     # the cut between the two cells
-    first = np.where(((part[i] >> bit) & 1) == 0, i, j)
-    height = np.zeros(n, dtype=np.int64)              # 0: a leaf cell; else 1 + the cut's bit
-    np.maximum.at(height, first, bit + 1)
+    ux, uy = ((xy - lo) / span * 0.999).T.copy()      # in [0, 1)
+    kernels = lazy_module("cfd.kernels")
+    part = kernels.bisection_parts(ux, uy, np.argsort(ux), np.argsort(uy), levels, span[0],
+                                   span[1])
+    height = kernels.separator_heights(part, np.asarray(i, dtype=np.int64),
+                                       np.asarray(j, dtype=np.int64))
     last_of_part = ((part >> height) << height) | ((np.int64(1) << height) - 1)
     return np.lexsort((height, last_of_part))
 

@@ -214,3 +214,148 @@ def plane_faces(nodes, cell_ptr, cell_nodes):
         mid[f, 0] = 0.5 * (nodes[a, 0] + nodes[b, 0])
         mid[f, 1] = 0.5 * (nodes[a, 1] + nodes[b, 1])
     return (centroid, area, owner[:n_faces], neigh[:n_faces], mid, S, shared)
+
+
+@njit(cache=True)
+def bisection_parts(ux, uy, by_x, by_y, levels, span0, span1):
+    """The part of each cell after `levels` median bisections (`cfd.builtin.nested_dissection`):
+    each part is cut across the longer side of its box, the cells below the median of that
+    side going to part 2p, the rest to 2p + 1 (a cell at the median value goes where its
+    place in the sorted order puts it). `by_x` and `by_y` order the cells by x and by y;
+    both are kept sorted within each part, with the coordinates beside them, so every level
+    is a few sequential passes (the primary order is already split, the other one stably
+    partitioned), not a sort."""
+    n = len(ux)
+    cells = (by_x.copy(), by_y.copy())
+    coords = ((ux[by_x], uy[by_x]), (ux[by_y], uy[by_y]))   # (x, y) in each order
+    spare_cells = np.empty(n, dtype=np.int64)
+    spare_x, spare_y = np.empty(n), np.empty(n)
+    tied_low = np.zeros(n, dtype=np.bool_)
+    starts = np.zeros(1, dtype=np.int64)
+    codes = np.zeros(1, dtype=np.int64)
+    for _ in range(levels):
+        new_starts = np.empty(2 * len(starts), dtype=np.int64)
+        new_codes = np.empty(2 * len(starts), dtype=np.int64)
+        for p in range(len(starts)):
+            s = starts[p]
+            e = starts[p + 1] if p + 1 < len(starts) else n
+            ex = (coords[0][0][e - 1] - coords[0][0][s]) * span0
+            ey = (coords[1][1][e - 1] - coords[1][1][s]) * span1
+            axis = 1 if ey > ex else 0
+            half = s + (e - s) // 2
+            new_starts[2 * p], new_starts[2 * p + 1] = s, half
+            new_codes[2 * p], new_codes[2 * p + 1] = 2 * codes[p], 2 * codes[p] + 1
+            if half == e:
+                continue
+            key, primary = coords[axis][axis], cells[axis]
+            threshold = key[half]
+            for k in range(half - 1, s - 1, -1):    # cells at the median in the lower half
+                if key[k] != threshold:
+                    break
+                tied_low[primary[k]] = True
+            other = 1 - axis
+            oc, ox, oy = cells[other], coords[other][0], coords[other][1]
+            okey = ox if axis == 0 else oy
+            low, high = s, half
+            for k in range(s, e):
+                v = okey[k]
+                below = v < threshold
+                if v == threshold:
+                    below = tied_low[oc[k]]
+                    tied_low[oc[k]] = False
+                at = low if below else high
+                spare_cells[at], spare_x[at], spare_y[at] = oc[k], ox[k], oy[k]
+                if below:
+                    low += 1
+                else:
+                    high += 1
+            oc[s:e] = spare_cells[s:e]
+            ox[s:e] = spare_x[s:e]
+            oy[s:e] = spare_y[s:e]
+        starts, codes = new_starts, new_codes
+    part = np.empty(n, dtype=np.int64)
+    for p in range(len(starts)):
+        e = starts[p + 1] if p + 1 < len(starts) else n
+        for k in range(starts[p], e):
+            part[cells[0][k]] = codes[p]
+    return part
+
+
+@njit(cache=True)
+def separator_heights(part, i, j):
+    """Per cell, 0 inside a leaf part, else 1 + the bit of the highest cut that one of its
+    matrix edges (i[k], j[k]) crosses with it on the cut's first side (its separator)."""
+    height = np.zeros(len(part), dtype=np.int64)
+    for k in range(len(i)):
+        a, b = i[k], j[k]
+        cut = part[a] ^ part[b]
+        if cut == 0:
+            continue
+        bit = 0
+        while cut >> (bit + 1):
+            bit += 1
+        first = a if ((part[a] >> bit) & 1) == 0 else b
+        height[first] = max(height[first], bit + 1)
+    return height
+
+
+@njit(cache=True)
+def lsq_coefficients(centroid, mid, S, owner, neigh, neumann, fid, n_cells):
+    """The least-squares gradient's per-face coefficients (`cfd.builtin._lsq_gradient`): each
+    cell's 2×2 normal matrix M, summed over its faces from the rows r = d/|d| (d from the
+    cell to the neighbour's centroid, or to the face midpoint on the boundary) and, on
+    Neumann faces, the unit normal; then kP = M⁻¹_P·d/|d|² on the faces `fid` (interior
+    first, then outlet), kN = M⁻¹_N·d/|d|² on the interior ones, kq = M⁻¹_P·n on the
+    Neumann faces (in face order)."""
+    nf = len(owner)
+    mxx, mxy, myy = np.zeros(n_cells), np.zeros(n_cells), np.zeros(n_cells)
+    w = np.empty((nf, 2))
+    for f in range(nf):
+        p, q = owner[f], neigh[f]
+        ox, oy = (centroid[q, 0], centroid[q, 1]) if q >= 0 else (mid[f, 0], mid[f, 1])
+        dx, dy = ox - centroid[p, 0], oy - centroid[p, 1]
+        dist2 = dx * dx + dy * dy
+        w[f, 0], w[f, 1] = dx / dist2, dy / dist2
+        if neumann[f]:
+            length = np.sqrt(S[f, 0] * S[f, 0] + S[f, 1] * S[f, 1])
+            rx, ry = S[f, 0] / length, S[f, 1] / length
+        else:
+            dist = np.sqrt(dist2)
+            rx, ry = dx / dist, dy / dist
+        mxx[p] += rx * rx
+        mxy[p] += rx * ry
+        myy[p] += ry * ry
+        if q >= 0:
+            mxx[q] += rx * rx
+            mxy[q] += rx * ry
+            myy[q] += ry * ry
+    kP = np.empty((len(fid), 2))
+    for k in range(len(fid)):
+        f = fid[k]
+        p = owner[f]
+        det = mxx[p] * myy[p] - mxy[p] * mxy[p]
+        kP[k, 0] = (myy[p] * w[f, 0] - mxy[p] * w[f, 1]) / det
+        kP[k, 1] = (-mxy[p] * w[f, 0] + mxx[p] * w[f, 1]) / det
+    n_inner = 0
+    for f in range(nf):
+        if neigh[f] >= 0:
+            n_inner += 1
+    kN = np.empty((n_inner, 2))
+    kq = np.empty((neumann.sum(), 2))
+    a = b = 0
+    for f in range(nf):
+        q = neigh[f]
+        if q >= 0:
+            det = mxx[q] * myy[q] - mxy[q] * mxy[q]
+            kN[a, 0] = (myy[q] * w[f, 0] - mxy[q] * w[f, 1]) / det
+            kN[a, 1] = (-mxy[q] * w[f, 0] + mxx[q] * w[f, 1]) / det
+            a += 1
+        elif neumann[f]:
+            p = owner[f]
+            det = mxx[p] * myy[p] - mxy[p] * mxy[p]
+            length = np.sqrt(S[f, 0] * S[f, 0] + S[f, 1] * S[f, 1])
+            nx, ny = S[f, 0] / length, S[f, 1] / length
+            kq[b, 0] = (myy[p] * nx - mxy[p] * ny) / det
+            kq[b, 1] = (-mxy[p] * nx + mxx[p] * ny) / det
+            b += 1
+    return kP, kN, kq
