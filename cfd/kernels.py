@@ -239,14 +239,14 @@ def bisection_parts(ux, uy, by_x, by_y, levels, span0, span1):
         for p in range(len(starts)):
             s = starts[p]
             e = starts[p + 1] if p + 1 < len(starts) else n
-            ex = (coords[0][0][e - 1] - coords[0][0][s]) * span0
-            ey = (coords[1][1][e - 1] - coords[1][1][s]) * span1
-            axis = 1 if ey > ex else 0
             half = s + (e - s) // 2
             new_starts[2 * p], new_starts[2 * p + 1] = s, half
             new_codes[2 * p], new_codes[2 * p + 1] = 2 * codes[p], 2 * codes[p] + 1
-            if half == e:
+            if half == e:                          # an empty part
                 continue
+            ex = (coords[0][0][e - 1] - coords[0][0][s]) * span0
+            ey = (coords[1][1][e - 1] - coords[1][1][s]) * span1
+            axis = 1 if ey > ex else 0
             key, primary = coords[axis][axis], cells[axis]
             threshold = key[half]
             for k in range(half - 1, s - 1, -1):    # cells at the median in the lower half

@@ -374,3 +374,47 @@ def test_large_mesh_geometry_matches_the_numpy_one(monkeypatch):
     line = [np.array([[idx[0, 1], idx[1, 1], idx[2, 1]]]), quads[12:]]
     with pytest.raises(UserError, match="degenerate"):    # a ZeroDivisionError in the kernel
         builtin._fv_mesh(flat, line, CYL, "x.msh")
+
+
+def test_bisection_parts_match_a_recursive_bisection():
+    """`cfd.kernels.bisection_parts` against a plain recursive bisection: each part cut across
+    the longer side of its box, its first half in the x (or y) order going to part 2p. On a
+    lattice with repeated points, where the medians are ties, and on a 16 × 8 grid, whose
+    three levels are eight 4 × 4 blocks."""
+    from cfd import kernels
+
+    def recursive(ux, uy, by_x, by_y, levels, span):
+        part = np.zeros(len(ux), dtype=np.int64)
+
+        def cut(cells, level, code):
+            if level == levels:
+                part[list(cells)] = code
+                return
+            if not cells:
+                return
+            inside = np.zeros(len(ux), dtype=bool)
+            inside[list(cells)] = True
+            ex = (ux[inside].max() - ux[inside].min()) * span[0]
+            ey = (uy[inside].max() - uy[inside].min()) * span[1]
+            ordered = [c for c in (by_y if ey > ex else by_x) if inside[c]]
+            half = len(ordered) // 2
+            cut(ordered[:half], level + 1, 2 * code)
+            cut(ordered[half:], level + 1, 2 * code + 1)
+
+        cut(list(range(len(ux))), 0, 0)
+        return part
+
+    rng = np.random.default_rng(6)
+    xy = rng.integers(0, 6, (300, 2)).astype(float)           # 36 points, each ~8 times
+    span = xy.max(axis=0) - xy.min(axis=0)
+    ux, uy = ((xy - xy.min(axis=0)) / span * 0.999).T.copy()
+    by_x, by_y = np.argsort(ux), np.argsort(uy)
+    for levels in (1, 3, 6, 9):                               # 9: parts of 0 and 1 cells
+        got = kernels.bisection_parts(ux, uy, by_x, by_y, levels, span[0], span[1])
+        assert np.array_equal(got, recursive(ux, uy, by_x, by_y, levels, span))
+    xs, ys = np.meshgrid(np.arange(16.0), np.arange(8.0), indexing="ij")
+    ux, uy = xs.ravel() / 15 * 0.999, ys.ravel() / 7 * 0.999
+    part = kernels.bisection_parts(ux, uy, np.argsort(ux), np.argsort(uy), 3, 15.0, 7.0)
+    assert sorted(np.bincount(part).tolist()) == [16] * 8
+    for p in range(8):
+        assert np.ptp(xs.ravel()[part == p]) == 3 and np.ptp(ys.ravel()[part == p]) == 3
