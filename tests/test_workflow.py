@@ -91,6 +91,29 @@ def clean_kill_run(tmp_path_factory, worker_id):
         "tiny_static"
 
 
+def seeded_kill_workdir(path: Path, clean_kill_run: Path, *stages: str) -> Path:
+    """A KILL_CONFIG workdir holding copies of the clean run's outputs of `stages` (names
+    under results/_work/tiny_static, copied in the workflow's order with fresh times), so that
+    Snakemake starts at the stage a test interrupts instead of rerunning the ones before it,
+    which no interruption test interrupts (each is a job start-up of about a CPU-second)."""
+    import shutil
+
+    workdir = make_workdir(path, KILL_CONFIG)
+    source = clean_kill_run.parent / "_work" / "tiny_static"
+    target = workdir / "results" / "_work" / "tiny_static"
+    target.mkdir(parents=True)
+    for stage in stages:
+        if (source / stage).is_dir():
+            shutil.copytree(source / stage, target / stage, copy_function=shutil.copy)
+        else:
+            shutil.copy(source / stage, target / stage)
+    return workdir
+
+
+#: the outputs of the stages before the planners: the grid map and the exact references
+BEFORE_PLANS = ("gridmap.npz", "gridmap.png", "exact")
+
+
 def test_static_scenario_end_to_end_and_byte_identical(tmp_path, clean_kill_run):
     first = make_workdir(tmp_path / "a", KILL_CONFIG)
     proc = snakemake(first, "all")
@@ -147,7 +170,7 @@ def test_interrupted_run_leaves_nothing_trusted_and_the_rerun_completes(tmp_path
 
     import psutil
 
-    workdir = make_workdir(tmp_path / "killed", KILL_CONFIG)
+    workdir = seeded_kill_workdir(tmp_path / "killed", clean_kill_run, *BEFORE_PLANS)
     proc = subprocess.Popen(
         [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "-c1",
          "results/tiny_static"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -328,7 +351,10 @@ def test_kill_remove_snakemake_metadata_and_rerun(tmp_path, how, clean_kill_run)
 
     import psutil
 
-    workdir = make_workdir(tmp_path / "killed", KILL_CONFIG)
+    # the run starts at the stage it interrupts: the planners (from the clean run's grid map
+    # and exact references), or the report (from all of its inputs)
+    seeded = (*BEFORE_PLANS, "runs") if how == "report" else BEFORE_PLANS
+    workdir = seeded_kill_workdir(tmp_path / "killed", clean_kill_run, *seeded)
     proc = subprocess.Popen(
         [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir), "-c1",
          "results/tiny_static"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
