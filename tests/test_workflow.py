@@ -233,20 +233,34 @@ sweeps:
 
 
 @pytest.fixture(scope="session")
-def fluent_run(tmp_path_factory, worker_id):
-    """One workdir on a user's Fluent export, its scenario and its sweep run by one snakemake
-    call; the export and sweep tests below only read it."""
+def fluent_export(tmp_path_factory, worker_id):
+    """The Fluent export (`write_fluent_export`), solved once for the tests that copy it."""
+    def build(path):
+        path.mkdir()
+        write_fluent_export(path / "fluent.csv")
+
+    return shared_run(tmp_path_factory, worker_id, "fluent-export", build) / "fluent.csv"
+
+
+@pytest.fixture(scope="session")
+def fluent_run(tmp_path_factory, worker_id, fluent_export):
+    """One workdir on a user's Fluent export and its vmax sweep, run by one snakemake call;
+    the export and sweep tests below only read it. The sweep's point vmax = 1.3 ('speed-1')
+    is the scenario itself (from_fluent has vmax 1.3) under another name and title: the export
+    test reads its results folder instead of running the same five jobs again."""
+    import shutil
+
     def build(path):
         make_workdir(path, SWEEP_CONFIG)
-        write_fluent_export(path / "fluent.csv")
-        proc = snakemake(path, "results/from_fluent", "sweeps")
+        shutil.copy(fluent_export, path / "fluent.csv")
+        proc = snakemake(path, "sweeps")
         assert proc.returncode == 0, proc.stderr[-3000:]
 
     return shared_run(tmp_path_factory, worker_id, "fluent", build)
 
 
 def test_a_users_export_replaces_the_flow_source(fluent_run):
-    out = fluent_run / "results" / "from_fluent"
+    out = fluent_run / "results" / "speed-1"        # from_fluent, as its sweep's point 1.3
     table = (out / "table.md").read_text()
     assert "Travel time in the current" in table and "exact fastest" in table
     import numpy as np
@@ -256,10 +270,12 @@ def test_a_users_export_replaces_the_flow_source(fluent_run):
     assert "fluent" in str(grid["provenance"])
 
 
-def test_an_export_that_misses_the_window_is_one_line(tmp_path):
+def test_an_export_that_misses_the_window_is_one_line(tmp_path, fluent_export):
+    import shutil
+
     workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG.replace("[4, 2, 24, 18]",
                                                                  "[30, 2, 80, 18]"))
-    write_fluent_export(workdir / "fluent.csv")
+    shutil.copy(fluent_export, workdir / "fluent.csv")
     proc = snakemake(workdir, "results/from_fluent")
     assert proc.returncode != 0
     assert "beyond the field's extent" in proc.stderr and "Traceback" not in proc.stderr
