@@ -22,7 +22,7 @@ def test_jobs_run_as_submitted_processes(tmp_path):
     proc = subprocess.run(
         [sys.executable, "-m", "snakemake", "-s", str(SNAKEFILE), "-d", str(workdir),
          "--executor", "cluster-generic", "--cluster-generic-submit-cmd", str(SUBMIT),
-         "--jobs", "4", "--latency-wait", "5", "--seconds-between-status-checks", "1",
+         "--jobs", "4", "--latency-wait", "5", "--seconds-between-status-checks", "0",
          "results/tiny_static"],
         capture_output=True, text=True, timeout=600, check=False,
         env={**os.environ, "PIERPATH_SUBMIT_LOG": str(log_dir)})
