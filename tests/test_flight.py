@@ -110,22 +110,34 @@ def test_paths_that_do_not_fit_the_map_are_refused(path, message):
 
 
 def run_cli(*args):
+    """The CLI in a subprocess: for the mistakes, whose exit code and stderr are the check."""
     return subprocess.run([sys.executable, "-m", "pierpath", *map(str, args)],
                           capture_output=True, text=True, check=False)
 
 
-def test_cli_plans_on_one_map_and_flies_on_another(tmp_path):
+def run_main(capsys, *args):
+    """The CLI in this process (`pierpath.app.cli.main`), for the runs that succeed: their
+    exit code and stdout, without a Python start-up each."""
+    from pierpath.app.cli import main
+
+    capsys.readouterr()
+    code = main([str(a) for a in args])
+    captured = capsys.readouterr()
+    return subprocess.CompletedProcess(args, code, captured.out, captured.err)
+
+
+def test_cli_plans_on_one_map_and_flies_on_another(tmp_path, capsys):
     calm, strong = tmp_path / "calm.npz", tmp_path / "strong.npz"
     uniform(0.3, 0.0).save(calm)
     uniform(0.0, 1.5).save(strong)
-    plan = run_cli("plan", calm, "--start", "1,1", "--goal", "4,4", "--vmax", "1.0",
-                   "--algorithm", "exact-time", "--json")
+    plan = run_main(capsys, "plan", calm, "--start", "1,1", "--goal", "4,4", "--vmax", "1.0",
+                    "--algorithm", "exact-time", "--json")
     assert plan.returncode == 0, plan.stderr
     (tmp_path / "plan.json").write_text(plan.stdout)
-    same = run_cli("fly", tmp_path / "plan.json", calm, "--vmax", "1.0", "--json")
+    same = run_main(capsys, "fly", tmp_path / "plan.json", calm, "--vmax", "1.0", "--json")
     assert same.returncode == 0, same.stderr
     assert json.loads(same.stdout)["travel_time_s"] == json.loads(plan.stdout)["travel_time_s"]
-    other = run_cli("fly", tmp_path / "plan.json", strong, "--vmax", "1.0")
+    other = run_main(capsys, "fly", tmp_path / "plan.json", strong, "--vmax", "1.0")
     assert other.returncode == 0 and "NOT flyable" in other.stdout
 
 
@@ -140,29 +152,29 @@ def test_cli_mistakes_are_one_line(tmp_path):
         assert proc.stderr.count("\n") == 1 and plan in proc.stderr, proc.stderr
 
 
-def test_cli_names_the_squeeze_and_takes_the_clearance_rule(tmp_path):
+def test_cli_names_the_squeeze_and_takes_the_clearance_rule(tmp_path, capsys):
     obstacle = np.zeros(SHAPE, bool)
     obstacle[0, 1] = obstacle[1, 0] = True
     walls = tmp_path / "walls.npz"
     uniform(0.0, 0.0, obstacle).save(walls)
     (tmp_path / "plan.json").write_text(json.dumps({"path": [[1, 1], [2, 2], [3, 3]]}))
-    strict = run_cli("fly", tmp_path / "plan.json", walls, "--vmax", "1")
+    strict = run_main(capsys, "fly", tmp_path / "plan.json", walls, "--vmax", "1")
     assert strict.returncode == 0, strict.stderr
     assert "NOT flyable" in strict.stdout
     assert "clearance  1 segment against the no-squeeze rule" in strict.stdout
-    paper = run_cli("fly", tmp_path / "plan.json", walls, "--vmax", "1", "--clearance",
-                    "corner-cut", "--json")
+    paper = run_main(capsys, "fly", tmp_path / "plan.json", walls, "--vmax", "1",
+                     "--clearance", "corner-cut", "--json")
     assert paper.returncode == 0, paper.stderr
     record = json.loads(paper.stdout)
     assert record["flyable"] and record["clearance"] == "corner-cut"
     assert record["squeezed_segments"] == []
     # without --clearance, the rule the plan was made with (its record says) is the default
-    plan = run_cli("plan", walls, "--start", "1,1", "--goal", "3,3", "--clearance",
-                   "corner-cut", "--algorithm", "exact", "--json")
+    plan = run_main(capsys, "plan", walls, "--start", "1,1", "--goal", "3,3", "--clearance",
+                    "corner-cut", "--algorithm", "exact", "--json")
     assert plan.returncode == 0, plan.stderr
     assert json.loads(plan.stdout)["clearance"] == "corner-cut"
     (tmp_path / "cut.json").write_text(plan.stdout)
-    own = run_cli("fly", tmp_path / "cut.json", walls, "--vmax", "1", "--json")
+    own = run_main(capsys, "fly", tmp_path / "cut.json", walls, "--vmax", "1", "--json")
     assert own.returncode == 0, own.stderr
     assert json.loads(own.stdout)["clearance"] == "corner-cut"
     (tmp_path / "odd.json").write_text(json.dumps({"path": [[1, 1], [2, 2]], "clearance": "x"}))
