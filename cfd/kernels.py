@@ -154,7 +154,8 @@ def plane_faces(nodes, cell_ptr, cell_nodes):
                 cx += (nodes[i, 0] + nodes[j, 0]) * cross
                 cy += (nodes[i, 1] + nodes[j, 1]) * cross
             if turn == 0 and a2 < 0:
-                conn[s:e] = conn[s:e][::-1].copy()
+                for k in range((e - s) // 2):      # reversed: counter-clockwise
+                    conn[s + k], conn[e - 1 - k] = conn[e - 1 - k], conn[s + k]
             else:
                 break
         centroid[c, 0] = cx / (3.0 * a2)
@@ -226,10 +227,14 @@ def bisection_parts(ux, uy, by_x, by_y, levels, span0, span1):
     is a few sequential passes (the primary order is already split, the other one stably
     partitioned), not a sort."""
     n = len(ux)
-    cells = (by_x.copy(), by_y.copy())
-    coords = ((ux[by_x], uy[by_x]), (ux[by_y], uy[by_y]))   # (x, y) in each order
+    cells = np.empty((2, n), dtype=np.int64)        # [order] -> cells
+    coords = np.empty((2, 2, n))                    # [order, axis] -> coordinates
+    for k in range(n):
+        cells[0, k], cells[1, k] = by_x[k], by_y[k]
+        coords[0, 0, k], coords[0, 1, k] = ux[by_x[k]], uy[by_x[k]]
+        coords[1, 0, k], coords[1, 1, k] = ux[by_y[k]], uy[by_y[k]]
     spare_cells = np.empty(n, dtype=np.int64)
-    spare_x, spare_y = np.empty(n), np.empty(n)
+    spare = np.empty((2, n))
     tied_low = np.zeros(n, dtype=np.bool_)
     starts = np.zeros(1, dtype=np.int64)
     codes = np.zeros(1, dtype=np.int64)
@@ -244,40 +249,38 @@ def bisection_parts(ux, uy, by_x, by_y, levels, span0, span1):
             new_codes[2 * p], new_codes[2 * p + 1] = 2 * codes[p], 2 * codes[p] + 1
             if half == e:                          # an empty part
                 continue
-            ex = (coords[0][0][e - 1] - coords[0][0][s]) * span0
-            ey = (coords[1][1][e - 1] - coords[1][1][s]) * span1
+            ex = (coords[0, 0, e - 1] - coords[0, 0, s]) * span0
+            ey = (coords[1, 1, e - 1] - coords[1, 1, s]) * span1
             axis = 1 if ey > ex else 0
-            key, primary = coords[axis][axis], cells[axis]
-            threshold = key[half]
+            threshold = coords[axis, axis, half]
             for k in range(half - 1, s - 1, -1):    # cells at the median in the lower half
-                if key[k] != threshold:
+                if coords[axis, axis, k] != threshold:
                     break
-                tied_low[primary[k]] = True
+                tied_low[cells[axis, k]] = True
             other = 1 - axis
-            oc, ox, oy = cells[other], coords[other][0], coords[other][1]
-            okey = ox if axis == 0 else oy
             low, high = s, half
             for k in range(s, e):
-                v = okey[k]
+                v = coords[other, axis, k]
                 below = v < threshold
                 if v == threshold:
-                    below = tied_low[oc[k]]
-                    tied_low[oc[k]] = False
+                    below = tied_low[cells[other, k]]
+                    tied_low[cells[other, k]] = False
                 at = low if below else high
-                spare_cells[at], spare_x[at], spare_y[at] = oc[k], ox[k], oy[k]
+                spare_cells[at] = cells[other, k]
+                spare[0, at], spare[1, at] = coords[other, 0, k], coords[other, 1, k]
                 if below:
                     low += 1
                 else:
                     high += 1
-            oc[s:e] = spare_cells[s:e]
-            ox[s:e] = spare_x[s:e]
-            oy[s:e] = spare_y[s:e]
+            for k in range(s, e):
+                cells[other, k] = spare_cells[k]
+                coords[other, 0, k], coords[other, 1, k] = spare[0, k], spare[1, k]
         starts, codes = new_starts, new_codes
     part = np.empty(n, dtype=np.int64)
     for p in range(len(starts)):
         e = starts[p + 1] if p + 1 < len(starts) else n
         for k in range(starts[p], e):
-            part[cells[0][k]] = codes[p]
+            part[cells[0, k]] = codes[p]
     return part
 
 
