@@ -85,21 +85,25 @@ class _CostCache:
         self.known: dict[int, float] = {}
         self.alive: list = []
 
-    def costs(self, population: list) -> np.ndarray:
+    def costs(self, population: list, last: bool = False) -> np.ndarray:
+        """The population's costs (the unknown ones evaluated, in order of first appearance);
+        `last`: the iteration's last call, which keeps only this population's costs."""
         ids = list(map(id, population))
         known = self.known
-        missing = {i: ind for i, ind in zip(ids, population, strict=True) if i not in known}
-        if missing:
-            values = np.asarray(self.recipe.evaluate(list(missing.values()), self.problem,
-                                                     self.params), dtype=float)
-            known.update(zip(missing, values.tolist(), strict=True))
-        self.alive.append(population)  # keep objects alive so their ids stay unique
-        return np.fromiter(map(known.__getitem__, ids), dtype=float, count=len(ids))
-
-    def reset(self, population: list) -> None:
-        keep = {id(ind): self.known[id(ind)] for ind in population if id(ind) in self.known}
-        self.known = keep
-        self.alive = [population]
+        values = list(map(known.get, ids))
+        if None in values:
+            missing = {i: ind for i, ind, v in zip(ids, population, values, strict=True)
+                       if v is None}
+            new = np.asarray(self.recipe.evaluate(list(missing.values()), self.problem,
+                                                  self.params), dtype=float)
+            known.update(zip(missing, new.tolist(), strict=True))
+            values = list(map(known.__getitem__, ids))
+        if last:
+            self.known = dict(zip(ids, values, strict=True))
+            self.alive = [population]
+        else:
+            self.alive.append(population)  # keep objects alive so their ids stay unique
+        return np.array(values, dtype=float)
 
 
 def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
@@ -121,7 +125,7 @@ def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
         elite_index = int(np.argmin(costs))
         elite = population[elite_index]
         rest = population[:elite_index] + population[elite_index + 1:]
-        rest_costs = np.delete(costs, elite_index)
+        rest_costs = np.concatenate((costs[:elite_index], costs[elite_index + 1:]))
         for k, step in enumerate(recipe.steps):
             if not rest:
                 break
@@ -130,8 +134,7 @@ def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
             if k < last:  # the last step's costs come with the whole population's below
                 rest_costs = cache.costs(rest)
         population = [elite, *rest]
-        costs = cache.costs(population)
-        cache.reset(population)
+        costs = cache.costs(population, last=True)
         best_index = int(np.argmin(costs))
         history.append(float(costs[best_index]))
         if on_iteration is not None:

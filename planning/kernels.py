@@ -442,31 +442,129 @@ def _room(out, n, need):
 
 
 @njit(cache=True)
-def chains(pred, rows, a, b):
-    """Per pair k: the path a[k] → b[k] of the predecessor row pred[rows[k]] of a search from
-    a[k] (`planning.gridgraph.walk`); joined, each pair's end index and whether b[k] was
-    reached."""
+def _heap_push(keys, cells, size, key, cell):
+    """Push (key, cell) on the binary heap keys/cells[:size] (room for one more); the heap's
+    top is the smallest key, of equal keys the largest cell (scipy.sparse.csgraph.dijkstra's
+    queue order: a max-heap of (−distance, cell))."""
+    i = size
+    while i > 0:
+        up = (i - 1) // 2
+        if keys[up] < key or (keys[up] == key and cells[up] > cell):
+            break
+        keys[i], cells[i] = keys[up], cells[up]
+        i = up
+    keys[i], cells[i] = key, cell
+
+
+@njit(cache=True)
+def _heap_pop(keys, cells, size):
+    """Remove the top of the heap keys/cells[:size] (see `_heap_push`); size − 1 stays."""
+    size -= 1
+    key, cell = keys[size], cells[size]
+    i = 0
+    while True:
+        c = 2 * i + 1
+        if c >= size:
+            break
+        if c + 1 < size and (keys[c + 1] < keys[c]
+                             or (keys[c + 1] == keys[c] and cells[c + 1] > cells[c])):
+            c += 1
+        if key < keys[c] or (key == keys[c] and cell > cells[c]):
+            break
+        keys[i], cells[i] = keys[c], cells[c]
+        i = c
+    keys[i], cells[i] = key, cell
+
+
+@njit(cache=True)
+def _settle(indptr, indices, weights, keys, cells, size, lim, dist, pred, want, touched,
+            n_touched, remaining):
+    """Dijkstra's loop (`dijkstra_chains`) from the heap keys/cells[:size] until the heap is
+    empty, every wanted cell is settled (``remaining`` 0) or the heap may not have room for
+    the next cell's edges; returns size, n_touched, remaining."""
+    while size > 0 and remaining > 0:
+        v = cells[0]
+        if size + indptr[v + 1] - indptr[v] > len(keys):
+            break
+        d = keys[0]
+        _heap_pop(keys, cells, size)
+        size -= 1
+        if dist[v] < d:
+            continue
+        remaining -= want[v]
+        if remaining == 0:
+            break
+        for e in range(indptr[v], indptr[v + 1]):
+            j = indices[e]
+            nv = d + weights[e]
+            if nv <= lim and dist[j] > nv:
+                if dist[j] == np.inf:
+                    touched[n_touched] = j
+                    n_touched += 1
+                dist[j] = nv
+                pred[j] = v
+                _heap_push(keys, cells, size, nv, j)
+                size += 1
+    return size, n_touched, remaining
+
+
+@njit(cache=True)
+def dijkstra_chains(indptr, indices, weights, a, b, limit, dist, pred, want):
+    """Per pair k the path a[k] → b[k] that ``scipy.sparse.csgraph.dijkstra(graph,
+    indices=a[k], limit=limit[k], return_predecessors=True)`` gives (`planning.gridgraph.walk`
+    of its predecessor row) on the CSR graph (indptr, indices, weights): the same relaxations
+    and the same queue order (`_heap_push`), so the same predecessors, tie-breaks included.
+    Consecutive pairs with the same source and limit share one search, which stops once all
+    their targets are settled (a settled cell's chain no longer changes). Joined, each pair's
+    end index and whether b[k] was reached. ``dist`` (inf), ``pred`` (−1) and ``want`` (0):
+    one per cell, left so."""
     count = len(a)
     ends = np.empty(count, dtype=np.int64)
     found = np.zeros(count, dtype=np.bool_)
     out = np.empty(1024, dtype=np.int64)
+    keys = np.empty(1024)
+    cells = np.empty(1024, dtype=np.int64)
+    touched = np.empty(len(dist), dtype=np.int64)
     n = 0
-    for k in range(count):
-        row = pred[rows[k]]
-        if b[k] == a[k] or row[b[k]] >= 0:
-            found[k] = True
-            m = 1
+    k0 = 0
+    while k0 < count:
+        src, lim = a[k0], limit[k0]
+        k1 = k0
+        while k1 < count and a[k1] == src and limit[k1] == lim:
+            want[b[k1]] += 1
+            k1 += 1
+        dist[src] = 0.0
+        touched[0] = src
+        keys[0], cells[0] = 0.0, src
+        size, n_touched, remaining = 1, 1, k1 - k0
+        while True:
+            size, n_touched, remaining = _settle(indptr, indices, weights, keys, cells, size,
+                                                 lim, dist, pred, want, touched, n_touched,
+                                                 remaining)
+            if size == 0 or remaining == 0:
+                break
+            keys = np.concatenate((keys, np.empty(len(keys))))
+            cells = np.concatenate((cells, np.empty(len(cells), dtype=np.int64)))
+        for k in range(k0, k1):
             x = b[k]
-            while row[x] >= 0:
-                x = row[x]
-                m += 1
-            out = _room(out, n, m)
-            x = b[k]
-            for j in range(m - 1, -1, -1):
-                out[n + j] = x
-                x = row[x]
-            n += m
-        ends[k] = n
+            if x == src or pred[x] >= 0:
+                found[k] = True
+                m = 1
+                while pred[x] >= 0:
+                    x = pred[x]
+                    m += 1
+                out = _room(out, n, m)
+                x = b[k]
+                for j in range(m - 1, -1, -1):
+                    out[n + j] = x
+                    x = pred[x]
+                n += m
+            ends[k] = n
+            want[b[k]] = 0
+        for t in range(n_touched):
+            dist[touched[t]] = np.inf
+            pred[touched[t]] = -1
+        k0 = k1
     return out[:n], ends, found
 
 

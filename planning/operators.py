@@ -62,8 +62,9 @@ GRAPH_SLACK = 4.0
 GRAPH_WORK = 2**21
 #: ... but at least this many exact connections, however large the grid
 GRAPH_MIN_EXACT = 16
-#: sources per multi-source Dijkstra call: at most GRAPH_CHUNK, fewer on grids above
-#: GRAPH_CHUNK_CELLS / GRAPH_CHUNK cells (the predecessor rows take chunk × cells memory)
+#: pairs (by growing gap) that share one search limit: at most GRAPH_CHUNK, fewer on grids
+#: above GRAPH_CHUNK_CELLS / GRAPH_CHUNK cells (once the memory of the predecessor rows of one
+#: multi-source scipy call; it fixes which connections are found)
 GRAPH_CHUNK = 64
 GRAPH_CHUNK_CELLS = 2**20
 #: the mutation's intermediate cell is drawn from the two nodes' bounding box grown by this
@@ -217,32 +218,31 @@ def _bridge(jobs, problem, rng, attempts: int) -> list:
 # --- initialization (section 3.1) -------------------------------------------------------------
 def _graph_pieces(pairs, problem, rng) -> list:
     """Grid-graph connections a→b for interpolations that keep failing (deep concave
-    obstacles). The shortest connection (scipy csgraph Dijkstra from a, sources in chunks,
-    each search first limited to `GRAPH_LIMIT` times the chunk's largest gap) for as many
-    sources as about `GRAPH_WORK` cells of search allow; the rest through the shortest-path
-    tree of one random root cell (a → c → b, c the nearest common ancestor; the root is
-    random so the fallback carries no knowledge of the route start → goal)."""
+    obstacles). The shortest connection (Dijkstra from a, as scipy's csgraph gives it:
+    `planning.kernels.dijkstra_chains`, each search limited to `GRAPH_LIMIT` times the largest
+    gap of its chunk of sources) for as many sources as about `GRAPH_WORK` cells of search
+    allow; the rest through the shortest-path tree of one random root cell (a → c → b, c the
+    nearest common ancestor; the root is random so the fallback carries no knowledge of the
+    route start → goal)."""
     grid = problem.grid
     out = [None] * len(pairs)
     ab = np.array(pairs, dtype=np.int64).reshape(-1, 2)
-    gaps = np.abs(grid.coords[ab[:, 0]] - grid.coords[ab[:, 1]]).max(axis=1).tolist()
+    gaps = np.abs(grid.coords[ab[:, 0]] - grid.coords[ab[:, 1]]).max(axis=1)
     chunk = int(min(GRAPH_CHUNK, max(1, GRAPH_CHUNK_CELLS // grid.size)))
     exact = np.argsort(gaps, kind="stable")[:max(GRAPH_MIN_EXACT, GRAPH_WORK // grid.size)]
-    exact = exact.tolist()
-    for c0 in range(0, len(exact), chunk):
-        part = exact[c0:c0 + chunk]
-        sources = sorted({pairs[k][0] for k in part})
-        row = {a: r for r, a in enumerate(sources)}
-        limit = GRAPH_LIMIT * max(gaps[k] for k in part) + GRAPH_SLACK
-        _, pred = dijkstra(problem.grid_graph(), directed=True, indices=sources,
-                           return_predecessors=True, limit=limit)
-        pred = pred.reshape(len(sources), -1)
-        a = np.array([pairs[k][0] for k in part], dtype=np.int64)
-        b = np.array([pairs[k][1] for k in part], dtype=np.int64)
-        rows = np.array([row[v] for v in a.tolist()], dtype=np.int64)
-        cells, ends, found = kernels.chains(pred, rows, a, b)
-        for k, piece in zip(part, _views(cells, ends, found), strict=True):
-            out[k] = piece
+    # each chunk's pairs by source (one search each), with the chunk's limit
+    part = np.arange(len(exact)) // chunk
+    limits = (GRAPH_LIMIT * np.maximum.reduceat(gaps[exact], np.arange(0, len(exact), chunk))
+              + GRAPH_SLACK)[part] if len(exact) else np.zeros(0)
+    order = np.lexsort((ab[exact, 0], part))
+    exact, limits = exact[order], limits[order]
+    graph = problem.grid_graph()
+    cells, ends, found = kernels.dijkstra_chains(
+        graph.indptr, graph.indices, graph.data, ab[exact, 0], ab[exact, 1], limits,
+        np.full(grid.size, np.inf), np.full(grid.size, -1, dtype=np.int64),
+        np.zeros(grid.size, dtype=np.int64))
+    for k, piece in zip(exact.tolist(), _views(cells, ends, found), strict=True):
+        out[k] = piece
     rest = [k for k in range(len(pairs)) if out[k] is None]
     if not rest:
         return out

@@ -191,16 +191,27 @@ def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims):
         assert cells[lo:hi].tolist() == up[:where[down[-1]]] + down[::-1]
         lo = hi
     sources = np.unique(free[rng.integers(len(free), size=4)])
-    _, rows_pred = dijkstra(graph, directed=True, indices=sources, return_predecessors=True,
-                            limit=6.0)
-    rows = rng.integers(len(sources), size=20)
-    b = free[rng.integers(len(free), size=20)]
-    b[:3] = sources[rows[:3]]
-    cells, ends, found = kernels.chains(rows_pred, rows, sources[rows], b)
+    limits = np.array([6.0, 4.5, 1e9])
+    _, rows_pred = dijkstra(graph, directed=True, indices=np.repeat(sources, len(limits)),
+                            return_predecessors=True, limit=6.0)
+    for i, limit in enumerate(limits):
+        _, part = dijkstra(graph, directed=True, indices=sources, return_predecessors=True,
+                           limit=limit)
+        rows_pred[i::len(limits)] = part
+    # pairs grouped by (source, limit), as `_graph_pieces` sorts them; targets repeat
+    rows = np.sort(rng.integers(len(rows_pred), size=30))
+    a = np.repeat(sources, len(limits))[rows]
+    b = free[rng.integers(len(free), size=30)]
+    b[:3] = a[:3]
+    b[10:13] = b[9]
+    cells, ends, found = kernels.dijkstra_chains(
+        graph.indptr, graph.indices, graph.data, a, b, limits[rows % len(limits)],
+        np.full(grid.size, np.inf), np.full(grid.size, -1, dtype=np.int64),
+        np.zeros(grid.size, dtype=np.int64))
     lo = 0
-    for r, y, hi, ok in zip(rows.tolist(), b.tolist(), ends.tolist(), found.tolist(),
-                            strict=True):
-        want = gridgraph.walk(rows_pred[r], int(sources[r]), y)
+    for r, x, y, hi, ok in zip(rows.tolist(), a.tolist(), b.tolist(), ends.tolist(),
+                               found.tolist(), strict=True):
+        want = gridgraph.walk(rows_pred[r], x, y)
         assert ok == (want is not None)
         assert cells[lo:hi].tolist() == ([] if want is None else want.tolist())
         lo = hi
