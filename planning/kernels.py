@@ -17,6 +17,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: pieces up to this many nodes are put in order by insertion sort (`_assemble`)
+SMALL_SORT = 64
+
 
 @njit(cache=True)
 def window(ndim, low, top):
@@ -281,8 +284,16 @@ def _assemble(nodes, starts, sizes, alive, cells, owners, keys):
         keys[lv] = keys[lv][:0]
     for s in range(count):
         a = ends[s] - counts[s]
-        if ends[s] - a > 1:
+        if ends[s] - a > SMALL_SORT:
             out[a:ends[s]] = out[a:ends[s]][np.argsort(order_key[a:ends[s]])]
+            continue
+        for i in range(a + 1, ends[s]):  # insertion sort (the keys are distinct)
+            key, cell = order_key[i], out[i]
+            j = i - 1
+            while j >= a and order_key[j] > key:
+                order_key[j + 1], out[j + 1] = order_key[j], out[j]
+                j -= 1
+            order_key[j + 1], out[j + 1] = key, cell
     return out, ends
 
 
@@ -349,27 +360,32 @@ def interpolate_kernel(nodes, sizes, budgets, coords, blocked, depth, shape, str
 # --- checks and loop removal of many paths (no random draws) -----------------------------------
 @njit(cache=True)
 def valid_kernel(cat, ends, start, goal, coords, blocked, move_ok, pow3, check_moves):
-    """Per path (nodes cat[ends[k-1]:ends[k]]): at least two nodes, from start to goal, every
-    move to a neighbour (Eq. 2) the clearance table ``move_ok`` allows, no blocked cell."""
+    """Per path (nodes cat[ends[k-1]:ends[k]]): at least two nodes, from start to goal, no
+    blocked cell, every move to a neighbour (Eq. 2) the clearance table ``move_ok`` allows."""
     count = len(ends)
+    ndim = coords.shape[1]
     ok = np.zeros(count, dtype=np.bool_)
     a = 0
     for s in range(count):
         b = ends[s]
         good = b - a >= 2 and cat[a] == start and cat[b - 1] == goal
-        for i in range(a, b):
-            if not good:
-                break
-            if blocked[cat[i]]:
-                good = False
-            elif i + 1 < b:
+        if good:
+            for i in range(a, b):
+                if blocked[cat[i]]:
+                    good = False
+                    break
+        if good:
+            for i in range(a, b - 1):
+                x, y = cat[i], cat[i + 1]
                 code = 0
-                far = 0
-                for ax in range(coords.shape[1]):
-                    step = coords[cat[i + 1], ax] - coords[cat[i], ax]
-                    far = max(far, abs(step))
-                    code += (min(max(step, -1), 1) + 1) * pow3[ax]
-                good = far == 1 and (not check_moves or move_ok[cat[i], code])
+                far = x == y
+                for ax in range(ndim):
+                    step = coords[y, ax] - coords[x, ax]
+                    far |= step > 1 or step < -1
+                    code += (step + 1) * pow3[ax]
+                if far or (check_moves and not move_ok[x, code]):
+                    good = False
+                    break
         ok[s] = good
         a = b
     return ok
@@ -378,8 +394,9 @@ def valid_kernel(cat, ends, start, goal, coords, blocked, move_ok, pow3, check_m
 @njit(cache=True)
 def cut_loops_kernel(cat, ends, scratch):
     """Loop removal per path: from each node the walk goes on after that cell's last visit
-    (every cycle cut). Returns the cut paths joined, their ends, and which paths changed.
-    ``scratch``: one int64 per cell, all −1 (left so)."""
+    (every cycle cut; a path without a repeated cell is copied). Returns the cut paths
+    joined, their ends, and which paths changed. ``scratch``: one int64 per cell, all −1
+    (left so)."""
     count = len(ends)
     out = np.empty(len(cat), dtype=np.int64)
     out_ends = np.empty(count, dtype=np.int64)
@@ -388,15 +405,20 @@ def cut_loops_kernel(cat, ends, scratch):
     n = 0
     for s in range(count):
         b = ends[s]
+        repeat = False
         for i in range(a, b):
+            repeat |= scratch[cat[i]] >= 0
             scratch[cat[i]] = i
-        i = a
-        while i < b:
-            out[n] = cat[i]
-            n += 1
-            last = scratch[cat[i]]
-            changed[s] |= last != i
-            i = last + 1
+        if repeat:
+            i = a
+            while i < b:
+                out[n] = cat[i]
+                n += 1
+                i = scratch[cat[i]] + 1
+        else:
+            out[n:n + b - a] = cat[a:b]
+            n += b - a
+        changed[s] = repeat
         for i in range(a, b):
             scratch[cat[i]] = -1
         out_ends[s] = n
@@ -478,7 +500,7 @@ def _heap_pop(keys, cells, size):
 
 @njit(cache=True)
 def _settle(indptr, indices, weights, keys, cells, size, lim, dist, pred, want, touched,
-            n_touched, remaining):
+            n_touched, remaining, coords, targets):
     """Dijkstra's loop (`dijkstra_chains`) from the heap keys/cells[:size] until the heap is
     empty, every wanted cell is settled (``remaining`` 0) or the heap may not have room for
     the next cell's edges; returns size, n_touched, remaining."""
@@ -497,7 +519,7 @@ def _settle(indptr, indices, weights, keys, cells, size, lim, dist, pred, want, 
         for e in range(indptr[v], indptr[v + 1]):
             j = indices[e]
             nv = d + weights[e]
-            if nv <= lim and dist[j] > nv:
+            if nv <= lim and dist[j] > nv and _may_reach(coords, j, targets, lim - nv):
                 if dist[j] == np.inf:
                     touched[n_touched] = j
                     n_touched += 1
@@ -509,15 +531,28 @@ def _settle(indptr, indices, weights, keys, cells, size, lim, dist, pred, want, 
 
 
 @njit(cache=True)
-def dijkstra_chains(indptr, indices, weights, a, b, limit, dist, pred, want):
+def _may_reach(coords, j, targets, left):
+    """Some target is within Chebyshev distance `left` (plus a margin) of cell j: only such
+    cells can lie on a shortest path to a target within the limit (every move costs at
+    least 1 and changes each coordinate by at most 1)."""
+    for t in targets:
+        if _cheb(coords, j, t) <= left + 1e-6:
+            return True
+    return False
+
+
+@njit(cache=True)
+def dijkstra_chains(indptr, indices, weights, a, b, limit, dist, pred, want, coords):
     """Per pair k the path a[k] → b[k] that ``scipy.sparse.csgraph.dijkstra(graph,
     indices=a[k], limit=limit[k], return_predecessors=True)`` gives (`planning.gridgraph.walk`
     of its predecessor row) on the CSR graph (indptr, indices, weights): the same relaxations
     and the same queue order (`_heap_push`), so the same predecessors, tie-breaks included.
     Consecutive pairs with the same source and limit share one search, which stops once all
-    their targets are settled (a settled cell's chain no longer changes). Joined, each pair's
-    end index and whether b[k] was reached. ``dist`` (inf), ``pred`` (−1) and ``want`` (0):
-    one per cell, left so."""
+    their targets are settled (a settled cell's chain no longer changes) and never queues a
+    cell too far from every target (`_may_reach`; no such cell precedes a target's chain, so
+    the chains are those of the full search). Joined, each pair's end index and whether b[k]
+    was reached. ``dist`` (inf), ``pred`` (−1) and ``want`` (0): one per cell, left so;
+    ``coords``: 1-based coordinates by cell number."""
     count = len(a)
     ends = np.empty(count, dtype=np.int64)
     found = np.zeros(count, dtype=np.bool_)
@@ -540,7 +575,7 @@ def dijkstra_chains(indptr, indices, weights, a, b, limit, dist, pred, want):
         while True:
             size, n_touched, remaining = _settle(indptr, indices, weights, keys, cells, size,
                                                  lim, dist, pred, want, touched, n_touched,
-                                                 remaining)
+                                                 remaining, coords, b[k0:k1])
             if size == 0 or remaining == 0:
                 break
             keys = np.concatenate((keys, np.empty(len(keys))))

@@ -240,7 +240,7 @@ def _graph_pieces(pairs, problem, rng) -> list:
     cells, ends, found = kernels.dijkstra_chains(
         graph.indptr, graph.indices, graph.data, ab[exact, 0], ab[exact, 1], limits,
         np.full(grid.size, np.inf), np.full(grid.size, -1, dtype=np.int64),
-        np.zeros(grid.size, dtype=np.int64))
+        np.zeros(grid.size, dtype=np.int64), grid.coords)
     for k, piece in zip(exact.tolist(), _views(cells, ends, found), strict=True):
         out[k] = piece
     rest = [k for k in range(len(pairs)) if out[k] is None]

@@ -207,7 +207,7 @@ def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims):
     cells, ends, found = kernels.dijkstra_chains(
         graph.indptr, graph.indices, graph.data, a, b, limits[rows % len(limits)],
         np.full(grid.size, np.inf), np.full(grid.size, -1, dtype=np.int64),
-        np.zeros(grid.size, dtype=np.int64))
+        np.zeros(grid.size, dtype=np.int64), grid.coords)
     lo = 0
     for r, x, y, hi, ok in zip(rows.tolist(), a.tolist(), b.tolist(), ends.tolist(),
                                found.tolist(), strict=True):
