@@ -59,55 +59,48 @@ def _number(c, strides):
 
 @njit(cache=True)
 def _pick(centre, p, q, avoid, depth, offsets, radius, coords, blocked, shape, strides, rng,
-          ok, ring, cell, detour):
+          keys, ring, cell, detour):
     """One midpoint's free cell (or -1): candidates of the window in rings depth, depth + 1,
     not p, q or avoid; the nearest ring; detour p→cell→q within one step of the smallest;
-    the candidate with the largest of one uniform draw per window cell."""
+    the candidate with the largest of one uniform draw per window cell (drawn in window
+    order, for every cell)."""
     ndim = coords.shape[1]
-    width = len(offsets)
     pn = _number(p, strides)
     qn = _number(q, strides)
     best_ring = 2
-    c = np.empty(ndim, dtype=np.int64)
-    for k in range(width):
-        ok[k] = False
+    n = 0
+    for k in range(len(offsets)):
+        key = rng.random()
         r = radius[k] - depth
         if r < 0 or r > 1:
             continue
+        cn = 0
+        dp = 0
+        dq = 0
         inside = True
         for a in range(ndim):
-            c[a] = coords[centre, a] + offsets[k, a]
-            if c[a] < 1 or c[a] > shape[a]:
+            x = coords[centre, a] + offsets[k, a]
+            if x < 1 or x > shape[a]:
                 inside = False
-        if not inside:
+                break
+            cn += (x - 1) * strides[a]
+            dp = max(dp, abs(x - p[a]))
+            dq = max(dq, abs(x - q[a]))
+        if not inside or blocked[cn] or cn == pn or cn == qn or cn == avoid:
             continue
-        cn = _number(c, strides)
-        if blocked[cn] or cn in (pn, qn, avoid):
-            continue
-        ok[k] = True
-        ring[k] = r
-        cell[k] = cn
+        keys[n], ring[n], cell[n], detour[n] = key, r, cn, dp + dq
+        n += 1
         best_ring = min(best_ring, r)
     best_detour = 1 << 30
-    for k in range(width):
-        if ok[k] and ring[k] == best_ring:
-            dp = 0
-            dq = 0
-            for a in range(ndim):
-                x = coords[centre, a] + offsets[k, a]
-                dp = max(dp, abs(x - p[a]))
-                dq = max(dq, abs(x - q[a]))
-            detour[k] = dp + dq
-            best_detour = min(best_detour, dp + dq)
-        else:
-            ok[k] = False
+    for t in range(n):
+        if ring[t] == best_ring:
+            best_detour = min(best_detour, detour[t])
     pick = -1
     best_key = -1.0
-    for k in range(width):
-        key = rng.random()
-        if ok[k] and detour[k] <= best_detour + 1 and key > best_key:
-            best_key = key
-            pick = cell[k]
+    for t in range(n):
+        if ring[t] == best_ring and detour[t] <= best_detour + 1 and keys[t] > best_key:
+            best_key = keys[t]
+            pick = cell[t]
     return pick
 
 
@@ -134,14 +127,14 @@ def free_around_kernel(mid, p, q, avoid, coords, blocked, depth, shape, strides,
     for r in levels:
         offsets, radius = window(ndim, 0 if single else r, r)
         width = len(offsets)
-        ok = np.empty(width, dtype=np.bool_)
+        keys = np.empty(width)
         ring = np.empty(width, dtype=np.int64)
         cell = np.empty(width, dtype=np.int64)
         detour = np.empty(width, dtype=np.int64)
         for i in range(m):
             if single or d[i] == r:
                 out[i] = _pick(mid[i], p[i], q[i], avoid[i], d[i], offsets, radius, coords,
-                               blocked, shape, strides, rng, ok, ring, cell, detour)
+                               blocked, shape, strides, rng, keys, ring, cell, detour)
     return out
 
 
