@@ -492,16 +492,18 @@ def _heap_pop(keys, cells, size):
 
 
 @njit(cache=True)
-def _settle(indptr, indices, weights, keys, cells, size, lim, dist, pred, want, touched,
-            n_touched, remaining, coords, targets):
-    """Dijkstra's loop (`dijkstra_chains`) from the heap keys/cells[:size] until the heap is
-    empty, every wanted cell is settled (``remaining`` 0) or the heap may not have room for
-    the next cell's edges; returns size, n_touched, remaining."""
-    while size > 0 and remaining > 0:
-        v = cells[0]
-        if size + indptr[v + 1] - indptr[v] > len(keys):
+def _settle(keys, cells, size, lim, dist, pred, want, touched, n_touched, remaining, targets,
+            prune, coords, blocked, move_ok, check_moves, hi, offsets, moves, codes, lengths):
+    """Dijkstra's loop (`dijkstra_chains`) on the grid graph (the moves `moves`, cell-number
+    `offsets`, move `codes` and `lengths` between unblocked cells that ``move_ok`` allows) from
+    the heap keys/cells[:size] until the heap is empty, ``remaining`` wanted cells are settled
+    or the heap may not have room for the next cell's moves; returns size, n_touched,
+    remaining."""
+    ndim = coords.shape[1]
+    while size > 0 and remaining != 0:
+        if size + len(offsets) > len(keys):
             break
-        d = keys[0]
+        d, v = keys[0], cells[0]
         _heap_pop(keys, cells, size)
         size -= 1
         if dist[v] < d:
@@ -509,10 +511,21 @@ def _settle(indptr, indices, weights, keys, cells, size, lim, dist, pred, want, 
         remaining -= want[v]
         if remaining == 0:
             break
-        for e in range(indptr[v], indptr[v + 1]):
-            j = indices[e]
-            nv = d + weights[e]
-            if nv <= lim and dist[j] > nv and _may_reach(coords, j, targets, lim - nv):
+        for m in range(len(offsets)):
+            inside = True
+            for ax in range(ndim):
+                x = coords[v, ax] + moves[m, ax]
+                if x < 1 or x > hi[ax]:
+                    inside = False
+                    break
+            if not inside:
+                continue
+            j = v + offsets[m]
+            if blocked[j] or (check_moves and not move_ok[v, codes[m]]):
+                continue
+            nv = d + lengths[m]
+            if nv <= lim and dist[j] > nv and (not prune
+                                               or _may_reach(coords, j, targets, lim - nv)):
                 if dist[j] == np.inf:
                     touched[n_touched] = j
                     n_touched += 1
@@ -535,17 +548,37 @@ def _may_reach(coords, j, targets, left):
 
 
 @njit(cache=True)
-def dijkstra_chains(indptr, indices, weights, a, b, limit, dist, pred, want, coords):
+def _search(src, lim, remaining, targets, prune, dist, pred, want, touched, keys, cells,
+            coords, blocked, move_ok, check_moves, hi, offsets, moves, codes, lengths):
+    """One search from `src` (`_settle`, the heap grown as needed); returns the heap arrays
+    and the number of cells touched (listed in `touched`)."""
+    dist[src] = 0.0
+    touched[0] = src
+    keys[0], cells[0] = 0.0, src
+    size, n_touched = 1, 1
+    while True:
+        size, n_touched, remaining = _settle(
+            keys, cells, size, lim, dist, pred, want, touched, n_touched, remaining, targets,
+            prune, coords, blocked, move_ok, check_moves, hi, offsets, moves, codes, lengths)
+        if size == 0 or remaining == 0:
+            return keys, cells, n_touched
+        keys = np.concatenate((keys, np.empty(len(keys))))
+        cells = np.concatenate((cells, np.empty(len(cells), dtype=np.int64)))
+
+
+@njit(cache=True)
+def dijkstra_chains(a, b, limit, coords, blocked, move_ok, check_moves, hi, offsets, moves,
+                    codes, lengths, dist, pred, want):
     """Per pair k the path a[k] → b[k] that ``scipy.sparse.csgraph.dijkstra(graph,
     indices=a[k], limit=limit[k], return_predecessors=True)`` gives (`planning.gridgraph.walk`
-    of its predecessor row) on the CSR graph (indptr, indices, weights): the same relaxations
-    and the same queue order (`_heap_push`), so the same predecessors, tie-breaks included.
-    Consecutive pairs with the same source and limit share one search, which stops once all
-    their targets are settled (a settled cell's chain no longer changes) and never queues a
-    cell too far from every target (`_may_reach`; no such cell precedes a target's chain, so
-    the chains are those of the full search). Joined, each pair's end index and whether b[k]
-    was reached. ``dist`` (inf), ``pred`` (−1) and ``want`` (0): one per cell, left so;
-    ``coords``: 1-based coordinates by cell number."""
+    of its predecessor row) on the grid graph of the unblocked cells (`_settle`; the graph of
+    `planning.exact.mask_graph`): the same relaxations and the same queue order
+    (`_heap_push`), so the same predecessors, tie-breaks included. Consecutive pairs with the
+    same source and limit share one search, which stops once all their targets are settled
+    (a settled cell's chain no longer changes) and never queues a cell too far from every
+    target (`_may_reach`; no such cell precedes a target's chain, so the chains are those of
+    the full search). Joined, each pair's end index and whether b[k] was reached. ``dist``
+    (inf), ``pred`` (−1) and ``want`` (0): one per cell, left so."""
     count = len(a)
     ends = np.empty(count, dtype=np.int64)
     found = np.zeros(count, dtype=np.bool_)
@@ -561,18 +594,9 @@ def dijkstra_chains(indptr, indices, weights, a, b, limit, dist, pred, want, coo
         while k1 < count and a[k1] == src and limit[k1] == lim:
             want[b[k1]] += 1
             k1 += 1
-        dist[src] = 0.0
-        touched[0] = src
-        keys[0], cells[0] = 0.0, src
-        size, n_touched, remaining = 1, 1, k1 - k0
-        while True:
-            size, n_touched, remaining = _settle(indptr, indices, weights, keys, cells, size,
-                                                 lim, dist, pred, want, touched, n_touched,
-                                                 remaining, coords, b[k0:k1])
-            if size == 0 or remaining == 0:
-                break
-            keys = np.concatenate((keys, np.empty(len(keys))))
-            cells = np.concatenate((cells, np.empty(len(cells), dtype=np.int64)))
+        keys, cells, n_touched = _search(src, lim, k1 - k0, b[k0:k1], True, dist, pred, want,
+                                         touched, keys, cells, coords, blocked, move_ok,
+                                         check_moves, hi, offsets, moves, codes, lengths)
         for k in range(k0, k1):
             x = b[k]
             if x == src or pred[x] >= 0:
@@ -594,6 +618,21 @@ def dijkstra_chains(indptr, indices, weights, a, b, limit, dist, pred, want, coo
             pred[touched[t]] = -1
         k0 = k1
     return out[:n], ends, found
+
+
+@njit(cache=True)
+def dijkstra_tree(root, coords, blocked, move_ok, check_moves, hi, offsets, moves, codes,
+                  lengths):
+    """The predecessors of the full search from `root` on the grid graph of the unblocked
+    cells (as `dijkstra_chains`, scipy's): −1 at the root and at the cells not reached."""
+    size = len(blocked)
+    dist = np.full(size, np.inf)
+    pred = np.full(size, -1, dtype=np.int64)
+    _search(root, np.inf, -1, np.zeros(0, dtype=np.int64), False, dist, pred,
+            np.zeros(size, dtype=np.int64), np.empty(size, dtype=np.int64), np.empty(1024),
+            np.empty(1024, dtype=np.int64), coords, blocked, move_ok, check_moves, hi, offsets,
+            moves, codes, lengths)
+    return pred
 
 
 @njit(cache=True)

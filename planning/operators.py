@@ -23,7 +23,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
-from scipy.sparse.csgraph import dijkstra
 
 from pierpath.ground.lazy import lazy_module
 from planning import paths as paths_module
@@ -134,20 +133,18 @@ def splice(*parts) -> np.ndarray:
 def _joined_population(paths):
     """The paths joined (`planning.paths.joined`), each one's start and end index."""
     cat, ends = joined(paths)
-    starts = np.empty_like(ends)
-    starts[:1] = 0
-    starts[1:] = ends[:-1]
-    return cat, starts, ends
+    return cat, np.concatenate((_ZERO, ends[:-1]))[:len(ends)], ends
+
+
+_ZERO = np.zeros(1, dtype=np.int64)
 
 
 def _views(out, ends, ok) -> list:
     """Read-only views of the joined paths out[ends[c-1]:ends[c]]; None where not ok."""
     out.flags.writeable = False
-    views, lo = [], 0
-    for hi, good in zip(ends.tolist(), ok.tolist(), strict=True):
-        views.append(out[lo:hi] if good else None)
-        lo = hi
-    return views
+    ends = ends.tolist()
+    return [out[lo:hi] if good else None
+            for lo, hi, good in zip([0, *ends][:-1], ends, ok.tolist(), strict=True)]
 
 
 def _splice_many(src, seg_lo, seg_hi, problem) -> list:
@@ -236,11 +233,9 @@ def _graph_pieces(pairs, problem, rng) -> list:
               + GRAPH_SLACK)[part] if len(exact) else np.zeros(0)
     order = np.lexsort((ab[exact, 0], part))
     exact, limits = exact[order], limits[order]
-    graph = problem.grid_graph()
     cells, ends, found = kernels.dijkstra_chains(
-        graph.indptr, graph.indices, graph.data, ab[exact, 0], ab[exact, 1], limits,
-        np.full(grid.size, np.inf), np.full(grid.size, -1, dtype=np.int64),
-        np.zeros(grid.size, dtype=np.int64), grid.coords)
+        ab[exact, 0], ab[exact, 1], limits, *grid.search_tables, np.full(grid.size, np.inf),
+        np.full(grid.size, -1, dtype=np.int64), np.zeros(grid.size, dtype=np.int64))
     for k, piece in zip(exact.tolist(), _views(cells, ends, found), strict=True):
         out[k] = piece
     rest = [k for k in range(len(pairs)) if out[k] is None]
@@ -248,8 +243,7 @@ def _graph_pieces(pairs, problem, rng) -> list:
         return out
     free = np.flatnonzero(~grid.blocked)
     root = int(free[rng.integers(len(free))])
-    _, pred = dijkstra(problem.grid_graph(), directed=True, indices=root,
-                       return_predecessors=True)
+    pred = kernels.dijkstra_tree(root, *grid.search_tables)
     a = np.array([pairs[k][0] for k in rest], dtype=np.int64)
     b = np.array([pairs[k][1] for k in rest], dtype=np.int64)
     cells, ends = kernels.tree_paths(pred, a, b, np.full(grid.size, -1, dtype=np.int64))
@@ -463,7 +457,9 @@ def path_costs(paths, problem, weights, flow_penalty: float = 0.0) -> np.ndarray
     w1, w2 = weights
     flow = flow_penalty > 0 and problem.flow_aware
     length, smooth, bad = path_terms(paths, problem, smooth=w2 != 0, flow=flow)
-    return w1 * length + w2 * smooth + flow_penalty * bad
+    cost = w1 * length + w2 * smooth
+    # flow-blind: no penalty term (adding 0·bad = +0.0 to the non-negative costs is a no-op)
+    return cost + flow_penalty * bad if flow else cost
 
 
 # --- migration (Eqs. 4 and 8) -----------------------------------------------------------------

@@ -27,6 +27,7 @@ from planning.gridgraph import (
     box_corners,
     check_clearance,
     clearance_table,
+    move_lengths,
     moves,
     staircases,
     turn_costs,
@@ -91,6 +92,15 @@ class Grid:
         self.check_moves = self.move_ok is not None
         self.move_table = self.move_ok if self.check_moves else _NO_TABLE
         self._routes: dict = {}
+
+    @functools.cached_property
+    def search_tables(self) -> tuple:
+        """What the grid-graph searches of `planning.kernels` (`dijkstra_chains`,
+        `dijkstra_tree`) take: the grid graph of the unblocked cells by the moves the
+        clearance rule allows, each move's cell-number offset, code and length (Eq. 6's)."""
+        steps = self.moves
+        return (self.coords, self.blocked, self.move_table, self.check_moves, self.hi,
+                steps @ self.strides, steps, self.code(steps), move_lengths(self.ndim))
 
     # --- conversions -------------------------------------------------------------------------
     def number(self, coords) -> np.ndarray:

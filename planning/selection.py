@@ -64,10 +64,13 @@ def migration_pairs(costs, params, rng) -> list[tuple[int, int]]:
     weights[np.arange(len(movers)), movers] = 0.0
     totals = weights.sum(axis=1)
     spin = totals > 0
-    cumulative = np.cumsum(weights[spin], axis=1) / totals[spin, None]
-    draws = rng.random(int(spin.sum()))
+    if not spin.all():
+        weights, totals, movers = weights[spin], totals[spin], movers[spin]
+    cumulative = np.cumsum(weights, axis=1)
+    cumulative /= totals[:, None]
+    draws = rng.random(len(movers))
     picks = np.minimum((cumulative <= draws[:, None]).sum(axis=1), n - 1)
-    return list(zip(movers[spin].tolist(), picks.tolist(), strict=True))
+    return list(zip(movers.tolist(), picks.tolist(), strict=True))
 
 
 def random_pairs(indices, rng) -> list[tuple[int, int]]:

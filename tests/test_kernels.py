@@ -166,20 +166,23 @@ def test_path_kernels_equal_the_array_formulation(seed, dims, clearance):
 
 
 @settings(max_examples=20, deadline=None)
-@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(15, 15), (6, 7, 5)]))
-def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims):
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(15, 15), (6, 7, 5)]),
+       clearance=st.sampled_from(gridgraph.CLEARANCES))
+def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims, clearance):
     from scipy.sparse.csgraph import dijkstra
 
     rng = np.random.default_rng(seed)
-    grid = block_grid(seed, dims, 0.25)
-    free_mask = ~grid.blocked.reshape(dims, order="F")
-    graph = gridgraph.grid_edges(free_mask).graph()
+    free_mask = ~block_grid(seed, dims, 0.25).blocked.reshape(dims, order="F")
+    grid = paths.Grid(~free_mask, clearance)
+    graph = gridgraph.grid_edges(free_mask, clearance).graph()
     free = np.flatnonzero(~grid.blocked)
     root = int(free[0])
     _, pred = dijkstra(graph, directed=True, indices=root, return_predecessors=True)
     reach = free[(pred[free] >= 0) | (free == root)]
     a = reach[rng.integers(len(reach), size=20)]
     b = reach[rng.integers(len(reach), size=20)]
+    tree = kernels.dijkstra_tree(root, *grid.search_tables)
+    assert np.array_equal(np.maximum(tree, -1), np.maximum(pred, -1))
     cells, ends = kernels.tree_paths(pred, a, b, np.full(grid.size, -1, dtype=np.int64))
     lo = 0
     for x, y, hi in zip(a.tolist(), b.tolist(), ends.tolist(), strict=True):
@@ -205,9 +208,8 @@ def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims):
     b[:3] = a[:3]
     b[10:13] = b[9]
     cells, ends, found = kernels.dijkstra_chains(
-        graph.indptr, graph.indices, graph.data, a, b, limits[rows % len(limits)],
-        np.full(grid.size, np.inf), np.full(grid.size, -1, dtype=np.int64),
-        np.zeros(grid.size, dtype=np.int64), grid.coords)
+        a, b, limits[rows % len(limits)], *grid.search_tables, np.full(grid.size, np.inf),
+        np.full(grid.size, -1, dtype=np.int64), np.zeros(grid.size, dtype=np.int64))
     lo = 0
     for r, x, y, hi, ok in zip(rows.tolist(), a.tolist(), b.tolist(), ends.tolist(),
                                found.tolist(), strict=True):
