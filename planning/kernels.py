@@ -511,15 +511,17 @@ def _settle(keys, cells, size, lim, dist, pred, want, touched, n_touched, remain
         remaining -= want[v]
         if remaining == 0:
             break
+        interior = True
+        for ax in range(ndim):
+            interior &= 1 < coords[v, ax] < hi[ax]
         for m in range(len(offsets)):
-            inside = True
-            for ax in range(ndim):
-                x = coords[v, ax] + moves[m, ax]
-                if x < 1 or x > hi[ax]:
-                    inside = False
-                    break
-            if not inside:
-                continue
+            if not interior:
+                inside = True
+                for ax in range(ndim):
+                    x = coords[v, ax] + moves[m, ax]
+                    inside &= 1 <= x <= hi[ax]
+                if not inside:
+                    continue
             j = v + offsets[m]
             if blocked[j] or (check_moves and not move_ok[v, codes[m]]):
                 continue
@@ -538,11 +540,18 @@ def _settle(keys, cells, size, lim, dist, pred, want, touched, n_touched, remain
 
 @njit(cache=True)
 def _may_reach(coords, j, targets, left):
-    """Some target is within Chebyshev distance `left` (plus a margin) of cell j: only such
-    cells can lie on a shortest path to a target within the limit (every move costs at
-    least 1 and changes each coordinate by at most 1)."""
+    """Some target is within `left` (plus a margin) of cell j by the octile distance (the
+    shortest path on an obstacle-free grid, Σ_k (√k − √(k−1))·|Δ|_(k) over the axes' |Δ| in
+    descending order: a consistent lower bound): only such cells can lie on a shortest path
+    to a target within the limit."""
+    ndim = coords.shape[1]
     for t in targets:
-        if _cheb(coords, j, t) <= left + 1e-6:
+        d0 = abs(coords[t, 0] - coords[j, 0])
+        d1 = abs(coords[t, 1] - coords[j, 1])
+        d2 = abs(coords[t, 2] - coords[j, 2]) if ndim == 3 else 0
+        top, low = max(d0, d1, d2), min(d0, d1, d2)
+        # √2 − 1 and √3 − √2, rounded down
+        if top + 0.4142135623 * (d0 + d1 + d2 - top - low) + 0.3178372451 * low <= left + 1e-6:
             return True
     return False
 
