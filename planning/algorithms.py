@@ -253,14 +253,13 @@ class PathProblem:
         the goal's layer, in order from start to goal."""
         axis = self.layer_axis
         s, g = self.start[axis], self.goal[axis]
+        # every reachable cell in the order of np.argwhere, then grouped by layer (stable)
+        cells = np.argwhere(self._component) + 1
+        cells = cells[np.argsort(cells[:, axis], kind="stable")]
+        values, first = np.unique(cells[:, axis], return_index=True)
+        groups = dict(zip(values.tolist(), np.split(cells, first[1:]), strict=True))
         step = 1 if g > s else -1
-        out = []
-        for value in range(s + step, g, step):
-            # the layer's cells in the order of np.argwhere over the whole grid
-            rest = np.argwhere(np.take(self._component, value - 1, axis=axis)) + 1
-            if len(rest):
-                out.append(np.insert(rest, axis, value, axis=1))
-        return out
+        return [groups[v] for v in range(s + step, g, step) if v in groups]
 
     @functools.cached_property
     def grid(self) -> Grid:

@@ -90,20 +90,20 @@ class _CostCache:
         `last`: the iteration's last call, which keeps only this population's costs."""
         ids = list(map(id, population))
         known = self.known
-        values = list(map(known.get, ids))
-        if None in values:
-            missing = {i: ind for i, ind, v in zip(ids, population, values, strict=True)
-                       if v is None}
+        try:
+            values = np.fromiter(map(known.__getitem__, ids), dtype=float, count=len(ids))
+        except KeyError:
+            missing = {i: ind for i, ind in zip(ids, population, strict=True) if i not in known}
             new = np.asarray(self.recipe.evaluate(list(missing.values()), self.problem,
                                                   self.params), dtype=float)
             known.update(zip(missing, new.tolist(), strict=True))
-            values = list(map(known.__getitem__, ids))
+            values = np.fromiter(map(known.__getitem__, ids), dtype=float, count=len(ids))
         if last:
-            self.known = dict(zip(ids, values, strict=True))
+            self.known = dict(zip(ids, values.tolist(), strict=True))
             self.alive = [population]
         else:
             self.alive.append(population)  # keep objects alive so their ids stay unique
-        return np.array(values, dtype=float)
+        return values
 
 
 def evolve(recipe: Recipe, problem, params, rng: np.random.Generator,
