@@ -29,7 +29,7 @@ from scipy import sparse
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning import gridgraph
+from planning import costs, gridgraph
 from planning import operators as op
 from planning.checks import DEFAULT_WEIGHTS, check_task
 from planning.evolution import Recipe, evolve, first_settled, first_within
@@ -277,7 +277,11 @@ class PathProblem:
     @functools.cached_property
     def layer_cells(self) -> list[np.ndarray]:
         """`layers` as cell numbers."""
-        return [self.gridmap.number(layer) for layer in self.layers]
+        layers = self.layers
+        if not layers:
+            return []
+        sizes = np.cumsum([len(layer) for layer in layers])[:-1]
+        return np.split(self.gridmap.number(np.concatenate(layers)), sizes)
 
     @functools.cached_property
     def strong_cells(self) -> np.ndarray:
@@ -469,8 +473,10 @@ def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
     fitness_history, lengths = [], []
 
     def measure(best):
-        score = score_path(problem.gridmap, problem.grid.to_coords(best), problem.weights)
-        return score.fitness, score.length_m
+        # E and D as `score_path` gives them (the same arithmetic), without the rest
+        coords = problem.grid.to_coords(best)
+        length = costs.path_length(coords, problem.gridmap.cell_size)
+        return problem.weights[0] * length + problem.weights[1] * costs.smoothness(coords), length
 
     last: list = [None, None]  # the best reported last and its measure (often unchanged)
 

@@ -527,7 +527,7 @@ def _settle(keys, cells, size, lim, dist, pred, want, touched, n_touched, remain
                 continue
             nv = d + lengths[m]
             if nv <= lim and dist[j] > nv and (not prune
-                                               or _may_reach(coords, j, targets, lim - nv)):
+                                               or _may_reach(coords, j, nv, targets, lim, dist)):
                 if dist[j] == np.inf:
                     touched[n_touched] = j
                     n_touched += 1
@@ -539,11 +539,13 @@ def _settle(keys, cells, size, lim, dist, pred, want, touched, n_touched, remain
 
 
 @njit(cache=True)
-def _may_reach(coords, j, targets, left):
-    """Some target is within `left` (plus a margin) of cell j by the octile distance (the
-    shortest path on an obstacle-free grid, Σ_k (√k − √(k−1))·|Δ|_(k) over the axes' |Δ| in
-    descending order: a consistent lower bound): only such cells can lie on a shortest path
-    to a target within the limit."""
+def _may_reach(coords, j, nv, targets, lim, dist):
+    """Cell j, reached at distance nv, may lie on a shortest path to some target within the
+    limit and within that target's distance found so far: nv plus the octile distance to
+    the target (the shortest path on an obstacle-free grid, Σ_k (√k − √(k−1))·|Δ|_(k) over
+    the axes' |Δ| in descending order: a consistent lower bound) is at most that bound, plus
+    a margin. A cell of a target's chain always may (consistency), and so may every cell
+    that reaches a chain cell at its distance, so the chains are the full search's."""
     ndim = coords.shape[1]
     for t in targets:
         d0 = abs(coords[t, 0] - coords[j, 0])
@@ -551,7 +553,8 @@ def _may_reach(coords, j, targets, left):
         d2 = abs(coords[t, 2] - coords[j, 2]) if ndim == 3 else 0
         top, low = max(d0, d1, d2), min(d0, d1, d2)
         # √2 − 1 and √3 − √2, rounded down
-        if top + 0.4142135623 * (d0 + d1 + d2 - top - low) + 0.3178372451 * low <= left + 1e-6:
+        h = top + 0.4142135623 * (d0 + d1 + d2 - top - low) + 0.3178372451 * low
+        if nv + h <= min(lim, dist[t]) + 1e-6:
             return True
     return False
 
@@ -585,8 +588,8 @@ def dijkstra_chains(a, b, limit, coords, blocked, move_ok, check_moves, hi, offs
     (`_heap_push`), so the same predecessors, tie-breaks included. Consecutive pairs with the
     same source and limit share one search, which stops once all their targets are settled
     (a settled cell's chain no longer changes) and never queues a cell too far from every
-    target (`_may_reach`; no such cell precedes a target's chain, so the chains are those of
-    the full search). Joined, each pair's end index and whether b[k] was reached. ``dist``
+    target (`_may_reach`, A*'s bound on Dijkstra's order: the chains are those of the full
+    search). Joined, each pair's end index and whether b[k] was reached. ``dist``
     (inf), ``pred`` (−1) and ``want`` (0): one per cell, left so."""
     count = len(a)
     ends = np.empty(count, dtype=np.int64)
