@@ -184,8 +184,8 @@ def _cross(paths, first, second, both: bool, problem, rng):
 def _bridge(jobs, problem, rng, attempts: int) -> list:
     """Join a random front segment of one path to a random back segment of another by Eq. 3
     interpolation: for each job (front, back) the child front[:i] + (front[i] → back[j]) +
-    back[j+1:], up to `attempts` random (i, j) draws (tried in growing batches); None where
-    every draw failed."""
+    back[j+1:], up to `attempts` random (i, j) draws (tried in growing batches, each batch's
+    seeds interpolated together, `interpolate_chunks`); None where every draw failed."""
     out = [None] * len(jobs)
     pending = list(range(len(jobs)))
     tried = 0
@@ -193,19 +193,34 @@ def _bridge(jobs, problem, rng, attempts: int) -> list:
     grid = problem.grid
     while pending and tried < attempts:
         batch = min(batch, attempts - tried)
-        seeds, meta = [], []
+        starts, ends, seeds = [], [], []
         for k in pending:
             front, back = jobs[k]
             i = rng.integers(0, len(front) - 1, size=batch)
             j = rng.integers(1, len(back), size=batch)
-            for a, b in zip(i.tolist(), j.tolist(), strict=True):
-                seeds.append(np.array([front[a], back[b]]))
-                meta.append((k, a, b))
-        pieces = interpolate(seeds, grid, rng)
-        for (k, a, b), piece in zip(meta, pieces, strict=True):
-            if piece is not None and out[k] is None:
+            starts.append(i)
+            ends.append(j)
+            seeds.append(np.stack([front[i], back[j]], axis=1))
+        owner = np.repeat(pending, batch).tolist()
+        starts, ends = np.concatenate(starts).tolist(), np.concatenate(ends).tolist()
+        nodes = np.concatenate(seeds).ravel().astype(np.int64, copy=False)
+        first = 0
+        for pieces, piece_ends, alive, bad in interpolate_chunks(
+                nodes, np.full(len(owner), 2, dtype=np.int64), grid, rng):
+            lo = [0, *piece_ends.tolist()]
+            for s in np.flatnonzero(alive).tolist():  # the first success of each job wins
+                m = first + s
+                k = owner[m]
+                if out[k] is not None:
+                    continue
+                piece = pieces[lo[s]:lo[s + 1]]
+                if bad[s]:
+                    piece = grid.unsqueeze(piece)
+                    if piece is None:
+                        continue
                 front, back = jobs[k]
-                out[k] = splice(front[:a], piece, back[b + 1:])
+                out[k] = splice(front[:starts[m]], piece, back[ends[m] + 1:])
+            first += len(piece_ends)
         tried += batch
         batch *= 4
         pending = [k for k in pending if out[k] is None]
