@@ -729,10 +729,11 @@ def pair_common_kernel(cat, ends, first, second, scratch):
 
 @njit(cache=True)
 def splice_kernel(src, seg_lo, seg_hi, cut, scratch, start, goal, coords, blocked, move_ok,
-                  pow3, check_moves):
+                  pow3, check_moves, validate):
     """Children spliced from pieces of one buffer: child c is src[seg_lo[c, s]:seg_hi[c, s]]
-    for s in order (empty where hi ≤ lo); then, when `cut`, `cut_loops_kernel`, and
-    `valid_kernel`. Returns the children joined, their ends and which are valid."""
+    for s in order (empty where hi ≤ lo); then, when `cut`, `cut_loops_kernel`, and, when
+    `validate`, `valid_kernel`. Returns the children joined, their ends and which are valid
+    (all, unvalidated)."""
     count, width = seg_lo.shape
     total = 0
     for c in range(count):
@@ -751,6 +752,8 @@ def splice_kernel(src, seg_lo, seg_hi, cut, scratch, start, goal, coords, blocke
         out, out_ends, _ = cut_loops_kernel(raw, raw_ends, scratch)
     else:
         out, out_ends = raw, raw_ends
+    if not validate:
+        return out, out_ends, np.ones(count, dtype=np.bool_)
     ok = valid_kernel(out, out_ends, start, goal, coords, blocked, move_ok, pow3, check_moves)
     return out, out_ends, ok
 
@@ -900,8 +903,9 @@ def cross_kernel(cat, starts, ends, first, second, both, rng, scratch, cut, star
     """Per pair (first[k], second[k]) of the joined paths: their common cells
     (`pair_common_kernel`); where there are some, one drawn by ``rng.integers(count)`` (pairs
     in order) and the child first[:ia] + second[ib:] (and, when `both`, second[:ib] +
-    first[ia:] after it) spliced, loop-cut and checked (`splice_kernel`). Returns the
-    children joined, their ends, which are valid, and which pairs had a common cell."""
+    first[ia:] after it) spliced and loop-cut (`splice_kernel`; the children of valid paths
+    are valid). Returns the children joined, their ends, which are valid (all), and which
+    pairs had a common cell. The paths must be valid (`valid_kernel`), as a population is."""
     ia, ib, offs = pair_common_kernel(cat, ends, first, second, scratch)
     count = len(first)
     has = np.zeros(count, dtype=np.bool_)
@@ -924,6 +928,8 @@ def cross_kernel(cat, starts, ends, first, second, both, rng, scratch, cut, star
                 seg_lo[n, 1], seg_hi[n, 1] = starts[x] + ia[at], ends[x]
                 n += 1
         lo = offs[k]
+    # every move of a child is a move of one of its valid parents (at the common cell too), and
+    # loop removal keeps only moves of the path it cuts: the children are valid unchecked
     out, out_ends, ok = splice_kernel(cat, seg_lo[:n], seg_hi[:n], cut, scratch, start, goal,
-                                      coords, blocked, move_ok, pow3, check_moves)
+                                      coords, blocked, move_ok, pow3, check_moves, False)
     return out, out_ends, ok, has

@@ -157,7 +157,7 @@ def _splice_many(src, seg_lo, seg_hi, problem) -> list:
     out, ends, ok = kernels.splice_kernel(
         src, seg_lo, seg_hi, bool(problem.remove_loops), grid.scratch, int(problem.start_cell),
         int(problem.goal_cell), grid.coords, grid.blocked, grid.move_table, grid.pow3,
-        grid.check_moves)
+        grid.check_moves, True)
     if 2 * len(out) < np.maximum(seg_hi - seg_lo, 0).sum():
         # the loop-cut children are a view of a buffer as long as the uncut ones: keep only
         # the cut children (big maps: initial paths lose most of their nodes)
@@ -168,9 +168,10 @@ def _splice_many(src, seg_lo, seg_hi, problem) -> list:
 def _cross(paths, first, second, both: bool, problem, rng):
     """For pairs (first[k], second[k]) of `paths`: a random common cell each (start and goal
     excluded; one ``rng.integers(count)`` per pair that has one, in pair order) and the child
-    first[:ia] + second[ib:] (with `both` also second[:ib] + first[ia:]), loop-cut and checked:
-    the children (None where invalid) in pair order, and which pairs had a common cell
-    (compiled: `planning.kernels.cross_kernel`)."""
+    first[:ia] + second[ib:] (with `both` also second[:ib] + first[ia:]), loop-cut: the
+    children in pair order, and which pairs had a common cell (compiled:
+    `planning.kernels.cross_kernel`). The paths are valid, and so are their children: every
+    move of a child is a move of a parent."""
     grid = problem.grid
     cat, starts, ends = _joined_population(paths)
     out, out_ends, ok, has = kernels.cross_kernel(
