@@ -86,7 +86,7 @@ def _pick(centre, p, q, avoid, depth, offsets, radius, coords, blocked, shape, s
             cn += (x - 1) * strides[a]
             dp = max(dp, abs(x - p[a]))
             dq = max(dq, abs(x - q[a]))
-        if not inside or blocked[cn] or cn == pn or cn == qn or cn == avoid:
+        if not inside or blocked[cn] or cn in (pn, qn, avoid):
             continue
         keys[n], ring[n], cell[n], detour[n] = key, r, cn, dp + dq
         n += 1
@@ -118,13 +118,13 @@ def free_around_kernel(mid, p, q, avoid, coords, blocked, depth, shape, strides,
     for i in range(m):
         d[i] = depth[mid[i]]
     top = d.max()
-    if m * (2 * top + 3) ** ndim <= chunk:
-        levels = np.array([top])
-        single = True
-    else:
-        levels = np.unique(d)
-        single = False
-    for r in levels:
+    single = m * (2 * top + 3) ** ndim <= chunk
+    present = np.zeros(top + 1, dtype=np.bool_)
+    for i in range(m):
+        present[d[i]] = True
+    for r in range(top + 1):
+        if (single and r < top) or not present[r]:
+            continue
         offsets, radius = window(ndim, 0 if single else r, r)
         width = len(offsets)
         keys = np.empty(width)
@@ -276,18 +276,27 @@ def _assemble(nodes, starts, sizes, alive, cells, owners, keys):
         owners[lv] = owners[lv][:0]
         keys[lv] = keys[lv][:0]
     for s in range(count):
-        a = ends[s] - counts[s]
-        if ends[s] - a > SMALL_SORT:
-            out[a:ends[s]] = out[a:ends[s]][np.argsort(order_key[a:ends[s]])]
-            continue
-        for i in range(a + 1, ends[s]):  # insertion sort (the keys are distinct)
-            key, cell = order_key[i], out[i]
-            j = i - 1
-            while j >= a and order_key[j] > key:
-                order_key[j + 1], out[j + 1] = order_key[j], out[j]
-                j -= 1
-            order_key[j + 1], out[j + 1] = key, cell
+        _order(out, order_key, ends[s] - counts[s], ends[s])
     return out, ends
+
+
+@njit(cache=True)
+def _order(out, order_key, a, b):
+    """out[a:b] in the order of their (distinct) keys order_key[a:b]: insertion sort up to
+    `SMALL_SORT` nodes, else an argsort."""
+    if b - a > SMALL_SORT:
+        piece = out[a:b].copy()
+        order = np.argsort(order_key[a:b])
+        for i in range(len(order)):
+            out[a + i] = piece[order[i]]
+        return
+    for i in range(a + 1, b):
+        key, cell = order_key[i], out[i]
+        j = i - 1
+        while j >= a and order_key[j] > key:
+            order_key[j + 1], out[j + 1] = order_key[j], out[j]
+            j -= 1
+        order_key[j + 1], out[j + 1] = key, cell
 
 
 @njit(cache=True)
@@ -402,15 +411,11 @@ def cut_loops_kernel(cat, ends, scratch):
         for i in range(a, b):
             repeat |= scratch[cat[i]] >= 0
             scratch[cat[i]] = i
-        if repeat:
-            i = a
-            while i < b:
-                out[n] = cat[i]
-                n += 1
-                i = scratch[cat[i]] + 1
-        else:
-            out[n:n + b - a] = cat[a:b]
-            n += b - a
+        i = a
+        while i < b:
+            out[n] = cat[i]
+            n += 1
+            i = scratch[cat[i]] + 1 if repeat else i + 1
         changed[s] = repeat
         for i in range(a, b):
             scratch[cat[i]] = -1
@@ -452,31 +457,24 @@ def _room(out, n, need):
     if n + need <= len(out):
         return out
     grown = np.empty(max(2 * len(out), n + need), dtype=np.int64)
-    grown[:n] = out[:n]
+    for i in range(n):
+        grown[i] = out[i]
     return grown
 
 
 @njit(cache=True)
-def _heap_push(keys, cells, size, key, cell):
-    """Push (key, cell) on the binary heap keys/cells[:size] (room for one more); the heap's
-    top is the smallest key, of equal keys the largest cell (scipy.sparse.csgraph.dijkstra's
-    queue order: a max-heap of (−distance, cell))."""
-    i = size
+def _sift(keys, cells, pos, i, size):
+    """Restore the heap keys/cells[:size] around entry i (up, then down); ``pos[cell]``: the
+    entry of a queued cell. Its top: the smallest key, of equal keys the largest cell
+    (scipy.sparse.csgraph.dijkstra's queue order: a max-heap of (−distance, cell))."""
+    key, cell = keys[i], cells[i]
     while i > 0:
         up = (i - 1) // 2
         if keys[up] < key or (keys[up] == key and cells[up] > cell):
             break
         keys[i], cells[i] = keys[up], cells[up]
+        pos[cells[i]] = i
         i = up
-    keys[i], cells[i] = key, cell
-
-
-@njit(cache=True)
-def _heap_pop(keys, cells, size):
-    """Remove the top of the heap keys/cells[:size] (see `_heap_push`); size − 1 stays."""
-    size -= 1
-    key, cell = keys[size], cells[size]
-    i = 0
     while True:
         c = 2 * i + 1
         if c >= size:
@@ -487,55 +485,10 @@ def _heap_pop(keys, cells, size):
         if key < keys[c] or (key == keys[c] and cell > cells[c]):
             break
         keys[i], cells[i] = keys[c], cells[c]
+        pos[cells[i]] = i
         i = c
     keys[i], cells[i] = key, cell
-
-
-@njit(cache=True)
-def _settle(keys, cells, size, lim, dist, pred, want, touched, n_touched, remaining, targets,
-            prune, coords, blocked, move_ok, check_moves, hi, offsets, moves, codes, lengths):
-    """Dijkstra's loop (`dijkstra_chains`) on the grid graph (the moves `moves`, cell-number
-    `offsets`, move `codes` and `lengths` between unblocked cells that ``move_ok`` allows) from
-    the heap keys/cells[:size] until the heap is empty, ``remaining`` wanted cells are settled
-    or the heap may not have room for the next cell's moves; returns size, n_touched,
-    remaining."""
-    ndim = coords.shape[1]
-    while size > 0 and remaining != 0:
-        if size + len(offsets) > len(keys):
-            break
-        d, v = keys[0], cells[0]
-        _heap_pop(keys, cells, size)
-        size -= 1
-        if dist[v] < d:
-            continue
-        remaining -= want[v]
-        if remaining == 0:
-            break
-        interior = True
-        for ax in range(ndim):
-            interior &= 1 < coords[v, ax] < hi[ax]
-        for m in range(len(offsets)):
-            if not interior:
-                inside = True
-                for ax in range(ndim):
-                    x = coords[v, ax] + moves[m, ax]
-                    inside &= 1 <= x <= hi[ax]
-                if not inside:
-                    continue
-            j = v + offsets[m]
-            if blocked[j] or (check_moves and not move_ok[v, codes[m]]):
-                continue
-            nv = d + lengths[m]
-            if nv <= lim and dist[j] > nv and (not prune
-                                               or _may_reach(coords, j, nv, targets, lim, dist)):
-                if dist[j] == np.inf:
-                    touched[n_touched] = j
-                    n_touched += 1
-                dist[j] = nv
-                pred[j] = v
-                _heap_push(keys, cells, size, nv, j)
-                size += 1
-    return size, n_touched, remaining
+    pos[cell] = i
 
 
 @njit(cache=True)
@@ -560,43 +513,63 @@ def _may_reach(coords, j, nv, targets, lim, dist):
 
 
 @njit(cache=True)
-def _search(src, lim, remaining, targets, prune, dist, pred, want, touched, keys, cells,
-            coords, blocked, move_ok, check_moves, hi, offsets, moves, codes, lengths):
-    """One search from `src` (`_settle`, the heap grown as needed); returns the heap arrays
-    and the number of cells touched (listed in `touched`)."""
-    dist[src] = 0.0
-    touched[0] = src
-    keys[0], cells[0] = 0.0, src
-    size, n_touched = 1, 1
-    while True:
-        size, n_touched, remaining = _settle(
-            keys, cells, size, lim, dist, pred, want, touched, n_touched, remaining, targets,
-            prune, coords, blocked, move_ok, check_moves, hi, offsets, moves, codes, lengths)
-        if size == 0 or remaining == 0:
-            return keys, cells, n_touched
-        keys = np.concatenate((keys, np.empty(len(keys))))
-        cells = np.concatenate((cells, np.empty(len(cells), dtype=np.int64)))
+def _relax(v, d, lim, full, targets, keys, cells, pos, size, dist, pred, touched, n_touched,
+           coords, blocked, move_ok, check_moves, hi, offsets, moves, codes, lengths):
+    """`dijkstra_chains`' relaxation of the moves from cell v, settled at distance d: each
+    neighbour it reaches first or sooner (within the limit, `_may_reach` unless `full`) is
+    queued or moved up the queue. Returns the queue's size and the cells touched."""
+    ndim = coords.shape[1]
+    interior = True
+    for ax in range(ndim):
+        interior &= 1 < coords[v, ax] < hi[ax]
+    for m in range(len(offsets)):
+        if not interior:
+            inside = True
+            for ax in range(ndim):
+                inside &= 1 <= coords[v, ax] + moves[m, ax] <= hi[ax]
+            if not inside:
+                continue
+        j = v + offsets[m]
+        if blocked[j] or (check_moves and not move_ok[v, codes[m]]):
+            continue
+        nv = d + lengths[m]
+        if nv <= lim and dist[j] > nv and (full or _may_reach(coords, j, nv, targets, lim, dist)):
+            if dist[j] == np.inf:
+                touched[n_touched] = j
+                n_touched += 1
+            dist[j] = nv
+            pred[j] = v
+            if pos[j] < 0:
+                pos[j] = size
+                size += 1
+            keys[pos[j]], cells[pos[j]] = nv, j
+            _sift(keys, cells, pos, pos[j], size)
+    return size, n_touched
 
 
 @njit(cache=True)
-def dijkstra_chains(a, b, limit, coords, blocked, move_ok, check_moves, hi, offsets, moves,
-                    codes, lengths, dist, pred, want):
+def dijkstra_chains(a, b, limit, full, coords, blocked, move_ok, check_moves, hi, offsets,
+                    moves, codes, lengths, dist, pred, want):
     """Per pair k the path a[k] → b[k] that ``scipy.sparse.csgraph.dijkstra(graph,
     indices=a[k], limit=limit[k], return_predecessors=True)`` gives (`planning.gridgraph.walk`
-    of its predecessor row) on the grid graph of the unblocked cells (`_settle`; the graph of
-    `planning.exact.mask_graph`): the same relaxations and the same queue order
-    (`_heap_push`), so the same predecessors, tie-breaks included. Consecutive pairs with the
+    of its predecessor row) on the grid graph of the unblocked cells by the moves the
+    clearance table ``move_ok`` allows (`planning.paths.Grid.search_tables`; the graph of
+    `planning.exact.mask_graph`): the same relaxations and the same order of settled cells
+    (`_sift`; one queue entry per cell, lowered in place, as scipy's lazy queue pops its
+    live entries), so the same predecessors, tie-breaks included. Consecutive pairs with the
     same source and limit share one search, which stops once all their targets are settled
     (a settled cell's chain no longer changes) and never queues a cell too far from every
     target (`_may_reach`, A*'s bound on Dijkstra's order: the chains are those of the full
-    search). Joined, each pair's end index and whether b[k] was reached. ``dist``
-    (inf), ``pred`` (−1) and ``want`` (0): one per cell, left so."""
+    search). Joined, each pair's end index and whether b[k] was reached. ``dist`` (inf),
+    ``pred`` (−1) and ``want`` (0): one per cell, left so; with `full` one search from a[0]
+    over the whole graph instead, its predecessors left in ``pred`` (the chains: none)."""
     count = len(a)
-    ends = np.empty(count, dtype=np.int64)
+    ends = np.zeros(count, dtype=np.int64)
     found = np.zeros(count, dtype=np.bool_)
     out = np.empty(1024, dtype=np.int64)
-    keys = np.empty(1024)
-    cells = np.empty(1024, dtype=np.int64)
+    keys = np.empty(len(dist))
+    cells = np.empty(len(dist), dtype=np.int64)
+    pos = np.full(len(dist), -1, dtype=np.int64)
     touched = np.empty(len(dist), dtype=np.int64)
     n = 0
     k0 = 0
@@ -606,9 +579,32 @@ def dijkstra_chains(a, b, limit, coords, blocked, move_ok, check_moves, hi, offs
         while k1 < count and a[k1] == src and limit[k1] == lim:
             want[b[k1]] += 1
             k1 += 1
-        keys, cells, n_touched = _search(src, lim, k1 - k0, b[k0:k1], True, dist, pred, want,
-                                         touched, keys, cells, coords, blocked, move_ok,
-                                         check_moves, hi, offsets, moves, codes, lengths)
+        targets = b[k0:k1]
+        remaining = -1 if full else k1 - k0
+        dist[src] = 0.0
+        touched[0] = src
+        n_touched = 1
+        keys[0], cells[0], pos[src] = 0.0, src, 0
+        size = 1
+        while size > 0:
+            d, v = keys[0], cells[0]
+            pos[v] = -2  # settled
+            size -= 1
+            if size > 0:
+                keys[0], cells[0] = keys[size], cells[size]
+                _sift(keys, cells, pos, 0, size)
+            remaining -= want[v]
+            if remaining == 0:
+                break
+            size, n_touched = _relax(v, d, lim, full, targets, keys, cells, pos, size, dist,
+                                     pred, touched, n_touched, coords, blocked, move_ok,
+                                     check_moves, hi, offsets, moves, codes, lengths)
+        for k in range(k0, k1):
+            want[b[k]] = 0
+        for t in range(n_touched):
+            pos[touched[t]] = -1
+        if full:
+            break
         for k in range(k0, k1):
             x = b[k]
             if x == src or pred[x] >= 0:
@@ -624,27 +620,11 @@ def dijkstra_chains(a, b, limit, coords, blocked, move_ok, check_moves, hi, offs
                     x = pred[x]
                 n += m
             ends[k] = n
-            want[b[k]] = 0
         for t in range(n_touched):
             dist[touched[t]] = np.inf
             pred[touched[t]] = -1
         k0 = k1
     return out[:n], ends, found
-
-
-@njit(cache=True)
-def dijkstra_tree(root, coords, blocked, move_ok, check_moves, hi, offsets, moves, codes,
-                  lengths):
-    """The predecessors of the full search from `root` on the grid graph of the unblocked
-    cells (as `dijkstra_chains`, scipy's): −1 at the root and at the cells not reached."""
-    size = len(blocked)
-    dist = np.full(size, np.inf)
-    pred = np.full(size, -1, dtype=np.int64)
-    _search(root, np.inf, -1, np.zeros(0, dtype=np.int64), False, dist, pred,
-            np.zeros(size, dtype=np.int64), np.empty(size, dtype=np.int64), np.empty(1024),
-            np.empty(1024, dtype=np.int64), coords, blocked, move_ok, check_moves, hi, offsets,
-            moves, codes, lengths)
-    return pred
 
 
 @njit(cache=True)
@@ -728,12 +708,10 @@ def pair_common_kernel(cat, ends, first, second, scratch):
 
 
 @njit(cache=True)
-def splice_kernel(src, seg_lo, seg_hi, cut, scratch, start, goal, coords, blocked, move_ok,
-                  pow3, check_moves, validate):
+def _splice(src, seg_lo, seg_hi, cut, scratch):
     """Children spliced from pieces of one buffer: child c is src[seg_lo[c, s]:seg_hi[c, s]]
-    for s in order (empty where hi ≤ lo); then, when `cut`, `cut_loops_kernel`, and, when
-    `validate`, `valid_kernel`. Returns the children joined, their ends and which are valid
-    (all, unvalidated)."""
+    for s in order (empty where hi ≤ lo); then, when `cut`, `cut_loops_kernel`. Returns the
+    children joined and their ends."""
     count, width = seg_lo.shape
     total = 0
     for c in range(count):
@@ -748,12 +726,17 @@ def splice_kernel(src, seg_lo, seg_hi, cut, scratch, start, goal, coords, blocke
                 raw[n] = src[x]
                 n += 1
         raw_ends[c] = n
-    if cut:
-        out, out_ends, _ = cut_loops_kernel(raw, raw_ends, scratch)
-    else:
-        out, out_ends = raw, raw_ends
-    if not validate:
-        return out, out_ends, np.ones(count, dtype=np.bool_)
+    if not cut:
+        return raw, raw_ends
+    out, out_ends, _ = cut_loops_kernel(raw, raw_ends, scratch)
+    return out, out_ends
+
+
+@njit(cache=True)
+def splice_kernel(src, seg_lo, seg_hi, cut, scratch, start, goal, coords, blocked, move_ok,
+                  pow3, check_moves):
+    """`_splice` and `valid_kernel`: the children joined, their ends and which are valid."""
+    out, out_ends = _splice(src, seg_lo, seg_hi, cut, scratch)
     ok = valid_kernel(out, out_ends, start, goal, coords, blocked, move_ok, pow3, check_moves)
     return out, out_ends, ok
 
@@ -898,13 +881,12 @@ def draw_pairs(order, bounds, pc, rng):
 
 
 @njit(cache=True)
-def cross_kernel(cat, starts, ends, first, second, both, rng, scratch, cut, start, goal,
-                 coords, blocked, move_ok, pow3, check_moves):
+def cross_kernel(cat, starts, ends, first, second, both, rng, scratch, cut):
     """Per pair (first[k], second[k]) of the joined paths: their common cells
     (`pair_common_kernel`); where there are some, one drawn by ``rng.integers(count)`` (pairs
     in order) and the child first[:ia] + second[ib:] (and, when `both`, second[:ib] +
-    first[ia:] after it) spliced and loop-cut (`splice_kernel`; the children of valid paths
-    are valid). Returns the children joined, their ends, which are valid (all), and which
+    first[ia:] after it) spliced and loop-cut (`_splice`; the children of valid paths are
+    valid). Returns the children joined, their ends, which are valid (all), and which
     pairs had a common cell. The paths must be valid (`valid_kernel`), as a population is."""
     ia, ib, offs = pair_common_kernel(cat, ends, first, second, scratch)
     count = len(first)
@@ -930,6 +912,5 @@ def cross_kernel(cat, starts, ends, first, second, both, rng, scratch, cut, star
         lo = offs[k]
     # every move of a child is a move of one of its valid parents (at the common cell too), and
     # loop removal keeps only moves of the path it cuts: the children are valid unchecked
-    out, out_ends, ok = splice_kernel(cat, seg_lo[:n], seg_hi[:n], cut, scratch, start, goal,
-                                      coords, blocked, move_ok, pow3, check_moves, False)
-    return out, out_ends, ok, has
+    out, out_ends = _splice(cat, seg_lo[:n], seg_hi[:n], cut, scratch)
+    return out, out_ends, np.ones(n, dtype=np.bool_), has

@@ -157,7 +157,7 @@ def _splice_many(src, seg_lo, seg_hi, problem) -> list:
     out, ends, ok = kernels.splice_kernel(
         src, seg_lo, seg_hi, bool(problem.remove_loops), grid.scratch, int(problem.start_cell),
         int(problem.goal_cell), grid.coords, grid.blocked, grid.move_table, grid.pow3,
-        grid.check_moves, True)
+        grid.check_moves)
     if 2 * len(out) < np.maximum(seg_hi - seg_lo, 0).sum():
         # the loop-cut children are a view of a buffer as long as the uncut ones: keep only
         # the cut children (big maps: initial paths lose most of their nodes)
@@ -177,8 +177,7 @@ def _cross(paths, first, second, both: bool, problem, rng):
     out, out_ends, ok, has = kernels.cross_kernel(
         cat, starts, ends, np.asarray(first, dtype=np.int64),
         np.asarray(second, dtype=np.int64), both, rng, grid.scratch,
-        bool(problem.remove_loops), int(problem.start_cell), int(problem.goal_cell),
-        grid.coords, grid.blocked, grid.move_table, grid.pow3, grid.check_moves)
+        bool(problem.remove_loops))
     return _views(out, out_ends, ok), has
 
 
@@ -250,8 +249,9 @@ def _graph_pieces(pairs, problem, rng) -> list:
     order = np.lexsort((ab[exact, 0], part))
     exact, limits = exact[order], limits[order]
     cells, ends, found = kernels.dijkstra_chains(
-        ab[exact, 0], ab[exact, 1], limits, *grid.search_tables, np.full(grid.size, np.inf),
-        np.full(grid.size, -1, dtype=np.int64), np.zeros(grid.size, dtype=np.int64))
+        ab[exact, 0], ab[exact, 1], limits, False, *grid.search_tables,
+        np.full(grid.size, np.inf), np.full(grid.size, -1, dtype=np.int64),
+        np.zeros(grid.size, dtype=np.int64))
     for k, piece in zip(exact.tolist(), _views(cells, ends, found), strict=True):
         out[k] = piece
     rest = [k for k in range(len(pairs)) if out[k] is None]
@@ -259,7 +259,10 @@ def _graph_pieces(pairs, problem, rng) -> list:
         return out
     free = np.flatnonzero(~grid.blocked)
     root = int(free[rng.integers(len(free))])
-    pred = kernels.dijkstra_tree(root, *grid.search_tables)
+    pred = np.full(grid.size, -1, dtype=np.int64)
+    kernels.dijkstra_chains(np.array([root]), np.array([root]), np.full(1, np.inf), True,
+                            *grid.search_tables, np.full(grid.size, np.inf), pred,
+                            np.zeros(grid.size, dtype=np.int64))
     a = np.array([pairs[k][0] for k in rest], dtype=np.int64)
     b = np.array([pairs[k][1] for k in rest], dtype=np.int64)
     cells, ends = kernels.tree_paths(pred, a, b, np.full(grid.size, -1, dtype=np.int64))

@@ -95,9 +95,9 @@ class Grid:
 
     @functools.cached_property
     def search_tables(self) -> tuple:
-        """What the grid-graph searches of `planning.kernels` (`dijkstra_chains`,
-        `dijkstra_tree`) take: the grid graph of the unblocked cells by the moves the
-        clearance rule allows, each move's cell-number offset, code and length (Eq. 6's)."""
+        """What the grid-graph searches of `planning.kernels.dijkstra_chains` take: the grid
+        graph of the unblocked cells by the moves the clearance rule allows, each move's
+        cell-number offset, code and length (Eq. 6's)."""
         steps = self.moves
         return (self.coords, self.blocked, self.move_table, self.check_moves, self.hi,
                 steps @ self.strides, steps, self.code(steps), move_lengths(self.ndim))

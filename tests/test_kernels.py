@@ -181,8 +181,11 @@ def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims, clearance):
     reach = free[(pred[free] >= 0) | (free == root)]
     a = reach[rng.integers(len(reach), size=20)]
     b = reach[rng.integers(len(reach), size=20)]
-    tree = kernels.dijkstra_tree(root, *grid.search_tables)
-    assert np.array_equal(np.maximum(tree, -1), np.maximum(pred, -1))
+    tree = np.full(grid.size, -1, dtype=np.int64)
+    kernels.dijkstra_chains(np.array([root]), np.array([root]), np.full(1, np.inf), True,
+                            *grid.search_tables, np.full(grid.size, np.inf), tree,
+                            np.zeros(grid.size, dtype=np.int64))
+    assert np.array_equal(tree, np.maximum(pred, -1))
     cells, ends = kernels.tree_paths(pred, a, b, np.full(grid.size, -1, dtype=np.int64))
     lo = 0
     for x, y, hi in zip(a.tolist(), b.tolist(), ends.tolist(), strict=True):
@@ -208,8 +211,9 @@ def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims, clearance):
     b[:3] = a[:3]
     b[10:13] = b[9]
     cells, ends, found = kernels.dijkstra_chains(
-        a, b, limits[rows % len(limits)], *grid.search_tables, np.full(grid.size, np.inf),
-        np.full(grid.size, -1, dtype=np.int64), np.zeros(grid.size, dtype=np.int64))
+        a, b, limits[rows % len(limits)], False, *grid.search_tables,
+        np.full(grid.size, np.inf), np.full(grid.size, -1, dtype=np.int64),
+        np.zeros(grid.size, dtype=np.int64))
     lo = 0
     for r, x, y, hi, ok in zip(rows.tolist(), a.tolist(), b.tolist(), ends.tolist(),
                                found.tolist(), strict=True):
