@@ -119,7 +119,7 @@ def clearance_ok(free: np.ndarray, cells: np.ndarray, move: np.ndarray,
     return ok
 
 
-#: cells per pass of `grid_edges` (its (cells × moves) work arrays)
+#: cells per pass of `grid_edges` and `clearance_table` (their (cells × moves) work arrays)
 EDGE_CHUNK = 1 << 18
 
 
@@ -131,32 +131,17 @@ def _cell_chunks(nums: np.ndarray, shape) -> list:
 
 def clearance_table(free: np.ndarray, clearance: str = DEFAULT_CLEARANCE) -> np.ndarray | None:
     """(n_cells, 3**ndim) bool by cell number and move code: `clearance_ok` for every move
-    from every cell (for the GA's path checks, `planning.paths.Grid`), judged on shifted
-    views of the padded mask; None when every move is allowed."""
+    from every cell (for the GA's path checks, `planning.paths.Grid`); None when every move
+    is allowed."""
     check_clearance(clearance)
     free = np.asarray(free, dtype=bool)
-    if clearance == "corner-cut":
-        return None
     ndim = free.ndim
-    padded = np.pad(free, 1, constant_values=False)
-
-    def free_at(offsets):
-        """Per cell of the grid: every cell at these offsets from it is free (False outside)."""
-        return np.logical_and.reduce([
-            padded[tuple(slice(1 + d, 1 + d + n) for d, n in zip(o, free.shape, strict=True))]
-            for o in offsets])
-
     steps = moves(ndim)
     codes = (steps + 1) @ (3 ** np.arange(ndim, dtype=np.int64))
     table = np.ones((free.size, 3 ** ndim), dtype=bool)
-    for code, step in zip(codes.tolist(), steps, strict=True):
-        if np.count_nonzero(step) < 2:
-            continue
-        if clearance == "no-corner-cut":
-            ok = free_at(box_corners(step))
-        else:
-            ok = np.logical_or.reduce([free_at(stair) for stair in staircases(step)])
-        table[:, code] = ok.ravel(order="F")
+    for nums, cells in _cell_chunks(np.arange(free.size), free.shape):
+        for code, step in zip(codes.tolist(), steps, strict=True):
+            table[nums, code] = clearance_ok(free, cells, step, clearance)
     if table.all():
         return None
     return table
