@@ -130,17 +130,10 @@ def two_point_csc(P, N, n_inner, coef, inv, n_cells):
 
 
 @njit(cache=True, error_model="numpy")
-def plane_faces(nodes, cell_ptr, cell_nodes):
-    """Cells and faces of a plane polygon mesh (cell c has nodes cell_nodes[cell_ptr[c]:
-    cell_ptr[c + 1]]), as `cfd.builtin._plane_geometry` computes them with numpy: each cell
-    turned counter-clockwise, its centroid and area (shoelace), then its edges matched into
-    faces in the order of a stable sort by (lower node, higher node). Returns (centroid,
-    area, owner, neighbour (−1 on the boundary), face midpoint, face normal S (outward from
-    the owner, |S| = length), the largest number of cells sharing one edge). A zero-area cell
-    gets a NaN or infinite centroid, as with numpy (`error_model="numpy"`), and is refused by
-    the caller."""
-    n_cells, n_nodes = len(cell_ptr) - 1, len(nodes)
-    conn = cell_nodes.copy()
+def _turn_and_centre(nodes, cell_ptr, conn):
+    """`plane_faces`' cells: each turned counter-clockwise in `conn` (in place), then its
+    centroid and area by the shoelace formula, summed in numpy's order."""
+    n_cells = len(cell_ptr) - 1
     centroid = np.empty((n_cells, 2))
     area = np.empty(n_cells)
     for c in range(n_cells):
@@ -161,6 +154,23 @@ def plane_faces(nodes, cell_ptr, cell_nodes):
         centroid[c, 0] = cx / (3.0 * a2)
         centroid[c, 1] = cy / (3.0 * a2)
         area[c] = 0.5 * a2
+    return centroid, area
+
+
+@njit(cache=True, error_model="numpy")
+def plane_faces(nodes, cell_ptr, cell_nodes):
+    """Cells and faces of a plane polygon mesh (cell c has nodes cell_nodes[cell_ptr[c]:
+    cell_ptr[c + 1]]), as `cfd.builtin._plane_geometry` computes them with numpy: each cell
+    turned counter-clockwise, its centroid and area (shoelace), then its edges matched into
+    faces in the order of a stable sort by (lower node, higher node). Returns (centroid,
+    area, owner, neighbour (−1 on the boundary), face midpoint, face normal S (outward from
+    the owner, |S| = length), the largest number of cells sharing one edge). A zero-area cell
+    gets a NaN or infinite centroid, as with numpy (`error_model="numpy"`), and is refused by
+    the caller."""
+    n_nodes = len(nodes)
+    conn = cell_nodes.copy()
+    n_cells = len(cell_ptr) - 1
+    centroid, area = _turn_and_centre(nodes, cell_ptr, conn)
     n_edges = len(conn)
     lo_start = np.zeros(n_nodes + 1, dtype=np.int64)
     edge_a = np.empty(n_edges, dtype=np.int64)
