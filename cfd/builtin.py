@@ -450,13 +450,12 @@ def _lsq_gradient(m: _FVMesh):
     return G[0], G[1], Nq[0], Nq[1]
 
 
-def _lsq_face_coefficients(m: _FVMesh, fid: np.ndarray, fi: np.ndarray):
+def _lsq_face_coefficients(m: _FVMesh, fid: np.ndarray, neu: np.ndarray):
     """`_lsq_gradient` for large meshes as per-face coefficients, for `cfd.kernels`: kP
-    (len(fid), 2) of the interior and outlet faces, kN (len(fi), 2) of the interior ones
-    (G·φ = `cfd.kernels.lsq_gradient`), and the Neumann operators (Nx, Ny) as sparse
-    columns, one entry per Neumann face (`cfd.kernels.lsq_coefficients`)."""
+    (len(fid), 2) of the interior and outlet faces, kN of the interior ones (G·φ =
+    `cfd.kernels.lsq_gradient`), and the Neumann operators (Nx, Ny) as sparse columns, one
+    entry per Neumann face (`neu`) (`cfd.kernels.lsq_coefficients`)."""
     n, nf = len(m.area), len(m.owner)
-    neu = (m.neigh < 0) & (m.kind != OUTLET)
     kP, kN, kq = lazy_module("cfd.kernels").lsq_coefficients(
         m.centroid, m.mid, m.S, m.owner, m.neigh, neu, fid, n)
     colptr = np.concatenate([[0], np.cumsum(neu)])
@@ -573,7 +572,7 @@ class _Potential:
         self.Sx, self.T, self.fid, self.fi, self.m = m.S[:, 0], T, fid, fi, m
         if n > ND_ABOVE:
             self.kernels = lazy_module("cfd.kernels")
-            self.kP, self.kN, self.Nx, self.Ny = _lsq_face_coefficients(m, fid, fi)
+            self.kP, self.kN, self.Nx, self.Ny = _lsq_face_coefficients(m, fid, self.neu)
         else:
             self.Gx, self.Gy, self.Nx, self.Ny = _lsq_gradient(m)
             nid = len(fid)

@@ -3,9 +3,11 @@
 matrices, and the two-point matrix assembled straight into compressed columns.
 
 Faces come as `cfd.builtin._Potential` keeps them: the interior faces first (owner `P`,
-neighbour `N`), then the outlet faces (owner only; φ = 0 on the face). Each kernel is one
-pass over the faces, in face order. Compiled once per machine (``cache=True``); loaded at the
-first large mesh (`pierpath.ground.lazy`), so the workflow's meshes never import numba here.
+neighbour `N`), then the outlet faces (owner only; φ = 0 on the face); each operator is one
+pass over them, in face order. The mesh's cells and faces (`plane_faces`) and the nested
+dissection's parts (`bisection_parts`, `separator_heights`) are here too. Compiled once per
+machine (``cache=True``); loaded at the first large mesh (`pierpath.ground.lazy`), so the
+workflow's meshes never import numba here.
 """
 
 from __future__ import annotations
@@ -53,23 +55,9 @@ def face_fluxes(phi, g, P, N, n_inner, coef, lam, T):
 
 @njit(cache=True)
 def apply_operator(phi, P, N, n_inner, kP, kN, coef, lam, T):
-    """A·φ = Dv·(C·φ + K·φ): `face_fluxes` of `lsq_gradient`, each flux leaving its owner and
-    entering its neighbour as it is computed (no flux array)."""
-    n_cells = len(phi)
-    g = lsq_gradient(phi, P, N, n_inner, kP, kN, n_cells)
-    out = np.zeros(n_cells)
-    for f in range(n_inner):
-        p, q = P[f], N[f]
-        a, b = lam[f], 1.0 - lam[f]
-        gx = a * g[p, 0] + b * g[q, 0]
-        gy = a * g[p, 1] + b * g[q, 1]
-        flux = coef[f] * (phi[q] - phi[p]) + T[f, 0] * gx + T[f, 1] * gy
-        out[p] += flux
-        out[q] -= flux
-    for f in range(n_inner, len(P)):
-        p = P[f]
-        out[p] += -coef[f] * phi[p] + T[f, 0] * g[p, 0] + T[f, 1] * g[p, 1]
-    return out
+    """A·φ = Dv·(C·φ + K·φ): the `divergence` of the `face_fluxes` of `lsq_gradient`."""
+    g = lsq_gradient(phi, P, N, n_inner, kP, kN, len(phi))
+    return divergence(face_fluxes(phi, g, P, N, n_inner, coef, lam, T), P, N, n_inner, len(phi))
 
 
 @njit(cache=True)
@@ -313,16 +301,24 @@ def separator_heights(part, i, j):
 
 
 @njit(cache=True)
+def _inverse_times(mxx, mxy, myy, c, vx, vy):
+    """M⁻¹_c·(vx, vy) for the symmetric 2×2 matrix M_c = [[mxx, mxy], [mxy, myy]]_c."""
+    det = mxx[c] * myy[c] - mxy[c] * mxy[c]
+    return (myy[c] * vx - mxy[c] * vy) / det, (-mxy[c] * vx + mxx[c] * vy) / det
+
+
+@njit(cache=True)
 def lsq_coefficients(centroid, mid, S, owner, neigh, neumann, fid, n_cells):
     """The least-squares gradient's per-face coefficients (`cfd.builtin._lsq_gradient`): each
     cell's 2×2 normal matrix M, summed over its faces from the rows r = d/|d| (d from the
     cell to the neighbour's centroid, or to the face midpoint on the boundary) and, on
-    Neumann faces, the unit normal; then kP = M⁻¹_P·d/|d|² on the faces `fid` (interior
+    Neumann faces, the unit normal n; then kP = M⁻¹_P·d/|d|² on the faces `fid` (interior
     first, then outlet), kN = M⁻¹_N·d/|d|² on the interior ones, kq = M⁻¹_P·n on the
     Neumann faces (in face order)."""
     nf = len(owner)
     mxx, mxy, myy = np.zeros(n_cells), np.zeros(n_cells), np.zeros(n_cells)
-    w = np.empty((nf, 2))
+    w = np.empty((nf, 2))                       # d/|d|²
+    unit = np.empty((nf, 2))                    # the row r
     for f in range(nf):
         p, q = owner[f], neigh[f]
         ox, oy = (centroid[q, 0], centroid[q, 1]) if q >= 0 else (mid[f, 0], mid[f, 1])
@@ -335,40 +331,24 @@ def lsq_coefficients(centroid, mid, S, owner, neigh, neumann, fid, n_cells):
         else:
             dist = np.sqrt(dist2)
             rx, ry = dx / dist, dy / dist
-        mxx[p] += rx * rx
-        mxy[p] += rx * ry
-        myy[p] += ry * ry
-        if q >= 0:
-            mxx[q] += rx * rx
-            mxy[q] += rx * ry
-            myy[q] += ry * ry
+        unit[f, 0], unit[f, 1] = rx, ry
+        for c in (p, q):
+            if c >= 0:
+                mxx[c] += rx * rx
+                mxy[c] += rx * ry
+                myy[c] += ry * ry
     kP = np.empty((len(fid), 2))
     for k in range(len(fid)):
         f = fid[k]
-        p = owner[f]
-        det = mxx[p] * myy[p] - mxy[p] * mxy[p]
-        kP[k, 0] = (myy[p] * w[f, 0] - mxy[p] * w[f, 1]) / det
-        kP[k, 1] = (-mxy[p] * w[f, 0] + mxx[p] * w[f, 1]) / det
-    n_inner = 0
-    for f in range(nf):
-        if neigh[f] >= 0:
-            n_inner += 1
-    kN = np.empty((n_inner, 2))
+        kP[k, 0], kP[k, 1] = _inverse_times(mxx, mxy, myy, owner[f], w[f, 0], w[f, 1])
+    kN = np.empty(((neigh >= 0).sum(), 2))
     kq = np.empty((neumann.sum(), 2))
     a = b = 0
     for f in range(nf):
-        q = neigh[f]
-        if q >= 0:
-            det = mxx[q] * myy[q] - mxy[q] * mxy[q]
-            kN[a, 0] = (myy[q] * w[f, 0] - mxy[q] * w[f, 1]) / det
-            kN[a, 1] = (-mxy[q] * w[f, 0] + mxx[q] * w[f, 1]) / det
+        if neigh[f] >= 0:
+            kN[a, 0], kN[a, 1] = _inverse_times(mxx, mxy, myy, neigh[f], w[f, 0], w[f, 1])
             a += 1
         elif neumann[f]:
-            p = owner[f]
-            det = mxx[p] * myy[p] - mxy[p] * mxy[p]
-            length = np.sqrt(S[f, 0] * S[f, 0] + S[f, 1] * S[f, 1])
-            nx, ny = S[f, 0] / length, S[f, 1] / length
-            kq[b, 0] = (myy[p] * nx - mxy[p] * ny) / det
-            kq[b, 1] = (-mxy[p] * nx + mxx[p] * ny) / det
+            kq[b, 0], kq[b, 1] = _inverse_times(mxx, mxy, myy, owner[f], unit[f, 0], unit[f, 1])
             b += 1
     return kP, kN, kq
