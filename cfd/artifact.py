@@ -107,9 +107,8 @@ def read_flow(path) -> FlowField:
 
     path = Path(path)
     if not path.exists():
-        reason = why_missing(path)
-        raise UserError(f"{path}: " + ("no such flow file" if reason.startswith("no such")
-                                       else reason))
+        reason = why_missing(path) if path.is_symlink() else "no such flow file"
+        raise UserError(f"{path}: {reason}")
     if not stat.S_ISREG(path.stat().st_mode):
         raise UserError(f"{path}: not a regular file (a FIFO or a device), not a flow field")
     probe_vtk(path, path.suffix.lower())      # a malformed file can crash VTK's reader itself

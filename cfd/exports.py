@@ -598,19 +598,19 @@ def _main_block(path: Path, blocks):
     if not with_u:
         return leaves[0] if leaves else None
     dims = [_cell_dim(b) for b, _ in with_u]
-    top = [b for (b, _), d in zip(with_u, dims, strict=True) if d == max(dims)]
+    top = [(b, nm) for (b, nm), d in zip(with_u, dims, strict=True) if d == max(dims)]
     if max(dims) == 2 and len(top) > 1 and any(np.ptp(np.asarray(b.points)[:, 2]) > 0
-                                                for b in top):
-        shown = ", ".join(nm for (_, nm), d in zip(with_u, dims, strict=True) if d == 2)
+                                                for b, _ in top):
+        shown = ", ".join(nm for _, nm in top)
         raise UserError(f"{path}: its blocks with a velocity are surfaces, not all "
                         f"horizontal planes ({shown}): boundary patches (foamToVTK's "
                         f"boundary.vtm?), not the flow field; give the internal field "
                         f"(foamToVTK's internal.vtu, or the case's .vtm.series)")
     if len(top) == 1:
-        return top[0]
+        return top[0][0]
     import pyvista as pv
 
-    return pv.MultiBlock(top).combine(merge_points=True)
+    return pv.MultiBlock([b for b, _ in top]).combine(merge_points=True)
 
 
 def _cell_dim(data) -> int:
