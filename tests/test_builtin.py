@@ -372,7 +372,7 @@ def test_large_mesh_geometry_matches_the_numpy_one(monkeypatch):
     flat = nodes.copy()
     flat[idx[1, 1]] = 0.5 * (flat[idx[0, 1]] + flat[idx[2, 1]])   # collinear: zero area
     line = [np.array([[idx[0, 1], idx[1, 1], idx[2, 1]]]), quads[12:]]
-    with pytest.raises(UserError, match="degenerate"):    # a ZeroDivisionError in the kernel
+    with pytest.raises(UserError, match="degenerate"):    # the kernel raised ZeroDivisionError
         builtin._fv_mesh(flat, line, CYL, "x.msh")
 
 
