@@ -303,7 +303,7 @@ class PathProblem:
             cell_size=float(self.gridmap.cell_size), weights=self.weights, flow_aware=flow,
             flow_bad=self.flow_bad, strong_cells=self.strong_cells,
             flow_grid=self.flow_grid if flow else None,
-            grid_graph=lambda: self.grid_graph, flow_graph=lambda: self.flow_graph)
+            flow_graph=lambda: self.flow_graph)
 
     @functools.cached_property
     def flow_bad(self) -> np.ndarray:

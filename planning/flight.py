@@ -90,7 +90,7 @@ def check_path_on(gridmap: GridMap, path, where: str = "path") -> np.ndarray:
     outside = np.flatnonzero(np.any((coords < 1) | (coords > np.array(gridmap.shape)), axis=1))
     if len(outside):
         raise UserError(f"{where}: cell {tuple(coords[outside[0]].tolist())} is outside the "
-                        f"{'×'.join(map(str, gridmap.shape))} grid map")
+                        f"{grid} grid map")
     jumps = np.flatnonzero(np.abs(np.diff(coords, axis=0)).max(axis=1) != 1)
     if len(jumps):
         i = int(jumps[0])

@@ -517,7 +517,7 @@ def _relax(v, d, lim, full, targets, keys, cells, pos, size, dist, pred, touched
            coords, blocked, move_ok, check_moves, hi, offsets, moves, codes, lengths):
     """`dijkstra_chains`' relaxation of the moves from cell v, settled at distance d: each
     neighbour it reaches first or sooner (within the limit, `_may_reach` unless `full`) is
-    queued or moved up the queue. Returns the queue's size and the cells touched."""
+    queued or moved up the queue. Returns the queue's size and the number of cells touched."""
     ndim = coords.shape[1]
     interior = True
     for ax in range(ndim):
@@ -562,7 +562,8 @@ def dijkstra_chains(a, b, limit, full, coords, blocked, move_ok, check_moves, hi
     target (`_may_reach`, A*'s bound on Dijkstra's order: the chains are those of the full
     search). Joined, each pair's end index and whether b[k] was reached. ``dist`` (inf),
     ``pred`` (−1) and ``want`` (0): one per cell, left so; with `full` one search from a[0]
-    over the whole graph instead, its predecessors left in ``pred`` (the chains: none)."""
+    over the whole graph instead, its predecessors (and distances) left in ``pred`` (and
+    ``dist``; the chains: none)."""
     count = len(a)
     ends = np.zeros(count, dtype=np.int64)
     found = np.zeros(count, dtype=np.bool_)

@@ -86,10 +86,9 @@ class PathTables:
     ``grid``: the `planning.paths.Grid` of the cells a path may not use (obstacles and cells
     unreachable from the start); ``start_cell`` / ``goal_cell``: cell numbers;
     ``layer_cells``: the candidate cells of each initialization layer; ``cell_size``: metres;
-    ``weights``: (ω1, ω2) of Eq. 5; ``grid_graph()``: the grid graph of the reachable cells
-    (`planning.gridgraph`). For the flow rule (``flow_aware``): ``flow_bad`` (cell, move code)
-    → the move breaks it, ``strong_cells`` (current ≥ vmax), ``flow_grid`` (the grid with the
-    strong cells blocked) and ``flow_graph()`` (the moves the rule allows).
+    ``weights``: (ω1, ω2) of Eq. 5. For the flow rule (``flow_aware``): ``flow_bad`` (cell,
+    move code) → the move breaks it, ``strong_cells`` (current ≥ vmax), ``flow_grid`` (the grid
+    with the strong cells blocked) and ``flow_graph()`` (the moves the rule allows).
     ``remove_loops``: the operators cut loops out of their results (GAM's remove-loops
     operator; off for the baselines unless ``GAParams.baseline_loop_removal``).
     """
@@ -105,7 +104,6 @@ class PathTables:
     flow_bad: np.ndarray
     strong_cells: np.ndarray
     flow_grid: object
-    grid_graph: Callable[[], sparse.csr_matrix]
     flow_graph: Callable[[], sparse.csr_matrix]
     remove_loops: bool = True
 
@@ -232,10 +230,10 @@ def _graph_pieces(pairs, problem, rng) -> list:
     """Grid-graph connections a→b for interpolations that keep failing (deep concave
     obstacles). The shortest connection (Dijkstra from a, as scipy's csgraph gives it:
     `planning.kernels.dijkstra_chains`, each search limited to `GRAPH_LIMIT` times the largest
-    gap of its chunk of sources) for as many sources as about `GRAPH_WORK` cells of search
-    allow; the rest through the shortest-path tree of one random root cell (a → c → b, c the
-    nearest common ancestor; the root is random so the fallback carries no knowledge of the
-    route start → goal)."""
+    gap of its chunk of `GRAPH_CHUNK` pairs (by growing gap), plus `GRAPH_SLACK`) for as many
+    sources as about `GRAPH_WORK` cells of search allow; the rest through the shortest-path
+    tree of one random root cell (a → c → b, c the nearest common ancestor; the root is random
+    so the fallback carries no knowledge of the route start → goal)."""
     grid = problem.grid
     out = [None] * len(pairs)
     ab = np.array(pairs, dtype=np.int64).reshape(-1, 2)
@@ -485,7 +483,7 @@ def path_costs(paths, problem, weights, flow_penalty: float = 0.0) -> np.ndarray
 def _change_paths(pool, pairs, problem, params, rng) -> list:
     """T(·) of Eq. 8 for many (immigrant, emigrant) index pairs into `pool`: the immigrant's
     front up to a random common node (start and goal excluded) + the emigrant's rest, or,
-    without one (or when that child is invalid), a random front segment of the immigrant
+    without one, a random front segment of the immigrant
     bridged to a random node of the emigrant by interpolation (``params.bridge_attempts``
     draws). The grafts of all pairs are one kernel call (`_cross`)."""
     if not pairs:
@@ -547,8 +545,8 @@ def _cross_pairs(population, first, second, problem, params, rng, join: bool):
     """Exchange the tails of each pair (first[k], second[k]) at a random common node (start
     and goal excluded); without one, if `join`, a front segment of each parent is joined to
     a back segment of the other by interpolation (``params.crossover_attempts`` draws), else
-    no cross. The common nodes, splices, loop removal and checks of all pairs are one kernel
-    call (`_cross`)."""
+    no cross. The common nodes, splices and loop removal of all pairs are one kernel call
+    (`_cross`; the children of valid parents need no check)."""
     out = list(population)
     if not len(first):
         return out

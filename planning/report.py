@@ -405,15 +405,16 @@ class ScenarioTable:
         """Machine-readable summary: our metrics per planner, the exact references, the text."""
         keys = ("length_m", "fitness", "inflections", "travel_time_s", "order",
                 "paper_rule_feasible", "flyable")
-        exact = {alg: {k: rec.get(k) for k in keys} for alg, rec in self.exact.items()}
-        blind = {alg: {k: rec.get(k) for k in keys} for alg, rec in self.blind.items()}
+
+        def pick(records):
+            return {alg: {k: rec.get(k) for k in keys} for alg, rec in records.items()}
+
         out = {"scenario": self.scenario, "title": self.title, "table": self.table_number,
-               "algorithms": self.algorithms, "ours": self.ours, "exact": exact,
-               "exact_no_flow_rule": blind, "unsolved": self.unsolved,
+               "algorithms": self.algorithms, "ours": self.ours, "exact": pick(self.exact),
+               "exact_no_flow_rule": pick(self.blind), "unsolved": self.unsolved,
                "markdown": self.to_markdown(), "csv": self.to_csv()}
         if self._physics_differs():          # as in the table: only where they differ
-            out["exact_physics_rule"] = {alg: {k: rec.get(k) for k in keys}
-                                         for alg, rec in self.physics.items()}
+            out["exact_physics_rule"] = pick(self.physics)
         return out
 
     def _reference_notes(self) -> list[str]:

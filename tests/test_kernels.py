@@ -198,12 +198,10 @@ def test_graph_walk_kernels_equal_the_predecessor_walks(seed, dims, clearance):
         lo = hi
     sources = np.unique(free[rng.integers(len(free), size=4)])
     limits = np.array([6.0, 4.5, 1e9])
-    _, rows_pred = dijkstra(graph, directed=True, indices=np.repeat(sources, len(limits)),
-                            return_predecessors=True, limit=6.0)
-    for i, limit in enumerate(limits):
-        _, part = dijkstra(graph, directed=True, indices=sources, return_predecessors=True,
-                           limit=limit)
-        rows_pred[i::len(limits)] = part
+    # row s·len(limits) + l: the search from sources[s] within limits[l]
+    rows_pred = np.stack([dijkstra(graph, directed=True, indices=sources,
+                                   return_predecessors=True, limit=limit)[1]
+                          for limit in limits], axis=1).reshape(-1, graph.shape[0])
     # pairs grouped by (source, limit), as `_graph_pieces` sorts them; targets repeat
     rows = np.sort(rng.integers(len(rows_pred), size=30))
     a = np.repeat(sources, len(limits))[rows]

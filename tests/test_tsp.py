@@ -290,7 +290,7 @@ def test_known_legs_are_used_as_given():
     assert json.dumps(again.to_dict()) == json.dumps(fresh.to_dict())
 
 
-def test_exact_time_tour_obeys_the_physics_rule_under_any_threshold():
+def test_exact_time_tour_obeys_the_physics_rule_at_a_threshold_the_paper_rule_forbids():
     """The fastest tour's legs are flyable by construction (physics rule): its reachability
     check and its record's flow rule are the physics rule's, not the task's. At a threshold
     of 60° the paper's rule forbids the only move through a current of 1.1 m/s at 62° to it,

@@ -10,12 +10,10 @@ import contextlib
 import sys
 
 import numpy as np
-from scipy.sparse import csr_matrix
-from scipy.sparse.csgraph import dijkstra
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning import kernels, registry
+from planning import kernels, paths, registry
 from planning.algorithms import GAParams
 from planning.exact import NoPath
 from planning.gridgraph import CLEARANCES
@@ -54,10 +52,19 @@ def main(ndim: int) -> None:
                 with contextlib.suppress(UserError, NoPath):     # an unplannable task
                     registry.plan(name, gridmap, task, TINY,
                                   lambda *tag: np.random.default_rng(len(tag)))
-    # the tree fallback of the bridge operator, reached on maps larger than these
-    _, pred = dijkstra(csr_matrix(np.array([[0.0, 1.0], [1.0, 0.0]])), directed=True,
-                       indices=0, return_predecessors=True)
-    kernels.tree_paths(pred, np.array([0]), np.array([1]), np.full(2, -1, dtype=np.int64))
+    # the initialization's grid-graph fallback (deep concave obstacles, not on these maps):
+    # its searches, the tree search of one root (`full`) and the tree's paths, as
+    # `planning.operators._graph_pieces` calls them
+    blocked = np.zeros((3,) * ndim, dtype=bool)
+    blocked[(1,) * ndim] = True                      # an obstacle: a table of allowed moves
+    grid = paths.Grid(blocked)
+    pred = np.full(grid.size, -1, dtype=np.int64)
+    for full in (False, True):
+        kernels.dijkstra_chains(np.array([0]), np.array([grid.size - 1]), np.full(1, np.inf),
+                                full, *grid.search_tables, np.full(grid.size, np.inf), pred,
+                                np.zeros(grid.size, dtype=np.int64))
+    kernels.tree_paths(pred, np.array([0]), np.array([grid.size - 1]),
+                       np.full(grid.size, -1, dtype=np.int64))
 
 
 if __name__ == "__main__":
