@@ -394,6 +394,60 @@ def valid_kernel(cat, ends, start, goal, coords, blocked, move_ok, pow3, check_m
 
 
 @njit(cache=True)
+def _step_code(coords, x, y, pow3):
+    """Move code of the step x → y (its components clipped to −1 .. 1)."""
+    code = 0
+    for ax in range(coords.shape[1]):
+        code += (min(max(coords[y, ax] - coords[x, ax], -1), 1) + 1) * pow3[ax]
+    return code
+
+
+@njit(cache=True)
+def unsqueeze_kernel(path, coords, blocked, move_ok, pow3, route_cells, route_len, n_routes):
+    """`planning.paths.Grid.unsqueeze` of one continuous path: each move the clearance table
+    ``move_ok`` forbids replaced by the first detour of its code (``route_cells[code, r,
+    :route_len[code, r]]``, the intermediate cells' cell-number offsets from the move's
+    source, ``n_routes[code]`` of them in order) whose cells are all free and whose moves
+    are all allowed. Returns the nodes, whether a move was replaced, and False when a
+    forbidden move has no such detour."""
+    n = len(path)
+    out = np.empty(n + (n - 1) * route_cells.shape[2], dtype=np.int64)
+    out[0] = path[0]
+    m = 1
+    changed = False
+    for i in range(n - 1):
+        a, b = path[i], path[i + 1]
+        code = _step_code(coords, a, b, pow3)
+        if move_ok[a, code]:
+            out[m] = b
+            m += 1
+            continue
+        changed = True
+        found = False
+        for r in range(n_routes[code]):
+            size = route_len[code, r]
+            good = not blocked[a]
+            prev = a
+            for k in range(size + 1):
+                if not good:
+                    break
+                cell = a + route_cells[code, r, k] if k < size else b
+                good = not blocked[cell] and move_ok[prev, _step_code(coords, prev, cell, pow3)]
+                prev = cell
+            if good:
+                for k in range(size):
+                    out[m] = a + route_cells[code, r, k]
+                    m += 1
+                out[m] = b
+                m += 1
+                found = True
+                break
+        if not found:
+            return out[:0], changed, False
+    return out[:m], changed, True
+
+
+@njit(cache=True)
 def cut_loops_kernel(cat, ends, scratch):
     """Loop removal per path: from each node the walk goes on after that cell's last visit
     (every cycle cut; a path without a repeated cell is copied). Returns the cut paths

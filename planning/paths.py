@@ -147,27 +147,41 @@ class Grid:
             self._routes[code] = [c[None] for c in box_corners(move)] + staircases(move)
         return self._routes[code]
 
+    @functools.cached_property
+    def route_table(self) -> tuple:
+        """`routes` of every move code as `planning.kernels.unsqueeze_kernel` takes them: the
+        intermediate cells' cell-number offsets (code, route, cell), each route's length and
+        each code's number of routes."""
+        n_codes = 3 ** self.ndim
+        by_code = {int(c): self.routes(int(c)) for c in self.code(self.moves)}
+        most = max(len(r) for r in by_code.values())
+        longest = max(len(route) for r in by_code.values() for route in r)
+        cells = np.zeros((n_codes, most, longest), dtype=np.int64)
+        sizes = np.zeros((n_codes, most), dtype=np.int64)
+        count = np.zeros(n_codes, dtype=np.int64)
+        for code, routes in by_code.items():
+            count[code] = len(routes)
+            for r, route in enumerate(routes):
+                sizes[code, r] = len(route)
+                cells[code, r, :len(route)] = route @ self.strides
+        return cells, sizes, count
+
     def unsqueeze(self, path: np.ndarray) -> np.ndarray | None:
-        """The path with each move the clearance rule forbids replaced by a detour inside that
-        move's box of allowed moves through free cells (`routes`); None when one has none."""
-        bad = self.forbidden(path)
-        if not len(bad):
+        """The continuous path with each move the clearance rule forbids replaced by a detour
+        inside that move's box of allowed moves through free cells (the first of `routes`
+        that has one); None when a move has none (compiled:
+        `planning.kernels.unsqueeze_kernel`)."""
+        if self.move_ok is None or len(path) < 2:
             return path
-        pieces, last = [], 0
-        for i in bad.tolist():
-            a, b = int(path[i]), int(path[i + 1])
-            code = int(self.code(self.coords[b] - self.coords[a]))
-            for route in self.routes(code):
-                cells = np.concatenate([[a], self.number(self.coords[a] + route), [b]])
-                if not self.blocked[cells].any() and not len(self.forbidden(cells)):
-                    break
-            else:
-                return None
-            pieces.append(path[last:i + 1])
-            pieces.append(cells[1:-1])
-            last = i + 1
-        pieces.append(path[last:])
-        return as_path(np.concatenate(pieces))
+        nodes, changed, ok = kernels.unsqueeze_kernel(
+            np.asarray(path, dtype=np.int64), self.coords, self.blocked, self.move_ok,
+            self.pow3, *self.route_table)
+        if not ok:
+            return None
+        if not changed:
+            return path
+        nodes.flags.writeable = False
+        return nodes
 
     def common_nodes_many(self, first, second) -> list:
         """Per pair (first[k], second[k]) of loop-free paths: the indices (ia, ib) of the cells

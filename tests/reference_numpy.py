@@ -205,8 +205,39 @@ def interpolate(seeds, grid: Pad, rng: np.random.Generator, budgets=None) -> lis
     new_nodes.clear()
     ends = np.cumsum(np.bincount(owner, minlength=count))
     pieces = np.split(nodes, ends[:-1])
-    return [grid.grid.unsqueeze(as_path(piece)) if ok else None
+    return [unsqueeze(grid.grid, as_path(piece)) if ok else None
             for piece, ok in zip(pieces, alive.tolist(), strict=True)]
+
+
+def forbidden(grid, path: np.ndarray) -> np.ndarray:
+    """Indices i of a cell-number path's moves i → i+1 the clearance rule forbids."""
+    if grid.move_ok is None or len(path) < 2:
+        return np.zeros(0, dtype=np.int64)
+    step = np.clip(np.diff(grid.coords[path], axis=0), -1, 1)
+    return np.flatnonzero(~grid.move_ok[path[:-1], grid.code(step)])
+
+
+def unsqueeze(grid, path: np.ndarray) -> np.ndarray | None:
+    """`Grid.unsqueeze` move by move: each forbidden move replaced by the first of its
+    `Grid.routes` whose cells are free and whose moves are allowed; None when none is."""
+    bad = forbidden(grid, path)
+    if not len(bad):
+        return path
+    pieces, last = [], 0
+    for i in bad.tolist():
+        a, b = int(path[i]), int(path[i + 1])
+        code = int(grid.code(grid.coords[b] - grid.coords[a]))
+        for route in grid.routes(code):
+            cells = np.concatenate([[a], grid.number(grid.coords[a] + route), [b]])
+            if not grid.blocked[cells].any() and not len(forbidden(grid, cells)):
+                break
+        else:
+            return None
+        pieces.append(path[last:i + 1])
+        pieces.append(cells[1:-1])
+        last = i + 1
+    pieces.append(path[last:])
+    return as_path(np.concatenate(pieces))
 
 
 def migration_pairs(costs, params, rng) -> list[tuple[int, int]]:

@@ -165,6 +165,46 @@ def test_path_kernels_equal_the_array_formulation(seed, dims, clearance):
         assert np.array_equal(ia, wa) and np.array_equal(ib, wb)
 
 
+def diagonal_walks(grid: paths.Grid, rng, count: int) -> list:
+    """Continuous random walks of diagonal-heavy moves from free cells (blocked cells allowed
+    on the way): the squeezes `Grid.unsqueeze` replaces, with and without a detour."""
+    steps = paths.moves(grid.ndim)
+    diagonal = steps[np.abs(steps).sum(axis=1) > 1]
+    free = np.flatnonzero(~grid.blocked)
+    out = []
+    for _ in range(count):
+        c = grid.coords[int(rng.choice(free))].copy()
+        nodes = [c.copy()]
+        for _ in range(int(rng.integers(1, 30))):
+            pool = diagonal if rng.random() < 0.7 else steps
+            nxt = np.clip(c + pool[rng.integers(len(pool))], 1, grid.hi)
+            if not np.array_equal(nxt, c):
+                c = nxt
+                nodes.append(c.copy())
+        out.append(paths.as_path(grid.number(np.array(nodes))))
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(12, 12), (7, 9, 4)]),
+       fraction=st.floats(0.1, 0.5), clearance=st.sampled_from(gridgraph.CLEARANCES))
+def test_unsqueeze_kernel_equals_the_move_by_move_formulation(seed, dims, fraction, clearance):
+    rng = np.random.default_rng(seed)
+    grid = paths.Grid(block_grid(seed, dims, fraction).blocked.reshape(dims, order="F"),
+                      clearance)
+    fixed = replaced = 0
+    for walk in diagonal_walks(grid, rng, 40):
+        want, got = ref.unsqueeze(grid, walk), grid.unsqueeze(walk)
+        assert (want is None) == (got is None)
+        if got is not None:
+            assert np.array_equal(want, got) and (got is walk) == (want is walk)
+            assert not got.flags.writeable
+            fixed += got is not walk
+        replaced += got is None
+    if clearance == "corner-cut":
+        assert fixed == replaced == 0
+
+
 @settings(max_examples=20, deadline=None)
 @given(seed=st.integers(0, 2**31), dims=st.sampled_from([(15, 15), (6, 7, 5)]),
        clearance=st.sampled_from(gridgraph.CLEARANCES))
