@@ -17,6 +17,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+#: an int64 zero: a counter started from it (not from a literal 0) is typed int64 where it is
+#: passed on, so the callee compiles one signature, not one per literal
+_INT0 = np.int64(0)
 #: pieces up to this many nodes are put in order by insertion sort (`_assemble`)
 SMALL_SORT = 64
 
@@ -626,7 +629,7 @@ def dijkstra_chains(a, b, limit, full, coords, blocked, move_ok, check_moves, hi
     cells = np.empty(len(dist), dtype=np.int64)
     pos = np.full(len(dist), -1, dtype=np.int64)
     touched = np.empty(len(dist), dtype=np.int64)
-    n = 0
+    n = _INT0       # counters typed int64, not literals: one compiled signature per callee
     k0 = 0
     while k0 < count:
         src, lim = a[k0], limit[k0]
@@ -638,16 +641,16 @@ def dijkstra_chains(a, b, limit, full, coords, blocked, move_ok, check_moves, hi
         remaining = -1 if full else k1 - k0
         dist[src] = 0.0
         touched[0] = src
-        n_touched = 1
+        n_touched = _INT0 + 1
         keys[0], cells[0], pos[src] = 0.0, src, 0
-        size = 1
+        size = _INT0 + 1
         while size > 0:
             d, v = keys[0], cells[0]
             pos[v] = -2  # settled
             size -= 1
             if size > 0:
                 keys[0], cells[0] = keys[size], cells[size]
-                _sift(keys, cells, pos, 0, size)
+                _sift(keys, cells, pos, _INT0, size)
             remaining -= want[v]
             if remaining == 0:
                 break
@@ -690,7 +693,7 @@ def tree_paths(pred, a, b, scratch):
     count = len(a)
     ends = np.empty(count, dtype=np.int64)
     out = np.empty(1024, dtype=np.int64)
-    n = 0
+    n = _INT0
     for k in range(count):
         x = a[k]
         i = 0

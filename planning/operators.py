@@ -173,8 +173,8 @@ def _cross(paths, first, second, both: bool, problem, rng):
     grid = problem.grid
     cat, starts, ends = _joined_population(paths)
     out, out_ends, ok, has = kernels.cross_kernel(
-        cat, starts, ends, np.asarray(first, dtype=np.int64),
-        np.asarray(second, dtype=np.int64), both, rng, grid.scratch,
+        cat, starts, ends, np.ascontiguousarray(first, dtype=np.int64),
+        np.ascontiguousarray(second, dtype=np.int64), both, rng, grid.scratch,
         bool(problem.remove_loops))
     return _views(out, out_ends, ok), has
 

@@ -174,8 +174,8 @@ class Grid:
         if self.move_ok is None or len(path) < 2:
             return path
         nodes, changed, ok = kernels.unsqueeze_kernel(
-            np.asarray(path, dtype=np.int64), self.coords, self.blocked, self.move_ok,
-            self.pow3, *self.route_table)
+            _read_only(path), self.coords, self.blocked, self.move_ok, self.pow3,
+            *self.route_table)
         if not ok:
             return None
         if not changed:
@@ -198,6 +198,16 @@ class Grid:
             out.append((ia[lo:hi], ib[lo:hi]))
             lo = hi
         return out
+
+
+def _read_only(path) -> np.ndarray:
+    """The path as a read-only int64 array (a view when it is writable): the kernels then see
+    one array type and compile one signature."""
+    path = np.asarray(path, dtype=np.int64)
+    if path.flags.writeable:
+        path = path.view()
+        path.flags.writeable = False
+    return path
 
 
 def joined(paths) -> tuple[np.ndarray, np.ndarray]:
