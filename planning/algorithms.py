@@ -29,7 +29,7 @@ from scipy import sparse
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
-from planning import costs, gridgraph
+from planning import gridgraph
 from planning import operators as op
 from planning.checks import DEFAULT_WEIGHTS, check_task
 from planning.evolution import Recipe, evolve, first_settled, first_within
@@ -37,7 +37,7 @@ from planning.exact import mask_graph
 from planning.flowrepair import replan_flow
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.paths import Grid
-from planning.scoring import path_record, round_sig, score_path
+from planning.scoring import fitness_terms, path_record, round_sig, score_path
 from planning.selection import select_roulette
 
 #: what `RunResult.converged_iteration` may count (`GAParams.convergence_measure`)
@@ -473,10 +473,9 @@ def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
     fitness_history, lengths = [], []
 
     def measure(best):
-        # E and D as `score_path` gives them (the same arithmetic), without the rest
-        coords = problem.grid.to_coords(best)
-        length = costs.path_length(coords, problem.gridmap.cell_size)
-        return problem.weights[0] * length + problem.weights[1] * costs.smoothness(coords), length
+        fitness, length, _ = fitness_terms(problem.grid.to_coords(best),
+                                           problem.gridmap.cell_size, problem.weights)
+        return fitness, length
 
     last: list = [None, None]  # the best reported last and its measure (often unchanged)
 

@@ -55,14 +55,20 @@ class PathScore:
         return self.paper_feasible
 
 
+def fitness_terms(path: np.ndarray, cell_size: float, weights) -> tuple[float, float, float]:
+    """E = ω1·D + ω2·S (Eq. 5) of a coordinate path, D in metres (Eq. 6) and S (Eq. 7): what
+    `score_path` reports, and the GA's per-iteration measure of its best path."""
+    length, smooth = costs.path_length(path, cell_size), costs.smoothness(path)
+    return weights[0] * length + weights[1] * smooth, length, smooth
+
+
 def score_path(gridmap: GridMap, path, weights, vmax: float | None = None,
                threshold_deg: float = flowrule.DEFAULT_THRESHOLD_DEG) -> PathScore:
     """Score a path (coordinates): D in metres (Eq. 6), S (Eq. 7), E = ω1·D + ω2·S (Eq. 5),
     inflections, and with `vmax` on a flow map both verdicts (the paper's infeasible segments,
     Eqs. 12-13, and the unflyable ones) and the travel time (finite exactly when flyable)."""
     path = np.asarray(path, dtype=np.int64)
-    length = costs.path_length(path, gridmap.cell_size)
-    smooth = costs.smoothness(path)
+    fitness, length, smooth = fitness_terms(path, gridmap.cell_size, weights)
     bad: list = []
     unflyable = None
     time_s = None
@@ -71,7 +77,7 @@ def score_path(gridmap: GridMap, path, weights, vmax: float | None = None,
         unflyable = [int(i) for i in flowrule.unflyable_segments(gridmap, path, vmax)]
         time_s = flowrule.travel_time(gridmap, path, vmax)
     return PathScore(length_m=length, smoothness=smooth, inflections=costs.inflections(path),
-                     fitness=weights[0] * length + weights[1] * smooth,
+                     fitness=fitness,
                      infeasible_segments=bad, travel_time_s=time_s,
                      unflyable_segments=unflyable)
 
