@@ -180,6 +180,21 @@ def pier_array(piers, flow, where: str) -> np.ndarray:
 
 def _window(window, flow, k, where: str):
     """(lo, hi) arrays of the window, checked for shape, order and the flow's dimension."""
+    lo, hi = _window_bounds(window, where)
+    nd = len(lo)
+    if nd == 3 and flow.ndim != 3:
+        raise UserError(f"{where}: a 3D window (x0, y0, z0, x1, y1, z1) needs a 3D flow field; "
+                        f"this one is 2D, give (x0, y0, x1, y1)")
+    if nd == 2 and flow.ndim == 3:
+        raise UserError(f"{where}: the flow field is 3D; give a 3D window "
+                        f"(x0, y0, z0, x1, y1, z1)")
+    if nd == 2 and k is not None:
+        raise UserError(f"{where}: k (layers) = {k} applies to a 3D window only")
+    return lo, hi
+
+
+def _window_bounds(window, where: str):
+    """(lo, hi) arrays of the window, checked for shape and order."""
     try:
         w = [float(c) for c in window]
     except (TypeError, ValueError):
@@ -194,15 +209,51 @@ def _window(window, flow, k, where: str):
         if not hi[a] > lo[a]:
             raise UserError(f"{where}: window {name}1 = {hi[a]:g} m must exceed {name}0 = "
                             f"{lo[a]:g} m (the window is empty or inverted)")
-    if nd == 3 and flow.ndim != 3:
-        raise UserError(f"{where}: a 3D window (x0, y0, z0, x1, y1, z1) needs a 3D flow field; "
-                        f"this one is 2D, give (x0, y0, x1, y1)")
-    if nd == 2 and flow.ndim == 3:
-        raise UserError(f"{where}: the flow field is 3D; give a 3D window "
-                        f"(x0, y0, z0, x1, y1, z1)")
-    if nd == 2 and k is not None:
-        raise UserError(f"{where}: k (layers) = {k} applies to a 3D window only")
     return lo, hi
+
+
+def _grid_counts(lo, hi, n: int, k: int | None, where: str):
+    """The grid of a window: cell size h, cells along y and, in 3D, the layers and their
+    height (k default: cubic cells)."""
+    h = (hi[0] - lo[0]) / n
+    ny = round(n * (hi[1] - lo[1]) / (hi[0] - lo[0]))
+    if ny < 1:
+        raise UserError(f"{where}: the window is {hi[1] - lo[1]:g} m high, under half a cell "
+                        f"({h:g} m) for n = {n}; widen it in y or use more cells")
+    if len(lo) == 3 and k is None:
+        k = max(1, round(n * (hi[2] - lo[2]) / (hi[0] - lo[0])))
+    dz = (hi[2] - lo[2]) / k if len(lo) == 3 else None
+    return h, ny, k, dz
+
+
+def _pier_footprint(lo, h: float, n: int, ny: int, pier: np.ndarray, inflate: float):
+    """The cell centres (n, ny), each pier's distance to each cell square (P, n, ny) and the
+    pier cells: a positive-area overlap of the cell square with a pier disc inflated by
+    `inflate`."""
+    xc = lo[0] + (np.arange(n) + 0.5) * h
+    yc = lo[1] + (np.arange(ny) + 0.5) * h
+    cx, cy = np.meshgrid(xc, yc, indexing="ij")
+    dist = _rect_distance(cx[None], cy[None], h / 2, pier[:, 0, None, None],
+                          pier[:, 1, None, None])
+    radius = pier[:, 2] / 2
+    tol = CONTACT_TOL * h
+    return cx, cy, dist, np.any(dist < (radius + inflate)[:, None, None] - tol, axis=0)
+
+
+def pier_cells(window, n: int, piers, inflate: float = 0.0, k: int | None = None,
+               where: str = "gridmap") -> np.ndarray:
+    """The cells `flow_to_gridmap` makes obstacles of the piers alone, on the same grid and
+    by the same overlap rule, without a flow field: a bool (n, ny) or (n, ny, k) array (the
+    cells without flow data, its other obstacles, need the field)."""
+    n = _count("n (cells along x)", n, where)
+    if k is not None:
+        k = _count("k (layers)", k, where)
+    lo, hi = _window_bounds(window, where)
+    inflate, _ = _distances(inflate, None, where)
+    h, ny, k, _ = _grid_counts(lo, hi, n, k, where)
+    pier = pier_array([] if piers is None else piers, None, where)
+    *_, foot = _pier_footprint(lo, h, n, ny, pier, inflate)
+    return np.repeat(foot[:, :, None], k, axis=2) if len(lo) == 3 else foot
 
 
 def field_extent(flow) -> tuple[np.ndarray, np.ndarray]:
@@ -289,20 +340,13 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     inflate, near = _distances(inflate, near, where)
     pier = pier_array(piers, flow, where)
 
-    h = (hi[0] - lo[0]) / n
-    ny = round(n * (hi[1] - lo[1]) / (hi[0] - lo[0]))
-    if ny < 1:
-        raise UserError(f"{where}: the window is {hi[1] - lo[1]:g} m high, under half a cell "
-                        f"({h:g} m) for n = {n}; widen it in y or use more cells")
-    if nd == 3 and k is None:
-        k = max(1, round(n * (hi[2] - lo[2]) / (hi[0] - lo[0])))
+    h, ny, k, dz = _grid_counts(lo, hi, n, k, where)
     limit = MAX_GRID_CELLS if max_cells is None else max_cells
     cells = n * ny * (k if nd == 3 else 1)
     if cells > limit:
         raise UserError(f"{where}: a {n} × {ny}{f' × {k}' if nd == 3 else ''} grid is {cells:.3g} "
                         f"cells (limit {limit:.3g}, ~{cells * 500 / 1e9:.2g} GB): use a smaller "
                         f"n, or raise the limit (--max-cells)")
-    dz = (hi[2] - lo[2]) / k if nd == 3 else None
     grid_hi = lo + np.array([n * h, ny * h] + ([k * dz] if nd == 3 else []))
 
     elo, ehi = field_extent(flow)
@@ -313,18 +357,11 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
                             f"outside the field's extent ({name} {elo[a]:g}..{ehi[a]:g} m): "
                             + "; ".join(_uncovered(lo, grid_hi, elo, ehi)))
 
-    xc = lo[0] + (np.arange(n) + 0.5) * h
-    yc = lo[1] + (np.arange(ny) + 0.5) * h
-    cx, cy = np.meshgrid(xc, yc, indexing="ij")                       # (n, ny) footprint
+    # Obstacles: positive-area overlap of each cell square with an inflated pier disc.
+    cx, cy, dist, pier_foot = _pier_footprint(lo, h, n, ny, pier, inflate)
+    radius = pier[:, 2] / 2
     zc = lo[2] + (np.arange(k) + 0.5) * dz if nd == 3 else np.zeros(1)
     layers = len(zc)
-
-    # Obstacles: positive-area overlap of each cell square with an inflated pier disc.
-    dist = _rect_distance(cx[None], cy[None], h / 2, pier[:, 0, None, None],
-                          pier[:, 1, None, None])                       # (P, n, ny)
-    radius = pier[:, 2] / 2
-    tol = CONTACT_TOL * h
-    pier_foot = np.any(dist < (radius + inflate)[:, None, None] - tol, axis=0)
     near_by = radius if near is None else np.full(len(pier), near)
     near_foot = np.zeros_like(pier_foot) if m == 1 else (
         np.any(dist <= (radius + near_by)[:, None, None], axis=0) & ~pier_foot)

@@ -170,10 +170,10 @@ def test_sweeps_expand_into_scenarios():
 
     config = copy.deepcopy(CONFIG)
     config["sweeps"] = {"n_sweep": {"scenario": "pier2_upstream", "parameter": "gridmap.n",
-                                    "values": [20, 30]}}
+                                    "values": [30, 40]}}
     validate_config(config)
     points = sweep_scenarios(config)["n_sweep"]
-    assert [v for v, _ in points] == [20, 30]
+    assert [v for v, _ in points] == [30, 40]
     expanded = expand_sweeps(config)
     for value, name in points:
         derived = scenario_settings(expanded, name)
@@ -342,6 +342,49 @@ def test_a_static_scenarios_task_points_are_checked_on_its_map_on_start():
     del scenario["start"], scenario["goal"]
     scenario.update(targets=[[1, 1], [20, 20], [1, 1]], algorithms=["ga+ga"])
     with pytest.raises(UserError, match=r"targets\[0\] and targets\[2\] are the same cell"):
+        validate_config(config, source="config/config.yaml")
+
+
+def test_a_flow_scenarios_task_points_are_checked_on_its_pier_cells_on_start():
+    """A flow scenario's point on a pier, outside the window's grid or twice the same cell is
+    one line when the config is read, before the flow is computed (pier cells of the shipped
+    scenarios: tests/test_resample.py checks `pier_cells` against the stage)."""
+    cases = [("piers4", {"targets": [[8, 5], [12, 13], [29, 19], [1, 26]]},
+              r"piers4: targets\[1\] \(12, 13\) is on an obstacle \(the grid of "
+              r"gridmap\.window, whose obstacles are the piers of layout 'four' inflated by 0 m\)"),
+             ("pier3d_upstream", {"start": [12, 15, 3]},
+              r"pier3d_upstream: start \(12, 15, 3\) is on an obstacle"),
+             ("pier2_upstream", {"goal": [2, 31]},
+              r"pier2_upstream: goal \(2, 31\) is outside the 30×30 grid"),
+             ("pier2_upstream", {"goal": [29, 16]},
+              r"pier2_upstream: start and goal are the same cell \(29, 16\)")]
+    for name, edit, message in cases:
+        config = copy.deepcopy(CONFIG)
+        config["scenarios"][name].update(edit)
+        if "targets" in edit:
+            config["scenarios"][name].pop("start", None)
+        with pytest.raises(UserError, match=message) as info:
+            validate_config(config, source="config/config.yaml")
+        assert "\n" not in str(info.value)
+    config = copy.deepcopy(CONFIG)
+    inflated = config["scenarios"]["piers4"]
+    inflated["gridmap"] = {**inflated["gridmap"], "inflate": 1.0}
+    inflated["targets"] = [[8, 5], [11, 13], [29, 19], [1, 26]]    # beside a pier: inflated over
+    with pytest.raises(UserError, match=r"targets\[1\] \(11, 13\) is on an obstacle .*"
+                                        r"inflated by 1 m"):
+        validate_config(config, source="config/config.yaml")
+
+
+def test_an_export_s_task_points_wait_for_its_grid_map_unless_the_config_gives_its_piers():
+    config = copy.deepcopy(CONFIG)
+    scenario = config["scenarios"]["pier2_upstream"]
+    scenario["flow"] = {"source": "export", "path": "somewhere/flow.csv"}
+    scenario["goal"] = [12, 15]                                    # on a pier of the tandem
+    validate_config(config, source="config/config.yaml")           # only the file knows them
+    scenario["flow"]["piers"] = [[30.0, 30.0, 2.0]]                # the first pier alone
+    with pytest.raises(UserError, match=r"goal \(12, 15\) is on an obstacle \(the grid of "
+                                        r"gridmap\.window, whose obstacles are the piers of "
+                                        r"flow\.piers"):
         validate_config(config, source="config/config.yaml")
 
 

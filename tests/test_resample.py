@@ -137,6 +137,31 @@ def test_obstacles_are_the_cells_touching_the_inflated_disc(px, py, d, inflate):
     assert np.all(gm.u[gm.obstacle] == 0)
 
 
+@settings(max_examples=25, deadline=None)
+@given(px=st.floats(-2, 32), py=st.floats(-2, 32), d=st.floats(0.3, 6.0),
+       inflate=st.floats(0.0, 1.5), n=st.sampled_from([7, 30, 45]))
+def test_pier_cells_are_the_stage_s_pier_obstacles_without_a_flow(px, py, d, inflate, n):
+    """`pier_cells` (the config's check of task points on start) gives the obstacles that
+    `flow_to_gridmap` makes of the piers, on a window not aligned with the cells."""
+    from cfd.resample import pier_cells
+
+    flow = uniform_flow(step=1.0)
+    piers = [(px, py, d), (15.0, 15.0, 2.0)]
+    window = (0.4, 1.3, 29.6, 21.7)
+    gm = flow_to_gridmap(flow, window, n, piers=piers, inflate=inflate)
+    np.testing.assert_array_equal(pier_cells(window, n, piers, inflate), gm.obstacle)
+
+
+def test_pier_cells_in_3d_are_the_pier_columns():
+    from cfd.resample import pier_cells
+
+    flow = layered_flow(mesh=False)
+    gm = flow_to_gridmap(flow, (0, 0, 0, 30, 30, 10), 15, k=4)
+    cells = pier_cells((0, 0, 0, 30, 30, 10), 15, [(15.0, 15.0, 2.0)], k=4)
+    assert cells.shape == gm.obstacle.shape == (15, 15, 4) and cells.any()
+    np.testing.assert_array_equal(cells, gm.obstacle)
+
+
 def test_pier_on_a_grid_vertex_gives_the_squares_of_fig10():
     flow = uniform_flow(step=1.0, piers=[(15, 15, 2), (21, 15, 2)])
     gm = flow_to_gridmap(flow, (0, 0, 30, 30), 30)

@@ -273,13 +273,29 @@ def test_a_users_export_replaces_the_flow_source(fluent_run):
 def test_an_export_that_misses_the_window_is_one_line(tmp_path, fluent_export):
     import shutil
 
-    workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG.replace("[4, 2, 24, 18]",
-                                                                 "[30, 2, 80, 18]"))
+    # a 20 × 6 grid: the task points moved into it (they are checked on start)
+    config = EXPORT_CONFIG.replace("[4, 2, 24, 18]", "[30, 2, 80, 18]")
+    config = config.replace("start: [19, 8]", "start: [19, 3]").replace("goal: [1, 8]",
+                                                                          "goal: [1, 3]")
+    workdir = make_workdir(tmp_path / "w", config)
     shutil.copy(fluent_export, workdir / "fluent.csv")
     proc = snakemake(workdir, "results/from_fluent")
     assert proc.returncode != 0
     assert "beyond the field's extent" in proc.stderr and "Traceback" not in proc.stderr
     assert "fluent.csv: 96 of 120 cells of the window have no flow data" in proc.stderr
+
+
+def test_a_flow_scenario_s_point_on_a_pier_is_refused_before_any_job(tmp_path):
+    """The goal on the export's pier: one line naming the scenario's field, before the export
+    is read or anything is written (the flow would be computed first for an OpenFOAM case)."""
+    workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG.replace("goal: [1, 8]", "goal: [8, 8]"))
+    proc = snakemake(workdir, "results/from_fluent")
+    assert proc.returncode != 0 and "Traceback" not in proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("pierpath:")]
+    assert lines == ["pierpath: config/config.yaml: scenarios.from_fluent: goal (8, 8) is on an "
+                     "obstacle (the grid of gridmap.window, whose obstacles are the piers of "
+                     "flow.piers inflated by 0 m)"]
+    assert not (workdir / "results").exists()
 
 
 OPENFOAM_CONFIG = """\

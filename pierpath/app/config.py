@@ -18,6 +18,7 @@ from pierpath.app.settings import (
     STATIC_ALGORITHMS,
     TOUR_STRATEGIES,
     crosscheck_settings,
+    gridmap_piers,
     resolve,
     scenario_settings,
 )
@@ -219,6 +220,8 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
         raise UserError(f"{where}: needs 'start' and 'goal' (or 'targets')")
     if has_map:
         _check_points_on_map(where, s)
+    else:
+        _check_points_on_flow_grid(where, s)
     flow = s["flow"] if has_flow else {"source": None, "layout": None}
     if flow["source"] == "export" and "path" not in flow:
         raise UserError(f"{where}.flow: source 'export' needs 'path' (the exported file)")
@@ -237,7 +240,33 @@ def _check_points_on_map(where: str, s: dict) -> None:
     """A static scenario's start, goal or targets checked on its map file on start, as the
     planning jobs would check them: inside the grid, free, and not the same cell twice (a
     mistake there is one line before any job runs, and nothing is written)."""
-    gridmap = _static_map(resolve(s["map"]))
+    _check_points(where, s, _static_map(resolve(s["map"])), f"of {s['map']}")
+
+
+def _check_points_on_flow_grid(where: str, s: dict) -> None:
+    """A flow scenario's task points checked on start against the grid of its window and the
+    pier cells the grid-map stage will make (`cfd.resample.pier_cells`), so a point on a pier
+    is refused before the flow is computed (an OpenFOAM run takes minutes); cells without
+    flow data, the stage's other obstacles, are checked when the grid map exists. Skipped
+    for an export whose piers only the file records."""
+    piers = gridmap_piers(s)
+    if piers is None:
+        return
+    from cfd.resample import pier_cells
+    from pierpath.ground.gridmap import GridMap
+
+    g = s["gridmap"]
+    mask = pier_cells(g["window"], g["n"], piers, g["inflate"], g["k"], where=f"{where}.gridmap")
+    layout = s["flow"].get("layout")
+    whose = "flow.piers" if "piers" in s["flow"] else f"layout {layout!r}"
+    _check_points(where, s, GridMap(obstacle=mask),
+                  f"(the grid of gridmap.window, whose obstacles are the piers of {whose} "
+                  f"inflated by {g['inflate']:g} m)")
+
+
+def _check_points(where: str, s: dict, gridmap, context: str) -> None:
+    """The start and goal, or the targets, of scenario `s`: each inside `gridmap` and free,
+    none the same cell as another; `context` follows the problem in the message."""
     points = ([("start", s["start"]), ("goal", s["goal"])] if "targets" not in s else
               [(f"targets[{k}]", t) for k, t in enumerate(s["targets"])])
     seen = {}
@@ -245,7 +274,7 @@ def _check_points_on_map(where: str, s: dict) -> None:
         try:
             cell = gridmap.check_cell(point, what)
         except UserError as error:
-            raise UserError(f"{where}: {error} of {s['map']}") from None
+            raise UserError(f"{where}: {error} {context}") from None
         if cell in seen:
             raise UserError(f"{where}: {seen[cell]} and {what} are the same cell {cell}")
         seen[cell] = what

@@ -145,6 +145,18 @@ def export_piers(settings: dict):
     return None
 
 
+def gridmap_piers(settings: dict):
+    """The piers the grid-map stage will make obstacles of, as (x, y, d): the layout's for the
+    builtin and OpenFOAM flows, `export_piers` for an export; None when only the exported file
+    knows them (or the scenario has a static map)."""
+    flow = settings.get("flow")
+    if flow is None:
+        return None
+    if flow["source"] == "export":
+        return export_piers(settings)
+    return [(p.x, p.y, p.d) for p in domain_of(settings).piers]
+
+
 def ga_params(settings: dict) -> GAParams:
     """The scenario's GA parameters (planning.algorithms.GAParams), checked."""
     return GAParams.from_mapping(settings["ga"], source=f"scenarios.{settings['name']}.ga")
