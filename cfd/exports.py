@@ -403,6 +403,49 @@ def _floats(path: Path, picked: list, rows, first: int, names, cols) -> np.ndarr
         raise
 
 
+def _plain_table(rows, delimiter: str | None, ncol: int, cols: list[int]):
+    """The used columns of a table whose every line is `ncol` plain numbers (numpy's C
+    reader, `numpy.loadtxt`: no quotes, comments or empty fields); None for any other table,
+    which `_checked_table` then reads (and refuses in one line naming the row and column).
+    Both read a number to the same float."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            table = np.loadtxt((line for _, line in rows), dtype=float, delimiter=delimiter,
+                               comments=None, ndmin=2, quotechar=None)
+    except (ValueError, Warning):
+        return None
+    if table.shape != (len(rows), ncol):
+        return None
+    return np.ascontiguousarray(table[:, cols])
+
+
+def _checked_table(path: Path, names: list[str], rows, delimiter: str | None, ncol: int,
+                   cols: list[int]) -> np.ndarray:
+    """The used columns of the table line by line (a `TABLE_BLOCK` of rows converted at a
+    time): a row of another length, or a cell that is not a number, is a UserError naming
+    its line (and column)."""
+    lines = (line for _, line in rows)
+    if delimiter:
+        table = csv.reader(lines, delimiter=delimiter, skipinitialspace=True)
+    else:
+        table = (line.split() for line in lines)
+    blocks, picked = [], []         # only the used columns, as floats a block at a time
+    for (lineno, _), fields in zip(rows, table, strict=True):
+        if len(fields) != ncol:
+            why = ("truncated file?" if len(fields) < ncol else
+                   "more than the header names: a trailing comma, or decimal commas?")
+            raise UserError(f"{path}: line {lineno} has {len(fields)} values, expected {ncol} "
+                            f"({why})")
+        picked.append([fields[c] for c in cols])
+        if len(picked) == TABLE_BLOCK:
+            blocks.append(_floats(path, picked, rows, sum(map(len, blocks)), names, cols))
+            picked = []
+    if picked:
+        blocks.append(_floats(path, picked, rows, sum(map(len, blocks)), names, cols))
+    return np.concatenate(blocks)
+
+
 def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
                    delimiter: str | None) -> FlowField:
     """Check and convert a parsed table (header names, numbered data lines split on the
@@ -424,25 +467,9 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     ncol = len(names)
     used = [r for r in ROLES if r in roles]
     cols = [roles[r] for r in used]
-    lines = (line for _, line in rows)
-    if delimiter:
-        table = csv.reader(lines, delimiter=delimiter, skipinitialspace=True)
-    else:
-        table = (line.split() for line in lines)
-    blocks, picked = [], []         # only the used columns, as floats a block at a time
-    for (lineno, _), fields in zip(rows, table, strict=True):
-        if len(fields) != ncol:
-            why = ("truncated file?" if len(fields) < ncol else
-                   "more than the header names: a trailing comma, or decimal commas?")
-            raise UserError(f"{path}: line {lineno} has {len(fields)} values, expected {ncol} "
-                            f"({why})")
-        picked.append([fields[c] for c in cols])
-        if len(picked) == TABLE_BLOCK:
-            blocks.append(_floats(path, picked, rows, sum(map(len, blocks)), names, cols))
-            picked = []
-    if picked:
-        blocks.append(_floats(path, picked, rows, sum(map(len, blocks)), names, cols))
-    values = np.concatenate(blocks)
+    values = _plain_table(rows, delimiter, ncol, cols)
+    if values is None:
+        values = _checked_table(path, names, rows, delimiter, ncol, cols)
     bad = ~np.isfinite(values).all(axis=1)
     if bad.any():
         first = rows[int(np.argmax(bad))][0]
@@ -494,12 +521,13 @@ def _check_samples(path: Path, points: np.ndarray, vel: np.ndarray, label, what:
 
 def _check_duplicates(path: Path, points: np.ndarray, where) -> None:
     """UserError if two samples share a location (how many, and the first line/index)."""
-    _, first_idx = np.unique(points, axis=0, return_index=True)
-    ndup = int(len(points) - len(first_idx))
+    order = np.lexsort(points.T[::-1])          # by x, then y, then z; stable
+    ordered = points[order]
+    repeat = np.zeros(len(points), dtype=bool)
+    repeat[1:] = (ordered[1:] == ordered[:-1]).all(axis=1)
+    ndup = int(repeat.sum())
     if ndup:
-        keep = np.zeros(len(points), dtype=bool)
-        keep[first_idx] = True
-        at = where[int(np.argmin(keep))]
+        at = where[int(order[repeat].min())]     # the first row that repeats an earlier one
         raise UserError(f"{path}: {ndup} duplicate point(s) (same coordinates as an earlier "
                         f"row), the first at {at if isinstance(at, str) else f'line {at}'}")
 

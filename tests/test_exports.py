@@ -408,3 +408,52 @@ def test_rows_converted_in_blocks_name_the_right_line(tmp_path, monkeypatch):
     with pytest.raises(UserError, match=rf"bad\.csv: line {len(lines)}, column '.*': "
                                         r"not a number 'oops'"):
         read_export(tmp_path / "bad.csv")
+
+
+_CELL = st.one_of(
+    st.floats(allow_nan=False, allow_infinity=False, width=64).map(repr),
+    st.floats(-1e6, 1e6).map(lambda v: f"{v:16.9E}"),
+    st.integers(-10**6, 10**6).map(str),
+    st.sampled_from(["-0.0", "1e400", "nan", "inf", "1_0", "", "x", '"1.5"', "1.0 ", " 2",
+                     "0x1p3", "1,5", "# 3", "\u00a01.0"]))
+
+
+@settings(max_examples=200, deadline=None)
+@given(table=st.lists(st.lists(_CELL, min_size=3, max_size=3), min_size=1, max_size=6),
+       extra=st.booleans(), delimiter=st.sampled_from([",", ";", None]))
+def test_the_c_reader_reads_every_table_it_takes_as_the_line_by_line_reader(table, extra,
+                                                                             delimiter):
+    """`_plain_table` (numpy's C reader) either declines a table (None) or gives the very
+    floats of `_checked_table`, which reads it line by line (or refuses it: UserError)."""
+    from cfd.exports import _checked_table, _plain_table
+
+    joiner = "\t" if delimiter is None else delimiter
+    lines = [joiner.join(row + (["7"] if extra and k == len(table) // 2 else []))
+             for k, row in enumerate(table)]
+    rows = [(k + 2, line.strip()) for k, line in enumerate(lines)]
+    fast = _plain_table(rows, delimiter, 3, [0, 2])
+    try:
+        slow = _checked_table(Path("t.csv"), ["x", "y", "u"], rows, delimiter, 3, [0, 2])
+    except UserError:
+        assert fast is None
+        return
+    if fast is not None:
+        np.testing.assert_array_equal(fast, slow)
+        assert np.array_equal(np.signbit(fast), np.signbit(slow))
+
+
+@settings(max_examples=100, deadline=None)
+@given(points=st.lists(st.tuples(*[st.sampled_from([-1.0, -0.0, 0.0, 0.5, 2.0])] * 3),
+                       min_size=1, max_size=30))
+def test_duplicates_are_counted_and_the_first_named_as_by_brute_force(points):
+    from cfd.exports import _check_duplicates
+
+    pts = np.array(points, dtype=float)
+    repeats = [i for i in range(len(pts)) if any((pts[j] == pts[i]).all() for j in range(i))]
+    lines = list(range(10, 10 + len(pts)))
+    if not repeats:
+        _check_duplicates(Path("t.csv"), pts, lines)
+        return
+    with pytest.raises(UserError, match=rf"t\.csv: {len(repeats)} duplicate point\(s\) .*, "
+                                        rf"the first at line {lines[repeats[0]]}$"):
+        _check_duplicates(Path("t.csv"), pts, lines)
