@@ -180,7 +180,7 @@ def pier_array(piers, flow, where: str) -> np.ndarray:
 
 def _window(window, flow, k, where: str):
     """(lo, hi) arrays of the window, checked for shape, order and the flow's dimension."""
-    lo, hi = _window_bounds(window, where)
+    lo, hi = _window_bounds(window, k, where)
     nd = len(lo)
     if nd == 3 and flow.ndim != 3:
         raise UserError(f"{where}: a 3D window (x0, y0, z0, x1, y1, z1) needs a 3D flow field; "
@@ -188,13 +188,12 @@ def _window(window, flow, k, where: str):
     if nd == 2 and flow.ndim == 3:
         raise UserError(f"{where}: the flow field is 3D; give a 3D window "
                         f"(x0, y0, z0, x1, y1, z1)")
-    if nd == 2 and k is not None:
-        raise UserError(f"{where}: k (layers) = {k} applies to a 3D window only")
     return lo, hi
 
 
-def _window_bounds(window, where: str):
-    """(lo, hi) arrays of the window, checked for shape and order."""
+def _window_bounds(window, k, where: str):
+    """(lo, hi) arrays of the window, checked for shape and order (and layers `k` only with a
+    3D window)."""
     try:
         w = [float(c) for c in window]
     except (TypeError, ValueError):
@@ -209,12 +208,15 @@ def _window_bounds(window, where: str):
         if not hi[a] > lo[a]:
             raise UserError(f"{where}: window {name}1 = {hi[a]:g} m must exceed {name}0 = "
                             f"{lo[a]:g} m (the window is empty or inverted)")
+    if nd == 2 and k is not None:
+        raise UserError(f"{where}: k (layers) = {k} applies to a 3D window only")
     return lo, hi
 
 
-def _grid_counts(lo, hi, n: int, k: int | None, where: str):
+def _grid_counts(lo, hi, n: int, k: int | None, where: str, limit: int, remedy: str):
     """The grid of a window: cell size h, cells along y and, in 3D, the layers and their
-    height (k default: cubic cells)."""
+    height (k default: cubic cells); UserError (ending in `remedy`) above `limit` cells,
+    before any array of the grid is made."""
     h = (hi[0] - lo[0]) / n
     ny = round(n * (hi[1] - lo[1]) / (hi[0] - lo[0]))
     if ny < 1:
@@ -222,14 +224,19 @@ def _grid_counts(lo, hi, n: int, k: int | None, where: str):
                         f"({h:g} m) for n = {n}; widen it in y or use more cells")
     if len(lo) == 3 and k is None:
         k = max(1, round(n * (hi[2] - lo[2]) / (hi[0] - lo[0])))
+    cells = n * ny * (k if len(lo) == 3 else 1)
+    if cells > limit:
+        raise UserError(f"{where}: a {n} × {ny}{f' × {k}' if len(lo) == 3 else ''} grid is "
+                        f"{cells:.3g} cells (limit {limit:.3g}, ~{cells * 500 / 1e9:.2g} GB): "
+                        f"{remedy}")
     dz = (hi[2] - lo[2]) / k if len(lo) == 3 else None
     return h, ny, k, dz
 
 
 def _pier_footprint(lo, h: float, n: int, ny: int, pier: np.ndarray, inflate: float):
-    """The cell centres (n, ny), each pier's distance to each cell square (P, n, ny) and the
-    pier cells: a positive-area overlap of the cell square with a pier disc inflated by
-    `inflate`."""
+    """The cell centres (n, ny), each pier's distance to each cell square (P, n, ny), the
+    piers' radii and the pier cells: a positive-area overlap of the cell square with a pier
+    disc inflated by `inflate`."""
     xc = lo[0] + (np.arange(n) + 0.5) * h
     yc = lo[1] + (np.arange(ny) + 0.5) * h
     cx, cy = np.meshgrid(xc, yc, indexing="ij")
@@ -237,7 +244,7 @@ def _pier_footprint(lo, h: float, n: int, ny: int, pier: np.ndarray, inflate: fl
                           pier[:, 1, None, None])
     radius = pier[:, 2] / 2
     tol = CONTACT_TOL * h
-    return cx, cy, dist, np.any(dist < (radius + inflate)[:, None, None] - tol, axis=0)
+    return cx, cy, dist, radius, np.any(dist < (radius + inflate)[:, None, None] - tol, axis=0)
 
 
 def pier_cells(window, n: int, piers, inflate: float = 0.0, k: int | None = None,
@@ -248,12 +255,18 @@ def pier_cells(window, n: int, piers, inflate: float = 0.0, k: int | None = None
     n = _count("n (cells along x)", n, where)
     if k is not None:
         k = _count("k (layers)", k, where)
-    lo, hi = _window_bounds(window, where)
+    lo, hi = _window_bounds(window, k, where)
     inflate, _ = _distances(inflate, None, where)
-    h, ny, k, _ = _grid_counts(lo, hi, n, k, where)
+    h, ny, k, _ = _grid_counts(lo, hi, n, k, where, MAX_GRID_CELLS,
+                               "use a smaller n (or k), or a smaller window")
     pier = pier_array([] if piers is None else piers, None, where)
     *_, foot = _pier_footprint(lo, h, n, ny, pier, inflate)
-    return np.repeat(foot[:, :, None], k, axis=2) if len(lo) == 3 else foot
+    return _columns(foot, k) if len(lo) == 3 else foot
+
+
+def _columns(foot: np.ndarray, k: int) -> np.ndarray:
+    """A footprint (n, ny) as the full-height columns of k layers (n, ny, k)."""
+    return np.repeat(foot[:, :, None], k, axis=2)
 
 
 def field_extent(flow) -> tuple[np.ndarray, np.ndarray]:
@@ -340,13 +353,10 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     inflate, near = _distances(inflate, near, where)
     pier = pier_array(piers, flow, where)
 
-    h, ny, k, dz = _grid_counts(lo, hi, n, k, where)
     limit = MAX_GRID_CELLS if max_cells is None else max_cells
+    h, ny, k, dz = _grid_counts(lo, hi, n, k, where, limit,
+                                "use a smaller n, or raise the limit (--max-cells)")
     cells = n * ny * (k if nd == 3 else 1)
-    if cells > limit:
-        raise UserError(f"{where}: a {n} × {ny}{f' × {k}' if nd == 3 else ''} grid is {cells:.3g} "
-                        f"cells (limit {limit:.3g}, ~{cells * 500 / 1e9:.2g} GB): use a smaller "
-                        f"n, or raise the limit (--max-cells)")
     grid_hi = lo + np.array([n * h, ny * h] + ([k * dz] if nd == 3 else []))
 
     elo, ehi = field_extent(flow)
@@ -358,8 +368,7 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
                             + "; ".join(_uncovered(lo, grid_hi, elo, ehi)))
 
     # Obstacles: positive-area overlap of each cell square with an inflated pier disc.
-    cx, cy, dist, pier_foot = _pier_footprint(lo, h, n, ny, pier, inflate)
-    radius = pier[:, 2] / 2
+    cx, cy, dist, radius, pier_foot = _pier_footprint(lo, h, n, ny, pier, inflate)
     zc = lo[2] + (np.arange(k) + 0.5) * dz if nd == 3 else np.zeros(1)
     layers = len(zc)
     near_by = radius if near is None else np.full(len(pier), near)
@@ -401,9 +410,9 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     vel = vel.reshape(layers, n, ny, 3)
     vel = np.moveaxis(vel, 0, 2) if nd == 3 else vel[0]
     no_data = ~np.all(np.isfinite(vel), axis=-1)
-    pier_cells = np.repeat(pier_foot[:, :, None], layers, axis=2) if nd == 3 else pier_foot
-    no_data &= ~pier_cells
-    obstacle = pier_cells | no_data
+    pier_mask = _columns(pier_foot, layers) if nd == 3 else pier_foot
+    no_data &= ~pier_mask
+    obstacle = pier_mask | no_data
     vel = np.where(obstacle[..., None], 0.0, vel)
     n_cells = obstacle.size
     n_no_data = int(no_data.sum())
@@ -427,7 +436,7 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
         "m": m, "inflate": inflate, "near": near,
         "near_rule": "one pier diameter" if near is None else "given",
         "piers": pier.tolist(),
-        "n_pier_cells": int(pier_cells.sum()), "n_no_data_cells": n_no_data,
+        "n_pier_cells": int(pier_mask.sum()), "n_no_data_cells": n_no_data,
         "n_refined_cells": int(len(refined) * layers),
         "sampling": "cell centre; within `near` of a pier wall the strongest of the centre "
                     "and m×m sub-points",

@@ -180,6 +180,7 @@ class Grid:
             return None
         if not changed:
             return path
+        nodes = nodes.copy()                   # not a view of the kernel's longer buffer
         nodes.flags.writeable = False
         return nodes
 

@@ -209,18 +209,10 @@ def interpolate(seeds, grid: Pad, rng: np.random.Generator, budgets=None) -> lis
             for piece, ok in zip(pieces, alive.tolist(), strict=True)]
 
 
-def forbidden(grid, path: np.ndarray) -> np.ndarray:
-    """Indices i of a cell-number path's moves i → i+1 the clearance rule forbids."""
-    if grid.move_ok is None or len(path) < 2:
-        return np.zeros(0, dtype=np.int64)
-    step = np.clip(np.diff(grid.coords[path], axis=0), -1, 1)
-    return np.flatnonzero(~grid.move_ok[path[:-1], grid.code(step)])
-
-
 def unsqueeze(grid, path: np.ndarray) -> np.ndarray | None:
     """`Grid.unsqueeze` move by move: each forbidden move replaced by the first of its
     `Grid.routes` whose cells are free and whose moves are allowed; None when none is."""
-    bad = forbidden(grid, path)
+    bad = grid.forbidden(path)
     if not len(bad):
         return path
     pieces, last = [], 0
@@ -229,7 +221,7 @@ def unsqueeze(grid, path: np.ndarray) -> np.ndarray | None:
         code = int(grid.code(grid.coords[b] - grid.coords[a]))
         for route in grid.routes(code):
             cells = np.concatenate([[a], grid.number(grid.coords[a] + route), [b]])
-            if not grid.blocked[cells].any() and not len(forbidden(grid, cells)):
+            if not grid.blocked[cells].any() and not len(grid.forbidden(cells)):
                 break
         else:
             return None

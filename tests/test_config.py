@@ -375,12 +375,62 @@ def test_a_flow_scenarios_task_points_are_checked_on_its_pier_cells_on_start():
         validate_config(config, source="config/config.yaml")
 
 
-def test_an_export_s_task_points_wait_for_its_grid_map_unless_the_config_gives_its_piers():
+@pytest.mark.parametrize("edit, message", [
+    ({"flow": {"source": "builtin", "layout": "custom", "piers": [[30, 30, 2]]}},
+     r"piers4\.flow: layout 'custom' needs 'domain'"),
+    ({"flow": {"source": "builtin", "layout": "custom", "domain": [60, 60]}},
+     r"piers4\.flow: layout 'custom' needs 'domain'"),
+    ({"flow": {"source": "builtin", "layout": "custom", "domain": [20, 20],
+               "piers": [[30, 30, 2]]}},
+     r"^config/config\.yaml: scenarios\.piers4\.flow: pier 1 at \(30, 30\).*boundary"),
+    ({"gridmap": {"window": [18, 13, 48, 43], "n": 1000, "k": 5}},
+     r"piers4\.gridmap: k \(layers\) = 5 applies to a 3D window only$"),
+    ({"gridmap": {"window": [18, 13, 48, 3000013], "n": 1000}},
+     r"piers4\.gridmap: a 1000 × 100000000 grid is 1e\+11 cells \(limit 2e\+06, .*\): use a "
+     r"smaller n \(or k\), or a smaller window$"),
+    ({"flow": {"source": "builtin", "layout": "four", "piers": [[0, 0, 1]]},
+      "targets": [[8, 5], [12, 13], [29, 19], [1, 26]]},
+     r"targets\[1\] \(12, 13\) is on an obstacle .* the piers of layout 'four' inflated"),
+])
+def test_a_flow_scenario_s_layout_and_grid_mistakes_stay_one_line(edit, message):
+    """The on-start point check comes after the layout's own checks, refuses a grid above the
+    stage's limit before making it, and names the piers the grid map will have (a builtin
+    layout other than 'custom' ignores `flow.piers`)."""
+    config = copy.deepcopy(CONFIG)
+    scenario = config["scenarios"]["piers4"]
+    for key, value in edit.items():
+        scenario[key] = {**scenario[key], **value} if key == "gridmap" else value
+    with pytest.raises(UserError, match=message) as info:
+        validate_config(config, source="config/config.yaml")
+    assert "\n" not in str(info.value)
+
+
+def test_a_huge_3d_grid_is_refused_on_start_before_it_is_made():
+    config = copy.deepcopy(CONFIG)
+    config["scenarios"]["pier3d_upstream"]["gridmap"] = {
+        **config["scenarios"]["pier3d_upstream"]["gridmap"], "k": 10**8}
+    with pytest.raises(UserError, match=r"pier3d_upstream\.gridmap: a 30 × 30 × 100000000 grid "
+                                        r"is 9e\+10 cells"):
+        validate_config(config, source="config/config.yaml")
+
+
+def test_an_export_s_points_wait_for_its_piers_unless_the_config_gives_them():
     config = copy.deepcopy(CONFIG)
     scenario = config["scenarios"]["pier2_upstream"]
     scenario["flow"] = {"source": "export", "path": "somewhere/flow.csv"}
     scenario["goal"] = [12, 15]                                    # on a pier of the tandem
     validate_config(config, source="config/config.yaml")           # only the file knows them
+    scenario["goal"] = [12, 31]
+    with pytest.raises(UserError, match=r"goal \(12, 31\) is outside the 30×30 grid .*\(the "
+                                        r"grid of gridmap\.window; the export's piers are known "
+                                        r"once it is read\)$"):
+        validate_config(config, source="config/config.yaml")
+    scenario["goal"] = [12, 15]
+    scenario["flow"]["layout"] = "tandem"                          # the stage inflates its piers
+    with pytest.raises(UserError, match=r"goal \(12, 15\) is on an obstacle \(.* the piers of "
+                                        r"layout 'tandem'"):
+        validate_config(config, source="config/config.yaml")
+    del scenario["flow"]["layout"]
     scenario["flow"]["piers"] = [[30.0, 30.0, 2.0]]                # the first pier alone
     with pytest.raises(UserError, match=r"goal \(12, 15\) is on an obstacle \(the grid of "
                                         r"gridmap\.window, whose obstacles are the piers of "

@@ -410,26 +410,33 @@ def test_rows_converted_in_blocks_name_the_right_line(tmp_path, monkeypatch):
         read_export(tmp_path / "bad.csv")
 
 
-_CELL = st.one_of(
+_PLAIN = st.one_of(
     st.floats(allow_nan=False, allow_infinity=False, width=64).map(repr),
     st.floats(-1e6, 1e6).map(lambda v: f"{v:16.9E}"),
-    st.integers(-10**6, 10**6).map(str),
-    st.sampled_from(["-0.0", "1e400", "nan", "inf", "1_0", "", "x", '"1.5"', "1.0 ", " 2",
-                     "0x1p3", "1,5", "# 3", "\u00a01.0"]))
+    st.integers(-10**6, 10**6).map(str))
+_ODD = st.sampled_from(["-0.0", "1e400", "nan", "inf", "1_0", "", "x", '"1.5"', "1.0 ", " 2",
+                        "0x1p3", "1,5", "# 3", "\u00a01.0", "1d0", "\u0661"])
 
 
-@settings(max_examples=200, deadline=None)
-@given(table=st.lists(st.lists(_CELL, min_size=3, max_size=3), min_size=1, max_size=6),
-       extra=st.booleans(), delimiter=st.sampled_from([",", ";", None]))
-def test_the_c_reader_reads_every_table_it_takes_as_the_line_by_line_reader(table, extra,
-                                                                             delimiter):
+@settings(max_examples=300, deadline=None)
+@given(table=st.lists(st.lists(st.one_of(_PLAIN, _ODD), min_size=3, max_size=3), min_size=1,
+                      max_size=6),
+       plain=st.lists(st.lists(_PLAIN, min_size=3, max_size=3), min_size=1, max_size=6),
+       use_plain=st.booleans(), extra=st.booleans(),
+       layout=st.sampled_from([(",", ","), (",", ", "), ("\t", "\t"), (None, " "),
+                               (None, "   "), (None, "\t")]))
+def test_the_c_reader_reads_every_table_it_takes_as_the_line_by_line_reader(
+        table, plain, use_plain, extra, layout):
     """`_plain_table` (numpy's C reader) either declines a table (None) or gives the very
-    floats of `_checked_table`, which reads it line by line (or refuses it: UserError)."""
+    floats of `_checked_table`, which reads it line by line (or refuses it: UserError); a
+    table of plain numbers it always takes. The delimiters are those `_delimiter` gives
+    (comma, tab, or runs of spaces as Fluent pads them)."""
     from cfd.exports import _checked_table, _plain_table
 
-    joiner = "\t" if delimiter is None else delimiter
-    lines = [joiner.join(row + (["7"] if extra and k == len(table) // 2 else []))
-             for k, row in enumerate(table)]
+    delimiter, joiner = layout
+    cells = plain if use_plain else table
+    lines = [joiner.join(row + (["7"] if extra and k == len(cells) // 2 else []))
+             for k, row in enumerate(cells)]
     rows = [(k + 2, line.strip()) for k, line in enumerate(lines)]
     fast = _plain_table(rows, delimiter, 3, [0, 2])
     try:
@@ -437,6 +444,8 @@ def test_the_c_reader_reads_every_table_it_takes_as_the_line_by_line_reader(tabl
     except UserError:
         assert fast is None
         return
+    if use_plain and not extra:
+        assert fast is not None
     if fast is not None:
         np.testing.assert_array_equal(fast, slow)
         assert np.array_equal(np.signbit(fast), np.signbit(slow))

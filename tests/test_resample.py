@@ -152,13 +152,16 @@ def test_pier_cells_are_the_stage_s_pier_obstacles_without_a_flow(px, py, d, inf
     np.testing.assert_array_equal(pier_cells(window, n, piers, inflate), gm.obstacle)
 
 
-def test_pier_cells_in_3d_are_the_pier_columns():
+@pytest.mark.parametrize("k, inflate, layers", [(4, 0.0, 4), (None, 0.7, 5)])
+def test_pier_cells_in_3d_are_the_pier_columns(k, inflate, layers):
+    """k given, or None: cubic cells, 2 m here, so 5 layers of the 10 m depth."""
     from cfd.resample import pier_cells
 
     flow = layered_flow(mesh=False)
-    gm = flow_to_gridmap(flow, (0, 0, 0, 30, 30, 10), 15, k=4)
-    cells = pier_cells((0, 0, 0, 30, 30, 10), 15, [(15.0, 15.0, 2.0)], k=4)
-    assert cells.shape == gm.obstacle.shape == (15, 15, 4) and cells.any()
+    window = (0.5, 0, 0, 30.5, 30, 10)
+    gm = flow_to_gridmap(flow, window, 15, k=k, inflate=inflate, m=2)
+    cells = pier_cells(window, 15, [(15.0, 15.0, 2.0)], inflate=inflate, k=k)
+    assert cells.shape == gm.obstacle.shape == (15, 15, layers) and cells.any()
     np.testing.assert_array_equal(cells, gm.obstacle)
 
 

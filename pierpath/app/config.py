@@ -220,8 +220,6 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
         raise UserError(f"{where}: needs 'start' and 'goal' (or 'targets')")
     if has_map:
         _check_points_on_map(where, s)
-    else:
-        _check_points_on_flow_grid(where, s)
     flow = s["flow"] if has_flow else {"source": None, "layout": None}
     if flow["source"] == "export" and "path" not in flow:
         raise UserError(f"{where}.flow: source 'export' needs 'path' (the exported file)")
@@ -234,6 +232,8 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
         if algorithm not in known:
             raise UserError(f"{where}.algorithms: unknown planner {algorithm!r} "
                             f"(known: {', '.join(known)})")
+    if has_flow:
+        _check_points_on_flow_grid(where, s)
 
 
 def _check_points_on_map(where: str, s: dict) -> None:
@@ -245,23 +245,30 @@ def _check_points_on_map(where: str, s: dict) -> None:
 
 def _check_points_on_flow_grid(where: str, s: dict) -> None:
     """A flow scenario's task points checked on start against the grid of its window and the
-    pier cells the grid-map stage will make (`cfd.resample.pier_cells`), so a point on a pier
-    is refused before the flow is computed (an OpenFOAM run takes minutes); cells without
-    flow data, the stage's other obstacles, are checked when the grid map exists. Skipped
-    for an export whose piers only the file records."""
-    piers = gridmap_piers(s)
-    if piers is None:
-        return
+    pier cells the grid-map stage will make (`cfd.resample.pier_cells`, which also applies the
+    stage's size limit), so a point on a pier or outside the grid is refused before the flow
+    is computed (an OpenFOAM run takes minutes). Cells without flow data, the stage's other
+    obstacles, are checked once the grid map exists; so are an export's piers when only the
+    file records them (its points are checked against the grid alone)."""
+    try:
+        piers = gridmap_piers(s)
+    except UserError as error:                 # the layout's domain and piers, checked
+        raise UserError(f"{where}.flow: {error}") from None
     from cfd.resample import pier_cells
     from pierpath.ground.gridmap import GridMap
 
     g = s["gridmap"]
-    mask = pier_cells(g["window"], g["n"], piers, g["inflate"], g["k"], where=f"{where}.gridmap")
-    layout = s["flow"].get("layout")
-    whose = "flow.piers" if "piers" in s["flow"] else f"layout {layout!r}"
-    _check_points(where, s, GridMap(obstacle=mask),
-                  f"(the grid of gridmap.window, whose obstacles are the piers of {whose} "
-                  f"inflated by {g['inflate']:g} m)")
+    mask = pier_cells(g["window"], g["n"], piers or [], g["inflate"], g["k"],
+                      where=f"{where}.gridmap")
+    flow = s["flow"]
+    if piers is None:
+        context = "(the grid of gridmap.window; the export's piers are known once it is read)"
+    else:
+        given = "piers" in flow and (flow["source"] == "export" or flow["layout"] == "custom")
+        whose = "flow.piers" if given else f"layout {flow['layout']!r}"
+        context = (f"(the grid of gridmap.window, whose obstacles are the piers of {whose} "
+                   f"inflated by {g['inflate']:g} m)")
+    _check_points(where, s, GridMap(obstacle=mask), context)
 
 
 def _check_points(where: str, s: dict, gridmap, context: str) -> None:

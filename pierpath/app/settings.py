@@ -141,8 +141,12 @@ def export_piers(settings: dict):
     if "piers" in flow:
         return [tuple(p) for p in flow["piers"]]
     if flow["layout"] not in (None, "custom"):
-        return [(p.x, p.y, p.d) for p in domain_of(settings).piers]
+        return _layout_piers(settings)
     return None
+
+
+def _layout_piers(settings: dict) -> list[tuple]:
+    return [(p.x, p.y, p.d) for p in domain_of(settings).piers]
 
 
 def gridmap_piers(settings: dict):
@@ -154,7 +158,7 @@ def gridmap_piers(settings: dict):
         return None
     if flow["source"] == "export":
         return export_piers(settings)
-    return [(p.x, p.y, p.d) for p in domain_of(settings).piers]
+    return _layout_piers(settings)
 
 
 def ga_params(settings: dict) -> GAParams:
