@@ -11,9 +11,14 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse.csgraph import dijkstra
 
+from pierpath.ground.lazy import lazy_module
 from planning import gridgraph
+from planning import paths as paths_module
 from planning.operators import finish_many, path_terms, splice
-from planning.paths import free_around, interpolate
+from planning.paths import interpolate, joined
+
+#: the compiled kernels (numba), loaded at the first repair
+kernels = lazy_module("planning.kernels")
 
 #: rounds of the flow repair's random re-routing before the exact detour
 REPAIR_ROUNDS = 3
@@ -60,42 +65,30 @@ def _reroute_exact(path, a, b, problem):
     return splice(path[:a], cells, path[b + 1:])
 
 
-def _reroute_random(paths, problem, params, rng) -> list:
+def _reroute_random(paths, problem, params, rng) -> tuple[list, list]:
     """One round of random re-routing for many paths: the stretch around each path's first
     infeasible run is replaced by interpolation (strong cells treated as blocked) through a
-    random cell of a box around it, ``params.bridge_attempts`` draws per path; the draw with
-    the fewest infeasible segments (then the lowest cost) is returned if it has fewer than
-    the path, else None."""
+    random cell of a box around it, ``params.bridge_attempts`` draws per path (compiled:
+    `planning.kernels.reroute_seeds_kernel`); the draw with the fewest infeasible segments
+    (then the lowest cost) is returned if it has fewer than the path, else None; with the
+    number of infeasible segments of each path returned."""
     fgrid = problem.flow_grid
-    seeds, meta = [], []
-    margin_hi = MARGIN_BASE + max(fgrid.shape) // MARGIN_DIVISOR
-    for k, path in enumerate(paths):
-        a, b = _stretch(path, _bad_segments(path, problem), problem)
-        pa, pb = fgrid.coords[path[a]], fgrid.coords[path[b]]
-        if fgrid.blocked[path[a]] or fgrid.blocked[path[b]]:
-            continue
-        n = int(params.bridge_attempts)
-        margin = rng.integers(1, margin_hi, size=(n, 1))
-        lo = np.maximum(np.minimum(pa, pb) - margin, 1)
-        hi = np.minimum(np.maximum(pa, pb) + margin, fgrid.hi)
-        m = fgrid.number(rng.integers(lo, hi + 1))
-        hit = np.flatnonzero(fgrid.blocked[m])
-        if len(hit):
-            rep, found = free_around(m[hit], np.tile(pa, (len(hit), 1)),
-                                 np.tile(pb, (len(hit), 1)), fgrid, rng)
-            m[hit] = np.where(found, rep, -1)
-        for cell in m.tolist():
-            if cell >= 0 and cell != path[a] and cell != path[b]:
-                seeds.append(np.array([path[a], cell, path[b]]))
-                meta.append((k, a, b))
+    cat, ends = joined(paths)
+    cells, who, at_a, at_b = kernels.reroute_seeds_kernel(
+        cat, ends, problem.grid.coords, problem.grid.pow3, problem.flow_bad,
+        problem.strong_cells, fgrid.blocked, fgrid.depth, fgrid.hi, fgrid.strides, rng,
+        paths_module._AROUND_CHUNK, int(params.bridge_attempts),
+        MARGIN_BASE + max(fgrid.shape) // MARGIN_DIVISOR, RUN_GAP)
+    seeds = list(cells.reshape(-1, 3))
+    meta = list(zip(who.tolist(), at_a.tolist(), at_b.tolist(), strict=True))
     pieces = interpolate(seeds, fgrid, rng)
     cands = [None if piece is None else splice(paths[k][:a], piece, paths[k][b + 1:])
              for (k, a, b), piece in zip(meta, pieces, strict=True)]
     cands = finish_many(cands, problem)
-    out = [None] * len(paths)
+    out, counts = [None] * len(paths), [None] * len(paths)
     good = [(m, c) for m, c in zip(meta, cands, strict=True) if c is not None]
     if not good:
-        return out
+        return out, counts
     length, _, bad = path_terms([c for _, c in good], problem, smooth=False, flow=True)
     best = {}
     for ((k, _, _), child), nb, d in zip(good, bad.tolist(), length.tolist(), strict=True):
@@ -104,8 +97,8 @@ def _reroute_random(paths, problem, params, rng) -> list:
     current = path_terms(paths, problem, smooth=False, flow=True)[2]
     for k, (nb, _, child) in best.items():
         if nb < current[k]:
-            out[k] = child
-    return out
+            out[k], counts[k] = child, nb
+    return out, counts
 
 
 def _repair_many(paths, problem, params, rng, exact_left: int):
@@ -120,12 +113,12 @@ def _repair_many(paths, problem, params, rng, exact_left: int):
     for _ in range(REPAIR_ROUNDS):
         if not pending:
             break
-        done = _reroute_random([out[k] for k in pending], problem, params, rng)
+        done, counts = _reroute_random([out[k] for k in pending], problem, params, rng)
         for k, child in zip(pending, done, strict=True):
             if child is not None:
                 out[k] = child
-        still = [k for k, c in zip(pending, done, strict=True) if c is not None]
-        pending = [k for k in still if len(_bad_segments(out[k], problem))]
+        pending = [k for k, c, nb in zip(pending, done, counts, strict=True)
+                   if c is not None and nb > 0]
     for k in range(len(paths)):
         if exact_left <= 0:
             break

@@ -972,3 +972,98 @@ def cross_kernel(cat, starts, ends, first, second, both, rng, scratch, cut):
     # loop removal keeps only moves of the path it cuts: the children are valid unchecked
     out, out_ends = _splice(cat, seg_lo[:n], seg_hi[:n], cut, scratch)
     return out, out_ends, np.ones(n, dtype=np.bool_), has
+
+
+# --- the flow repair's random re-routing (Algorithm 2) -----------------------------------------
+@njit(cache=True)
+def _stretch(cat, start, stop, coords, pow3, flow_bad, strong, run_gap):
+    """`planning.flowrepair._stretch` of the path cat[start:stop]: node indices (a, b) around
+    its first run of flow-infeasible segments (runs at most `run_gap` feasible segments apart
+    joined), moved out of the strong cells; (-1, 0) when it has none."""
+    s0 = -1
+    s1 = -1
+    for i in range(start, stop - 1):
+        code = 0
+        for ax in range(coords.shape[1]):
+            code += (coords[cat[i + 1], ax] - coords[cat[i], ax] + 1) * pow3[ax]
+        if flow_bad[cat[i], code]:
+            if s0 < 0:
+                s0 = s1 = i - start
+            elif i - start > s1 + run_gap:
+                break
+            else:
+                s1 = i - start
+    a, b = s0, s1 + 1
+    while a > 0 and strong[cat[start + a]]:
+        a -= 1
+    while b < stop - start - 1 and strong[cat[start + b]]:
+        b += 1
+    return a, b
+
+
+@njit(cache=True)
+def _box_cells(ca, cb, coords, fblocked, fdepth, fhi, fstrides, rng, chunk, attempts,
+               margin_hi):
+    """`attempts` cells around the stretch ca → cb: the margins ``rng.integers(1, margin_hi,
+    attempts)``, then per attempt one cell of the box grown by its margin (one
+    ``rng.integers(lo, hi + 1)`` per axis), then a free cell around each blocked one
+    (`free_around_kernel`; -1: none)."""
+    ndim = coords.shape[1]
+    margin = rng.integers(1, margin_hi, attempts)
+    cells = np.empty(attempts, dtype=np.int64)
+    n_hit = 0
+    for t in range(attempts):
+        cell = 0
+        for ax in range(ndim):
+            lo = max(min(coords[ca, ax], coords[cb, ax]) - margin[t], 1)
+            hi = min(max(coords[ca, ax], coords[cb, ax]) + margin[t], fhi[ax])
+            cell += (rng.integers(lo, hi + 1) - 1) * fstrides[ax]
+        cells[t] = cell
+        n_hit += fblocked[cell]
+    if n_hit:
+        hit = np.empty(n_hit, dtype=np.int64)
+        p = np.empty((n_hit, ndim), dtype=np.int64)
+        q = np.empty((n_hit, ndim), dtype=np.int64)
+        h = 0
+        for t in range(attempts):
+            if fblocked[cells[t]]:
+                hit[h] = t
+                for ax in range(ndim):
+                    p[h, ax], q[h, ax] = coords[ca, ax], coords[cb, ax]
+                h += 1
+        rep = free_around_kernel(cells[hit], p, q, np.full(n_hit, -1, dtype=np.int64), coords,
+                                 fblocked, fdepth, fhi, fstrides, rng, chunk)
+        for h in range(n_hit):
+            cells[hit[h]] = rep[h]
+    return cells
+
+
+@njit(cache=True)
+def reroute_seeds_kernel(cat, ends, coords, pow3, flow_bad, strong, fblocked, fdepth, fhi,
+                         fstrides, rng, chunk, attempts, margin_hi, run_gap):
+    """`planning.flowrepair._reroute_random`'s draws for many paths (nodes cat[ends[k-1]:
+    ends[k]], each with an infeasible segment): per path its stretch (a, b) (`_stretch`),
+    skipped when an end is blocked on the flow grid (``fblocked`` ...), else `attempts` cells
+    of boxes around it (`_box_cells`). Returns the seeds (path[a], cell, path[b]) of the cells
+    found and not an end, joined, with each seed's path, a and b."""
+    count = len(ends)
+    seeds = np.empty(3 * count * attempts, dtype=np.int64)
+    who = np.empty(count * attempts, dtype=np.int64)
+    at_a = np.empty(count * attempts, dtype=np.int64)
+    at_b = np.empty(count * attempts, dtype=np.int64)
+    n = 0
+    start = _INT0
+    for k in range(count):
+        stop = ends[k]
+        a, b = _stretch(cat, start, stop, coords, pow3, flow_bad, strong, run_gap)
+        ca, cb = cat[start + a], cat[start + b]
+        if not (fblocked[ca] or fblocked[cb]):
+            cells = _box_cells(ca, cb, coords, fblocked, fdepth, fhi, fstrides, rng, chunk,
+                               attempts, margin_hi)
+            for cell in cells:
+                if cell >= 0 and cell != ca and cell != cb:
+                    seeds[3 * n], seeds[3 * n + 1], seeds[3 * n + 2] = ca, cell, cb
+                    who[n], at_a[n], at_b[n] = k, a, b
+                    n += 1
+        start = stop
+    return seeds[:3 * n], who[:n], at_a[:n], at_b[:n]

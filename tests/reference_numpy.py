@@ -591,3 +591,35 @@ def _draw_sequential(nodes, problem, rng, draw) -> list:
     there, so the same draws in the same order)."""
     return _draw_sequential_now(nodes, problem, rng,
                                 lambda cols: np.array([draw(int(c), None) for c in cols]))
+
+
+def reroute_seeds(paths, problem, params, rng):
+    """`planning.flowrepair._reroute_random`'s draws path by path: the stretch around the
+    first infeasible run, ``params.bridge_attempts`` margins and box cells, a free cell
+    around each blocked one; the seeds (path[a], cell, path[b]) and (path, a, b) of each."""
+    from planning import paths as paths_module
+    from planning.flowrepair import MARGIN_BASE, MARGIN_DIVISOR, _bad_segments, _stretch
+
+    fgrid = problem.flow_grid
+    seeds, meta = [], []
+    margin_hi = MARGIN_BASE + max(fgrid.shape) // MARGIN_DIVISOR
+    for k, path in enumerate(paths):
+        a, b = _stretch(path, _bad_segments(path, problem), problem)
+        pa, pb = fgrid.coords[path[a]], fgrid.coords[path[b]]
+        if fgrid.blocked[path[a]] or fgrid.blocked[path[b]]:
+            continue
+        n = int(params.bridge_attempts)
+        margin = rng.integers(1, margin_hi, size=(n, 1))
+        lo = np.maximum(np.minimum(pa, pb) - margin, 1)
+        hi = np.minimum(np.maximum(pa, pb) + margin, fgrid.hi)
+        m = fgrid.number(rng.integers(lo, hi + 1))
+        hit = np.flatnonzero(fgrid.blocked[m])
+        if len(hit):
+            rep, found = paths_module.free_around(m[hit], np.tile(pa, (len(hit), 1)),
+                                                  np.tile(pb, (len(hit), 1)), fgrid, rng)
+            m[hit] = np.where(found, rep, -1)
+        for cell in m.tolist():
+            if cell >= 0 and cell != path[a] and cell != path[b]:
+                seeds.append([int(path[a]), cell, int(path[b])])
+                meta.append((k, a, b))
+    return seeds, meta

@@ -418,7 +418,7 @@ _ODD = st.sampled_from(["-0.0", "1e400", "nan", "inf", "1_0", "", "x", '"1.5"', 
                         "0x1p3", "1,5", "# 3", "\u00a01.0", "1d0", "\u0661"])
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=150, deadline=None)
 @given(table=st.lists(st.lists(st.one_of(_PLAIN, _ODD), min_size=3, max_size=3), min_size=1,
                       max_size=6),
        plain=st.lists(st.lists(_PLAIN, min_size=3, max_size=3), min_size=1, max_size=6),

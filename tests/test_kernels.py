@@ -434,3 +434,51 @@ def test_splice_and_pair_kernels_equal_splice_and_finish(seed, dims, clearance, 
                           problem)
     assert same(want, got)
     assert any(p is not None for p in got) or not any(p is not None for p in want)
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**31), dims=st.sampled_from([(16, 16), (11, 23), (8, 8, 4)]),
+       rule=st.sampled_from(["paper", "physics"]), attempts=st.sampled_from([1, 10]))
+def test_reroute_draws_equal_the_per_path_formulation(seed, dims, rule, attempts):
+    """The flow repair's seeds (`kernels.reroute_seeds_kernel`) are those of the per-path
+    loop it replaced, from the same stream, on random currents strong enough that most
+    initial paths break the flow rule somewhere."""
+    from pierpath.ground.gridmap import GridMap
+    from planning import operators as op
+    from planning.algorithms import GAParams, PathProblem
+    from planning.flowrepair import _bad_segments, _reroute_random
+
+    rng = np.random.default_rng(seed)
+    obstacle = block_grid(seed, dims, 0.15).blocked.reshape(dims, order="F").copy()
+    start, goal = (1,) * len(dims), tuple(dims)
+    for corner in (start, goal):
+        obstacle[tuple(slice(max(c - 2, 0), c + 1) for c in corner)] = False
+    flow = {"u": rng.normal(0.8, 0.7, dims), "v": rng.normal(0.0, 0.7, dims)}
+    if len(dims) == 3:
+        flow["w"] = np.zeros(dims)
+    problem = PathProblem(GridMap(obstacle=obstacle, **flow), start, goal, vmax=1.0,
+                          rule=rule).tables
+    params = GAParams(population=16, bridge_attempts=attempts)
+    paths = [p for p in op.initialize_paths(problem, params, rng)
+             if len(_bad_segments(p, problem))]
+    if not paths:
+        return
+    r1, r2 = twin_rngs(seed + 1)
+    want, meta = ref.reroute_seeds(paths, problem, params, r1)
+    calls, states = [], []
+    real = kernels.reroute_seeds_kernel
+
+    def spy(*args):                   # the kernel as the repair calls it, and the stream after
+        calls.append(real(*args))
+        states.append(r2.bit_generator.state)
+        return calls[-1]
+
+    try:
+        kernels.reroute_seeds_kernel = spy
+        _reroute_random(paths, problem, params, r2)
+    finally:
+        kernels.reroute_seeds_kernel = real
+    cells, who, at_a, at_b = calls[0]
+    assert cells.reshape(-1, 3).tolist() == want
+    assert list(zip(who.tolist(), at_a.tolist(), at_b.tolist(), strict=True)) == meta
+    assert states[0] == r1.bit_generator.state

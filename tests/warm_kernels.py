@@ -41,7 +41,8 @@ def main(ndim: int) -> None:
         obstacle[(0,) * len(shape)] = obstacle[tuple(s - 1 for s in shape)] = False
         middle = tuple(max(1, s // 2) - 1 for s in shape)
         obstacle[middle] = False
-        flow = {"u": rng.normal(0.3, 0.2, shape), "v": rng.normal(0.0, 0.2, shape)}
+        # currents past vmax in places, so the flow repair runs (`kernels.reroute_seeds_kernel`)
+        flow = {"u": rng.normal(0.8, 0.7, shape), "v": rng.normal(0.0, 0.7, shape)}
         if len(shape) == 3:
             flow["w"] = np.zeros(shape)
         gridmap = GridMap(obstacle=obstacle, **flow)
