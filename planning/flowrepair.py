@@ -14,8 +14,8 @@ from scipy.sparse.csgraph import dijkstra
 from pierpath.ground.lazy import lazy_module
 from planning import gridgraph
 from planning import paths as paths_module
-from planning.operators import finish_many, path_terms, splice
-from planning.paths import interpolate, joined
+from planning.operators import finish_many, path_terms, splice, splice_many
+from planning.paths import interpolate_chunks, joined
 
 #: the compiled kernels (numba), loaded at the first repair
 kernels = lazy_module("planning.kernels")
@@ -79,13 +79,11 @@ def _reroute_random(paths, problem, params, rng) -> tuple[list, list]:
         problem.strong_cells, fgrid.blocked, fgrid.depth, fgrid.hi, fgrid.strides, rng,
         paths_module._AROUND_CHUNK, int(params.bridge_attempts),
         MARGIN_BASE + max(fgrid.shape) // MARGIN_DIVISOR, RUN_GAP)
-    seeds = list(cells.reshape(-1, 3))
     meta = list(zip(who.tolist(), at_a.tolist(), at_b.tolist(), strict=True))
-    pieces = interpolate(seeds, fgrid, rng)
-    cands = [None if piece is None else splice(paths[k][:a], piece, paths[k][b + 1:])
-             for (k, a, b), piece in zip(meta, pieces, strict=True)]
-    cands = finish_many(cands, problem)
     out, counts = [None] * len(paths), [None] * len(paths)
+    if not meta:
+        return out, counts
+    cands = _candidates(cat, ends, cells, who, at_a, at_b, problem, rng)
     good = [(m, c) for m, c in zip(meta, cands, strict=True) if c is not None]
     if not good:
         return out, counts
@@ -99,6 +97,47 @@ def _reroute_random(paths, problem, params, rng) -> tuple[list, list]:
         if nb < current[k]:
             out[k], counts[k] = child, nb
     return out, counts
+
+
+def _candidates(cat, ends, cells, who, at_a, at_b, problem, rng) -> list:
+    """The re-routed paths of `_reroute_random`: each seed (path[a], cell, path[b]) of the
+    joined paths cat (ends) interpolated on the flow grid, its piece between path[:a] and
+    path[b + 1:], spliced, loop-cut and checked in one kernel call (`splice_many`); None
+    where the interpolation or the check fails."""
+    fgrid = problem.flow_grid
+    count = len(who)
+    src, offset = [cat], len(cat)
+    seg_lo = np.zeros((count, 3), dtype=np.int64)
+    seg_hi = np.zeros((count, 3), dtype=np.int64)
+    live = np.zeros(count, dtype=bool)
+    first = 0
+    for pieces, piece_ends, alive, squeezed in interpolate_chunks(
+            cells, np.full(count, 3, dtype=np.int64), fgrid, rng):
+        src.append(pieces)
+        lo = piece_ends - np.diff(piece_ends, prepend=0)
+        seg_lo[first:first + len(piece_ends), 1] = offset + lo
+        seg_hi[first:first + len(piece_ends), 1] = offset + piece_ends
+        live[first:first + len(piece_ends)] = alive
+        offset += len(pieces)
+        for s in np.flatnonzero(alive & squeezed).tolist():
+            fixed = fgrid.unsqueeze(pieces[lo[s]:piece_ends[s]])
+            if fixed is None:
+                live[first + s] = False
+                continue
+            src.append(fixed)
+            seg_lo[first + s, 1], seg_hi[first + s, 1] = offset, offset + len(fixed)
+            offset += len(fixed)
+        first += len(piece_ends)
+    path_start = ends - np.diff(ends, prepend=0)
+    seg_lo[:, 0], seg_hi[:, 0] = path_start[who], path_start[who] + at_a
+    seg_lo[:, 2], seg_hi[:, 2] = path_start[who] + at_b + 1, ends[who]
+    kept = np.flatnonzero(live)
+    out = [None] * count
+    if len(kept):
+        children = splice_many(np.concatenate(src), seg_lo[kept], seg_hi[kept], problem)
+        for m, child in zip(kept.tolist(), children, strict=True):
+            out[m] = child
+    return out
 
 
 def _repair_many(paths, problem, params, rng, exact_left: int):

@@ -145,7 +145,7 @@ def _views(out, ends, ok) -> list:
             for lo, hi, good in zip([0, *ends][:-1], ends, ok.tolist(), strict=True)]
 
 
-def _splice_many(src, seg_lo, seg_hi, problem) -> list:
+def splice_many(src, seg_lo, seg_hi, problem) -> list:
     """Children src[seg_lo[c, s]:seg_hi[c, s]] joined over s, loop-cut (when
     ``problem.remove_loops``) and validated in one kernel call (`planning.kernels.splice_kernel`);
     read-only views, None where invalid."""
@@ -334,7 +334,7 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
     """`_initialize`'s one round of n paths: the connections are tracked as ranges
     piece_lo/hi of the joined interpolation (and graph) results (`buffers[piece_buf]`;
     `interpolate_chunks`: one kernel call per chunk of seeds), and the paths are spliced,
-    loop-cut and checked one kernel call per `PATH_CHUNK` nodes (`_splice_many`)."""
+    loop-cut and checked one kernel call per `PATH_CHUNK` nodes (`splice_many`)."""
     columns = [np.full(n, problem.start_cell)]
     for column in range(1, len(problem.layer_cells) + 1):
         columns.append(draw(np.full(n, column)))
@@ -405,7 +405,7 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
                                                seg_lo[a:b].ravel().tolist(),
                                                seg_hi[a:b].ravel().tolist(), strict=True)])
         ends = np.cumsum(size[a:b])
-        done += _splice_many(src, (ends - size[a:b])[:, None], ends[:, None], problem)
+        done += splice_many(src, (ends - size[a:b])[:, None], ends[:, None], problem)
     return [p for p in done if p is not None]
 
 
@@ -592,7 +592,7 @@ def _replace_segments(paths, problem, rng) -> list:
     and straighten the stretch), else a random cell of their bounding box grown by
     `MUTATION_MARGIN` cells (a blocked one replaced by a free cell around it, as in Eq. 3).
     The draws and interpolations of all paths are one kernel call
-    (`planning.kernels.replace_segments_kernel`), the splices another (`_splice_many`)."""
+    (`planning.kernels.replace_segments_kernel`), the splices another (`splice_many`)."""
     grid = problem.grid
     out = [None] * len(paths)
     if not out:
@@ -612,7 +612,7 @@ def _replace_segments(paths, problem, rng) -> list:
         seg_lo[s, 1], seg_hi[s, 1] = offset, offset + len(fixed)
         offset += len(fixed)
     done = np.flatnonzero(alive)
-    children = _splice_many(np.concatenate(src), seg_lo[done], seg_hi[done], problem)
+    children = splice_many(np.concatenate(src), seg_lo[done], seg_hi[done], problem)
     for k, child in zip(live[done].tolist(), children, strict=True):
         out[k] = child
     return out

@@ -429,7 +429,7 @@ def test_splice_and_pair_kernels_equal_splice_and_finish(seed, dims, clearance, 
             for a, b in zip(first.tolist(), second.tolist(), strict=True)]
     seg_lo = np.array([[starts[a], starts[b] + y] for a, b, _, y in jobs])
     seg_hi = np.array([[starts[a] + x, ends[b]] for a, b, x, _ in jobs])
-    got = op._splice_many(cat, seg_lo, seg_hi, problem)
+    got = op.splice_many(cat, seg_lo, seg_hi, problem)
     want = op.finish_many([op.splice(walks[a][:x], walks[b][y:]) for a, b, x, y in jobs],
                           problem)
     assert same(want, got)
@@ -441,7 +441,8 @@ def test_splice_and_pair_kernels_equal_splice_and_finish(seed, dims, clearance, 
        rule=st.sampled_from(["paper", "physics"]), attempts=st.sampled_from([1, 10]))
 def test_reroute_draws_equal_the_per_path_formulation(seed, dims, rule, attempts):
     """The flow repair's seeds (`kernels.reroute_seeds_kernel`) are those of the per-path
-    loop it replaced, from the same stream, on random currents strong enough that most
+    loop it replaced, from the same stream, and one round of re-routing gives the children of
+    the list formulation (`ref.reroute_random`), on random currents strong enough that most
     initial paths break the flow rule somewhere."""
     from pierpath.ground.gridmap import GridMap
     from planning import operators as op
@@ -482,3 +483,8 @@ def test_reroute_draws_equal_the_per_path_formulation(seed, dims, rule, attempts
     assert cells.reshape(-1, 3).tolist() == want
     assert list(zip(who.tolist(), at_a.tolist(), at_b.tolist(), strict=True)) == meta
     assert states[0] == r1.bit_generator.state
+    r1, r2 = twin_rngs(seed + 2)               # the whole round: children, counts, stream
+    want_out, want_counts = ref.reroute_random(paths, problem, params, r1)
+    got_out, got_counts = _reroute_random(paths, problem, params, r2)
+    assert got_counts == want_counts and same(got_out, want_out)
+    assert r1.random() == r2.random()
