@@ -69,9 +69,9 @@ def _reroute_random(paths, problem, params, rng) -> tuple[list, list]:
     """One round of random re-routing for many paths: the stretch around each path's first
     infeasible run is replaced by interpolation (strong cells treated as blocked) through a
     random cell of a box around it, ``params.bridge_attempts`` draws per path (compiled:
-    `planning.kernels.reroute_seeds_kernel`); the draw with the fewest infeasible segments
-    (then the lowest cost) is returned if it has fewer than the path, else None; with the
-    number of infeasible segments of each path returned."""
+    `planning.kernels.reroute_seeds_kernel`); per path the draw with the fewest infeasible
+    segments, then the shortest, if it has fewer than the path, else None
+    (`best_children`); with its number of infeasible segments."""
     fgrid = problem.flow_grid
     cat, ends = joined(paths)
     cells, who, at_a, at_b = kernels.reroute_seeds_kernel(
@@ -79,17 +79,24 @@ def _reroute_random(paths, problem, params, rng) -> tuple[list, list]:
         problem.strong_cells, fgrid.blocked, fgrid.depth, fgrid.hi, fgrid.strides, rng,
         paths_module._AROUND_CHUNK, int(params.bridge_attempts),
         MARGIN_BASE + max(fgrid.shape) // MARGIN_DIVISOR, RUN_GAP)
-    meta = list(zip(who.tolist(), at_a.tolist(), at_b.tolist(), strict=True))
-    out, counts = [None] * len(paths), [None] * len(paths)
-    if not meta:
-        return out, counts
+    owners = who.tolist()
+    if not owners:
+        return [None] * len(paths), [None] * len(paths)
     cands = _candidates(cat, ends, cells, who, at_a, at_b, problem, rng)
-    good = [(m, c) for m, c in zip(meta, cands, strict=True) if c is not None]
+    return best_children(paths, owners, cands, problem)
+
+
+def best_children(paths, owners, cands, problem) -> tuple[list, list]:
+    """Per path: of the candidates `cands` (None: failed) whose owner (index into `paths`)
+    it is, the one with the fewest infeasible segments, then the shortest, if it has fewer
+    infeasible segments than the path (else None); with that number."""
+    out, counts = [None] * len(paths), [None] * len(paths)
+    good = [(k, c) for k, c in zip(owners, cands, strict=True) if c is not None]
     if not good:
         return out, counts
     length, _, bad = path_terms([c for _, c in good], problem, smooth=False, flow=True)
     best = {}
-    for ((k, _, _), child), nb, d in zip(good, bad.tolist(), length.tolist(), strict=True):
+    for (k, child), nb, d in zip(good, bad.tolist(), length.tolist(), strict=True):
         if k not in best or (nb, d) < best[k][:2]:
             best[k] = (nb, d, child)
     current = path_terms(paths, problem, smooth=False, flow=True)[2]

@@ -628,26 +628,14 @@ def reroute_seeds(paths, problem, params, rng):
 def reroute_random(paths, problem, params, rng):
     """`planning.flowrepair._reroute_random` of lists: `reroute_seeds`, the seeds
     interpolated on the flow grid (`planning.paths.interpolate`), each piece spliced into its
-    path and finished (`planning.operators.finish_many`), the best per path kept when it has
-    fewer infeasible segments; (children or None, their infeasible counts or None)."""
-    from planning.operators import finish_many, path_terms, splice
+    path and finished (`planning.operators.finish_many`), the best per path kept
+    (`planning.flowrepair.best_children`); (children or None, their infeasible counts)."""
+    from planning.flowrepair import best_children
+    from planning.operators import finish_many, splice
     from planning.paths import interpolate
 
     seeds, meta = reroute_seeds(paths, problem, params, rng)
     pieces = interpolate([np.array(x) for x in seeds], problem.flow_grid, rng)
     cands = finish_many([None if piece is None else splice(paths[k][:a], piece, paths[k][b + 1:])
                          for (k, a, b), piece in zip(meta, pieces, strict=True)], problem)
-    out, counts = [None] * len(paths), [None] * len(paths)
-    good = [(m, c) for m, c in zip(meta, cands, strict=True) if c is not None]
-    if not good:
-        return out, counts
-    length, _, bad = path_terms([c for _, c in good], problem, smooth=False, flow=True)
-    best = {}
-    for ((k, _, _), child), nb, d in zip(good, bad.tolist(), length.tolist(), strict=True):
-        if k not in best or (nb, d) < best[k][:2]:
-            best[k] = (nb, d, child)
-    current = path_terms(paths, problem, smooth=False, flow=True)[2]
-    for k, (nb, _, child) in best.items():
-        if nb < current[k]:
-            out[k], counts[k] = child, nb
-    return out, counts
+    return best_children(paths, [k for k, _, _ in meta], cands, problem)
