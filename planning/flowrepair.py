@@ -65,13 +65,14 @@ def _reroute_exact(path, a, b, problem):
     return splice(path[:a], cells, path[b + 1:])
 
 
-def _reroute_random(paths, problem, params, rng) -> tuple[list, list]:
+def _reroute_random(paths, current, problem, params, rng) -> tuple[list, list]:
     """One round of random re-routing for many paths: the stretch around each path's first
     infeasible run is replaced by interpolation (strong cells treated as blocked) through a
     random cell of a box around it, ``params.bridge_attempts`` draws per path (compiled:
     `planning.kernels.reroute_seeds_kernel`); per path the draw with the fewest infeasible
     segments, then the shortest, if it has fewer than the path, else None
-    (`best_children`); with its number of infeasible segments."""
+    (`best_children`; `current`: the paths' own numbers of infeasible segments); with its
+    number of infeasible segments."""
     fgrid = problem.flow_grid
     cat, ends = joined(paths)
     cells, who, at_a, at_b = kernels.reroute_seeds_kernel(
@@ -83,13 +84,13 @@ def _reroute_random(paths, problem, params, rng) -> tuple[list, list]:
     if not owners:
         return [None] * len(paths), [None] * len(paths)
     cands = _candidates(cat, ends, cells, who, at_a, at_b, problem, rng)
-    return best_children(paths, owners, cands, problem)
+    return best_children(paths, current, owners, cands, problem)
 
 
-def best_children(paths, owners, cands, problem) -> tuple[list, list]:
+def best_children(paths, current, owners, cands, problem) -> tuple[list, list]:
     """Per path: of the candidates `cands` (None: failed) whose owner (index into `paths`)
     it is, the one with the fewest infeasible segments, then the shortest, if it has fewer
-    infeasible segments than the path (else None); with that number."""
+    infeasible segments than the path has (`current`) (else None); with that number."""
     out, counts = [None] * len(paths), [None] * len(paths)
     good = [(k, c) for k, c in zip(owners, cands, strict=True) if c is not None]
     if not good:
@@ -99,7 +100,6 @@ def best_children(paths, owners, cands, problem) -> tuple[list, list]:
     for (k, child), nb, d in zip(good, bad.tolist(), length.tolist(), strict=True):
         if k not in best or (nb, d) < best[k][:2]:
             best[k] = (nb, d, child)
-    current = path_terms(paths, problem, smooth=False, flow=True)[2]
     for k, (nb, _, child) in best.items():
         if nb < current[k]:
             out[k], counts[k] = child, nb
@@ -147,23 +147,24 @@ def _candidates(cat, ends, cells, who, at_a, at_b, problem, rng) -> list:
     return out
 
 
-def _repair_many(paths, problem, params, rng, exact_left: int):
+def _repair_many(paths, counts, problem, params, rng, exact_left: int):
     """Algorithm 2's replanning for many paths (best first): up to `REPAIR_ROUNDS` rounds of
     random re-routing through weak-current cells (`_reroute_random`); a path still infeasible
     then gets, while ``exact_left`` lasts, the shortest rule-abiding detour on the flow graph
     (the whole path re-planned that way when its stretch cannot be). Each result has fewer
-    infeasible segments than its input, or it is the input unchanged."""
-    out = list(paths)
+    infeasible segments than its input (`counts` of them), or it is the input unchanged."""
+    out, current = list(paths), list(counts)
     used = [False] * len(paths)
     pending = list(range(len(paths)))
     for _ in range(REPAIR_ROUNDS):
         if not pending:
             break
-        done, counts = _reroute_random([out[k] for k in pending], problem, params, rng)
-        for k, child in zip(pending, done, strict=True):
+        done, found = _reroute_random([out[k] for k in pending],
+                                      [current[k] for k in pending], problem, params, rng)
+        for k, child, nb in zip(pending, done, found, strict=True):
             if child is not None:
-                out[k] = child
-        pending = [k for k, c, nb in zip(pending, done, counts, strict=True)
+                out[k], current[k] = child, nb
+        pending = [k for k, c, nb in zip(pending, done, found, strict=True)
                    if c is not None and nb > 0]
     for k in range(len(paths)):
         if exact_left <= 0:
@@ -200,7 +201,8 @@ def replan_flow(population, costs, problem, params, rng):
     order = [k for k in np.argsort(costs, kind="stable").tolist() if bad[k] > 0]
     if not order:
         return population
-    repaired, _ = _repair_many([population[k] for k in order], problem, params, rng,
+    repaired, _ = _repair_many([population[k] for k in order], [bad[k] for k in order],
+                               problem, params, rng,
                                int(params.exact_repairs))
     out = list(population)
     for k, path in zip(order, repaired, strict=True):

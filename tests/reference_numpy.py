@@ -631,11 +631,12 @@ def reroute_random(paths, problem, params, rng):
     path and finished (`planning.operators.finish_many`), the best per path kept
     (`planning.flowrepair.best_children`); (children or None, their infeasible counts)."""
     from planning.flowrepair import best_children
-    from planning.operators import finish_many, splice
+    from planning.operators import finish_many, path_terms, splice
     from planning.paths import interpolate
 
     seeds, meta = reroute_seeds(paths, problem, params, rng)
     pieces = interpolate([np.array(x) for x in seeds], problem.flow_grid, rng)
     cands = finish_many([None if piece is None else splice(paths[k][:a], piece, paths[k][b + 1:])
                          for (k, a, b), piece in zip(meta, pieces, strict=True)], problem)
-    return best_children(paths, [k for k, _, _ in meta], cands, problem)
+    current = path_terms(paths, problem, smooth=False, flow=True)[2]
+    return best_children(paths, current, [k for k, _, _ in meta], cands, problem)

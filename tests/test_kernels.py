@@ -464,6 +464,7 @@ def test_reroute_draws_equal_the_per_path_formulation(seed, dims, rule, attempts
              if len(_bad_segments(p, problem))]
     if not paths:
         return
+    current = [len(_bad_segments(p, problem)) for p in paths]
     r1, r2 = twin_rngs(seed + 1)
     want, meta = ref.reroute_seeds(paths, problem, params, r1)
     calls, states = [], []
@@ -476,7 +477,7 @@ def test_reroute_draws_equal_the_per_path_formulation(seed, dims, rule, attempts
 
     try:
         kernels.reroute_seeds_kernel = spy
-        _reroute_random(paths, problem, params, r2)
+        _reroute_random(paths, current, problem, params, r2)
     finally:
         kernels.reroute_seeds_kernel = real
     cells, who, at_a, at_b = calls[0]
@@ -485,6 +486,6 @@ def test_reroute_draws_equal_the_per_path_formulation(seed, dims, rule, attempts
     assert states[0] == r1.bit_generator.state
     r1, r2 = twin_rngs(seed + 2)               # the whole round: children, counts, stream
     want_out, want_counts = ref.reroute_random(paths, problem, params, r1)
-    got_out, got_counts = _reroute_random(paths, problem, params, r2)
+    got_out, got_counts = _reroute_random(paths, current, problem, params, r2)
     assert got_counts == want_counts and same(got_out, want_out)
     assert r1.random() == r2.random()
