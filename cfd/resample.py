@@ -215,8 +215,8 @@ def _window_bounds(window, k, where: str):
 
 def _grid_counts(lo, hi, n: int, k: int | None, where: str, limit: int, remedy: str):
     """The grid of a window: cell size h, cells along y and, in 3D, the layers and their
-    height (k default: cubic cells); UserError (ending in `remedy`) above `limit` cells,
-    before any array of the grid is made."""
+    height (k default: cubic cells), and its number of cells; UserError (ending in
+    `remedy`) above `limit` cells, before any array of the grid is made."""
     h = (hi[0] - lo[0]) / n
     ny = round(n * (hi[1] - lo[1]) / (hi[0] - lo[0]))
     if ny < 1:
@@ -230,7 +230,7 @@ def _grid_counts(lo, hi, n: int, k: int | None, where: str, limit: int, remedy: 
                         f"{cells:.3g} cells (limit {limit:.3g}, ~{cells * 500 / 1e9:.2g} GB): "
                         f"{remedy}")
     dz = (hi[2] - lo[2]) / k if len(lo) == 3 else None
-    return h, ny, k, dz
+    return h, ny, k, dz, cells
 
 
 def _pier_footprint(lo, h: float, n: int, ny: int, pier: np.ndarray, inflate: float):
@@ -257,8 +257,8 @@ def pier_cells(window, n: int, piers, inflate: float = 0.0, k: int | None = None
         k = _count("k (layers)", k, where)
     lo, hi = _window_bounds(window, k, where)
     inflate, _ = _distances(inflate, None, where)
-    h, ny, k, _ = _grid_counts(lo, hi, n, k, where, MAX_GRID_CELLS,
-                               "use a smaller n (or k), or a smaller window")
+    h, ny, k, _, _ = _grid_counts(lo, hi, n, k, where, MAX_GRID_CELLS,
+                                  "use a smaller n (or k), or a smaller window")
     pier = pier_array([] if piers is None else piers, None, where)
     *_, foot = _pier_footprint(lo, h, n, ny, pier, inflate)
     return _columns(foot, k) if len(lo) == 3 else foot
@@ -354,9 +354,8 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     pier = pier_array(piers, flow, where)
 
     limit = MAX_GRID_CELLS if max_cells is None else max_cells
-    h, ny, k, dz = _grid_counts(lo, hi, n, k, where, limit,
-                                "use a smaller n, or raise the limit (--max-cells)")
-    cells = n * ny * (k if nd == 3 else 1)
+    h, ny, k, dz, cells = _grid_counts(lo, hi, n, k, where, limit,
+                                       "use a smaller n, or raise the limit (--max-cells)")
     grid_hi = lo + np.array([n * h, ny * h] + ([k * dz] if nd == 3 else []))
 
     elo, ehi = field_extent(flow)

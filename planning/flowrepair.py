@@ -37,21 +37,13 @@ def _bad_segments(path, problem) -> np.ndarray:
     return np.flatnonzero(problem.flow_bad[path[:-1], code])
 
 
-def _stretch(path, bad, problem):
-    """Node indices (a, b) around the first run of infeasible segments, out of strong cells."""
-    strong = problem.strong_cells
-    s0 = int(bad[0])
-    s1 = s0
-    for s in bad[1:]:
-        if s > s1 + RUN_GAP:
-            break
-        s1 = int(s)
-    a, b = s0, s1 + 1
-    while a > 0 and strong[path[a]]:
-        a -= 1
-    while b < len(path) - 1 and strong[path[b]]:
-        b += 1
-    return a, b
+def _stretch(path, problem) -> tuple[int, int]:
+    """Node indices (a, b) around the path's first run of infeasible segments, out of strong
+    cells (compiled: `planning.kernels._stretch`, the rule the random re-routing uses)."""
+    path = np.array(path, dtype=np.int64)
+    a, b = kernels._stretch(path, 0, len(path), problem.grid.coords, problem.grid.pow3,
+                            problem.flow_bad, problem.strong_cells, RUN_GAP)
+    return int(a), int(b)
 
 
 def _reroute_exact(path, a, b, problem):
@@ -176,7 +168,7 @@ def _repair_many(paths, counts, problem, params, rng, exact_left: int):
         used[k] = True
         exact_left -= 1
         while len(bad):
-            a, b = _stretch(path, bad, problem)
+            a, b = _stretch(path, problem)
             child = _reroute_exact(path, a, b, problem)
             if child is None:
                 child = _reroute_exact(path, 0, len(path) - 1, problem)

@@ -309,11 +309,7 @@ def _squeezed(out, ends, coords, move_ok, pow3):
     a = 0
     for s in range(len(ends)):
         for i in range(a, ends[s] - 1):
-            code = 0
-            for ax in range(coords.shape[1]):
-                step = min(max(coords[out[i + 1], ax] - coords[out[i], ax], -1), 1)
-                code += (step + 1) * pow3[ax]
-            if not move_ok[out[i], code]:
+            if not move_ok[out[i], _step_code(coords, out[i], out[i + 1], pow3)]:
                 bad[s] = True
                 break
         a = ends[s]
@@ -983,10 +979,7 @@ def _stretch(cat, start, stop, coords, pow3, flow_bad, strong, run_gap):
     s0 = -1
     s1 = -1
     for i in range(start, stop - 1):
-        code = 0
-        for ax in range(coords.shape[1]):
-            code += (coords[cat[i + 1], ax] - coords[cat[i], ax] + 1) * pow3[ax]
-        if flow_bad[cat[i], code]:
+        if flow_bad[cat[i], _step_code(coords, cat[i], cat[i + 1], pow3)]:
             if s0 < 0:
                 s0 = s1 = i - start
             elif i - start > s1 + run_gap:

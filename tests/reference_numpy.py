@@ -593,18 +593,38 @@ def _draw_sequential(nodes, problem, rng, draw) -> list:
                                 lambda cols: np.array([draw(int(c), None) for c in cols]))
 
 
+def stretch(path, bad, problem):
+    """`planning.flowrepair._stretch` from the path's infeasible segments `bad`: node indices
+    (a, b) around the first run of them (runs `RUN_GAP` apart joined), out of strong cells."""
+    from planning.flowrepair import RUN_GAP
+
+    strong = problem.strong_cells
+    s0 = int(bad[0])
+    s1 = s0
+    for s in bad[1:]:
+        if s > s1 + RUN_GAP:
+            break
+        s1 = int(s)
+    a, b = s0, s1 + 1
+    while a > 0 and strong[path[a]]:
+        a -= 1
+    while b < len(path) - 1 and strong[path[b]]:
+        b += 1
+    return a, b
+
+
 def reroute_seeds(paths, problem, params, rng):
     """`planning.flowrepair._reroute_random`'s draws path by path: the stretch around the
     first infeasible run, ``params.bridge_attempts`` margins and box cells, a free cell
     around each blocked one; the seeds (path[a], cell, path[b]) and (path, a, b) of each."""
     from planning import paths as paths_module
-    from planning.flowrepair import MARGIN_BASE, MARGIN_DIVISOR, _bad_segments, _stretch
+    from planning.flowrepair import MARGIN_BASE, MARGIN_DIVISOR, _bad_segments
 
     fgrid = problem.flow_grid
     seeds, meta = [], []
     margin_hi = MARGIN_BASE + max(fgrid.shape) // MARGIN_DIVISOR
     for k, path in enumerate(paths):
-        a, b = _stretch(path, _bad_segments(path, problem), problem)
+        a, b = stretch(path, _bad_segments(path, problem), problem)
         pa, pb = fgrid.coords[path[a]], fgrid.coords[path[b]]
         if fgrid.blocked[path[a]] or fgrid.blocked[path[b]]:
             continue

@@ -447,7 +447,7 @@ def test_reroute_draws_equal_the_per_path_formulation(seed, dims, rule, attempts
     from pierpath.ground.gridmap import GridMap
     from planning import operators as op
     from planning.algorithms import GAParams, PathProblem
-    from planning.flowrepair import _bad_segments, _reroute_random
+    from planning.flowrepair import _bad_segments, _reroute_random, _stretch
 
     rng = np.random.default_rng(seed)
     obstacle = block_grid(seed, dims, 0.15).blocked.reshape(dims, order="F").copy()
@@ -465,6 +465,8 @@ def test_reroute_draws_equal_the_per_path_formulation(seed, dims, rule, attempts
     if not paths:
         return
     current = [len(_bad_segments(p, problem)) for p in paths]
+    for p in paths:                   # the exact repair's stretch: the same compiled rule
+        assert _stretch(p, problem) == ref.stretch(p, _bad_segments(p, problem), problem)
     r1, r2 = twin_rngs(seed + 1)
     want, meta = ref.reroute_seeds(paths, problem, params, r1)
     calls, states = [], []
