@@ -1,7 +1,9 @@
 """Every row of issue 16's table in one run, each against its reference measured in the same run:
 
 - one GAM run on 30×30 random block maps against the exact Dijkstra (`planning.exact`) on the
-  same maps (median seconds of each, in this process);
+  same maps (median seconds of each, in this process), and how much of a run is spent inside
+  the compiled kernels (`planning.kernels`, each call from Python timed): the floor that no
+  speed-up of the Python around them can go below;
 - GAM on 1000² and 2000² maps, seconds and peak memory, against the exact shortest path on the
   same map (`bench_bigmaps.py --json`, each run its own subprocess);
 - `snakemake -c2 results/piers4` and `snakemake -c2 all` from scratch, each in a fresh
@@ -29,6 +31,7 @@ It ends with one table: what / measured / reference / ratio / target / met?
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import re
@@ -98,6 +101,53 @@ def gam_vs_exact(maps: int, repeats: int) -> None:
           f"(the issue's target: ≤ 20×, 'about 0.05 s quiet' when its Dijkstra took ~2.5 ms)")
     row("GAM 30×30 (s), vs exact Dijkstra", f"{g:.3f} s", f"{e * 1000:.1f} ms", g / e,
         "≤ 20×", g / e <= 20)
+    # the same runs again, the seconds spent inside the compiled kernels summed per run:
+    # what would remain of a run with no Python at all around them
+    inside = []
+    rng = np.random.default_rng(20240601)
+    with kernel_clock() as clock:
+        for k in range(maps):
+            gm = block_map((30, 30), rng, keep=((1, 1), (30, 30)))
+            for r in range(repeats):
+                clock[0] = 0.0
+                problem = PathProblem(gm, (1, 1), (30, 30), weights=PROJECT_WEIGHTS)
+                run_planner(problem, "gam", GAParams(), np.random.default_rng(1000 * r + k))
+                inside.append(clock[0])
+    i = statistics.median(inside)
+    print(f"of which inside the compiled kernels (planning.kernels, calls from Python timed): "
+          f"median {i * 1000:.1f} ms per run, {i / e:.0f}× the exact Dijkstra: the floor of "
+          f"any speed-up of the Python around them")
+    row("GAM 30×30, its compiled kernels alone", f"{i * 1000:.1f} ms", f"{e * 1000:.1f} ms",
+        i / e)
+
+
+@contextlib.contextmanager
+def kernel_clock():
+    """While active, every kernel of `planning.kernels` called from Python adds its wall
+    seconds to ``clock[0]`` (the callers look the kernels up on the module at each call)."""
+    from numba.core.registry import CPUDispatcher
+
+    from planning import kernels
+
+    clock = [0.0]
+    originals = {name: f for name, f in vars(kernels).items() if isinstance(f, CPUDispatcher)}
+
+    def timed(f):
+        def call(*args):
+            t0 = time.perf_counter()
+            try:
+                return f(*args)
+            finally:
+                clock[0] += time.perf_counter() - t0
+        return call
+
+    for name, f in originals.items():
+        setattr(kernels, name, timed(f))
+    try:
+        yield clock
+    finally:
+        for name, f in originals.items():
+            setattr(kernels, name, f)
 
 
 def bigmaps(sizes: list[int]) -> None:
