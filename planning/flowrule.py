@@ -34,15 +34,20 @@ def _cell_velocity(gridmap: GridMap, cells: np.ndarray) -> np.ndarray:
 
 
 def move_current_angles(directions: np.ndarray, currents: np.ndarray) -> np.ndarray:
-    """|β| in degrees, 0..180, between move directions and currents (rows); 0 where c = 0."""
+    """|β| in degrees, 0..180, between move directions and currents (rows); 0 where c = 0.
+
+    From atan2(|d × c|, d · c), exact to rounding at every angle (arccos of the cosine loses
+    about 1e-6° next to 0° and 180°, enough to miss a current straight against a move under a
+    180° threshold)."""
     directions = np.asarray(directions, dtype=float)
     currents = np.asarray(currents, dtype=float)
-    dn = np.linalg.norm(directions, axis=-1)
-    cn = np.linalg.norm(currents, axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        cos = np.einsum("...i,...i->...", directions, currents) / (dn * cn)
-    cos = np.where(cn > 0, cos, 1.0)
-    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    if directions.shape[-1] == 2:
+        cross = np.abs(directions[..., 0] * currents[..., 1]
+                       - directions[..., 1] * currents[..., 0])
+    else:
+        cross = np.linalg.norm(np.cross(directions, currents), axis=-1)
+    dot = np.einsum("...i,...i->...", directions, currents)
+    return np.degrees(np.arctan2(cross, dot))
 
 
 def infeasible_steps(directions: np.ndarray, currents: np.ndarray, vmax: float,
@@ -65,7 +70,9 @@ def infeasible_segments(gridmap: GridMap, path: np.ndarray, vmax: float,
     return np.flatnonzero(bad)
 
 
-#: relative rounding of vmax² − |c|² + (c·e)² taken as 0 (a cross-current of exactly vmax)
+#: relative rounding (of vmax², of vmax) under which vmax² − |c|² + (c·e)² and the ground
+#: speed g are taken as 0 (a cross-current of exactly vmax; a current of exactly vmax against
+#: the move)
 DISC_ROUNDING = 1e-12
 
 
@@ -76,11 +83,12 @@ def ground_speed(directions: np.ndarray, currents: np.ndarray, vmax: float) -> n
     c = np.asarray(currents, dtype=float)
     ce = np.einsum("...i,...i->...", c, e)
     disc = vmax**2 - np.einsum("...i,...i->...", c, c) + ce**2
-    # a cross-current of exactly vmax leaves disc 0 up to rounding: the vehicle still flies
-    disc = np.where((disc < 0) & (disc > -DISC_ROUNDING * vmax**2), 0.0, disc)
+    # a cross-current of exactly vmax leaves disc 0 up to rounding, of either sign: the vehicle
+    # then makes good only the current's own component along e (none straight across it)
+    disc = np.where(np.abs(disc) <= DISC_ROUNDING * vmax**2, 0.0, disc)
     with np.errstate(invalid="ignore"):
         g = ce + np.sqrt(disc)
-    return np.where((disc >= 0) & (g > 1e-12), g, np.nan)
+    return np.where((disc >= 0) & (g > DISC_ROUNDING * vmax), g, np.nan)
 
 
 def flyable_steps(directions: np.ndarray, currents: np.ndarray, vmax: float) -> np.ndarray:

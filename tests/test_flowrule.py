@@ -61,3 +61,32 @@ def test_travel_time_by_hand():
     g2 = ce + math.sqrt(1.3**2 - 0.25 + ce**2)
     assert flowrule.travel_time(gm, path, 1.3) == pytest.approx(1 / 1.8 + math.sqrt(2) / g2)
     assert flowrule.travel_time(uniform(1.5), path[::-1], 1.3) == math.inf
+
+
+def test_a_current_straight_against_a_move_is_180_degrees_exactly():
+    """The rule at a 180° threshold judges only moves straight against the current: the angle
+    must come out 180 (arccos of the cosine gave 179.9999988° for a diagonal)."""
+    for d, c in (([1, 1], [-0.3, -0.3]), ([1, 1, 0], [-1.3, -1.3, 0.0]),
+                 ([1, -1, 1], [-0.7, 0.7, -0.7])):
+        assert flowrule.move_current_angles(np.array([d]), np.array([c]))[0] == 180.0
+        assert flowrule.infeasible_steps(np.array([d]), np.array([c]), 0.1, 180.0)[0]
+    assert flowrule.move_current_angles(np.array([[1, 1]]), np.array([[0.3, 0.3]]))[0] == 0.0
+
+
+@pytest.mark.parametrize("vmax", [1.0, 1.1, 1.3, 2.0])
+def test_a_cross_current_of_exactly_vmax_cannot_be_crossed(vmax):
+    """|c| = vmax straight across the move: no heading makes headway (rounding must not leave
+    a ground speed of 1e-8 m/s and a travel time of years)."""
+    k = vmax / math.sqrt(2)
+    c = np.array([[k, -k]])
+    assert np.isnan(flowrule.ground_speed(np.array([[1, 1]]), c, vmax))[0]
+    # along x the vehicle cancels the current's −k across it and keeps k of its own speed,
+    # plus the current's k along
+    g = flowrule.ground_speed(np.array([[1, 0]]), c, vmax)[0]
+    assert g == pytest.approx(2 * k)
+
+
+def test_a_slow_vehicle_in_still_water_flies_at_its_own_speed():
+    for vmax in (1e-3, 1e-9, 1e-14):
+        g = flowrule.ground_speed(STEPS, np.zeros((len(STEPS), 2)), vmax)
+        np.testing.assert_allclose(g, vmax)
