@@ -404,9 +404,25 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
             buffers[f][x:y] for f, x, y in zip(seg_buf[a:b].ravel().tolist(),
                                                seg_lo[a:b].ravel().tolist(),
                                                seg_hi[a:b].ravel().tolist(), strict=True)])
-        ends = np.cumsum(size[a:b])
-        done += splice_many(src, (ends - size[a:b])[:, None], ends[:, None], problem)
+        src, ends = _without_stays(src, np.cumsum(size[a:b]))
+        done += splice_many(src, (ends - np.diff(ends, prepend=0))[:, None], ends[:, None],
+                            problem)
     return [p for p in done if p is not None]
+
+
+def _without_stays(cat, ends):
+    """Joined paths (each of two nodes or more) without the nodes equal to the node before
+    them in the same path: a random waypoint drawn on the cell the path is already at (the
+    start, or the waypoint before it) adds no move. Loop removal would cut such a stay; a
+    recipe that keeps loops (the baselines) would otherwise drop the path as discontinuous
+    and start with fewer than N paths. Returns the nodes and the new ends."""
+    if not len(ends):
+        return cat, ends
+    starts = ends - np.diff(ends, prepend=0)
+    keep = np.ones(len(cat), dtype=bool)
+    keep[1:] = cat[1:] != cat[:-1]
+    keep[starts] = True
+    return cat[keep], np.cumsum(np.add.reduceat(keep, starts))
 
 
 def _draw_sequential(nodes, problem, rng, draw) -> list:
@@ -443,8 +459,11 @@ def _draw_sequential(nodes, problem, rng, draw) -> list:
                 parts[i].pop()
                 front[i] -= 1
                 fails[i] = 0
-    candidates = [np.concatenate([ps[0]] + [p[1:] for p in ps[1:]]) if front[i] == per
-                  else None for i, ps in enumerate(parts)]
+    candidates = [None] * n
+    for i, ps in enumerate(parts):
+        if front[i] == per:
+            path = np.concatenate([ps[0]] + [p[1:] for p in ps[1:]])
+            candidates[i] = _without_stays(path, np.array([len(path)]))[0]
     return [p for p in finish_many(candidates, problem) if p is not None]
 
 

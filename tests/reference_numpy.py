@@ -410,7 +410,10 @@ def _draw_paths(n, problem, params, rng, draw) -> list:
         if any(p is None for p in parts):
             candidates.append(None)
             continue
-        candidates.append(np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]))
+        path = np.concatenate([parts[0]] + [p[1:] for p in parts[1:]]).tolist()
+        # a waypoint on the cell before it (a connection of a cell to itself) adds no node
+        candidates.append(np.array([c for i, c in enumerate(path) if i == 0 or c != path[i - 1]],
+                                   dtype=np.int64))
     return [p for p in finish_many(candidates, problem) if p is not None]
 
 

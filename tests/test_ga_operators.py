@@ -340,3 +340,25 @@ def test_initialization_without_fallback_is_valid_and_may_be_short():
     if problem.goal_reachable:
         assert len(paths) <= 20
         assert_valid(paths, problem)
+
+
+@pytest.mark.parametrize("fallback", [True, False])
+def test_a_waypoint_on_the_cell_before_it_adds_no_move_and_costs_no_path(fallback):
+    """The baselines keep loops: a random waypoint drawn on the start or on the waypoint
+    before it must give a stay-free path, not a dropped one (the population stays N; on a
+    3-cell strip nearly every waypoint is such a stay)."""
+    import dataclasses
+    strip = PathProblem(GridMap(obstacle=np.zeros((3, 1), dtype=bool)), (3, 1), (1, 1))
+    keep = dataclasses.replace(strip.tables, remove_loops=False)
+    params = GAParams(population=10, init_fallback=fallback)
+    for seed in range(30):
+        paths = op.initialize_random(keep, params, np.random.default_rng(seed))
+        assert len(paths) == 10
+        for path in paths:
+            assert (np.diff(path) != 0).all()
+            assert strip.grid.valid_mask([path], strip.start_cell, strip.goal_cell).all()
+    problem = random_problem(2, (12, 12), 0.15)
+    keep = dataclasses.replace(problem.tables, remove_loops=False)
+    for seed in range(10):
+        raw = op.initialize_random(keep, GAParams(), np.random.default_rng(seed))
+        assert len(raw) == 50
