@@ -65,9 +65,17 @@ class ExactResult:
     clearance: str | None = None
 
     def to_dict(self) -> dict:
-        """JSON-ready dict, floats rounded to 10 significant digits."""
-        return {"algorithm": self.algorithm, **path_record(self),
-                "converged_iteration": self.converged_iteration}
+        """JSON-ready dict, floats rounded to 10 significant digits; ``revisited_cells`` (only
+        where nonzero): how many of the path's nodes repeat an earlier cell, which only the
+        minimum of E can (`fitness_optimal_path` minimizes over walks: a loop may turn more
+        gently than one sharp corner), so its E is then a lower bound for loop-free paths."""
+        record = {"algorithm": self.algorithm, **path_record(self),
+                  "converged_iteration": self.converged_iteration}
+        if self.path is not None and len(self.path):
+            revisited = len(self.path) - len(np.unique(np.asarray(self.path), axis=0))
+            if revisited:
+                record["revisited_cells"] = int(revisited)
+        return record
 
 
 def format_cell(cell) -> str:
@@ -252,7 +260,10 @@ def fitness_optimal_path(gridmap: GridMap, start, goal, weights=DEFAULT_WEIGHTS,
 
     States are the grid graph's edges (a move arriving in a cell) plus one source state at the
     start; the optimum is the best state arriving at the goal. Memory grows with the number of
-    move pairs (about 64 per free cell in 2D, 676 in 3D).
+    move pairs (about 64 per free cell in 2D, 676 in 3D). The optimum is over walks: where a
+    loop costs less than the sharp turn it avoids, the path revisits cells (its record says
+    ``revisited_cells``) and its E is a lower bound for the loop-free paths the GAs keep (the
+    minimum over loop-free paths is NP-hard in general).
     """
     start, goal, vmax, threshold_deg, clearance, rule = _validate(
         gridmap, start, goal, vmax, threshold_deg, clearance, rule)

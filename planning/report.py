@@ -479,6 +479,12 @@ class ScenarioTable:
         if any("legs" in r for r in self.exact.values()):
             notes.append("A tour's E is the sum of its legs' E; E* is the Held-Karp minimum "
                          "over exact min-E legs.")
+        walks = [label for label, rec, _ in self._references() if rec.get("revisited_cells")]
+        if walks:
+            notes.append(f"{'; '.join(walks)}: the minimum of E over walks revisits cells (a "
+                         f"loop turns more gently than one sharp corner), so it is a lower "
+                         f"bound for the loop-free paths the GAs keep, and E gaps to it are "
+                         f"upper bounds.")
         lines += [""] + [f"- {n}" for n in notes]
         if self.exact or self.unsolved or self.blind:
             lines += ["", "Exact references (beyond the paper):", "",

@@ -254,3 +254,20 @@ def test_exact_fitness_obeys_the_flow_rule():
     assert f.fitness <= s.fitness + 1e-9
     assert s.length_m > 8.0                              # the straight way is forbidden
     assert exact.shortest_path(g, (2, 9), (10, 9), vmax=1.4).length_m == pytest.approx(8.0)
+
+
+def test_a_min_e_walk_that_revisits_cells_is_flagged_as_a_lower_bound():
+    """Against a current the paper's rule forbids, E's minimum over walks loops rather than
+    turn sharply (red team: an empty 17×19 map); the record counts the revisited cells, and
+    a loop-free optimum carries no such key."""
+    shape = (17, 19)
+    gm = GridMap(np.zeros(shape, bool), u=np.full(shape, -0.81227693),
+                 v=np.full(shape, 1.8276231))
+    result = exact.fitness_optimal_path(gm, (11, 18), (15, 9), weights=(1.0, 0.5), vmax=2.0,
+                                        threshold_deg=135.0, rule="paper")
+    cells = [tuple(c) for c in result.path.tolist()]
+    record = result.to_dict()
+    assert len(set(cells)) < len(cells)
+    assert record["revisited_cells"] == len(cells) - len(set(cells))
+    plain = exact.fitness_optimal_path(GridMap(np.zeros((6, 6), bool)), (1, 1), (6, 6))
+    assert "revisited_cells" not in plain.to_dict()

@@ -309,3 +309,13 @@ def test_within_2pct_counts_only_the_trials_that_keep_their_planners_rule():
     assert gam["text"]["iterations_to_2pct"].endswith(
         f"never: {sum(v is None for v in reached)}/{len(kept)}")
     assert gam["never_near_share"] == sum(v is None for v in reached) / len(kept)
+
+
+def test_a_min_e_reference_over_a_walk_is_named_a_lower_bound():
+    rng = np.random.default_rng(0)
+    runs = fake_runs("ga", 10, rng, 28) + fake_runs("gam", 10, rng, 12)
+    walk = [dict(EXACT[0]), {**EXACT[1], "revisited_cells": 2}]
+    md = report.scenario_table(SETTINGS, runs, walk, report.load_paper_tables()).to_markdown()
+    assert "exact min E: the minimum of E over walks revisits cells" in md
+    md = report.scenario_table(SETTINGS, runs, EXACT, report.load_paper_tables()).to_markdown()
+    assert "over walks" not in md
