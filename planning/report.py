@@ -217,7 +217,7 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
             ref = refs["exact"]["length_m"]
             mean_of("length_gap_pct", [(r["length_m"] - ref) / ref * 100 for r in bounded])
         if "exact-fitness" in refs:
-            ref = refs["exact-fitness"]["fitness"]
+            ref = cost_of(refs["exact-fitness"], weights)
             mean_of("fitness_gap_pct", [(cost_of(r, weights) - ref) / ref * 100
                                         for r in bounded])
     mean_of("average_iteration", [r.get("converged_iteration") for r in runs])
@@ -229,7 +229,7 @@ def summarize(runs: list[dict], exact: dict[str, dict], weights, flow: bool = Fa
     kept = [(r, m) for r, m in zip(runs, measures, strict=True)
             if not r.get("path") or obeys_rule(r)]
     if "exact-fitness" in refs and kept:
-        ref = refs["exact-fitness"]["fitness"]
+        ref = cost_of(refs["exact-fitness"], weights)
         reached = [iterations_to_near(r.get("fitness_history"), ref,
                                       initial=m.get("initial_fitness")) for r, m in kept]
         out["never_near_share"] = sum(v is None for v in reached) / len(kept)

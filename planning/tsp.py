@@ -100,6 +100,9 @@ class TourResult:
     typical leg needs to fix its path); None for the exact strategies. ``history``: the summed
     best cost of the legs flown after every iteration; ``fitness_history`` the same sum of the
     legs' E with the scenario's weights (comparable across strategies; the convergence figure).
+    ``fitness``: E of the joined path, the turns at the targets included; the tables count a
+    tour's E as the sum of its legs' (`planning.report.cost_of`), which the exact strategies
+    minimize (``order_cost``).
     """
 
     strategy: str

@@ -319,3 +319,20 @@ def test_a_min_e_reference_over_a_walk_is_named_a_lower_bound():
     assert "exact min E: the minimum of E over walks revisits cells" in md
     md = report.scenario_table(SETTINGS, runs, EXACT, report.load_paper_tables()).to_markdown()
     assert "over walks" not in md
+
+
+def test_a_tours_e_gap_counts_the_legs_on_both_sides():
+    """The exact min-E tour minimizes the sum of its legs' E; its record's ``fitness`` is the
+    joined path's E (turns at the targets included). A GA tour with the same legs has no gap
+    (red team: summarize took the joined E as E* and gave −7.7%)."""
+    gm = GridMap(np.zeros((9, 9), bool))
+    w = (1.0, 0.05)
+    task = registry.Task(targets=((1, 1), (9, 1), (2, 2)), weights=w)
+    best = registry.plan("exact-fitness", gm, task)
+    assert best["fitness"] > report.cost_of(best, w) + 0.5      # a sharp turn at a target
+    runs = [{**registry.plan("tsp-gam+gam", gm, task, GAParams(population=10, iterations=10),
+                             lambda *t, s=s: np.random.default_rng([s, len(t)])), "trial": s}
+            for s in range(3)]
+    summary = report.summarize(runs, {"exact-fitness": best, "exact": registry.plan(
+        "exact", gm, task)}, w)
+    assert summary["fitness_gap_pct"] >= 0
