@@ -24,7 +24,7 @@ from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap
 from planning import algorithms, exact, tsp
 from planning.algorithms import GAParams, PathProblem
-from planning.checks import DEFAULT_WEIGHTS
+from planning.checks import DEFAULT_WEIGHTS, check_task
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 from planning.gridgraph import DEFAULT_CLEARANCE, DEFAULT_RULE
 
@@ -236,10 +236,19 @@ def plan(name: str, gridmap: GridMap, task: Task, params: GAParams | None = None
     of a sub-task: ``rngs()`` for a GA run, ``rngs("order")`` and ``rngs("leg-P<i>-P<j>")``
     for a tour's order GA and legs. ``shared``: a `planning.algorithms.SharedSetup` the GA
     problems of a job's runs share their set-up tables through (no result depends on it).
-    Raises `planning.exact.NoPath` when an exact planner finds no path.
+    Refuses (UserError) what no planner can plan: the start as goal, a vmax on a map without
+    a current. Raises `planning.exact.NoPath` when an exact planner finds no path, and for
+    every planner when the goal cannot be reached at all (the flow rule aside).
     """
     planner = get(name)
     params = GAParams() if params is None else params
+    # a vmax needs a current to judge by, whatever the planner (the CLI's --vmax rule)
+    check_task(task.vmax, flow_map=gridmap)
+    if not task.is_tour and planner.kind != "tour":
+        start, goal = gridmap.check_cell(task.start, "start"), gridmap.check_cell(task.goal,
+                                                                                    "goal")
+        if start == goal:
+            raise UserError(f"start and goal are the same cell {start}")
     if task.is_tour:
         if not planner.tours:
             raise UserError(f"{name} plans one leg; for a tour use one of "
@@ -255,5 +264,9 @@ def plan(name: str, gridmap: GridMap, task: Task, params: GAParams | None = None
                            vmax=task.vmax, threshold_deg=task.threshold_deg,
                            clearance=task.clearance, rule=planner.rule or task.rule)
     else:
-        result = run_planner(problem_for(name, gridmap, task, shared), name, params, rngs())
+        problem = problem_for(name, gridmap, task, shared)
+        if not problem.goal_reachable:
+            # as the exact planners say it: a GA would only report a hopeless run
+            run_exact("exact", gridmap, problem.start, problem.goal, clearance=task.clearance)
+        result = run_planner(problem, name, params, rngs())
     return result.to_dict()

@@ -90,3 +90,31 @@ def test_clearance_hook_reaches_every_planner(monkeypatch):
     assert not Grid(g.obstacle).valid_mask(diagonal, 0, 8).any()
     assert registry.plan("exact", g, registry.Task(start=(1, 1), goal=(3, 3)))["length_m"] \
         == pytest.approx(4.0)
+
+
+@pytest.mark.parametrize("name", registry.names())
+def test_every_planner_refuses_what_no_planner_can_plan(name):
+    """The same task mistake gets the same answer from every planner (red team: the exact
+    planners returned a one-cell path for start == goal, the GAs a record without a path for
+    an unreachable goal, and GAM ignored a vmax on a map without a current)."""
+    from planning.exact import NoPath
+
+    tour = registry.get(name).kind == "tour"
+    obstacle = np.zeros((5, 5), dtype=bool)
+    obstacle[2, :] = True                           # the wall x = 3 cuts the map in two
+    flow = GridMap(obstacle, u=np.full((5, 5), 0.3), v=np.zeros((5, 5)))
+
+    def task(a, b, **kw):
+        return registry.Task(targets=(a, b), **kw) if tour else registry.Task(start=a, goal=b,
+                                                                              **kw)
+
+    small = GAParams(population=6, iterations=2)
+    with pytest.raises(UserError, match="same cell"):
+        registry.plan(name, flow, task((1, 1), (1, 1), vmax=1.0), small, lambda *t: rng_for(0))
+    with pytest.raises(UserError, match="no path|reaches no other target") as error:
+        registry.plan(name, flow, task((1, 1), (5, 5), vmax=1.0), small, lambda *t: rng_for(0))
+    assert tour or error.type is NoPath
+    with pytest.raises(UserError, match="vmax needs a map with flow data"):
+        registry.plan(name, GridMap(np.zeros((5, 5), dtype=bool)), task((1, 1), (5, 5),
+                                                                        vmax=1.0),
+                      small, lambda *t: rng_for(0))

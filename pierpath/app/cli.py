@@ -307,14 +307,6 @@ def cmd_gridmap(args) -> int:
     return 0
 
 
-def _check_reachable(gridmap, start, targets, clearance: str) -> None:
-    """NoPath (exit 1, as `exact` does) when a target cannot be reached from `start` at all
-    under the clearance rule, flow rule aside: a GA would only report a hopeless result."""
-    for target in targets:
-        registry.plan("exact", gridmap, registry.Task(start=start, goal=target,
-                                                      clearance=clearance))
-
-
 def cmd_plan(args) -> int:
     from pierpath.app.config import check_ga_size
     from pierpath.ground.gridmap import load_gridmap
@@ -348,13 +340,7 @@ def cmd_plan(args) -> int:
         if planner.kind == "tour":
             raise UserError(f"--algorithm {args.algorithm} plans a tour: give the targets "
                             f"with --via X,Y")
-        start = gridmap.check_cell(args.start, "start")
-        goal = gridmap.check_cell(args.goal, "goal")
-        if tuple(start) == tuple(goal):
-            raise UserError(f"start and goal are the same cell {tuple(args.start)}")
-        task = registry.Task(start=start, goal=goal, **common)
-        if planner.kind != "exact":
-            _check_reachable(gridmap, start, [goal], args.clearance)
+        task = registry.Task(start=tuple(args.start), goal=tuple(args.goal), **common)
     record = {"algorithm": args.algorithm, "seed": args.seed,
               **registry.plan(args.algorithm, gridmap, task, _ga_params(args),
                               lambda *tag: rng_for(args.seed, args.algorithm, *tag))}
