@@ -111,7 +111,7 @@ def test_every_planner_refuses_what_no_planner_can_plan(name):
     small = GAParams(population=6, iterations=2)
     with pytest.raises(UserError, match="same cell"):
         registry.plan(name, flow, task((1, 1), (1, 1), vmax=1.0), small, lambda *t: rng_for(0))
-    with pytest.raises(UserError, match="no path|reaches no other target") as error:
+    with pytest.raises(UserError, match=r"no path|reaches no other target") as error:
         registry.plan(name, flow, task((1, 1), (5, 5), vmax=1.0), small, lambda *t: rng_for(0))
     assert tour or error.type is NoPath
     with pytest.raises(UserError, match="vmax needs a map with flow data"):
