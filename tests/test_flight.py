@@ -1,6 +1,7 @@
 """`pierpath fly` and planning.flight: a planned path flown over another grid map, checked
 against ground speeds worked out by hand for uniform currents."""
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -185,3 +186,27 @@ def test_cli_names_the_squeeze_and_takes_the_clearance_rule(tmp_path, capsys):
 
 def test_a_whole_float_path_is_flown_as_integers():
     assert fly(uniform(0.5, 0.0), [[1.0, 1.0], [2.0, 1.0]], vmax=1.0).flyable
+
+
+def test_cli_refuses_to_fly_a_plan_over_another_grid(tmp_path, capsys):
+    """A path's cells mean other places on a grid of other cells, size or origin (red team: a
+    20×20 plan flown over a 30×30 map passed with a travel time). A record without its grid
+    is flown on trust, with a note."""
+    calm = tmp_path / "calm.npz"
+    uniform(0.3, 0.0).save(calm)
+    plan = run_main(capsys, "plan", calm, "--start", "1,1", "--goal", "4,4", "--json")
+    assert plan.returncode == 0, plan.stderr
+    (tmp_path / "plan.json").write_text(plan.stdout)
+    assert json.loads(plan.stdout)["grid"] == {"shape": list(SHAPE), "cell_size_m": 1.0,
+                                               "origin_m": [0.0, 0.0]}
+    for other in (GridMap(np.zeros((7, 4), bool), u=np.full((7, 4), 0.3), v=np.zeros((7, 4))),
+                  dataclasses.replace(uniform(0.3, 0.0), cell_size=0.5),
+                  dataclasses.replace(uniform(0.3, 0.0), origin=(1.0, 0.0))):
+        other.save(tmp_path / "other.npz")
+        proc = run_cli("fly", tmp_path / "plan.json", tmp_path / "other.npz", "--vmax", "1")
+        assert proc.returncode == 1 and proc.stdout == ""
+        assert proc.stderr.count("\n") == 1 and "planned on 6×4 cells of 1 m" in proc.stderr
+    bare = tmp_path / "bare.json"
+    bare.write_text(json.dumps({"path": json.loads(plan.stdout)["path"]}))
+    flown = run_main(capsys, "fly", bare, calm, "--vmax", "1")
+    assert flown.returncode == 0 and "does not say which grid" in flown.stderr

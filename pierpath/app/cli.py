@@ -341,7 +341,7 @@ def cmd_plan(args) -> int:
             raise UserError(f"--algorithm {args.algorithm} plans a tour: give the targets "
                             f"with --via X,Y")
         task = registry.Task(start=tuple(args.start), goal=tuple(args.goal), **common)
-    record = {"algorithm": args.algorithm, "seed": args.seed,
+    record = {"algorithm": args.algorithm, "seed": args.seed, "grid": _grid_record(gridmap),
               **registry.plan(args.algorithm, gridmap, task, _ga_params(args),
                               lambda *tag: rng_for(args.seed, args.algorithm, *tag))}
     if gridmap.has_flow and args.vmax is None:
@@ -354,6 +354,35 @@ def cmd_plan(args) -> int:
     else:
         print(_summary(record))
     return 0
+
+
+def _grid_record(gridmap) -> dict:
+    """The planning grid a path's cells refer to: shape, cell size (m) and origin (m)."""
+    return {"shape": list(gridmap.shape), "cell_size_m": gridmap.cell_size,
+            "origin_m": list(gridmap.origin)}
+
+
+def _check_same_grid(planned, gridmap, args) -> bool:
+    """`fly` only over the grid the path was planned on: the same cells, sizes and origin (a
+    path's cell numbers mean other places on another grid). False for a record without its
+    grid (not from `pierpath plan --json`): flown on trust, `cmd_fly` says so."""
+    if not isinstance(planned, dict):
+        return False
+    here = _grid_record(gridmap)
+    same = (list(planned.get("shape", [])) == here["shape"]
+            and math.isclose(float(planned.get("cell_size_m", math.nan)), here["cell_size_m"])
+            and len(planned.get("origin_m", [])) == len(here["origin_m"])
+            and all(math.isclose(float(a), b, abs_tol=1e-9 * here["cell_size_m"])
+                    for a, b in zip(planned.get("origin_m", []), here["origin_m"], strict=False)))
+    if not same:
+        def text(grid):
+            origin = ", ".join(f"{float(o):.6g}" for o in grid.get("origin_m", []))
+            return (f"{'×'.join(map(str, grid.get('shape', [])))} cells of "
+                    f"{float(grid.get('cell_size_m', math.nan)):.6g} m from origin ({origin})")
+        raise UserError(f"{args.plan}: planned on {text(planned)}, but {args.map} has "
+                        f"{text(here)}; fly it over a map of the same grid (`pierpath gridmap` "
+                        f"with the same window and n)")
+    return True
 
 
 def cmd_fly(args) -> int:
@@ -375,12 +404,16 @@ def cmd_fly(args) -> int:
     gridmap = load_gridmap(args.map)
     check_task(args.vmax, None, args.threshold, flow_map=gridmap, name="--vmax",
                where=f"{args.map}: ")
+    known_grid = _check_same_grid(record.get("grid"), gridmap, args)
     check_path_on(gridmap, path, where=f"{args.plan}: path on {args.map}")
     clearance = args.clearance or record.get("clearance") or SCENARIO_DEFAULTS["clearance"]
     if clearance not in CLEARANCES:
         raise UserError(f"{args.plan}: clearance {clearance!r} is not one of "
                         f"{', '.join(CLEARANCES)}")
     flight = fly(gridmap, path, args.vmax, args.threshold, clearance)
+    if not known_grid:
+        sys.stderr.write(f"pierpath: note: {args.plan} does not say which grid it was planned "
+                         f"on; its cells are taken as cells of {args.map}\n")
     if args.json:
         sys.stdout.write(json.dumps(flight.to_dict(), sort_keys=True) + "\n")
         return 0
@@ -620,7 +653,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("fly", help="fly a planned path over another grid map's current",
                        description="Fly the path of a `pierpath plan --json` record over a grid "
-                                   "map of the same shape (for example one made from a better "
+                                   "map of the same grid (shape, cell size and origin, which the "
+                                   "record holds; for example one made from a better "
                                    "flow field): whether every move can be flown, the travel "
                                    "time, the paper's rule's infeasible segments, obstacles on "
                                    "the path, diagonal moves that squeeze between obstacles and "
