@@ -50,6 +50,9 @@ def test_exact_summary(capsys):
     (["--start", "1,1", "--goal", "12,1"], None),
     (["--start", "1,1", "--goal", "20,20", "--vmax", "1.3"], "needs a map with flow data"),
     (["--start", "1,1", "--goal", "20,20", "--vmax", "-1"], "--vmax must be positive"),
+    (["--start", "1,1", "--goal", "20,20", "--png", "figure.txt"],
+     "figure.txt: --png writes a PNG figure; give a name ending in .png"),
+    (["--start", "2,2", "--goal", "2,2"], "start and goal are the same cell (2, 2)"),
 ])
 def test_plan_mistakes_are_one_line(args, message, capsys):
     gm_text = Path(MAP20).read_text().splitlines()
@@ -150,3 +153,39 @@ def test_layers_need_a_height(tmp_path, capsys):
                  str(tmp_path / "m.msh")]) == 1
     assert "--layers meshes the height" in capsys.readouterr().err
     assert not (tmp_path / "m.msh").exists()
+
+
+def test_a_closed_pipe_ends_quietly():
+    """`pierpath … | head` closing its end: no BrokenPipeError traceback."""
+    import subprocess
+    import sys
+
+    proc = subprocess.run(f"{sys.executable} -m pierpath plan {MAP20} --start 1,1 --goal 20,20 "
+                          f"--json --iterations 2 | head -c 1", shell=True, capture_output=True,
+                          text=True, check=False)
+    assert "Traceback" not in proc.stderr and "BrokenPipe" not in proc.stderr, proc.stderr
+
+
+def test_a_termination_unwinds_and_leaves_no_temporary_file(tmp_path, monkeypatch, capsys):
+    """A SIGTERM (a scheduler cancelling the job) while a command writes: one line, exit 130,
+    the atomic writer's unfinished temporary file removed."""
+    import os
+    import signal
+
+    from pierpath.app import cli
+    from pierpath.ground.files import atomic_path
+
+    def writing(args):
+        with atomic_path(tmp_path / "out.npz") as tmp:
+            tmp.write_bytes(b"half")
+            os.kill(os.getpid(), signal.SIGTERM)
+            for _ in range(10**7):      # the handler raises at the next bytecode
+                pass
+        return 0
+
+    monkeypatch.setattr(cli, "cmd_plan", writing)
+    before = signal.getsignal(signal.SIGTERM)
+    assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20"]) == 130
+    assert capsys.readouterr().err == "pierpath: interrupted\n"
+    assert list(tmp_path.iterdir()) == []
+    assert signal.getsignal(signal.SIGTERM) is before

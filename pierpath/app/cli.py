@@ -17,6 +17,7 @@ import logging
 import math
 import os
 import re
+import signal
 import sys
 import tempfile
 from pathlib import Path
@@ -137,6 +138,13 @@ def _check_output(path: Path, what: str, inputs=()) -> None:
                         f"({exc.strerror or type(exc).__name__})") from None
 
 
+def _check_figure(path: Path, inputs=()) -> None:
+    """`_check_output` for a --png figure, whose name must say PNG (it is written as one)."""
+    if Path(path).suffix.lower() != ".png":
+        raise UserError(f"{path}: --png writes a PNG figure; give a name ending in .png")
+    _check_output(path, "the figure", inputs=inputs)
+
+
 def _check_distinct(output: Path, png: Path | None) -> None:
     """UserError when the figure would be written over the output (the last write won)."""
     if png is not None and Path(png).absolute() == Path(output).absolute():
@@ -228,7 +236,7 @@ def cmd_flow(args) -> int:
     _check_output(args.output, "the flow field")
     _check_distinct(args.output, args.png)
     if args.png:
-        _check_output(args.png, "the figure")
+        _check_figure(args.png)
     if args.solver == "builtin":
         from cfd.builtin import CALIBRATED_WAKE, WakeParams, solve_builtin
         from cfd.mesh import _check_count, _check_sizes
@@ -286,7 +294,7 @@ def cmd_gridmap(args) -> int:
     _check_output(args.output, "the grid map", inputs=[args.field])
     _check_distinct(args.output, args.png)
     if args.png:
-        _check_output(args.png, "the figure", inputs=[args.field])
+        _check_figure(args.png, inputs=[args.field])
     if args.format == "auto" and args.field.suffix.lower() == ".vtu" and args.time is None:
         try:
             flow = read_flow(args.field)
@@ -316,7 +324,7 @@ def cmd_plan(args) -> int:
     check_ga_size(args.population, args.iterations,
                   ("--population", "--iterations", "--population × --iterations"))
     if args.png:
-        _check_output(args.png, "the figure", inputs=[args.map])
+        _check_figure(args.png, inputs=[args.map])
     gridmap = load_gridmap(args.map)
     check_task(args.vmax, (args.w_length, args.w_smoothness), args.threshold, flow_map=gridmap,
                name="--vmax", where=f"{args.map}: ")
@@ -719,11 +727,28 @@ def main(argv=None) -> int:
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="pierpath: %(message)s")
     quiet_vtk()
+    # a SIGTERM (a scheduler cancelling the job) unwinds as Ctrl-C does, so that the atomic
+    # writers remove their unfinished temporary files
+    previous = signal.signal(signal.SIGTERM, _interrupt)
     try:
         return args.func(args)
     except UserError as error:
         sys.stderr.write(f"pierpath: error: {error}\n")
         return 1
+    except KeyboardInterrupt:
+        sys.stderr.write("pierpath: interrupted\n")
+        return 130
+    except BrokenPipeError:
+        # the reader (e.g. `| head`) stopped reading: quietly, as other command-line tools
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        return 141
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _interrupt(signum, frame):
+    raise KeyboardInterrupt
 
 
 if __name__ == "__main__":
