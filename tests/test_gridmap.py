@@ -95,3 +95,18 @@ def test_paper_static_maps_load():
         gm = load_gridmap(f"config/maps/{name}.txt")
         assert gm.shape == (n, n)
         assert not gm.is_obstacle((1, 1)) and not gm.is_obstacle((n, n))
+
+
+@pytest.mark.parametrize("name, text", [
+    ("flow.vtu", '<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid">\n'),
+    ("fluent.txt", "nodenumber, x-coordinate, y-coordinate, x-velocity, y-velocity\n1, 0, 0, 1, 0\n"),
+    ("post.csv", "\n[Name]\nPlane 1\n\n[Data]\nX [ m ], Y [ m ], Velocity u [ m s^-1 ]\n"),
+    ("pv.csv", '"U:0","U:1","U:2","Points:0","Points:1","Points:2"\n1,0,0,0,0,0\n'),
+])
+def test_a_flow_field_given_as_a_map_says_how_to_make_one(tmp_path, name, text):
+    """A flow field or CFD export handed to `plan` (red team: 'line 1 has the character
+    '<?xml''): one line saying what it is and the command that makes a grid map of it."""
+    path = tmp_path / name
+    path.write_text(text)
+    with pytest.raises(UserError, match=r"not a grid map; make one with `pierpath gridmap"):
+        load_gridmap(path)

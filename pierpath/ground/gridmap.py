@@ -294,6 +294,10 @@ def parse_text_map(text: str, source: str = "<map>") -> GridMap:
 _SEPARATED = re.compile(r"[\s,]")
 
 
+#: suffixes of flow fields (`pierpath flow`, VTK, a CFD export's text), never of a grid map
+FLOW_FIELD_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vti", ".vtm", ".pvd", ".foam", ".msh")
+
+
 def load_gridmap(path) -> GridMap:
     """Read a grid map from ``.txt``/``.map``, ``.npz`` or ``.csv``; UserError on any problem.
 
@@ -303,6 +307,9 @@ def load_gridmap(path) -> GridMap:
     if not path.is_file():
         raise UserError(f"{path}: no such map file")
     suffix = path.suffix.lower()
+    if suffix in FLOW_FIELD_SUFFIXES:
+        raise UserError(f"{path}: a flow field ({suffix}), not a grid map; make one with "
+                        f"`pierpath gridmap {path} --window X0,Y0,X1,Y1 --n N -o MAP.npz`")
     try:
         if suffix == ".npz":
             return _load_npz(path)
@@ -310,12 +317,32 @@ def load_gridmap(path) -> GridMap:
             return _load_csv(path)
         return parse_text_map(_read_text(path, "a text map"), source=str(path))
     except UserError as exc:
+        if _looks_like_an_export(path):
+            raise UserError(f"{path}: a CFD export (its first line names flow variables), not "
+                            f"a grid map; make one with `pierpath gridmap {path} --window "
+                            f"X0,Y0,X1,Y1 --n N -o MAP.npz`") from None
         message = str(exc)
         if message.startswith(f"{path}:"):
             raise
         raise UserError(f"{path}: {message.removeprefix('grid map: ')}") from None
     except (OSError, ValueError, KeyError, EOFError, csv.Error) as exc:
         raise UserError(f"{path}: cannot read the map ({type(exc).__name__}: {exc})") from None
+
+
+#: words of a CFD export's first line (Fluent, CFD-Post, ParaView, OpenFOAM), never of a map
+EXPORT_WORDS = ("coordinate", "velocity", "points:0", "[name]", "nodenumber", "cellnumber",
+                "foamfile", "u:0")
+
+
+def _looks_like_an_export(path: Path) -> bool:
+    """The file's first line names a CFD export's variables (for the message only)."""
+    try:
+        with open(path, "rb") as fh:
+            head = fh.read(400).decode("utf-8", "replace").lower()
+    except OSError:
+        return False
+    first = next((line for line in head.lstrip("\ufeff").splitlines() if line.strip()), "")
+    return any(word in first for word in EXPORT_WORDS)
 
 
 def _read_text(path: Path, what: str) -> str:
