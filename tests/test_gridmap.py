@@ -99,7 +99,7 @@ def test_paper_static_maps_load():
 
 @pytest.mark.parametrize("name, text", [
     ("flow.vtu", '<?xml version="1.0"?>\n<VTKFile type="UnstructuredGrid">\n'),
-    ("fluent.txt", "nodenumber, x-coordinate, y-coordinate, x-velocity, y-velocity\n1, 0, 0, 1, 0\n"),
+    ("fluent.txt", "nodenumber, x-coordinate, y-coordinate, x-velocity\n1, 0, 0, 1\n"),
     ("post.csv", "\n[Name]\nPlane 1\n\n[Data]\nX [ m ], Y [ m ], Velocity u [ m s^-1 ]\n"),
     ("pv.csv", '"U:0","U:1","U:2","Points:0","Points:1","Points:2"\n1,0,0,0,0,0\n'),
 ])
