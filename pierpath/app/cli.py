@@ -349,9 +349,15 @@ def cmd_plan(args) -> int:
             raise UserError(f"--algorithm {args.algorithm} plans a tour: give the targets "
                             f"with --via X,Y")
         task = registry.Task(start=tuple(args.start), goal=tuple(args.goal), **common)
+    try:
+        planned = registry.plan(args.algorithm, gridmap, task, _ga_params(args),
+                                lambda *tag: rng_for(args.seed, args.algorithm, *tag))
+    except UserError as error:
+        if TASK_ON_MAP.match(str(error)):       # a task point or route: name the map it is on
+            raise UserError(f"{args.map}: {error}") from None
+        raise
     record = {"algorithm": args.algorithm, "seed": args.seed, "grid": _grid_record(gridmap),
-              **registry.plan(args.algorithm, gridmap, task, _ga_params(args),
-                              lambda *tag: rng_for(args.seed, args.algorithm, *tag))}
+              **planned}
     if gridmap.has_flow and args.vmax is None:
         sys.stderr.write(f"pierpath: note: {args.map} carries a current; without --vmax it is "
                          f"ignored (no flow rule, no travel time)\n")
@@ -362,6 +368,10 @@ def cmd_plan(args) -> int:
     else:
         print(_summary(record))
     return 0
+
+
+#: the planners' messages about the task's cells on the map (prefixed with the map's path)
+TASK_ON_MAP = re.compile(r"(start|goal|target|targets|the start) |no path ")
 
 
 def _grid_record(gridmap) -> dict:
