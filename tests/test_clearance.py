@@ -167,7 +167,12 @@ def test_no_ga_planner_breaks_the_clearance_rule(case, clearance, name):
     g = _map(seed, shape, density=0.35)
     start, goal = (1,) * len(shape), shape
     task = registry.Task(start=start, goal=goal, clearance=clearance)
-    record = registry.plan(name, g, task, TINY, lambda *tag: np.random.default_rng(seed))
+    try:
+        record = registry.plan(name, g, task, TINY, lambda *tag: np.random.default_rng(seed))
+    except NoPath:                   # the goal cannot be reached under this clearance at all
+        with pytest.raises(NoPath):
+            registry.plan("exact", g, task)
+        return
     assert record["clearance"] == clearance
     if record["path"] is not None:
         assert _bad_moves(g.obstacle, np.array(record["path"]), clearance) == 0
