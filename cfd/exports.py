@@ -815,6 +815,8 @@ def _check_foam_files(case: Path, control: Path | None = None) -> None:
             if not gz.is_file():
                 continue
             file = gz
+        if not file.name.startswith(("boundary", "controlDict")):
+            check_foam_lists(file)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -828,3 +830,132 @@ def _check_foam_files(case: Path, control: Path | None = None) -> None:
         except Exception as exc:  # noqa: BLE001 - foamlib raises its own types on a broken file
             detail = " ".join(str(exc).split())[:120]
             raise UserError(f"{file}: not a valid OpenFOAM file ({detail})") from None
+
+
+# A number as OpenFOAM writes it (a subset of what foamlib's list parser takes), possessive: the
+# checks below run in linear time whatever the bytes.
+_NUM = rb"(?:[-+]?+(?:\d++\.?+\d*+|\.\d++)(?:[eE][-+]?+\d++)?+|[-+]?+(?i:nan|inf(?:inity)?+))"
+_LIST_TOKEN = re.compile(rb"(?<![\w.+-])(\d++)\s*+\(|[()]|//[^\n]*+|/\*(?:[^*]|\*(?!/))*+\*/"
+                         rb'|"[^"\n]*+"')
+_SCALARS = re.compile(rb"\s*+(?:" + _NUM + rb"(?:\s++" + _NUM + rb")*+)?+")
+_FACES = re.compile(rb"(?:\s*+\d++\s*+\(\s*+\d++(?:\s++\d++)*+\s*+\))*+")
+_ENTRY_DIM = re.compile(rb"\s*+\(\s*+(" + _NUM + rb"(?:\s++" + _NUM + rb")*+)\s*+\)")
+_BINARY_SIZE = {"List<scalar>": 1, "List<vector>": 3, "List<symmTensor>": 6,
+                "List<tensor>": 9, "List<sphericalTensor>": 1}
+
+
+def _vectors(dim: int) -> re.Pattern:
+    return re.compile(rb"(?>\s*+\(\s*+" + _NUM + (rb"\s++" + _NUM) * (dim - 1) + rb"\s*+\))*+")
+
+
+def check_foam_lists(file: Path) -> None:
+    """UserError unless every counted list ``N( … )`` of an OpenFOAM mesh or field file holds
+    its N entries and its closing ``)`` (ASCII) or its N entries' bytes (binary).
+
+    foamlib's list regexes backtrack exponentially on a list they cannot match (a file cut
+    mid-list by an interrupted run ran for minutes); this check is linear in the file's size
+    and lets through only lists that those regexes match at once."""
+    import gzip
+
+    try:
+        data = file.read_bytes()
+        if file.suffix == ".gz":
+            data = gzip.decompress(data)
+    except (OSError, EOFError, gzip.BadGzipFile) as exc:
+        why = "the gzip stream ends early" if isinstance(exc, EOFError) else exc
+        raise UserError(f"{file}: is cut short or unreadable ({why}); the run was "
+                        f"interrupted? rerun or remove that time") from None
+    header = re.search(rb"FoamFile\s*+\{([^}]*+)\}", data[:4096])
+    head = header.group(1) if header else b""
+    binary = re.search(rb"format\s++binary", head) is not None
+    pos, opened = header.end() if header else 0, []
+    while m := _LIST_TOKEN.search(data, pos):
+        pos = m.end()
+        if m.group(1) is None:
+            if m.group(0) == b"(":
+                opened.append(m.start())
+            elif m.group(0) == b")" and opened:
+                opened.pop()
+            continue
+        count = int(m.group(1))
+        if not binary:
+            pos = _check_ascii_list(file, data, m.start(), pos, count)
+            continue
+        kind = data[max(0, m.start() - 40):m.start()].split()
+        size = _binary_size(head, kind[-1].decode("ascii", "replace") if kind else "")
+        if size is None:
+            return                        # a list of unknown size: foamlib judges it
+        end = pos + count * size
+        if end >= len(data):
+            _cut_short(file, data, m.start(), count, (len(data) - pos) // size)
+        if data[end:end + 1] != b")":
+            return
+        pos = end + 1
+    if opened:
+        _cut_short(file, data, opened[0], None, None)
+
+
+def _binary_size(head: bytes, kind: str) -> int | None:
+    """The bytes per entry of a binary list after the token `kind` (``List<vector>``), or
+    of a file's standalone list by its class; None if unknown."""
+    label = 8 if b"label=64" in head else 4
+    scalar = 4 if b"scalar=32" in head else 8
+    if kind in _BINARY_SIZE:
+        return _BINARY_SIZE[kind] * scalar
+    if kind == "List<label>":
+        return label
+    if kind.startswith("List<"):
+        return None
+    cls = re.search(rb"class\s++(\w+)", head)
+    cls = cls.group(1).decode() if cls else ""
+    return {"labelList": label, "faceCompactList": label, "vectorField": 3 * scalar}.get(cls)
+
+
+def _check_ascii_list(file: Path, data: bytes, at: int, pos: int, count: int) -> int:
+    """The position after the ASCII list of `count` entries declared at `at` (its ``(`` ends
+    at `pos`); UserError if it is cut short, holds a malformed entry or another count."""
+    first = data[pos:pos + 64].lstrip()
+    if first.startswith(b"("):
+        dim = _ENTRY_DIM.match(data, pos)
+        entries = _vectors(len(dim.group(1).split()) if dim else 3).match(data, pos)
+        found = data.count(b"(", pos, entries.end())
+    elif re.match(rb"\d++\s*+\(", first):
+        entries = _FACES.match(data, pos)
+        found = data.count(b"(", pos, entries.end())
+    else:
+        entries = _SCALARS.match(data, pos)
+        found = len(entries.group(0).split()) if count < 10_000 else _tokens(entries.group(0))
+    end = entries.end()
+    line = _line(data, at)
+    rest = re.compile(rb"\s*+\)").match(data, end)
+    if rest is None:
+        if b"\n" not in data[end:].lstrip():
+            _cut_short(file, data, at, count, found)
+        bad = re.compile(rb"\s*+").match(data, end).end()
+        shown = data[bad:bad + 40].split(b"\n")[0].strip().decode("ascii", "replace")
+        raise UserError(f"{file}: not a valid OpenFOAM file (line "
+                        f"{_line(data, bad)}: "
+                        f"'{shown}' in the list of {count} entries at line {line})")
+    if found != count:
+        raise UserError(f"{file}: not a valid OpenFOAM file (the list at line {line} declares "
+                        f"{count} entries and holds {found})")
+    return rest.end()
+
+
+def _line(data: bytes, at: int) -> int:
+    return data.count(b"\n", 0, at) + 1
+
+
+def _tokens(text: bytes) -> int:
+    """The number of blank-separated tokens in `text` (without a list of them)."""
+    blank = np.frombuffer(text, dtype=np.uint8)
+    blank = (blank == 32) | (blank == 10) | (blank == 9) | (blank == 13)
+    return int(np.count_nonzero(~blank[1:] & blank[:-1]) + (len(blank) > 0 and not blank[0]))
+
+
+def _cut_short(file: Path, data: bytes, at: int, count: int | None, found: int | None):
+    line = _line(data, at)
+    what = (f"{count} entries declared at line {line}, the file ends after {found}"
+            if count is not None else f"the list opened at line {line} never closes")
+    raise UserError(f"{file}: is cut short: {what}; the run was interrupted? rerun or remove "
+                    f"that time")

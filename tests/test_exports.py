@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import shutil
+import signal
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -466,3 +468,106 @@ def test_duplicates_are_counted_and_the_first_named_as_by_brute_force(points):
     with pytest.raises(UserError, match=rf"t\.csv: {len(repeats)} duplicate point\(s\) .*, "
                                         rf"the first at line {lines[repeats[0]]}$"):
         _check_duplicates(Path("t.csv"), pts, lines)
+
+
+# ------------------------------------------------------------------- OpenFOAM, interrupted runs
+
+FOAM_HEADER = ("FoamFile\n{{\n    version 2.0;\n    format {fmt};\n    class {cls};\n"
+               "    arch \"LSB;label=32;scalar=64\";\n    object {obj};\n}}\n\n")
+
+
+def foam_vectors(n: int, cls="volVectorField", obj="U") -> str:
+    """An ASCII OpenFOAM file whose list holds `n` vectors, one a line, as OpenFOAM writes."""
+    body = "".join(f"({1 + 0.001 * i:.7g} {0.01 * (i % 7):.7g} 1.234567e-18)\n"
+                   for i in range(n))
+    head = FOAM_HEADER.format(fmt="ascii", cls=cls, obj=obj)
+    if cls == "vectorField":
+        return f"{head}\n{n}\n(\n{body})\n"
+    return (f"{head}dimensions [0 1 -1 0 0 0 0];\n\ninternalField   nonuniform List<vector> \n"
+            f"{n}\n(\n{body})\n;\n\nboundaryField\n{{\n    inlet\n    {{\n        type "
+            f"fixedValue;\n        value uniform (1 0 0);\n    }}\n}}\n")
+
+
+@pytest.fixture
+def foam_case(tmp_path):
+    case = tmp_path / "case"
+    shutil.copytree(DATA / "openfoam_case", case)
+    return case
+
+
+@contextmanager
+def time_limit(seconds):
+    def timeout(signum, frame):
+        raise TimeoutError(f"took more than {seconds} s")
+    old = signal.signal(signal.SIGALRM, timeout)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("where", ["2/U", "constant/polyMesh/points"])
+def test_a_foam_file_cut_mid_list_is_refused_at_once(foam_case, where):
+    """An interrupted run leaves its latest U (or blockMesh its points) cut mid-list: foamlib's
+    list regexes backtracked exponentially on it (1.5 kB: 12 s, 3 kB: minutes)."""
+    text = foam_vectors(400, *(("vectorField", "points") if "points" in where else ()))
+    target = foam_case / where
+    target.parent.mkdir(exist_ok=True)
+    start = text.index("(\n(")
+    for cut in (start + 700, start + 2500, start + 6000, text.rindex(")\n") - 5):
+        target.write_text(text[:cut])
+        with time_limit(20), pytest.raises(UserError) as info:
+            read_export(foam_case)
+        message = str(info.value)
+        assert message.startswith(f"{target}: is cut short: 400 entries declared at line ")
+        assert "the run was interrupted? rerun or remove that time" in message
+        found = int(message.split("the file ends after ")[1].split(";")[0])
+        assert found == text[start:cut].count(")") < 400
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (lambda t: t.replace("(1.2 0.04 ", "(1.2 x0.04 "), "line 215: '(1.2 x0.04 1.234567e-18)'"),
+    (lambda t: t.replace("(1.2 0.04 1.234567e-18)", "(1.2 0.04 1.234567e-18"),
+     "line 215: '(1.2 0.04 1.234567e-18'"),
+    (lambda t: t.replace("\n400\n", "\n401\n"), "declares 401 entries and holds 400"),
+    (lambda t: t.replace("(1.2 0.04 1.234567e-18)", "(1.2 0.04)"), "line 215: '(1.2 0.04)'")])
+def test_a_mangled_foam_list_is_refused_at_once(foam_case, edit, fragment):
+    """A list foamlib's regexes cannot match (a letter, a lost parenthesis, a wrong count, a
+    2-vector among 3-vectors) is refused in linear time naming its line."""
+    (foam_case / "2").mkdir()
+    (foam_case / "2" / "U").write_text(edit(foam_vectors(400)))
+    with time_limit(20), pytest.raises(UserError, match=r"2/U: not a valid OpenFOAM file \(") \
+            as info:
+        read_export(foam_case)
+    assert fragment in str(info.value)
+
+
+def test_a_binary_foam_field_cut_short_is_named(foam_case):
+    import struct
+
+    head = FOAM_HEADER.format(fmt="binary", cls="volVectorField", obj="U").encode()
+    data = struct.pack("<1200d", *np.linspace(0, 1, 1200))
+    body = b"dimensions [0 1 -1 0 0 0 0];\n\ninternalField nonuniform List<vector> 400("
+    (foam_case / "2").mkdir()
+    (foam_case / "2" / "U").write_bytes(head + body + data[:5000])
+    with pytest.raises(UserError, match=r"2/U: is cut short: 400 entries declared at line 12, "
+                                        r"the file ends after 208;"):
+        read_export(foam_case)
+
+
+def test_the_list_check_passes_every_valid_list(tmp_path):
+    """Vectors, scalars, faces and labels as OpenFOAM writes them, and an empty list."""
+    from cfd.exports import check_foam_lists
+
+    path = tmp_path / "f"
+    path.write_text(foam_vectors(50))
+    check_foam_lists(path)
+    head = FOAM_HEADER.format(fmt="ascii", cls="faceList", obj="faces")
+    path.write_text(head + "3\n(\n4(0 1 2 3)\n3(1 2 3)\n5(0 1 2 3 4)\n)\n")
+    check_foam_lists(path)
+    head = FOAM_HEADER.format(fmt="ascii", cls="volScalarField", obj="p")
+    path.write_text(head + "internalField nonuniform List<scalar> 4(1 -2.5e-3 nan 4);\n"
+                    "boundaryField { a { type calculated; value nonuniform List<scalar> 0(); } }")
+    check_foam_lists(path)
