@@ -745,10 +745,14 @@ def _read_openfoam(path: Path, time: float | None = None) -> FlowField:
         else:
             raise UserError(f"{path}: not an OpenFOAM case (give the case folder, its "
                             f"system/controlDict or a .foam file)")
-    decomposed = _decomposed(case)
-    _check_foam_files(case)
+    decomposed = _decomposed(case, time)
+    if not decomposed and not _times(case) and any(case.glob("processors[0-9]*")):
+        shown = sorted(p.name for p in case.glob("processors[0-9]*"))[0]
+        raise UserError(f"{case}: collated case ({shown}/, a parallel run written with the "
+                        f"collated file handler): run reconstructPar first")
+    _check_foam_files(case, time=time)
     for processor in sorted(case.glob("processor[0-9]*")) if decomposed else ():
-        _check_foam_files(processor, control=case / "system" / "controlDict")
+        _check_foam_files(processor, control=case / "system" / "controlDict", time=time)
     try:
         points, vel, mesh, ndim, t = read_foam_case(case, "U", time_value=time,
                                                     decomposed=decomposed)
@@ -779,20 +783,36 @@ def _times(folder: Path) -> list[float]:
     return out
 
 
-def _decomposed(case: Path) -> bool:
-    """True when the results are only in processor*/ (a parallel run not reconstructed)."""
+def _decomposed(case: Path, time: float | None = None) -> bool:
+    """True when the results to read are only in processor*/ (a parallel run not
+    reconstructed, or `time` only there); UserError when processor*/ hold a later time than the
+    case folder (a stale reconstruction) and no `time` the case folder holds is asked for."""
     processors = sorted(case.glob("processor[0-9]*"))
-    return bool(processors) and not _times(case) and bool(_times(processors[0]))
+    split = _times(processors[0]) if processors else []
+    root = _times(case)
+    if not split or not root:
+        return bool(split)
+    if time is not None:
+        if np.isclose(root, time, rtol=1e-9, atol=1e-12).any() or time == 0:
+            return False
+        return bool(np.isclose(split, time, rtol=1e-9, atol=1e-12).any())
+    if max(split) > max(root):
+        raise UserError(f"{case}: {processors[0].name}/ holds time {max(split):g}, later than "
+                        f"time {max(root):g} of the reconstructed case: run reconstructPar (or "
+                        f"pass --time {max(root):g} to read the older one)")
+    return False
 
 
 
-def _check_foam_files(case: Path, control: Path | None = None) -> None:
+def _check_foam_files(case: Path, control: Path | None = None,
+                      time: float | None = None) -> None:
     """UserError unless every file VTK's OpenFOAM reader will open parses (foamlib) and the
     boundary lists patches with nFaces and startFace: on a mangled dictionary (a missing brace,
     a broken boundary) VTK's reader crashes the interpreter with a segfault instead of failing.
 
     Checked: system/controlDict, constant/polyMesh/{boundary,points,faces,owner,neighbour}
-    (or their .gz) and the fields of the latest time; about 0.3 s for a 300k-cell case.
+    (or their .gz) and the fields of `time` (default the latest after 0); about 0.3 s for a
+    300k-cell case.
     """
     from foamlib import FoamFile
 
@@ -805,7 +825,8 @@ def _check_foam_files(case: Path, control: Path | None = None) -> None:
             value = float(entry.name)
         except ValueError:
             continue
-        if value > 0 and entry.is_dir():
+        if (value > 0 if time is None else np.isclose(value, time, rtol=1e-9, atol=1e-12)) \
+                and entry.is_dir():
             times.append((value, entry))
     if times:
         files += sorted(f for f in max(times)[1].iterdir() if f.is_file())

@@ -571,3 +571,53 @@ def test_the_list_check_passes_every_valid_list(tmp_path):
     path.write_text(head + "internalField nonuniform List<scalar> 4(1 -2.5e-3 nan 4);\n"
                     "boundaryField { a { type calculated; value nonuniform List<scalar> 0(); } }")
     check_foam_lists(path)
+
+
+def test_a_stale_reconstruction_is_refused_unless_its_time_is_asked(foam_case):
+    """The case folder holds time 1 (reconstructed) while processor*/ went on to 2: time 1 was
+    read with no note."""
+    for k in range(2):
+        (foam_case / f"processor{k}" / "2").mkdir(parents=True)
+    with pytest.raises(UserError, match=r"case: processor0/ holds time 2, later than time 1 of "
+                                        r"the reconstructed case: run reconstructPar \(or pass "
+                                        r"--time 1 to read the older one\)$"):
+        read_export(foam_case)
+    flow = read_export(foam_case, time=1)
+    assert flow.metadata["time"] == 1 and "decomposed" not in flow.metadata
+    np.testing.assert_allclose(np.sort(flow.velocity[:, 0]), [1.0, 1.1, 1.2, 1.3, 1.4, 1.5],
+                               rtol=1e-6)
+
+
+def test_a_compressed_case_is_read_like_the_plain_one(foam_case):
+    """writeCompression on: polyMesh/owner.gz etc. was 'an OpenFOAM case without a mesh'."""
+    import gzip
+
+    plain = read_export(foam_case)
+    for path in [*(foam_case / "constant" / "polyMesh").iterdir(), foam_case / "1" / "U"]:
+        path.with_name(path.name + ".gz").write_bytes(gzip.compress(path.read_bytes()))
+        path.unlink()
+    flow = read_export(foam_case)
+    assert flow.metadata["ndim"] == 2                     # boundary.gz's empty patch seen
+    np.testing.assert_array_equal(flow.points, plain.points)
+    np.testing.assert_array_equal(flow.velocity, plain.velocity)
+
+
+def test_potentialfoam_solution_in_0_is_read_with_time_0(foam_case):
+    plain = read_export(foam_case)
+    (foam_case / "1").rename(foam_case / "0")
+    with pytest.raises(UserError, match=r"case: OpenFOAM case has no results \(no time after "
+                                        r"0\); only 0/ holds U: pass --time 0 if that is the "
+                                        r"solution \(potentialFoam writes there\)$"):
+        read_export(foam_case)
+    flow = read_export(foam_case, time=0)
+    assert flow.metadata["time"] == 0
+    np.testing.assert_array_equal(flow.velocity, plain.velocity)
+
+
+def test_a_collated_case_says_so(foam_case):
+    (foam_case / "processors2").mkdir()
+    (foam_case / "1").rename(foam_case / "processors2" / "1")
+    with pytest.raises(UserError, match=r"case: collated case \(processors2/, a parallel run "
+                                        r"written with the collated file handler\): run "
+                                        r"reconstructPar first$"):
+        read_export(foam_case)

@@ -78,7 +78,7 @@ def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
     if not control.is_file():
         raise UserError(f"{case_dir}: not an OpenFOAM case (no system/controlDict)")
     mesh_root = case_dir / "processor0" if decomposed else case_dir
-    if not (mesh_root / "constant" / "polyMesh" / "owner").is_file():
+    if not has_mesh(mesh_root):
         raise UserError(f"{case_dir}: OpenFOAM case without a mesh (no constant/polyMesh)")
     try:
         if decomposed:
@@ -86,9 +86,14 @@ def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
             reader.case_type = "decomposed"
         else:
             reader = pv.OpenFOAMReader(str(control))
-        times = [t for t in reader.time_values if t > 0]
+        zero = time_value is not None and float(time_value) == 0
+        if zero:                     # potentialFoam writes its solution into 0/
+            reader.skip_zero_time = False
+        times = [t for t in reader.time_values if t > 0 or zero]
         if not times:
-            raise UserError(f"{case_dir}: OpenFOAM case has no results (no time after 0)")
+            hint = ("; only 0/ holds U: pass --time 0 if that is the solution (potentialFoam "
+                    "writes there)" if field == "U" and _has_file(mesh_root / "0" / "U") else "")
+            raise UserError(f"{case_dir}: OpenFOAM case has no results (no time after 0){hint}")
         t = times[-1] if time_value is None else float(time_value)
         if time_value is not None and not np.isclose(times, t).any():
             raise UserError(f"{case_dir}: no time {t:g} in the case (times: "
@@ -129,10 +134,22 @@ def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
     return points, vel, mesh, 2 if two_d else 3, t
 
 
+def _has_file(path: Path) -> bool:
+    """True if `path` or its compressed `path.gz` (``writeCompression on``) is a file."""
+    return path.is_file() or path.with_name(path.name + ".gz").is_file()
+
+
+def has_mesh(case_dir: Path) -> bool:
+    """True if the case has a polyMesh (its owner file, gzipped or not)."""
+    return _has_file(Path(case_dir) / "constant" / "polyMesh" / "owner")
+
+
 def _has_empty_patch(case_dir: Path) -> bool:
     from foamlib import FoamFile
 
     bfile = case_dir / "constant" / "polyMesh" / "boundary"
+    if not bfile.is_file():
+        bfile = bfile.with_name("boundary.gz")
     if not bfile.is_file():
         return False
     try:
