@@ -467,9 +467,14 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     ncol = len(names)
     used = [r for r in ROLES if r in roles]
     cols = [roles[r] for r in used]
-    values = _plain_table(rows, delimiter, ncol, cols)
+    mask = next((i for i, n in enumerate(normalized) if n == "vtkvalidpointmask"), None)
+    read = cols + ([mask] if mask is not None else [])
+    values = _plain_table(rows, delimiter, ncol, read)
     if values is None:
-        values = _checked_table(path, names, rows, delimiter, ncol, cols)
+        values = _checked_table(path, names, rows, delimiter, ncol, read)
+    total = len(rows)
+    if mask is not None:
+        values, rows = _valid_points(path, values, rows)
     bad = ~np.isfinite(values).all(axis=1)
     if bad.any():
         first = rows[int(np.argmax(bad))][0]
@@ -492,8 +497,24 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
     if ndim == 2:
         points[:, 2] = 0.0
-    return FlowField(points, vel, {"ndim": ndim, "columns": [n.strip() for n in names],
-                                   "rows": len(values)})
+    meta = {"ndim": ndim, "columns": [n.strip() for n in names], "rows": len(values)}
+    if mask is not None:
+        meta["invalid_points_dropped"] = total - len(rows)
+    return FlowField(points, vel, meta)
+
+
+def _valid_points(path: Path, values: np.ndarray, rows):
+    """The rows of a ParaView resample (Resample To Image / With Dataset) whose last column,
+    vtkValidPointMask, is not 0: the others lie outside the sampled data and carry U = 0 or
+    NaN, not a flow."""
+    keep = values[:, -1] != 0
+    if not keep.any():
+        raise UserError(f"{path}: every row has vtkValidPointMask = 0: ParaView's resample "
+                        f"found no data at any point (the sampled region lies outside the "
+                        f"dataset)")
+    if keep.all():
+        return values[:, :-1], rows
+    return values[keep, :-1], [row for row, k in zip(rows, keep, strict=True) if k]
 
 
 def _check_samples(path: Path, points: np.ndarray, vel: np.ndarray, label, what: str) -> None:

@@ -621,3 +621,24 @@ def test_a_collated_case_says_so(foam_case):
                                         r"written with the collated file handler\): run "
                                         r"reconstructPar first$"):
         read_export(foam_case)
+
+
+@pytest.mark.parametrize("invalid", ["0,0,0", "nan,nan,nan"])
+def test_paraview_resample_points_outside_the_data_are_dropped(tmp_path, invalid):
+    """Resample To Image past the data: vtkValidPointMask = 0 rows carry U = 0 (read as still
+    water) or NaN (the whole file refused); they are no data."""
+    lines = ['"U:0","U:1","U:2","vtkValidPointMask","Points:0","Points:1","Points:2"']
+    for y in range(3):
+        for x in range(6):
+            inside = x < 4
+            lines.append(f"{'1.5,0.25,0' if inside else invalid},{int(inside)},{x},{y},0")
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    flow = read_export(path)
+    assert len(flow.points) == 12 and flow.points[:, 0].max() == 3
+    np.testing.assert_array_equal(flow.velocity[:, :2], [[1.5, 0.25]] * 12)
+    assert flow.metadata["invalid_points_dropped"] == 6
+    path = write(tmp_path, lines[0] + "\n" + "".join(f"{invalid},0,{x},{y},0\n"
+                                                    for x in range(3) for y in range(3)))
+    with pytest.raises(UserError, match=r"f\.csv: every row has vtkValidPointMask = 0: "
+                                        r"ParaView's resample found no data at any point"):
+        read_export(path)
