@@ -493,11 +493,15 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     for k, r in enumerate(used):
         (points if r in "xyz" else vel)[:, _AXIS[r]] = values[:, k]
     _check_samples(path, points, vel, lambda i: f"line {rows[i][0]}", "row")
-    _check_duplicates(path, points, [ln for ln, _ in rows])
+    keep = _merge_duplicates(path, points, vel, [ln for ln, _ in rows])
+    if keep is not None:
+        points, vel = points[keep], vel[keep]
     ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
     if ndim == 2:
         points[:, 2] = 0.0
     meta = {"ndim": ndim, "columns": [n.strip() for n in names], "rows": len(values)}
+    if keep is not None:
+        meta["duplicates_merged"] = len(values) - len(keep)
     if mask is not None:
         meta["invalid_points_dropped"] = total - len(rows)
     return FlowField(points, vel, meta)
@@ -540,17 +544,35 @@ def _check_samples(path: Path, points: np.ndarray, vel: np.ndarray, label, what:
                         f"{np.abs(points).max():.3g} m)")
 
 
-def _check_duplicates(path: Path, points: np.ndarray, where) -> None:
-    """UserError if two samples share a location (how many, and the first line/index)."""
+def _merge_duplicates(path: Path, points: np.ndarray, vel: np.ndarray, where):
+    """The indices of the samples to keep when some share a location with the same velocity
+    (two CFD-Post locations sharing an edge): the first of each; None without duplicates.
+    UserError if two at one location differ (how many, the first line/index and both values).
+    """
     order = np.lexsort(points.T[::-1])          # by x, then y, then z; stable
     ordered = points[order]
     repeat = np.zeros(len(points), dtype=bool)
     repeat[1:] = (ordered[1:] == ordered[:-1]).all(axis=1)
-    ndup = int(repeat.sum())
-    if ndup:
-        at = where[int(order[repeat].min())]     # the first row that repeats an earlier one
-        raise UserError(f"{path}: {ndup} duplicate point(s) (same coordinates as an earlier "
-                        f"row), the first at {at if isinstance(at, str) else f'line {at}'}")
+    if not repeat.any():
+        return None
+    values = vel[order]
+    differ = repeat.copy()
+    differ[1:] &= (values[1:] != values[:-1]).any(axis=1)
+    if differ.any():
+        k = int(np.flatnonzero(differ)[np.argmin(order[differ])])
+        first, other = int(order[k]), int(order[k - 1])
+
+        def name(i):
+            return where[i] if isinstance(where[i], str) else f"line {where[i]}"
+
+        def shown(v):
+            return f"({', '.join(f'{c:.6g}' for c in v)})"
+
+        raise UserError(f"{path}: {int(differ.sum())} duplicate point(s) with another velocity "
+                        f"than an earlier sample at the same coordinates, the first at "
+                        f"{name(first)}: {shown(points[first])} m has U = {shown(vel[first])} "
+                        f"m/s there and {shown(vel[other])} m/s at {name(other)}")
+    return np.sort(order[~repeat])
 
 
 # ---------------------------------------------------------------------------- VTK, OpenFOAM
@@ -750,10 +772,15 @@ def _vtk_flow(path: Path, data, name: str, loc: str, vel: np.ndarray) -> FlowFie
     if points.shape != (len(vel), 3):
         raise UserError(f"{path}: {len(points)} {loc}(s) but {len(vel)} '{name}' vectors")
     _check_samples(path, points, vel, lambda i: f"{loc} {i}", loc)
+    keep = None
     if loc == "point" and mesh is None:
-        _check_duplicates(path, points, [f"point {i}" for i in range(len(points))])
+        keep = _merge_duplicates(path, points, vel, [f"point {i}" for i in range(len(points))])
+    merged = {} if keep is None else {"duplicates_merged": len(points) - len(keep)}
+    if keep is not None:
+        points, vel = points[keep], vel[keep]
     ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
-    return FlowField(points, vel, {"ndim": ndim, "array": name, "location": loc}, mesh=mesh)
+    return FlowField(points, vel, {"ndim": ndim, "array": name, "location": loc, **merged},
+                     mesh=mesh)
 
 
 def _read_openfoam(path: Path, time: float | None = None) -> FlowField:

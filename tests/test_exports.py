@@ -259,10 +259,32 @@ def test_a_row_longer_than_the_header_is_not_called_truncated(tmp_path):
         read_export(path)
 
 
-def test_duplicate_points_are_counted(tmp_path):
-    path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,1,0\n0,0,1,0\n1,0,2,0\n2,0,1,0\n")
-    with pytest.raises(UserError, match=r"2 duplicate point\(s\).*line 4"):
+def test_duplicate_points_are_merged_or_refused_if_they_differ(tmp_path):
+    """Two CFD-Post locations sharing an edge repeat its points with the same values: merged;
+    a point given two velocities is refused, naming both."""
+    path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,1,0\n0,0,1,0\n0,1,2,0\n2,0,1,0\n")
+    flow = read_export(path)
+    assert flow.points[:, :2].tolist() == [[0, 0], [1, 0], [0, 1], [2, 0]]
+    assert flow.metadata["duplicates_merged"] == 1
+    path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,1,0\n0,0,1,0\n1,0,2,0\n2,0,1,0\n0,0,3,0\n")
+    with pytest.raises(UserError, match=r"f\.csv: 2 duplicate point\(s\) with another velocity "
+                                        r"than an earlier sample at the same coordinates, the "
+                                        r"first at line 5: \(1, 0, 0\) m has U = \(2, 0, 0\) m/s "
+                                        r"there and \(1, 0, 0\) m/s at line 3$"):
         read_export(path)
+
+
+def test_cfdpost_locations_sharing_an_edge_are_merged(tmp_path):
+    header = "X [ m ], Y [ m ], Z [ m ], Velocity u [ m s^-1 ], Velocity v [ m s^-1 ]\n"
+
+    def block(name, xs):
+        rows = "".join(f"{x}, {y}, 0, {1 + 0.1 * x}, {0.01 * y}\n" for y in range(3) for x in xs)
+        return f"[Name]\n{name}\n\n[Data]\n{header}{rows}\n"
+
+    path = tmp_path / "planes.csv"
+    path.write_text(block("left", range(4)) + block("right", range(3, 6)))   # x = 3 shared
+    flow = read_export(path)
+    assert len(flow.points) == 18 and flow.metadata["duplicates_merged"] == 3
 
 
 def test_not_a_number(tmp_path):
@@ -453,21 +475,29 @@ def test_the_c_reader_reads_every_table_it_takes_as_the_line_by_line_reader(
         assert np.array_equal(np.signbit(fast), np.signbit(slow))
 
 
-@settings(max_examples=100, deadline=None)
-@given(points=st.lists(st.tuples(*[st.sampled_from([-1.0, -0.0, 0.0, 0.5, 2.0])] * 3),
-                       min_size=1, max_size=30))
-def test_duplicates_are_counted_and_the_first_named_as_by_brute_force(points):
-    from cfd.exports import _check_duplicates
+@settings(max_examples=150, deadline=None)
+@given(samples=st.lists(st.tuples(st.tuples(*[st.sampled_from([-1.0, -0.0, 0.0, 0.5, 2.0])] * 3),
+                                  st.sampled_from([0.0, -0.0, 1.0, 2.0])),
+                        min_size=1, max_size=30))
+def test_duplicates_are_merged_or_the_first_conflict_named_as_by_brute_force(samples):
+    from cfd.exports import _merge_duplicates
 
-    pts = np.array(points, dtype=float)
-    repeats = [i for i in range(len(pts)) if any((pts[j] == pts[i]).all() for j in range(i))]
+    pts = np.array([p for p, _ in samples], dtype=float)
+    vel = np.array([[u, 0.0, 0.0] for _, u in samples])
     lines = list(range(10, 10 + len(pts)))
-    if not repeats:
-        _check_duplicates(Path("t.csv"), pts, lines)
+    earlier = [[j for j in range(i) if (pts[j] == pts[i]).all()] for i in range(len(pts))]
+    conflicts = [i for i in range(len(pts)) if any(vel[j, 0] != vel[i, 0] for j in earlier[i])]
+    if not conflicts:
+        keep = _merge_duplicates(Path("t.csv"), pts, vel, lines)
+        firsts = [i for i in range(len(pts)) if not earlier[i]]
+        assert (keep is None) == (len(firsts) == len(pts))
+        assert keep is None or keep.tolist() == firsts
         return
-    with pytest.raises(UserError, match=rf"t\.csv: {len(repeats)} duplicate point\(s\) .*, "
-                                        rf"the first at line {lines[repeats[0]]}$"):
-        _check_duplicates(Path("t.csv"), pts, lines)
+    first = conflicts[0]
+    with pytest.raises(UserError, match=rf"t\.csv: \d+ duplicate point\(s\) .*, the first at "
+                                        rf"line {lines[first]}: .* at line "
+                                        rf"{lines[earlier[first][-1]]}$"):
+        _merge_duplicates(Path("t.csv"), pts, vel, lines)
 
 
 # ------------------------------------------------------------------- OpenFOAM, interrupted runs
