@@ -583,20 +583,18 @@ def _read_vtk(path: Path, time: float | None = None) -> FlowField:
     if path.is_dir():
         raise UserError(f"{path}: is a folder, not a VTK file")
     if path.name.lower().endswith(SERIES_SUFFIX) or path.suffix.lower() == ".pvd":
-        return _read_vtk(_series_file(path, time), None)
-    if time is not None:
-        raise UserError(f"{path}: one VTK file holds one time; a time applies to a .pvd or "
-                        f".vtm.series")
-    ext = path.suffix.lower() if path.suffix.lower() in VTK_SUFFIXES else _vtk_ext(path)
-    probe_vtk(path, ext)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            data = pv.read(path, force_ext=ext)
-    except Exception as exc:  # noqa: BLE001 - VTK raises many types for a bad file
-        raise UserError(f"{path}: not a readable VTK file ({exc})") from None
-    if isinstance(data, pv.MultiBlock):
-        data = _main_block(path, data)
+        files = _series_files(path, time)
+        if len(files) == 1:
+            return _read_vtk(files[0], None)
+        # the parts (pieces, blocks) of one time: merged like a multiblock's leaves
+        data = _main_block(path, pv.MultiBlock([_load_vtk(f) for f in files]))
+    else:
+        if time is not None:
+            raise UserError(f"{path}: one VTK file holds one time; a time applies to a .pvd or "
+                            f".vtm.series")
+        data = _load_vtk(path)
+        if isinstance(data, pv.MultiBlock):
+            data = _main_block(path, data)
     if data is None or data.n_points == 0:
         raise UserError(f"{path}: the VTK file holds no points (empty or truncated file)")
     for name in VECTOR_NAMES:
@@ -608,8 +606,23 @@ def _read_vtk(path: Path, time: float | None = None) -> FlowField:
                     f"(arrays: {', '.join(names) or 'none'})")
 
 
-def _series_file(path: Path, time: float | None) -> Path:
-    """The file of a ``.vtm.series`` (JSON) or ``.pvd`` (XML) at `time` (default: the last).
+def _load_vtk(path: Path):
+    """The dataset of a VTK file (any type, by suffix or content), read safely."""
+    import pyvista as pv
+
+    ext = path.suffix.lower() if path.suffix.lower() in VTK_SUFFIXES else _vtk_ext(path)
+    probe_vtk(path, ext)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return pv.read(path, force_ext=ext)
+    except Exception as exc:  # noqa: BLE001 - VTK raises many types for a bad file
+        raise UserError(f"{path}: not a readable VTK file ({exc})") from None
+
+
+def _series_files(path: Path, time: float | None) -> list[Path]:
+    """The files of a ``.vtm.series`` (JSON) or ``.pvd`` (XML) at `time` (default: the last):
+    one, or a .pvd's several parts of that time.
 
     OpenFOAM v1912's foamToVTK names ``case_30.vtm`` in its series without writing it; the
     ``case_30/internal.vtu`` beside it is read then."""
@@ -638,14 +651,16 @@ def _series_file(path: Path, time: float | None) -> Path:
         if chosen is None:
             raise UserError(f"{path}: no time {time:g} in the series (times: "
                             f"{', '.join(f'{t:g}' for t in times)})")
-    name = [f for t, f in entries if t == chosen][-1]
-    target = path.parent / name
-    if not target.is_file():
-        fallback = target.with_suffix("") / "internal.vtu"
-        if fallback.is_file():
-            return fallback
-        raise UserError(f"{path}: its file for time {chosen:g}, {name}, does not exist")
-    return target
+    out = []
+    for name in dict.fromkeys(f for t, f in entries if t == chosen):
+        target = path.parent / name
+        if not target.is_file():
+            fallback = target.with_suffix("") / "internal.vtu"
+            if not fallback.is_file():
+                raise UserError(f"{path}: its file for time {chosen:g}, {name}, does not exist")
+            target = fallback
+        out.append(target)
+    return out
 
 
 def _main_block(path: Path, blocks):

@@ -672,3 +672,23 @@ def test_paraview_resample_points_outside_the_data_are_dropped(tmp_path, invalid
     with pytest.raises(UserError, match=r"f\.csv: every row has vtkValidPointMask = 0: "
                                         r"ParaView's resample found no data at any point"):
         read_export(path)
+
+
+def test_a_pvd_time_in_several_parts_reads_them_all(tmp_path):
+    """ParaView writes a .pvd DataSet per piece (part="0", part="1"): only the last was read."""
+    import pyvista as pv
+
+    for k in range(2):
+        part = pv.ImageData(dimensions=(4, 3, 1), origin=(3.0 * k, 0, 0))
+        part = part.cast_to_unstructured_grid()
+        part.point_data["U"] = np.column_stack([1 + 0.1 * part.points[:, 0],
+                                                np.zeros((part.n_points, 2))])
+        part.save(tmp_path / f"part{k}.vtu")
+    (tmp_path / "flow.pvd").write_text(
+        '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1"><Collection>\n'
+        '<DataSet timestep="2" part="0" file="part0.vtu"/>\n'
+        '<DataSet timestep="2" part="1" file="part1.vtu"/>\n</Collection></VTKFile>\n')
+    flow = read_export(tmp_path / "flow.pvd")
+    assert flow.mesh is not None and flow.mesh.n_cells == 12
+    assert sorted(set(flow.points[:, 0])) == [0, 1, 2, 3, 4, 5, 6]     # x = 3 shared, merged
+    np.testing.assert_allclose(flow.velocity[:, 0], 1 + 0.1 * flow.points[:, 0])
