@@ -10,13 +10,18 @@ Formats (`FORMATS`, detected from the content when ``fmt="auto"``):
   in m/cm/mm per second, km/h and knots are converted to SI; ``[Faces]`` sections are ignored;
   several locations exported to one file (a ``[Name]``/``[Data]`` pair each) are read together.
 - ``paraview``: ParaView's CSV (``"Points:0","Points:1","Points:2","U:0","U:1","U:2"``; tabs
-  instead of commas when saved as .tsv) or a plain ``x,y[,z],u,v[,w]`` CSV.
+  instead of commas when saved as .tsv) or a plain ``x,y[,z],u,v[,w]`` CSV (or ``;``-separated,
+  units in brackets or parentheses: ``x (m)``); a resample's rows with vtkValidPointMask = 0
+  are dropped.
 - ``vtk``: .vtu/.vtk/.vtp/.vtm/.vts/.vtr/.vti (pyvista; under another name by its content), a
-  vector named U, Velocity or velocity as point or cell data.
+  vector named U, Velocity or velocity (any case) or scalars x-velocity, y-velocity, as point
+  or cell data; a .pvd time in several parts is merged.
 - ``openfoam``: an OpenFOAM case folder (or its .foam / controlDict file): U at the cell
-  centres of the latest time.
+  centres of the latest time (``time=0``: potentialFoam's 0/), reconstructed or decomposed,
+  gzipped or not.
 
-Every mistake in the file is a UserError naming the file, the field and the problem. Besides
+Every mistake in the file is a UserError naming the file, the field and the problem; samples
+repeated at one location with the same velocity are merged. Besides
 NaN/inf, a sample whose speed |U| overflows to infinity (huge but finite components such as
 1e308, or values that overflow once converted to SI) is rejected, and so are coordinates whose
 extent overflows: every FlowField returned has finite points, velocities and speeds.
@@ -167,6 +172,38 @@ def _detect_folder(path: Path) -> str:
     raise UserError(f"{path}: a folder but not an OpenFOAM case (no system/controlDict){hint}")
 
 
+def _check_packed(path: Path, head: bytes) -> None:
+    """UserError for a compressed file, an archive (what it is, if known) or UTF-16 text."""
+    packed = next((k for m, k in _PACKED if head.startswith(m)), None)
+    if packed == "zip":
+        _zip_kind(path)
+    if packed:
+        raise UserError(f"{path}: a compressed file ({packed}): unpack the export first and "
+                        f"give the file inside")
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise UserError(f"{path}: UTF-16 text (Excel's 'Unicode Text'?): save it as CSV "
+                        f"(UTF-8, comma-separated) instead")
+
+
+def _zip_kind(path: Path) -> None:
+    """UserError naming what a zip file is when it is no packed export: a NumPy .npz (a grid
+    map), an Excel or OpenDocument workbook."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = archive.namelist()[:200]
+    except (zipfile.BadZipFile, OSError):
+        return
+    if names and all(n.endswith(".npy") for n in names):
+        raise UserError(f"{path}: a NumPy .npz archive (a grid map?), not a flow export: a grid "
+                        f"map is the planner's input (pierpath plan {path.name}); gridmap reads "
+                        f"a CFD export")
+    if any(n.startswith("xl/") for n in names) or "content.xml" in names:
+        raise UserError(f"{path}: a spreadsheet workbook (.xlsx/.ods), not a text export: save "
+                        f"the sheet as CSV (comma-separated) and give that")
+
+
 def detect_format(path) -> str:
     """Guess the export format from the content (and the suffix where content is binary)."""
     path = Path(path)
@@ -185,10 +222,7 @@ def detect_format(path) -> str:
     text_head = head.lstrip()
     if text_head.startswith((b"# vtk DataFile", b"<?xml", b"<VTKFile")):
         return "vtk"
-    packed = next((k for m, k in _PACKED if head.startswith(m)), None)
-    if packed:              # before the suffix: a packed `case.vtu.gz` renamed `case.vtu`
-        raise UserError(f"{path}: a compressed file ({packed}): unpack the export first and "
-                        f"give the file inside")
+    _check_packed(path, head)     # before the suffix: a packed `case.vtu.gz` renamed `case.vtu`
     if path.suffix.lower() in VTK_SUFFIXES or path.name.lower().endswith(SERIES_SUFFIX):
         return "vtk"
     if b"\0" in head:
@@ -209,9 +243,9 @@ def detect_format(path) -> str:
     roles = _roles([_normalize(c) for c in _split(nonblank[0])])
     if {"x", "u"} <= set(roles) or {"x", "y"} <= set(roles) or {"u", "v"} <= set(roles):
         return "paraview"      # with half of x, y, u, v: the reader names what is missing
-    raise UserError(f"{path}: unknown export format (its first line is no Fluent, CFD-Post "
-                    f"or ParaView header with x and u columns); give the format explicitly, "
-                    f"one of {', '.join(FORMATS[1:])}")
+    raise UserError(f"{path}: unknown export format: its first line names no x, y (or "
+                    f"Points:0, Points:1) and u, v (or U:0, U:1) columns, comma-, tab- or "
+                    f"semicolon-separated")
 
 
 _CONTROL = re.compile(rb"[\x00-\x08\x0e-\x19\x1b-\x1f]")
@@ -242,6 +276,7 @@ def _read_text(path: Path) -> str:
     except OSError as exc:
         raise UserError(f"{path}: cannot read the file ({exc.strerror})") from None
     if b"\0" in data[:65536]:
+        _check_packed(path, data[:4])
         raise UserError(f"{path}: a binary file, not a text export")
     try:
         return data.decode("utf-8-sig")
@@ -278,7 +313,8 @@ def _read_lines_bounded(path: Path) -> bytes:
 def _delimiter(line: str) -> str | None:
     """The field delimiter of a line: a comma, else a tab (ParaView's .tsv), else None (blanks:
     Fluent's space-delimited export)."""
-    return "," if "," in line else "\t" if "\t" in line else "," if '"' in line else None
+    return ("," if "," in line else "\t" if "\t" in line else ";" if ";" in line else
+            "," if '"' in line else None)
 
 
 def _split(line: str) -> list[str]:
@@ -296,7 +332,9 @@ def _normalize(name: str) -> str:
 
 
 def _strip_unit(name: str) -> tuple[str, str | None]:
-    m = re.match(r"^(.*?)\s*\[(.*)\]\s*$", name)
+    m = re.match(r"^(.*?)\s*(?:\[(.*)\]|\((.*)\))\s*$", name)
+    if m and m.group(3) is not None:                   # `x (m)`, `u (m/s)`
+        return m.group(1).strip(), "".join(m.group(3).split())
     if not m:
         return name.strip(), None
     return m.group(1).strip(), "".join(m.group(2).split())
@@ -597,13 +635,38 @@ def _read_vtk(path: Path, time: float | None = None) -> FlowField:
             data = _main_block(path, data)
     if data is None or data.n_points == 0:
         raise UserError(f"{path}: the VTK file holds no points (empty or truncated file)")
-    for name in VECTOR_NAMES:
-        for loc, arrays in (("cell", data.cell_data), ("point", data.point_data)):
-            if name in arrays and (loc == "point" or data.n_cells > 0):
-                return _vtk_flow(path, data, name, loc, np.asarray(arrays[name], dtype=float))
+    found = _vtk_velocity(data)
+    if found:
+        return _vtk_flow(path, data, *found)
     names = list(data.point_data) + list(data.cell_data)
-    raise UserError(f"{path}: missing velocity vector (one of {', '.join(VECTOR_NAMES)}) "
+    raise UserError(f"{path}: missing velocity (a vector named one of "
+                    f"{', '.join(VECTOR_NAMES)}, any case, or scalars x-velocity, y-velocity) "
                     f"(arrays: {', '.join(names) or 'none'})")
+
+
+def _vtk_velocity(data):
+    """(name, location, values) of the velocity in a VTK dataset: a vector of VECTOR_NAMES
+    (exact, else in any case: VELOCITY), else scalar components (x-velocity, y-velocity[,
+    z-velocity] as Fluent exports them, or u, v[, w]); None if there is none."""
+    places = [(loc, arrays) for loc, arrays in (("cell", data.cell_data),
+                                                ("point", data.point_data))
+              if loc == "point" or data.n_cells > 0]
+    for fold in (str, str.lower):
+        for name in VECTOR_NAMES:
+            for loc, arrays in places:
+                match = next((n for n in arrays if fold(n) == fold(name)), None)
+                if match is not None:
+                    return match, loc, np.asarray(arrays[match], dtype=float)
+    for loc, arrays in places:
+        names = [n for n in arrays if np.asarray(arrays[n]).ndim == 1]
+        roles = _roles([_normalize(n) for n in names])
+        if "u" in roles and "v" in roles:
+            picked = [names[roles[r]] for r in ("u", "v", "w") if r in roles]
+            vel = np.zeros((len(arrays[picked[0]]), 3))
+            for k, n in enumerate(picked):
+                vel[:, k] = np.asarray(arrays[n], dtype=float)
+            return ", ".join(picked), loc, vel
+    return None
 
 
 def _load_vtk(path: Path):
@@ -680,7 +743,7 @@ def _main_block(path: Path, blocks):
 
     walk(blocks)
     with_u = [(b, nm) for b, nm in zip(leaves, names, strict=True)
-              if any(n in b.point_data or n in b.cell_data for n in VECTOR_NAMES)]
+              if _vtk_velocity(b) is not None]
     if not with_u:
         return leaves[0] if leaves else None
     dims = [_cell_dim(b) for b, _ in with_u]

@@ -329,7 +329,7 @@ def test_broken_vtk_file(tmp_path):
 
 def test_vtk_without_velocity(tmp_path):
     text = (DATA / "quads_cells.vtk").read_text().replace("VECTORS Velocity", "VECTORS force")
-    with pytest.raises(UserError, match=r"missing velocity vector.*force"):
+    with pytest.raises(UserError, match=r"missing velocity \(a vector.*force"):
         read_export(write(tmp_path, text, "f.vtk"))
 
 
@@ -692,3 +692,49 @@ def test_a_pvd_time_in_several_parts_reads_them_all(tmp_path):
     assert flow.mesh is not None and flow.mesh.n_cells == 12
     assert sorted(set(flow.points[:, 0])) == [0, 1, 2, 3, 4, 5, 6]     # x = 3 shared, merged
     np.testing.assert_allclose(flow.velocity[:, 0], 1 + 0.1 * flow.points[:, 0])
+
+
+def test_files_that_are_no_export_say_what_they_are(tmp_path):
+    """A grid map .npz or a workbook was 'a compressed file (zip)', UTF-16 text 'a binary
+    file'."""
+    import zipfile
+
+    np.savez(tmp_path / "map.npz", obstacle=np.zeros((2, 2), bool))
+    with pytest.raises(UserError, match=r"map\.npz: a NumPy \.npz archive \(a grid map\?\)"):
+        read_export(tmp_path / "map.npz")
+    with zipfile.ZipFile(tmp_path / "flow.xlsx", "w") as book:
+        book.writestr("[Content_Types].xml", "<Types/>")
+        book.writestr("xl/workbook.xml", "<workbook/>")
+    with pytest.raises(UserError, match=r"flow\.xlsx: a spreadsheet workbook .*save the sheet "
+                                        r"as CSV"):
+        read_export(tmp_path / "flow.xlsx")
+    path = tmp_path / "unicode.txt"
+    path.write_bytes("x\ty\tu\tv\n0\t0\t1\t0\n".encode("utf-16"))
+    for fmt in ("auto", "paraview"):
+        with pytest.raises(UserError, match=r"unicode\.txt: UTF-16 text \(Excel's 'Unicode "
+                                            r"Text'\?\): save it as CSV"):
+            read_export(path, fmt)
+
+
+@pytest.mark.parametrize("header, sep", [("x (m),y (m),u (m/s),v (m/s)", ","),
+                                         ("x;y;u;v", ";"), ("x [mm];y [mm];u;v", ";")])
+def test_units_in_parentheses_and_semicolons_are_read(tmp_path, header, sep):
+    rows = "".join(f"{x}{sep}{y}{sep}1.5{sep}0\n" for x in range(3) for y in range(2))
+    flow = read_export(write(tmp_path, header + "\n" + rows))
+    scale = 1e-3 if "mm" in header else 1.0
+    assert len(flow.points) == 6 and flow.points[:, 0].max() == pytest.approx(2 * scale)
+    np.testing.assert_allclose(flow.velocity[:, 0], 1.5)
+
+
+@pytest.mark.parametrize("arrays", [{"VELOCITY": 3}, {"x-velocity": 1, "y-velocity": 1}])
+def test_vtk_velocity_in_capitals_or_as_scalar_components(tmp_path, arrays):
+    import pyvista as pv
+
+    grid = pv.ImageData(dimensions=(4, 3, 1)).cast_to_unstructured_grid()
+    for name, ncomp in arrays.items():
+        value = [1.5, 0.25, 0.0] if ncomp == 3 else 1.5 if name[0] == "x" else 0.25
+        grid.point_data[name] = np.tile(value, (grid.n_points, 1)).squeeze()
+    grid.save(tmp_path / "f.vtu")
+    flow = read_export(tmp_path / "f.vtu")
+    np.testing.assert_allclose(flow.velocity, [[1.5, 0.25, 0.0]] * 12)
+    assert flow.metadata["array"] == ", ".join(arrays)
