@@ -1104,5 +1104,6 @@ def _cut_short(file: Path, data: bytes, at: int, count: int | None, found: int |
     line = _line(data, at)
     what = (f"{count} entries declared at line {line}, the file ends after {found}"
             if count is not None else f"the list opened at line {line} never closes")
-    raise UserError(f"{file}: is cut short: {what}; the run was interrupted? rerun or remove "
-                    f"that time")
+    fix = ("the mesh generation was interrupted? rerun it" if file.parent.name == "polyMesh"
+           else "the run was interrupted? rerun or remove that time")
+    raise UserError(f"{file}: is cut short: {what}; {fix}")

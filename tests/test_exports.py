@@ -552,7 +552,8 @@ def test_a_foam_file_cut_mid_list_is_refused_at_once(foam_case, where):
             read_export(foam_case)
         message = str(info.value)
         assert message.startswith(f"{target}: is cut short: 400 entries declared at line ")
-        assert "the run was interrupted? rerun or remove that time" in message
+        assert message.endswith("the mesh generation was interrupted? rerun it" if "points" in
+                                where else "the run was interrupted? rerun or remove that time")
         found = int(message.split("the file ends after ")[1].split(";")[0])
         assert found == text[start:cut].count(")") < 400
 
