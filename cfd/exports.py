@@ -10,13 +10,18 @@ Formats (`FORMATS`, detected from the content when ``fmt="auto"``):
   in m/cm/mm per second, km/h and knots are converted to SI; ``[Faces]`` sections are ignored;
   several locations exported to one file (a ``[Name]``/``[Data]`` pair each) are read together.
 - ``paraview``: ParaView's CSV (``"Points:0","Points:1","Points:2","U:0","U:1","U:2"``; tabs
-  instead of commas when saved as .tsv) or a plain ``x,y[,z],u,v[,w]`` CSV.
+  instead of commas when saved as .tsv) or a plain ``x,y[,z],u,v[,w]`` CSV (or ``;``-separated,
+  units in brackets or parentheses: ``x (m)``); a resample's rows with vtkValidPointMask = 0
+  are dropped.
 - ``vtk``: .vtu/.vtk/.vtp/.vtm/.vts/.vtr/.vti (pyvista; under another name by its content), a
-  vector named U, Velocity or velocity as point or cell data.
+  vector named U, Velocity or velocity (any case) or scalars x-velocity, y-velocity, as point
+  or cell data; a .pvd time in several parts is merged.
 - ``openfoam``: an OpenFOAM case folder (or its .foam / controlDict file): U at the cell
-  centres of the latest time.
+  centres of the latest time (``time=0``: potentialFoam's 0/), reconstructed or decomposed,
+  gzipped or not.
 
-Every mistake in the file is a UserError naming the file, the field and the problem. Besides
+Every mistake in the file is a UserError naming the file, the field and the problem; samples
+repeated at one location with the same velocity are merged. Besides
 NaN/inf, a sample whose speed |U| overflows to infinity (huge but finite components such as
 1e308, or values that overflow once converted to SI) is rejected, and so are coordinates whose
 extent overflows: every FlowField returned has finite points, velocities and speeds.
@@ -167,6 +172,38 @@ def _detect_folder(path: Path) -> str:
     raise UserError(f"{path}: a folder but not an OpenFOAM case (no system/controlDict){hint}")
 
 
+def _check_packed(path: Path, head: bytes) -> None:
+    """UserError for a compressed file, an archive (what it is, if known) or UTF-16 text."""
+    packed = next((k for m, k in _PACKED if head.startswith(m)), None)
+    if packed == "zip":
+        _zip_kind(path)
+    if packed:
+        raise UserError(f"{path}: a compressed file ({packed}): unpack the export first and "
+                        f"give the file inside")
+    if head.startswith((b"\xff\xfe", b"\xfe\xff")):
+        raise UserError(f"{path}: UTF-16 text (Excel's 'Unicode Text'?): save it as CSV "
+                        f"(UTF-8, comma-separated) instead")
+
+
+def _zip_kind(path: Path) -> None:
+    """UserError naming what a zip file is when it is no packed export: a NumPy .npz (a grid
+    map), an Excel or OpenDocument workbook."""
+    import zipfile
+
+    try:
+        with zipfile.ZipFile(path) as archive:
+            names = archive.namelist()[:200]
+    except (zipfile.BadZipFile, OSError):
+        return
+    if names and all(n.endswith(".npy") for n in names):
+        raise UserError(f"{path}: a NumPy .npz archive (a grid map?), not a flow export: a grid "
+                        f"map is the planner's input (pierpath plan {path.name}); gridmap reads "
+                        f"a CFD export")
+    if any(n.startswith("xl/") for n in names) or "content.xml" in names:
+        raise UserError(f"{path}: a spreadsheet workbook (.xlsx/.ods), not a text export: save "
+                        f"the sheet as CSV (comma-separated) and give that")
+
+
 def detect_format(path) -> str:
     """Guess the export format from the content (and the suffix where content is binary)."""
     path = Path(path)
@@ -185,10 +222,7 @@ def detect_format(path) -> str:
     text_head = head.lstrip()
     if text_head.startswith((b"# vtk DataFile", b"<?xml", b"<VTKFile")):
         return "vtk"
-    packed = next((k for m, k in _PACKED if head.startswith(m)), None)
-    if packed:              # before the suffix: a packed `case.vtu.gz` renamed `case.vtu`
-        raise UserError(f"{path}: a compressed file ({packed}): unpack the export first and "
-                        f"give the file inside")
+    _check_packed(path, head)     # before the suffix: a packed `case.vtu.gz` renamed `case.vtu`
     if path.suffix.lower() in VTK_SUFFIXES or path.name.lower().endswith(SERIES_SUFFIX):
         return "vtk"
     if b"\0" in head:
@@ -209,9 +243,9 @@ def detect_format(path) -> str:
     roles = _roles([_normalize(c) for c in _split(nonblank[0])])
     if {"x", "u"} <= set(roles) or {"x", "y"} <= set(roles) or {"u", "v"} <= set(roles):
         return "paraview"      # with half of x, y, u, v: the reader names what is missing
-    raise UserError(f"{path}: unknown export format (its first line is no Fluent, CFD-Post "
-                    f"or ParaView header with x and u columns); give the format explicitly, "
-                    f"one of {', '.join(FORMATS[1:])}")
+    raise UserError(f"{path}: unknown export format: its first line names no x, y (or "
+                    f"Points:0, Points:1) and u, v (or U:0, U:1) columns, comma-, tab- or "
+                    f"semicolon-separated")
 
 
 _CONTROL = re.compile(rb"[\x00-\x08\x0e-\x19\x1b-\x1f]")
@@ -242,6 +276,7 @@ def _read_text(path: Path) -> str:
     except OSError as exc:
         raise UserError(f"{path}: cannot read the file ({exc.strerror})") from None
     if b"\0" in data[:65536]:
+        _check_packed(path, data[:4])
         raise UserError(f"{path}: a binary file, not a text export")
     try:
         return data.decode("utf-8-sig")
@@ -278,7 +313,8 @@ def _read_lines_bounded(path: Path) -> bytes:
 def _delimiter(line: str) -> str | None:
     """The field delimiter of a line: a comma, else a tab (ParaView's .tsv), else None (blanks:
     Fluent's space-delimited export)."""
-    return "," if "," in line else "\t" if "\t" in line else "," if '"' in line else None
+    return ("," if "," in line else "\t" if "\t" in line else ";" if ";" in line else
+            "," if '"' in line else None)
 
 
 def _split(line: str) -> list[str]:
@@ -296,7 +332,9 @@ def _normalize(name: str) -> str:
 
 
 def _strip_unit(name: str) -> tuple[str, str | None]:
-    m = re.match(r"^(.*?)\s*\[(.*)\]\s*$", name)
+    m = re.match(r"^(.*?)\s*(?:\[(.*)\]|\((.*)\))\s*$", name)
+    if m and m.group(3) is not None:                   # `x (m)`, `u (m/s)`
+        return m.group(1).strip(), "".join(m.group(3).split())
     if not m:
         return name.strip(), None
     return m.group(1).strip(), "".join(m.group(2).split())
@@ -467,9 +505,14 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     ncol = len(names)
     used = [r for r in ROLES if r in roles]
     cols = [roles[r] for r in used]
-    values = _plain_table(rows, delimiter, ncol, cols)
+    mask = next((i for i, n in enumerate(normalized) if n == "vtkvalidpointmask"), None)
+    read = cols + ([mask] if mask is not None else [])
+    values = _plain_table(rows, delimiter, ncol, read)
     if values is None:
-        values = _checked_table(path, names, rows, delimiter, ncol, cols)
+        values = _checked_table(path, names, rows, delimiter, ncol, read)
+    total = len(rows)
+    if mask is not None:
+        values, rows = _valid_points(path, values, rows)
     bad = ~np.isfinite(values).all(axis=1)
     if bad.any():
         first = rows[int(np.argmax(bad))][0]
@@ -488,12 +531,32 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     for k, r in enumerate(used):
         (points if r in "xyz" else vel)[:, _AXIS[r]] = values[:, k]
     _check_samples(path, points, vel, lambda i: f"line {rows[i][0]}", "row")
-    _check_duplicates(path, points, [ln for ln, _ in rows])
+    keep = _merge_duplicates(path, points, vel, [ln for ln, _ in rows])
+    if keep is not None:
+        points, vel = points[keep], vel[keep]
     ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
     if ndim == 2:
         points[:, 2] = 0.0
-    return FlowField(points, vel, {"ndim": ndim, "columns": [n.strip() for n in names],
-                                   "rows": len(values)})
+    meta = {"ndim": ndim, "columns": [n.strip() for n in names], "rows": len(values)}
+    if keep is not None:
+        meta["duplicates_merged"] = len(values) - len(keep)
+    if mask is not None:
+        meta["invalid_points_dropped"] = total - len(rows)
+    return FlowField(points, vel, meta)
+
+
+def _valid_points(path: Path, values: np.ndarray, rows):
+    """The rows of a ParaView resample (Resample To Image / With Dataset) whose last column,
+    vtkValidPointMask, is not 0: the others lie outside the sampled data and carry U = 0 or
+    NaN, not a flow."""
+    keep = values[:, -1] != 0
+    if not keep.any():
+        raise UserError(f"{path}: every row has vtkValidPointMask = 0: ParaView's resample "
+                        f"found no data at any point (the sampled region lies outside the "
+                        f"dataset)")
+    if keep.all():
+        return values[:, :-1], rows
+    return values[keep, :-1], [row for row, k in zip(rows, keep, strict=True) if k]
 
 
 def _check_samples(path: Path, points: np.ndarray, vel: np.ndarray, label, what: str) -> None:
@@ -519,17 +582,35 @@ def _check_samples(path: Path, points: np.ndarray, vel: np.ndarray, label, what:
                         f"{np.abs(points).max():.3g} m)")
 
 
-def _check_duplicates(path: Path, points: np.ndarray, where) -> None:
-    """UserError if two samples share a location (how many, and the first line/index)."""
+def _merge_duplicates(path: Path, points: np.ndarray, vel: np.ndarray, where):
+    """The indices of the samples to keep when some share a location with the same velocity
+    (two CFD-Post locations sharing an edge): the first of each; None without duplicates.
+    UserError if two at one location differ (how many, the first line/index and both values).
+    """
     order = np.lexsort(points.T[::-1])          # by x, then y, then z; stable
     ordered = points[order]
     repeat = np.zeros(len(points), dtype=bool)
     repeat[1:] = (ordered[1:] == ordered[:-1]).all(axis=1)
-    ndup = int(repeat.sum())
-    if ndup:
-        at = where[int(order[repeat].min())]     # the first row that repeats an earlier one
-        raise UserError(f"{path}: {ndup} duplicate point(s) (same coordinates as an earlier "
-                        f"row), the first at {at if isinstance(at, str) else f'line {at}'}")
+    if not repeat.any():
+        return None
+    values = vel[order]
+    differ = repeat.copy()
+    differ[1:] &= (values[1:] != values[:-1]).any(axis=1)
+    if differ.any():
+        k = int(np.flatnonzero(differ)[np.argmin(order[differ])])
+        first, other = int(order[k]), int(order[k - 1])
+
+        def name(i):
+            return where[i] if isinstance(where[i], str) else f"line {where[i]}"
+
+        def shown(v):
+            return f"({', '.join(f'{c:.6g}' for c in v)})"
+
+        raise UserError(f"{path}: {int(differ.sum())} duplicate point(s) with another velocity "
+                        f"than an earlier sample at the same coordinates, the first at "
+                        f"{name(first)}: {shown(points[first])} m has U = {shown(vel[first])} "
+                        f"m/s there and {shown(vel[other])} m/s at {name(other)}")
+    return np.sort(order[~repeat])
 
 
 # ---------------------------------------------------------------------------- VTK, OpenFOAM
@@ -540,33 +621,71 @@ def _read_vtk(path: Path, time: float | None = None) -> FlowField:
     if path.is_dir():
         raise UserError(f"{path}: is a folder, not a VTK file")
     if path.name.lower().endswith(SERIES_SUFFIX) or path.suffix.lower() == ".pvd":
-        return _read_vtk(_series_file(path, time), None)
-    if time is not None:
-        raise UserError(f"{path}: one VTK file holds one time; a time applies to a .pvd or "
-                        f".vtm.series")
+        files = _series_files(path, time)
+        if len(files) == 1:
+            return _read_vtk(files[0], None)
+        # the parts (pieces, blocks) of one time: merged like a multiblock's leaves
+        data = _main_block(path, pv.MultiBlock([_load_vtk(f) for f in files]))
+    else:
+        if time is not None:
+            raise UserError(f"{path}: one VTK file holds one time; a time applies to a .pvd or "
+                            f".vtm.series")
+        data = _load_vtk(path)
+        if isinstance(data, pv.MultiBlock):
+            data = _main_block(path, data)
+    if data is None or data.n_points == 0:
+        raise UserError(f"{path}: the VTK file holds no points (empty or truncated file)")
+    found = _vtk_velocity(data)
+    if found:
+        return _vtk_flow(path, data, *found)
+    names = list(data.point_data) + list(data.cell_data)
+    raise UserError(f"{path}: missing velocity (a vector named one of "
+                    f"{', '.join(VECTOR_NAMES)}, any case, or scalars x-velocity, y-velocity) "
+                    f"(arrays: {', '.join(names) or 'none'})")
+
+
+def _vtk_velocity(data):
+    """(name, location, values) of the velocity in a VTK dataset: a vector of VECTOR_NAMES
+    (exact, else in any case: VELOCITY), else scalar components (x-velocity, y-velocity[,
+    z-velocity] as Fluent exports them, or u, v[, w]); None if there is none."""
+    places = [(loc, arrays) for loc, arrays in (("cell", data.cell_data),
+                                                ("point", data.point_data))
+              if loc == "point" or data.n_cells > 0]
+    for fold in (str, str.lower):
+        for name in VECTOR_NAMES:
+            for loc, arrays in places:
+                match = next((n for n in arrays if fold(n) == fold(name)), None)
+                if match is not None:
+                    return match, loc, np.asarray(arrays[match], dtype=float)
+    for loc, arrays in places:
+        names = [n for n in arrays if np.asarray(arrays[n]).ndim == 1]
+        roles = _roles([_normalize(n) for n in names])
+        if "u" in roles and "v" in roles:
+            picked = [names[roles[r]] for r in ("u", "v", "w") if r in roles]
+            vel = np.zeros((len(arrays[picked[0]]), 3))
+            for k, n in enumerate(picked):
+                vel[:, k] = np.asarray(arrays[n], dtype=float)
+            return ", ".join(picked), loc, vel
+    return None
+
+
+def _load_vtk(path: Path):
+    """The dataset of a VTK file (any type, by suffix or content), read safely."""
+    import pyvista as pv
+
     ext = path.suffix.lower() if path.suffix.lower() in VTK_SUFFIXES else _vtk_ext(path)
     probe_vtk(path, ext)
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            data = pv.read(path, force_ext=ext)
+            return pv.read(path, force_ext=ext)
     except Exception as exc:  # noqa: BLE001 - VTK raises many types for a bad file
         raise UserError(f"{path}: not a readable VTK file ({exc})") from None
-    if isinstance(data, pv.MultiBlock):
-        data = _main_block(path, data)
-    if data is None or data.n_points == 0:
-        raise UserError(f"{path}: the VTK file holds no points (empty or truncated file)")
-    for name in VECTOR_NAMES:
-        for loc, arrays in (("cell", data.cell_data), ("point", data.point_data)):
-            if name in arrays and (loc == "point" or data.n_cells > 0):
-                return _vtk_flow(path, data, name, loc, np.asarray(arrays[name], dtype=float))
-    names = list(data.point_data) + list(data.cell_data)
-    raise UserError(f"{path}: missing velocity vector (one of {', '.join(VECTOR_NAMES)}) "
-                    f"(arrays: {', '.join(names) or 'none'})")
 
 
-def _series_file(path: Path, time: float | None) -> Path:
-    """The file of a ``.vtm.series`` (JSON) or ``.pvd`` (XML) at `time` (default: the last).
+def _series_files(path: Path, time: float | None) -> list[Path]:
+    """The files of a ``.vtm.series`` (JSON) or ``.pvd`` (XML) at `time` (default: the last):
+    one, or a .pvd's several parts of that time.
 
     OpenFOAM v1912's foamToVTK names ``case_30.vtm`` in its series without writing it; the
     ``case_30/internal.vtu`` beside it is read then."""
@@ -595,14 +714,16 @@ def _series_file(path: Path, time: float | None) -> Path:
         if chosen is None:
             raise UserError(f"{path}: no time {time:g} in the series (times: "
                             f"{', '.join(f'{t:g}' for t in times)})")
-    name = [f for t, f in entries if t == chosen][-1]
-    target = path.parent / name
-    if not target.is_file():
-        fallback = target.with_suffix("") / "internal.vtu"
-        if fallback.is_file():
-            return fallback
-        raise UserError(f"{path}: its file for time {chosen:g}, {name}, does not exist")
-    return target
+    out = []
+    for name in dict.fromkeys(f for t, f in entries if t == chosen):
+        target = path.parent / name
+        if not target.is_file():
+            fallback = target.with_suffix("") / "internal.vtu"
+            if not fallback.is_file():
+                raise UserError(f"{path}: its file for time {chosen:g}, {name}, does not exist")
+            target = fallback
+        out.append(target)
+    return out
 
 
 def _main_block(path: Path, blocks):
@@ -622,7 +743,7 @@ def _main_block(path: Path, blocks):
 
     walk(blocks)
     with_u = [(b, nm) for b, nm in zip(leaves, names, strict=True)
-              if any(n in b.point_data or n in b.cell_data for n in VECTOR_NAMES)]
+              if _vtk_velocity(b) is not None]
     if not with_u:
         return leaves[0] if leaves else None
     dims = [_cell_dim(b) for b, _ in with_u]
@@ -729,10 +850,15 @@ def _vtk_flow(path: Path, data, name: str, loc: str, vel: np.ndarray) -> FlowFie
     if points.shape != (len(vel), 3):
         raise UserError(f"{path}: {len(points)} {loc}(s) but {len(vel)} '{name}' vectors")
     _check_samples(path, points, vel, lambda i: f"{loc} {i}", loc)
+    keep = None
     if loc == "point" and mesh is None:
-        _check_duplicates(path, points, [f"point {i}" for i in range(len(points))])
+        keep = _merge_duplicates(path, points, vel, [f"point {i}" for i in range(len(points))])
+    merged = {} if keep is None else {"duplicates_merged": len(points) - len(keep)}
+    if keep is not None:
+        points, vel = points[keep], vel[keep]
     ndim = 3 if np.ptp(points[:, 2]) > 0 else 2
-    return FlowField(points, vel, {"ndim": ndim, "array": name, "location": loc}, mesh=mesh)
+    return FlowField(points, vel, {"ndim": ndim, "array": name, "location": loc, **merged},
+                     mesh=mesh)
 
 
 def _read_openfoam(path: Path, time: float | None = None) -> FlowField:
@@ -745,10 +871,14 @@ def _read_openfoam(path: Path, time: float | None = None) -> FlowField:
         else:
             raise UserError(f"{path}: not an OpenFOAM case (give the case folder, its "
                             f"system/controlDict or a .foam file)")
-    decomposed = _decomposed(case)
-    _check_foam_files(case)
+    decomposed = _decomposed(case, time)
+    if not decomposed and not _times(case) and any(case.glob("processors[0-9]*")):
+        shown = sorted(p.name for p in case.glob("processors[0-9]*"))[0]
+        raise UserError(f"{case}: collated case ({shown}/, a parallel run written with the "
+                        f"collated file handler): run reconstructPar first")
+    _check_foam_files(case, time=time)
     for processor in sorted(case.glob("processor[0-9]*")) if decomposed else ():
-        _check_foam_files(processor, control=case / "system" / "controlDict")
+        _check_foam_files(processor, control=case / "system" / "controlDict", time=time)
     try:
         points, vel, mesh, ndim, t = read_foam_case(case, "U", time_value=time,
                                                     decomposed=decomposed)
@@ -779,20 +909,36 @@ def _times(folder: Path) -> list[float]:
     return out
 
 
-def _decomposed(case: Path) -> bool:
-    """True when the results are only in processor*/ (a parallel run not reconstructed)."""
+def _decomposed(case: Path, time: float | None = None) -> bool:
+    """True when the results to read are only in processor*/ (a parallel run not
+    reconstructed, or `time` only there); UserError when processor*/ hold a later time than the
+    case folder (a stale reconstruction) and no `time` the case folder holds is asked for."""
     processors = sorted(case.glob("processor[0-9]*"))
-    return bool(processors) and not _times(case) and bool(_times(processors[0]))
+    split = _times(processors[0]) if processors else []
+    root = _times(case)
+    if not split or not root:
+        return bool(split)
+    if time is not None:
+        if np.isclose(root, time, rtol=1e-9, atol=1e-12).any() or time == 0:
+            return False
+        return bool(np.isclose(split, time, rtol=1e-9, atol=1e-12).any())
+    if max(split) > max(root):
+        raise UserError(f"{case}: {processors[0].name}/ holds time {max(split):g}, later than "
+                        f"time {max(root):g} of the reconstructed case: run reconstructPar (or "
+                        f"pass --time {max(root):g} to read the older one)")
+    return False
 
 
 
-def _check_foam_files(case: Path, control: Path | None = None) -> None:
+def _check_foam_files(case: Path, control: Path | None = None,
+                      time: float | None = None) -> None:
     """UserError unless every file VTK's OpenFOAM reader will open parses (foamlib) and the
     boundary lists patches with nFaces and startFace: on a mangled dictionary (a missing brace,
     a broken boundary) VTK's reader crashes the interpreter with a segfault instead of failing.
 
     Checked: system/controlDict, constant/polyMesh/{boundary,points,faces,owner,neighbour}
-    (or their .gz) and the fields of the latest time; about 0.3 s for a 300k-cell case.
+    (or their .gz) and the fields of `time` (default the latest after 0); about 0.3 s for a
+    300k-cell case.
     """
     from foamlib import FoamFile
 
@@ -805,7 +951,8 @@ def _check_foam_files(case: Path, control: Path | None = None) -> None:
             value = float(entry.name)
         except ValueError:
             continue
-        if value > 0 and entry.is_dir():
+        if (value > 0 if time is None else np.isclose(value, time, rtol=1e-9, atol=1e-12)) \
+                and entry.is_dir():
             times.append((value, entry))
     if times:
         files += sorted(f for f in max(times)[1].iterdir() if f.is_file())
@@ -815,6 +962,8 @@ def _check_foam_files(case: Path, control: Path | None = None) -> None:
             if not gz.is_file():
                 continue
             file = gz
+        if not file.name.startswith(("boundary", "controlDict")):
+            check_foam_lists(file)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
@@ -828,3 +977,133 @@ def _check_foam_files(case: Path, control: Path | None = None) -> None:
         except Exception as exc:  # noqa: BLE001 - foamlib raises its own types on a broken file
             detail = " ".join(str(exc).split())[:120]
             raise UserError(f"{file}: not a valid OpenFOAM file ({detail})") from None
+
+
+# A number as OpenFOAM writes it (a subset of what foamlib's list parser takes), possessive: the
+# checks below run in linear time whatever the bytes.
+_NUM = rb"(?:[-+]?+(?:\d++\.?+\d*+|\.\d++)(?:[eE][-+]?+\d++)?+|[-+]?+(?i:nan|inf(?:inity)?+))"
+_LIST_TOKEN = re.compile(rb"(?<![\w.+-])(\d++)\s*+\(|[()]|//[^\n]*+|/\*(?:[^*]|\*(?!/))*+\*/"
+                         rb'|"[^"\n]*+"')
+_SCALARS = re.compile(rb"\s*+(?:" + _NUM + rb"(?:\s++" + _NUM + rb")*+)?+")
+_FACES = re.compile(rb"(?:\s*+\d++\s*+\(\s*+\d++(?:\s++\d++)*+\s*+\))*+")
+_ENTRY_DIM = re.compile(rb"\s*+\(\s*+(" + _NUM + rb"(?:\s++" + _NUM + rb")*+)\s*+\)")
+_BINARY_SIZE = {"List<scalar>": 1, "List<vector>": 3, "List<symmTensor>": 6,
+                "List<tensor>": 9, "List<sphericalTensor>": 1}
+
+
+def _vectors(dim: int) -> re.Pattern:
+    return re.compile(rb"(?>\s*+\(\s*+" + _NUM + (rb"\s++" + _NUM) * (dim - 1) + rb"\s*+\))*+")
+
+
+def check_foam_lists(file: Path) -> None:
+    """UserError unless every counted list ``N( … )`` of an OpenFOAM mesh or field file holds
+    its N entries and its closing ``)`` (ASCII) or its N entries' bytes (binary).
+
+    foamlib's list regexes backtrack exponentially on a list they cannot match (a file cut
+    mid-list by an interrupted run ran for minutes); this check is linear in the file's size
+    and lets through only lists that those regexes match at once."""
+    import gzip
+
+    try:
+        data = file.read_bytes()
+        if file.suffix == ".gz":
+            data = gzip.decompress(data)
+    except (OSError, EOFError, gzip.BadGzipFile) as exc:
+        why = "the gzip stream ends early" if isinstance(exc, EOFError) else exc
+        raise UserError(f"{file}: is cut short or unreadable ({why}); the run was "
+                        f"interrupted? rerun or remove that time") from None
+    header = re.search(rb"FoamFile\s*+\{([^}]*+)\}", data[:4096])
+    head = header.group(1) if header else b""
+    binary = re.search(rb"format\s++binary", head) is not None
+    pos, opened = header.end() if header else 0, []
+    while m := _LIST_TOKEN.search(data, pos):
+        pos = m.end()
+        if m.group(1) is None:
+            if m.group(0) == b"(":
+                opened.append(m.start())
+            elif m.group(0) == b")" and opened:
+                opened.pop()
+            continue
+        count = int(m.group(1))
+        if not binary:
+            pos = _check_ascii_list(file, data, m.start(), pos, count)
+            continue
+        kind = data[max(0, m.start() - 40):m.start()].split()
+        size = _binary_size(head, kind[-1].decode("ascii", "replace") if kind else "")
+        if size is None:
+            return                        # a list of unknown size: foamlib judges it
+        end = pos + count * size
+        if end >= len(data):
+            _cut_short(file, data, m.start(), count, (len(data) - pos) // size)
+        if data[end:end + 1] != b")":
+            return
+        pos = end + 1
+    if opened:
+        _cut_short(file, data, opened[0], None, None)
+
+
+def _binary_size(head: bytes, kind: str) -> int | None:
+    """The bytes per entry of a binary list after the token `kind` (``List<vector>``), or
+    of a file's standalone list by its class; None if unknown."""
+    label = 8 if b"label=64" in head else 4
+    scalar = 4 if b"scalar=32" in head else 8
+    if kind in _BINARY_SIZE:
+        return _BINARY_SIZE[kind] * scalar
+    if kind == "List<label>":
+        return label
+    if kind.startswith("List<"):
+        return None
+    cls = re.search(rb"class\s++(\w+)", head)
+    cls = cls.group(1).decode() if cls else ""
+    return {"labelList": label, "faceCompactList": label, "vectorField": 3 * scalar}.get(cls)
+
+
+def _check_ascii_list(file: Path, data: bytes, at: int, pos: int, count: int) -> int:
+    """The position after the ASCII list of `count` entries declared at `at` (its ``(`` ends
+    at `pos`); UserError if it is cut short, holds a malformed entry or another count."""
+    first = data[pos:pos + 64].lstrip()
+    if first.startswith(b"("):
+        dim = _ENTRY_DIM.match(data, pos)
+        entries = _vectors(len(dim.group(1).split()) if dim else 3).match(data, pos)
+        found = data.count(b"(", pos, entries.end())
+    elif re.match(rb"\d++\s*+\(", first):
+        entries = _FACES.match(data, pos)
+        found = data.count(b"(", pos, entries.end())
+    else:
+        entries = _SCALARS.match(data, pos)
+        found = len(entries.group(0).split()) if count < 10_000 else _tokens(entries.group(0))
+    end = entries.end()
+    line = _line(data, at)
+    rest = re.compile(rb"\s*+\)").match(data, end)
+    if rest is None:
+        if b"\n" not in data[end:].lstrip():
+            _cut_short(file, data, at, count, found)
+        bad = re.compile(rb"\s*+").match(data, end).end()
+        shown = data[bad:bad + 40].split(b"\n")[0].strip().decode("ascii", "replace")
+        raise UserError(f"{file}: not a valid OpenFOAM file (line "
+                        f"{_line(data, bad)}: "
+                        f"'{shown}' in the list of {count} entries at line {line})")
+    if found != count:
+        raise UserError(f"{file}: not a valid OpenFOAM file (the list at line {line} declares "
+                        f"{count} entries and holds {found})")
+    return rest.end()
+
+
+def _line(data: bytes, at: int) -> int:
+    return data.count(b"\n", 0, at) + 1
+
+
+def _tokens(text: bytes) -> int:
+    """The number of blank-separated tokens in `text` (without a list of them)."""
+    blank = np.frombuffer(text, dtype=np.uint8)
+    blank = (blank == 32) | (blank == 10) | (blank == 9) | (blank == 13)
+    return int(np.count_nonzero(~blank[1:] & blank[:-1]) + (len(blank) > 0 and not blank[0]))
+
+
+def _cut_short(file: Path, data: bytes, at: int, count: int | None, found: int | None):
+    line = _line(data, at)
+    what = (f"{count} entries declared at line {line}, the file ends after {found}"
+            if count is not None else f"the list opened at line {line} never closes")
+    fix = ("the mesh generation was interrupted? rerun it" if file.parent.name == "polyMesh"
+           else "the run was interrupted? rerun or remove that time")
+    raise UserError(f"{file}: is cut short: {what}; {fix}")

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import shutil
+import signal
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -257,10 +259,32 @@ def test_a_row_longer_than_the_header_is_not_called_truncated(tmp_path):
         read_export(path)
 
 
-def test_duplicate_points_are_counted(tmp_path):
-    path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,1,0\n0,0,1,0\n1,0,2,0\n2,0,1,0\n")
-    with pytest.raises(UserError, match=r"2 duplicate point\(s\).*line 4"):
+def test_duplicate_points_are_merged_or_refused_if_they_differ(tmp_path):
+    """Two CFD-Post locations sharing an edge repeat its points with the same values: merged;
+    a point given two velocities is refused, naming both."""
+    path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,1,0\n0,0,1,0\n0,1,2,0\n2,0,1,0\n")
+    flow = read_export(path)
+    assert flow.points[:, :2].tolist() == [[0, 0], [1, 0], [0, 1], [2, 0]]
+    assert flow.metadata["duplicates_merged"] == 1
+    path = write(tmp_path, "x,y,u,v\n0,0,1,0\n1,0,1,0\n0,0,1,0\n1,0,2,0\n2,0,1,0\n0,0,3,0\n")
+    with pytest.raises(UserError, match=r"f\.csv: 2 duplicate point\(s\) with another velocity "
+                                        r"than an earlier sample at the same coordinates, the "
+                                        r"first at line 5: \(1, 0, 0\) m has U = \(2, 0, 0\) m/s "
+                                        r"there and \(1, 0, 0\) m/s at line 3$"):
         read_export(path)
+
+
+def test_cfdpost_locations_sharing_an_edge_are_merged(tmp_path):
+    header = "X [ m ], Y [ m ], Z [ m ], Velocity u [ m s^-1 ], Velocity v [ m s^-1 ]\n"
+
+    def block(name, xs):
+        rows = "".join(f"{x}, {y}, 0, {1 + 0.1 * x}, {0.01 * y}\n" for y in range(3) for x in xs)
+        return f"[Name]\n{name}\n\n[Data]\n{header}{rows}\n"
+
+    path = tmp_path / "planes.csv"
+    path.write_text(block("left", range(4)) + block("right", range(3, 6)))   # x = 3 shared
+    flow = read_export(path)
+    assert len(flow.points) == 18 and flow.metadata["duplicates_merged"] == 3
 
 
 def test_not_a_number(tmp_path):
@@ -305,7 +329,7 @@ def test_broken_vtk_file(tmp_path):
 
 def test_vtk_without_velocity(tmp_path):
     text = (DATA / "quads_cells.vtk").read_text().replace("VECTORS Velocity", "VECTORS force")
-    with pytest.raises(UserError, match=r"missing velocity vector.*force"):
+    with pytest.raises(UserError, match=r"missing velocity \(a vector.*force"):
         read_export(write(tmp_path, text, "f.vtk"))
 
 
@@ -451,18 +475,267 @@ def test_the_c_reader_reads_every_table_it_takes_as_the_line_by_line_reader(
         assert np.array_equal(np.signbit(fast), np.signbit(slow))
 
 
-@settings(max_examples=100, deadline=None)
-@given(points=st.lists(st.tuples(*[st.sampled_from([-1.0, -0.0, 0.0, 0.5, 2.0])] * 3),
-                       min_size=1, max_size=30))
-def test_duplicates_are_counted_and_the_first_named_as_by_brute_force(points):
-    from cfd.exports import _check_duplicates
+@settings(max_examples=150, deadline=None)
+@given(samples=st.lists(st.tuples(st.tuples(*[st.sampled_from([-1.0, -0.0, 0.0, 0.5, 2.0])] * 3),
+                                  st.sampled_from([0.0, -0.0, 1.0, 2.0])),
+                        min_size=1, max_size=30))
+def test_duplicates_are_merged_or_the_first_conflict_named_as_by_brute_force(samples):
+    from cfd.exports import _merge_duplicates
 
-    pts = np.array(points, dtype=float)
-    repeats = [i for i in range(len(pts)) if any((pts[j] == pts[i]).all() for j in range(i))]
+    pts = np.array([p for p, _ in samples], dtype=float)
+    vel = np.array([[u, 0.0, 0.0] for _, u in samples])
     lines = list(range(10, 10 + len(pts)))
-    if not repeats:
-        _check_duplicates(Path("t.csv"), pts, lines)
+    earlier = [[j for j in range(i) if (pts[j] == pts[i]).all()] for i in range(len(pts))]
+    conflicts = [i for i in range(len(pts)) if any(vel[j, 0] != vel[i, 0] for j in earlier[i])]
+    if not conflicts:
+        keep = _merge_duplicates(Path("t.csv"), pts, vel, lines)
+        firsts = [i for i in range(len(pts)) if not earlier[i]]
+        assert (keep is None) == (len(firsts) == len(pts))
+        assert keep is None or keep.tolist() == firsts
         return
-    with pytest.raises(UserError, match=rf"t\.csv: {len(repeats)} duplicate point\(s\) .*, "
-                                        rf"the first at line {lines[repeats[0]]}$"):
-        _check_duplicates(Path("t.csv"), pts, lines)
+    first = conflicts[0]
+    with pytest.raises(UserError, match=rf"t\.csv: \d+ duplicate point\(s\) .*, the first at "
+                                        rf"line {lines[first]}: .* at line "
+                                        rf"{lines[earlier[first][-1]]}$"):
+        _merge_duplicates(Path("t.csv"), pts, vel, lines)
+
+
+# ------------------------------------------------------------------- OpenFOAM, interrupted runs
+
+FOAM_HEADER = ("FoamFile\n{{\n    version 2.0;\n    format {fmt};\n    class {cls};\n"
+               "    arch \"LSB;label=32;scalar=64\";\n    object {obj};\n}}\n\n")
+
+
+def foam_vectors(n: int, cls="volVectorField", obj="U") -> str:
+    """An ASCII OpenFOAM file whose list holds `n` vectors, one a line, as OpenFOAM writes."""
+    body = "".join(f"({1 + 0.001 * i:.7g} {0.01 * (i % 7):.7g} 1.234567e-18)\n"
+                   for i in range(n))
+    head = FOAM_HEADER.format(fmt="ascii", cls=cls, obj=obj)
+    if cls == "vectorField":
+        return f"{head}\n{n}\n(\n{body})\n"
+    return (f"{head}dimensions [0 1 -1 0 0 0 0];\n\ninternalField   nonuniform List<vector> \n"
+            f"{n}\n(\n{body})\n;\n\nboundaryField\n{{\n    inlet\n    {{\n        type "
+            f"fixedValue;\n        value uniform (1 0 0);\n    }}\n}}\n")
+
+
+@pytest.fixture
+def foam_case(tmp_path):
+    case = tmp_path / "case"
+    shutil.copytree(DATA / "openfoam_case", case)
+    return case
+
+
+@contextmanager
+def time_limit(seconds):
+    def timeout(signum, frame):
+        raise TimeoutError(f"took more than {seconds} s")
+    old = signal.signal(signal.SIGALRM, timeout)
+    signal.alarm(seconds)
+    try:
+        yield
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("where", ["2/U", "constant/polyMesh/points"])
+def test_a_foam_file_cut_mid_list_is_refused_at_once(foam_case, where):
+    """An interrupted run leaves its latest U (or blockMesh its points) cut mid-list: foamlib's
+    list regexes backtracked exponentially on it (1.5 kB: 12 s, 3 kB: minutes)."""
+    text = foam_vectors(400, *(("vectorField", "points") if "points" in where else ()))
+    target = foam_case / where
+    target.parent.mkdir(exist_ok=True)
+    start = text.index("(\n(")
+    for cut in (start + 700, start + 2500, start + 6000, text.rindex(")\n") - 5):
+        target.write_text(text[:cut])
+        with time_limit(20), pytest.raises(UserError) as info:
+            read_export(foam_case)
+        message = str(info.value)
+        assert message.startswith(f"{target}: is cut short: 400 entries declared at line ")
+        assert message.endswith("the mesh generation was interrupted? rerun it" if "points" in
+                                where else "the run was interrupted? rerun or remove that time")
+        found = int(message.split("the file ends after ")[1].split(";")[0])
+        assert found == text[start:cut].count(")") < 400
+
+
+@pytest.mark.parametrize("edit, fragment", [
+    (lambda t: t.replace("(1.2 0.04 ", "(1.2 x0.04 "), "line 215: '(1.2 x0.04 1.234567e-18)'"),
+    (lambda t: t.replace("(1.2 0.04 1.234567e-18)", "(1.2 0.04 1.234567e-18"),
+     "line 215: '(1.2 0.04 1.234567e-18'"),
+    (lambda t: t.replace("\n400\n", "\n401\n"), "declares 401 entries and holds 400"),
+    (lambda t: t.replace("(1.2 0.04 1.234567e-18)", "(1.2 0.04)"), "line 215: '(1.2 0.04)'")])
+def test_a_mangled_foam_list_is_refused_at_once(foam_case, edit, fragment):
+    """A list foamlib's regexes cannot match (a letter, a lost parenthesis, a wrong count, a
+    2-vector among 3-vectors) is refused in linear time naming its line."""
+    (foam_case / "2").mkdir()
+    (foam_case / "2" / "U").write_text(edit(foam_vectors(400)))
+    with time_limit(20), pytest.raises(UserError, match=r"2/U: not a valid OpenFOAM file \(") \
+            as info:
+        read_export(foam_case)
+    assert fragment in str(info.value)
+
+
+def test_a_binary_foam_field_cut_short_is_named(foam_case):
+    import struct
+
+    head = FOAM_HEADER.format(fmt="binary", cls="volVectorField", obj="U").encode()
+    data = struct.pack("<1200d", *np.linspace(0, 1, 1200))
+    body = b"dimensions [0 1 -1 0 0 0 0];\n\ninternalField nonuniform List<vector> 400("
+    (foam_case / "2").mkdir()
+    (foam_case / "2" / "U").write_bytes(head + body + data[:5000])
+    with pytest.raises(UserError, match=r"2/U: is cut short: 400 entries declared at line 12, "
+                                        r"the file ends after 208;"):
+        read_export(foam_case)
+
+
+def test_the_list_check_passes_every_valid_list(tmp_path):
+    """Vectors, scalars, faces and labels as OpenFOAM writes them, and an empty list."""
+    from cfd.exports import check_foam_lists
+
+    path = tmp_path / "f"
+    path.write_text(foam_vectors(50))
+    check_foam_lists(path)
+    head = FOAM_HEADER.format(fmt="ascii", cls="faceList", obj="faces")
+    path.write_text(head + "3\n(\n4(0 1 2 3)\n3(1 2 3)\n5(0 1 2 3 4)\n)\n")
+    check_foam_lists(path)
+    head = FOAM_HEADER.format(fmt="ascii", cls="volScalarField", obj="p")
+    path.write_text(head + "internalField nonuniform List<scalar> 4(1 -2.5e-3 nan 4);\n"
+                    "boundaryField { a { type calculated; value nonuniform List<scalar> 0(); } }")
+    check_foam_lists(path)
+
+
+def test_a_stale_reconstruction_is_refused_unless_its_time_is_asked(foam_case):
+    """The case folder holds time 1 (reconstructed) while processor*/ went on to 2: time 1 was
+    read with no note."""
+    for k in range(2):
+        (foam_case / f"processor{k}" / "2").mkdir(parents=True)
+    with pytest.raises(UserError, match=r"case: processor0/ holds time 2, later than time 1 of "
+                                        r"the reconstructed case: run reconstructPar \(or pass "
+                                        r"--time 1 to read the older one\)$"):
+        read_export(foam_case)
+    flow = read_export(foam_case, time=1)
+    assert flow.metadata["time"] == 1 and "decomposed" not in flow.metadata
+    np.testing.assert_allclose(np.sort(flow.velocity[:, 0]), [1.0, 1.1, 1.2, 1.3, 1.4, 1.5],
+                               rtol=1e-6)
+
+
+def test_a_compressed_case_is_read_like_the_plain_one(foam_case):
+    """writeCompression on: polyMesh/owner.gz etc. was 'an OpenFOAM case without a mesh'."""
+    import gzip
+
+    plain = read_export(foam_case)
+    for path in [*(foam_case / "constant" / "polyMesh").iterdir(), foam_case / "1" / "U"]:
+        path.with_name(path.name + ".gz").write_bytes(gzip.compress(path.read_bytes()))
+        path.unlink()
+    flow = read_export(foam_case)
+    assert flow.metadata["ndim"] == 2                     # boundary.gz's empty patch seen
+    np.testing.assert_array_equal(flow.points, plain.points)
+    np.testing.assert_array_equal(flow.velocity, plain.velocity)
+
+
+def test_potentialfoam_solution_in_0_is_read_with_time_0(foam_case):
+    plain = read_export(foam_case)
+    (foam_case / "1").rename(foam_case / "0")
+    with pytest.raises(UserError, match=r"case: OpenFOAM case has no results \(no time after "
+                                        r"0\); only 0/ holds U: pass --time 0 if that is the "
+                                        r"solution \(potentialFoam writes there\)$"):
+        read_export(foam_case)
+    flow = read_export(foam_case, time=0)
+    assert flow.metadata["time"] == 0
+    np.testing.assert_array_equal(flow.velocity, plain.velocity)
+
+
+def test_a_collated_case_says_so(foam_case):
+    (foam_case / "processors2").mkdir()
+    (foam_case / "1").rename(foam_case / "processors2" / "1")
+    with pytest.raises(UserError, match=r"case: collated case \(processors2/, a parallel run "
+                                        r"written with the collated file handler\): run "
+                                        r"reconstructPar first$"):
+        read_export(foam_case)
+
+
+@pytest.mark.parametrize("invalid", ["0,0,0", "nan,nan,nan"])
+def test_paraview_resample_points_outside_the_data_are_dropped(tmp_path, invalid):
+    """Resample To Image past the data: vtkValidPointMask = 0 rows carry U = 0 (read as still
+    water) or NaN (the whole file refused); they are no data."""
+    lines = ['"U:0","U:1","U:2","vtkValidPointMask","Points:0","Points:1","Points:2"']
+    for y in range(3):
+        for x in range(6):
+            inside = x < 4
+            lines.append(f"{'1.5,0.25,0' if inside else invalid},{int(inside)},{x},{y},0")
+    path = write(tmp_path, "\n".join(lines) + "\n")
+    flow = read_export(path)
+    assert len(flow.points) == 12 and flow.points[:, 0].max() == 3
+    np.testing.assert_array_equal(flow.velocity[:, :2], [[1.5, 0.25]] * 12)
+    assert flow.metadata["invalid_points_dropped"] == 6
+    path = write(tmp_path, lines[0] + "\n" + "".join(f"{invalid},0,{x},{y},0\n"
+                                                    for x in range(3) for y in range(3)))
+    with pytest.raises(UserError, match=r"f\.csv: every row has vtkValidPointMask = 0: "
+                                        r"ParaView's resample found no data at any point"):
+        read_export(path)
+
+
+def test_a_pvd_time_in_several_parts_reads_them_all(tmp_path):
+    """ParaView writes a .pvd DataSet per piece (part="0", part="1"): only the last was read."""
+    import pyvista as pv
+
+    for k in range(2):
+        part = pv.ImageData(dimensions=(4, 3, 1), origin=(3.0 * k, 0, 0))
+        part = part.cast_to_unstructured_grid()
+        part.point_data["U"] = np.column_stack([1 + 0.1 * part.points[:, 0],
+                                                np.zeros((part.n_points, 2))])
+        part.save(tmp_path / f"part{k}.vtu")
+    (tmp_path / "flow.pvd").write_text(
+        '<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1"><Collection>\n'
+        '<DataSet timestep="2" part="0" file="part0.vtu"/>\n'
+        '<DataSet timestep="2" part="1" file="part1.vtu"/>\n</Collection></VTKFile>\n')
+    flow = read_export(tmp_path / "flow.pvd")
+    assert flow.mesh is not None and flow.mesh.n_cells == 12
+    assert sorted(set(flow.points[:, 0])) == [0, 1, 2, 3, 4, 5, 6]     # x = 3 shared, merged
+    np.testing.assert_allclose(flow.velocity[:, 0], 1 + 0.1 * flow.points[:, 0])
+
+
+def test_files_that_are_no_export_say_what_they_are(tmp_path):
+    """A grid map .npz or a workbook was 'a compressed file (zip)', UTF-16 text 'a binary
+    file'."""
+    import zipfile
+
+    np.savez(tmp_path / "map.npz", obstacle=np.zeros((2, 2), bool))
+    with pytest.raises(UserError, match=r"map\.npz: a NumPy \.npz archive \(a grid map\?\)"):
+        read_export(tmp_path / "map.npz")
+    with zipfile.ZipFile(tmp_path / "flow.xlsx", "w") as book:
+        book.writestr("[Content_Types].xml", "<Types/>")
+        book.writestr("xl/workbook.xml", "<workbook/>")
+    with pytest.raises(UserError, match=r"flow\.xlsx: a spreadsheet workbook .*save the sheet "
+                                        r"as CSV"):
+        read_export(tmp_path / "flow.xlsx")
+    path = tmp_path / "unicode.txt"
+    path.write_bytes("x\ty\tu\tv\n0\t0\t1\t0\n".encode("utf-16"))
+    for fmt in ("auto", "paraview"):
+        with pytest.raises(UserError, match=r"unicode\.txt: UTF-16 text \(Excel's 'Unicode "
+                                            r"Text'\?\): save it as CSV"):
+            read_export(path, fmt)
+
+
+@pytest.mark.parametrize("header, sep", [("x (m),y (m),u (m/s),v (m/s)", ","),
+                                         ("x;y;u;v", ";"), ("x [mm];y [mm];u;v", ";")])
+def test_units_in_parentheses_and_semicolons_are_read(tmp_path, header, sep):
+    rows = "".join(f"{x}{sep}{y}{sep}1.5{sep}0\n" for x in range(3) for y in range(2))
+    flow = read_export(write(tmp_path, header + "\n" + rows))
+    scale = 1e-3 if "mm" in header else 1.0
+    assert len(flow.points) == 6 and flow.points[:, 0].max() == pytest.approx(2 * scale)
+    np.testing.assert_allclose(flow.velocity[:, 0], 1.5)
+
+
+@pytest.mark.parametrize("arrays", [{"VELOCITY": 3}, {"x-velocity": 1, "y-velocity": 1}])
+def test_vtk_velocity_in_capitals_or_as_scalar_components(tmp_path, arrays):
+    import pyvista as pv
+
+    grid = pv.ImageData(dimensions=(4, 3, 1)).cast_to_unstructured_grid()
+    for name, ncomp in arrays.items():
+        value = [1.5, 0.25, 0.0] if ncomp == 3 else 1.5 if name[0] == "x" else 0.25
+        grid.point_data[name] = np.tile(value, (grid.n_points, 1)).squeeze()
+    grid.save(tmp_path / "f.vtu")
+    flow = read_export(tmp_path / "f.vtu")
+    np.testing.assert_allclose(flow.velocity, [[1.5, 0.25, 0.0]] * 12)
+    assert flow.metadata["array"] == ", ".join(arrays)
