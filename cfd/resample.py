@@ -46,6 +46,13 @@ CONTACT_TOL = 1e-9
 #: A point cloud is triangulated in the window plus max(3 cells, 10 % of the window's width):
 #: enough points beyond the edge cells that their hull does not cut the window.
 CLOUD_MARGIN_CELLS, CLOUD_MARGIN_FRACTION = 3, 0.1
+#: A Delaunay simplex of a point cloud with an edge longer than this many times the local point
+#: spacing at either end of the edge (the median length of the Delaunay edges at that point)
+#: bridges a hole of the data (a pier, a concave bank) and is dropped: those points get no
+#: data. Measured (benchmarks/cloud_holes.py): simplices of the data's own meshes reach 1.7
+#: (mesh points) and 4.3 (cell centres), wall layers of aspect ratio 25 included; those
+#: bridging a pier reach 10-60, apart from thin ears along its wall (2-4, at most a few cm deep).
+HOLE_EDGE_FACTOR = 5.0
 #: A window with more than this fraction of its cells without flow data (outside the data,
 #: NaN) is refused: those cells would silently become obstacles. Any such cell is reported
 #: on stderr (a warning with the count) below the limit.
@@ -106,6 +113,9 @@ class FlowSampler:
                 simplices = Delaunay(pts).simplices.astype(np.int64)
             except QhullError:
                 log.info("flow points inside the window are degenerate; no triangulation")
+        bridging = hole_simplices(pts, simplices)
+        simplices = simplices[~bridging]
+        self.n_dropped = int(bridging.sum())
         cell_type = pv.CellType.TRIANGLE if nd == 2 else pv.CellType.TETRA
         cells = np.column_stack([np.full(len(simplices), nd + 1), simplices]).ravel()
         xyz = np.zeros((len(pts), 3))
@@ -116,8 +126,10 @@ class FlowSampler:
         self._grid = grid
         self._z2d = 0.0
         self._mode = "mesh" if len(simplices) else "empty"
-        self.method = (f"scipy Delaunay triangulation of {len(pts)} points in the window, "
-                       f"probed linearly with pyvista")
+        self.method = (f"scipy Delaunay triangulation of {len(pts)} points in the window "
+                       f"({self.n_dropped} simplices bridging holes dropped: an edge over "
+                       f"{HOLE_EDGE_FACTOR:g} × the local spacing), probed linearly with "
+                       f"pyvista")
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Velocity (Q, 3) at `points` (Q, ndim) metres; rows of NaN where there is no data."""
@@ -136,6 +148,58 @@ class FlowSampler:
             valid = np.asarray(probe.point_data["vtkValidPointMask"]).astype(bool)
             out[valid] = np.asarray(probe.point_data["U"])[valid]
         return out
+
+
+def _median_by_point(ea, eb, length, n: int) -> np.ndarray:
+    """Each point's median length of its edges (inf for a point without one)."""
+    ends, lengths = np.concatenate([ea, eb]), np.concatenate([length, length])
+    by_end = lengths[np.lexsort((lengths, ends))]          # by point, then by length
+    count = np.bincount(ends, minlength=n)
+    first = np.cumsum(count) - count
+    median = np.full(n, np.inf)
+    has = count > 0
+    median[has] = 0.5 * (by_end[first[has] + (count[has] - 1) // 2]
+                         + by_end[first[has] + count[has] // 2])
+    return median
+
+
+def local_spacing(points: np.ndarray, simplices: np.ndarray, factor: float = HOLE_EDGE_FACTOR):
+    """The unique edges (a, b) of `simplices`, their lengths, each simplex's edges as indices
+    into them (S, C(nd+1, 2)) and each point's spacing: the median length of its edges, once
+    the edges longer than `factor` times the median at their other end are left out (inf for
+    a point in no simplex)."""
+    n, k = len(points), simplices.shape[1]
+    ii, jj = np.triu_indices(k, 1)
+    a, b = simplices[:, ii], simplices[:, jj]
+    key = np.minimum(a, b) * np.int64(n) + np.maximum(a, b)
+    edges, inverse = np.unique(key.ravel(), return_inverse=True)
+    ea, eb = edges // n, edges % n
+    length = np.linalg.norm(points[ea] - points[eb], axis=1)
+    first = _median_by_point(ea, eb, length, n)
+    short = length <= factor * np.minimum(first[ea], first[eb])
+    spacing = _median_by_point(ea[short], eb[short], length[short], n)
+    spacing = np.where(np.isfinite(spacing), spacing, first)
+    return ea, eb, length, inverse.reshape(key.shape), spacing
+
+
+def hole_simplices(points: np.ndarray, simplices: np.ndarray,
+                   factor: float = HOLE_EDGE_FACTOR) -> np.ndarray:
+    """Mask of the Delaunay `simplices` (S, nd+1) of `points` (N, nd) that bridge a hole of the
+    cloud: their longest edge exceeds `factor` times the largest spacing (`local_spacing`)
+    among their points.
+
+    A median, not the shortest edge: in a wall layer the short edges run across the layer
+    (aspect ratios 10-100), the median along it; the largest of the simplex's points, so a
+    small cluster of points does not cut its neighbours off. The spacing leaves out the edges
+    that are long for their other end: a point on a pier's wall can carry a fan of edges
+    across the pier (the Delaunay triangulation of the hole), which would make its own median
+    as long as they are. In 3D the edges' horizontal (x, y) extents are compared: the piers
+    are vertical columns, and a mesh's layers are often far thicker than its spacing beside a
+    pier (the builtin's 1 m layers, 0.1 m at the wall), which would hide a 2 m pier."""
+    if len(simplices) == 0:
+        return np.zeros(0, dtype=bool)
+    _, _, length, inverse, spacing = local_spacing(points[:, :2], simplices, factor)
+    return length[inverse].max(axis=1) > factor * spacing[simplices].max(axis=1)
 
 
 def _label(flow, file) -> str:
@@ -352,6 +416,10 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     nd = len(lo)
     inflate, near = _distances(inflate, near, where)
     pier = pier_array(piers, flow, where)
+    if len(pier) == 0:
+        log.warning("%s: no piers given (none recorded in the file, none in the config's "
+                    "flow.piers or on the command line's --pier): the obstacles are the "
+                    "cells without flow data only (the holes of the data)", where)
 
     limit = MAX_GRID_CELLS if max_cells is None else max_cells
     h, ny, k, dz, cells = _grid_counts(lo, hi, n, k, where, limit,
@@ -416,7 +484,8 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     n_cells = obstacle.size
     n_no_data = int(no_data.sum())
     sides = _uncovered(lo, grid_hi, elo, ehi)
-    why = "; ".join(sides) if sides else "they lie outside the data's convex hull or mesh"
+    why = "; ".join(sides) if sides else ("they lie outside the data's mesh or points, or in "
+                                          "a hole of a point cloud such as a pier")
     if n_no_data > MAX_NO_DATA_FRACTION * n_cells:
         raise UserError(f"{where}: {n_no_data} of {n_cells} cells of the window have no flow "
                         f"data (more than {MAX_NO_DATA_FRACTION:.0%}): {why}")
