@@ -16,16 +16,24 @@ selected. The data from each point are assigned to the grid cells". Here:
   by `inflate` (distance from the disc centre to the cell rectangle < r + inflate; a mere
   tangent contact does not count, so a 2 m pier centred on a vertex of 1 m cells gives the 2×2
   square of Fig. 10), extruded through all layers in 3D; and the cells without flow data
-  (outside the data's convex hull or the mesh, or where the data are NaN). Obstacle cells carry
-  a zero current.
+  (outside the mesh, outside the cloud's points or in a hole between them, or where the data are
+  NaN). Obstacle cells carry a zero current. Without any pier (none recorded in the flow, none
+  given) a warning says the obstacles come from the data's holes only.
 
 Interpolation: when the flow has its mesh (cell data from the builtin solver or OpenFOAM), the
 cell values are averaged to the mesh points and the queries probed with VTK (``pyvista``
 ``sample``: linear inside each mesh cell, no data outside the mesh or inside a pier hole). A
-point cloud (a user export) is triangulated once with scipy's ``Delaunay``, restricted to the
-window plus a margin, and that triangulation is probed the same way (linear per
-triangle/tetrahedron, no data outside the hull). All queries (cell centres and sub-points) go
-through one call. Timings, and why not ``LinearNDInterpolator``: benchmarks/README.md.
+point cloud (a user export: ParaView, Fluent, CFD-Post CSV, VTK points without cells) is
+triangulated once with scipy's ``Delaunay``, restricted to the window plus a margin; the
+triangulation spans the points' convex hull, so the simplices that bridge a hole of the data
+(a pier, a concave bank) are dropped (`hole_simplices`: the longest edge over
+HOLE_EDGE_FACTOR times the local point spacing), and what remains is probed the same way
+(linear per triangle/tetrahedron, no data outside it). A hole is found when it is a few local
+spacings wide (a pier resolved by its wall points is; a pier two spacings across is not);
+thin triangles between a few consecutive wall points stay, so data reach a few centimetres
+inside a finely meshed wall. All queries (cell centres and sub-points) go through one call.
+Timings, and why not ``LinearNDInterpolator``: benchmarks/README.md; the hole rule's
+measurements: benchmarks/cloud_holes.py.
 """
 
 from __future__ import annotations
@@ -150,10 +158,9 @@ class FlowSampler:
         return out
 
 
-def _median_by_point(ea, eb, length, n: int) -> np.ndarray:
-    """Each point's median length of its edges (inf for a point without one)."""
-    ends, lengths = np.concatenate([ea, eb]), np.concatenate([length, length])
-    by_end = lengths[np.lexsort((lengths, ends))]          # by point, then by length
+def _median_by_point(ends: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Each point's median of the `values` listed against it in `ends` (inf if none)."""
+    by_end = values[np.lexsort((values, ends))]             # by point, then by value
     count = np.bincount(ends, minlength=n)
     first = np.cumsum(count) - count
     median = np.full(n, np.inf)
@@ -164,10 +171,20 @@ def _median_by_point(ea, eb, length, n: int) -> np.ndarray:
 
 
 def local_spacing(points: np.ndarray, simplices: np.ndarray, factor: float = HOLE_EDGE_FACTOR):
-    """The unique edges (a, b) of `simplices`, their lengths, each simplex's edges as indices
-    into them (S, C(nd+1, 2)) and each point's spacing: the median length of its edges, once
-    the edges longer than `factor` times the median at their other end are left out (inf for
-    a point in no simplex)."""
+    """The unique edges (a, b) of `simplices` (S, nd+1), their lengths, each simplex's edges as
+    indices into them (S, C(nd+1, 2)), and each point's spacing (inf for a point in no simplex).
+
+    A point's spacing is the median, over the point and its Delaunay neighbours, of their own
+    spacings; a point's own spacing is the median length of its edges, leaving out those
+    longer than `factor` times the median at their other end. Why each step:
+
+    - a median, not the shortest edge: in a wall layer the short edges run across the layer
+      (aspect ratios 10-100), the median runs along it;
+    - leaving out the edges long for their other end: a point on a pier's wall can carry a
+      fan of edges across the pier (the Delaunay triangulation of the hole), which would make
+      its own median as long as they are;
+    - the median over the neighbours: a point of a random cloud with a few close neighbours
+      has a short median of its own, which would cut its longer edges off."""
     n, k = len(points), simplices.shape[1]
     ii, jj = np.triu_indices(k, 1)
     a, b = simplices[:, ii], simplices[:, jj]
@@ -175,27 +192,25 @@ def local_spacing(points: np.ndarray, simplices: np.ndarray, factor: float = HOL
     edges, inverse = np.unique(key.ravel(), return_inverse=True)
     ea, eb = edges // n, edges % n
     length = np.linalg.norm(points[ea] - points[eb], axis=1)
-    first = _median_by_point(ea, eb, length, n)
-    short = length <= factor * np.minimum(first[ea], first[eb])
-    spacing = _median_by_point(ea[short], eb[short], length[short], n)
-    spacing = np.where(np.isfinite(spacing), spacing, first)
-    return ea, eb, length, inverse.reshape(key.shape), spacing
+    ends, lengths = np.concatenate([ea, eb]), np.concatenate([length, length])
+    own = _median_by_point(ends, lengths, n)
+    kept = np.tile(length <= factor * np.minimum(own[ea], own[eb]), 2)
+    cut = _median_by_point(ends[kept], lengths[kept], n)
+    own = np.where(np.isfinite(cut), cut, own)
+    near = _median_by_point(np.concatenate([ends, np.arange(n)]),
+                            np.concatenate([own[eb], own[ea], own]), n)
+    return ea, eb, length, inverse.reshape(key.shape), near
 
 
 def hole_simplices(points: np.ndarray, simplices: np.ndarray,
                    factor: float = HOLE_EDGE_FACTOR) -> np.ndarray:
     """Mask of the Delaunay `simplices` (S, nd+1) of `points` (N, nd) that bridge a hole of the
-    cloud: their longest edge exceeds `factor` times the largest spacing (`local_spacing`)
-    among their points.
-
-    A median, not the shortest edge: in a wall layer the short edges run across the layer
-    (aspect ratios 10-100), the median along it; the largest of the simplex's points, so a
-    small cluster of points does not cut its neighbours off. The spacing leaves out the edges
-    that are long for their other end: a point on a pier's wall can carry a fan of edges
-    across the pier (the Delaunay triangulation of the hole), which would make its own median
-    as long as they are. In 3D the edges' horizontal (x, y) extents are compared: the piers
-    are vertical columns, and a mesh's layers are often far thicker than its spacing beside a
-    pier (the builtin's 1 m layers, 0.1 m at the wall), which would hide a 2 m pier."""
+    cloud (a pier, a concave bank): their longest edge exceeds `factor` times the largest
+    spacing (`local_spacing`) among their points (the largest: a simplex of a graded mesh
+    spans fine and coarse points). In 3D the edges' horizontal (x, y) extents are measured:
+    the piers are vertical columns, and a mesh's layers are often far thicker than its
+    spacing beside a pier (the builtin's, 1 m, against 0.1 m on the wall), which would hide
+    a 2 m pier."""
     if len(simplices) == 0:
         return np.zeros(0, dtype=bool)
     _, _, length, inverse, spacing = local_spacing(points[:, :2], simplices, factor)

@@ -279,3 +279,150 @@ def test_bad_3d_input_raises_user_error(kwargs, message):
     with pytest.raises(UserError, match=None) as err:
         flow_to_gridmap(layered_flow(False), **args)
     assert message in str(err.value)
+
+
+# --- point clouds with holes: a user's export of a mesh's points or cell centres, no cells
+#: How far inside a pier's wall a cloud of its mesh points keeps data: the Delaunay triangles
+#: between a few consecutive wall points (chords up to HOLE_EDGE_FACTOR wall spacings).
+EAR_DEPTH = 0.05
+def _clouds(flow):
+    """The mesh points (cell values averaged to them) and the cell centres, as point clouds."""
+    grid = flow.mesh.copy()
+    grid.clear_data()
+    grid.cell_data["U"] = flow.velocity
+    used = np.unique(grid.cell_connectivity)             # not the points no cell uses
+    pts = grid.cell_data_to_point_data()
+    meta = {"ndim": flow.ndim, "source": "test cloud"}
+    return {"points": FlowField(np.asarray(grid.points)[used],
+                                np.asarray(pts.point_data["U"])[used], meta),
+            "centres": FlowField(np.asarray(grid.cell_centers().points), flow.velocity, meta)}
+
+
+@pytest.fixture(scope="module")
+def builtin_meshes():
+    from cfd.builtin import solve_builtin
+    from cfd.geometry import custom_piers
+
+    return {2: solve_builtin(custom_piers(40, 30, [(15, 15, 2)]), mesh_size=1.0,
+                             near_size=0.1, wake=None),
+            3: solve_builtin(custom_piers(16, 16, [(8, 8, 2)], height=2.0), mesh_size=1.0,
+                             near_size=0.1, wake=None)}
+
+
+@pytest.mark.parametrize("kind, dv", [("points", 0.01), ("centres", 0.25)])
+def test_a_cloud_of_the_builtin_mesh_keeps_the_pier_hole(builtin_meshes, kind, dv):
+    """Before: the Delaunay triangulation bridged the pier (a CSV export: 0 obstacles)."""
+    flow = builtin_meshes[2]
+    cloud = _clouds(flow)[kind]
+    for n, wall, inside in ((20, 0.0, 4), (80, 0.15, 52)):     # cell centres in the pier
+        mesh = flow_to_gridmap(flow, (5, 5, 25, 25), n, piers=[])
+        got = flow_to_gridmap(cloud, (5, 5, 25, 25), n, piers=[])
+        assert mesh.obstacle.sum() == inside
+        # they differ only in cells within one wall cell of the pier's wall
+        c = got.cell_centres()
+        off = np.abs(np.hypot(c[..., 0] - 15, c[..., 1] - 15) - 1.0)
+        assert np.all(off[got.obstacle != mesh.obstacle] < wall)
+        free = ~got.obstacle & ~mesh.obstacle
+        assert np.abs(got.speed - mesh.speed)[free].max() < dv
+        assert got.provenance["n_no_data_cells"] == got.obstacle.sum()
+
+
+def test_a_3d_cloud_of_the_builtin_mesh_keeps_the_pier_columns(builtin_meshes):
+    flow = builtin_meshes[3]
+    window = (4, 4, 0, 12, 12, 2)
+    mesh = flow_to_gridmap(flow, window, 8, piers=[])
+    got = flow_to_gridmap(_clouds(flow)["points"], window, 8, piers=[])   # centres: benchmarks/
+    np.testing.assert_array_equal(got.obstacle, mesh.obstacle)
+    assert got.obstacle.sum() == 4 * 2 and got.obstacle[3:5, 3:5].all()
+    assert np.abs(got.speed - mesh.speed)[~got.obstacle].max() < 0.01
+
+
+def test_a_wall_layer_mesh_read_as_a_cloud_loses_no_free_cell_at_the_wall():
+    """The single-pier URANS reference's mesh (quad wall layers, first cell 4 mm, aspect ratio
+    25 at the wall) with potential flow: its points as a cloud keep every free cell the mesh
+    has on 5 cm cells around the pier; the cloud gains only cells inside the wall's polygon."""
+    import gzip
+    import tempfile
+    from pathlib import Path
+
+    import meshio
+
+    msh = Path(__file__).parent.parent / "data" / "references" / "single_u1.2.msh.gz"
+    with tempfile.NamedTemporaryFile(suffix=".msh") as fh:
+        fh.write(gzip.decompress(msh.read_bytes()))
+        fh.flush()
+        m = meshio.read(fh.name)
+    vol = [c for c in m.cells if c.type in ("wedge", "hexahedron")]
+    grid = pv.from_meshio(meshio.Mesh(m.points, vol))
+    c = np.asarray(grid.cell_centers().points)
+    vel = np.column_stack([*cylinder_velocity(c[:, 0], c[:, 1], xc=30, yc=30), 0 * c[:, 0]])
+    flow = FlowField(c, vel, {"ndim": 2}, mesh=grid)
+    used = np.asarray(grid.points)[np.unique(grid.cell_connectivity)]
+    xy = np.unique(np.round(used[:, :2], 9), axis=0)
+    cloud = FlowField(xy, np.column_stack([*cylinder_velocity(xy[:, 0], xy[:, 1], xc=30, yc=30),
+                                           0 * xy[:, 0]]), {"ndim": 2})
+    window = (28, 28, 32, 32)
+    mesh_map = flow_to_gridmap(flow, window, 80, piers=[])
+    got = flow_to_gridmap(cloud, window, 80, piers=[])
+    assert not (got.obstacle & ~mesh_map.obstacle).any()
+    c = got.cell_centres()
+    depth = 1.0 - np.hypot(c[..., 0] - 30, c[..., 1] - 30)
+    assert depth[mesh_map.obstacle & ~got.obstacle].max() < EAR_DEPTH
+    free = ~got.obstacle & ~mesh_map.obstacle
+    assert np.abs(got.speed - mesh_map.speed)[free].max() < 0.05 * U0
+
+
+@pytest.mark.parametrize("aspect", [1, 10, 100])
+def test_a_lattice_and_a_random_cloud_without_a_hole_lose_nothing(aspect):
+    from scipy.spatial import Delaunay
+
+    from cfd.resample import FlowSampler, hole_simplices
+
+    x, y = np.meshgrid(np.arange(40.0), np.arange(40.0) / aspect)
+    lattice = np.column_stack([x.ravel(), y.ravel()])
+    assert not hole_simplices(lattice, Delaunay(lattice).simplices).any()
+    bank = lattice[(lattice[:, 0] < 20) | (lattice[:, 1] < 20 / aspect)]     # an L: concave
+    flow = FlowField(bank, np.ones((len(bank), 2)), {"ndim": 2})
+    has = np.isfinite(FlowSampler(flow)(np.array([[10, 30 / aspect], [30, 10 / aspect],
+                                                  [30, 30 / aspect], [25, 25 / aspect]])))
+    assert has.all(axis=1).tolist() == [True, True, False, False]
+    for nd in (2, 3):
+        pts = np.random.default_rng(aspect + nd).uniform(0, 1, (2000, nd))
+        simp = Delaunay(pts).simplices
+        centre = pts[simp].mean(axis=1)
+        inner = np.all((centre > 0.1) & (centre < 0.9), axis=1)
+        assert not hole_simplices(pts, simp)[inner].any()
+
+
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), hole=st.booleans())
+def test_a_random_cloud_has_no_data_in_its_hole_only(seed, hole):
+    """A random cloud (spacing about 0.5 m) with or without a 3 m circular hole whose wall is
+    sampled (as a CFD export's wall is, here every 0.25 m): no point outside the hole loses its
+    data, the hole's core has none."""
+    from cfd.resample import FlowSampler
+
+    rng = np.random.default_rng(seed)
+    pts = rng.uniform(0, 20, (1500, 2))
+    centre, radius = rng.uniform(8, 12, 2), 3.0
+    if hole:
+        pts = pts[np.hypot(*(pts - centre).T) > radius]
+        t = rng.uniform(0, 2 * np.pi) + np.arange(75) * 2 * np.pi / 75
+        pts = np.vstack([pts, centre + radius * np.column_stack([np.cos(t), np.sin(t)])])
+    flow = FlowField(pts, np.column_stack([np.ones(len(pts)), np.zeros(len(pts))]),
+                     {"ndim": 2})
+    q = np.stack(np.meshgrid(np.linspace(2, 18, 81), np.linspace(2, 18, 81)), -1).reshape(-1, 2)
+    has = np.isfinite(FlowSampler(flow)(q)).all(axis=1)
+    rq = np.hypot(*(q - centre).T)
+    assert has[rq > radius].all()
+    assert has[rq < radius / 3].all() == (not hole)
+    assert hole == (not has[rq < radius / 3].any())
+
+
+def test_a_gridmap_without_piers_says_so_once(caplog):
+    flow = uniform_flow()
+    flow_to_gridmap(flow, (0, 0, 30, 30), 30)
+    assert caplog.text.count("no piers given") == 1
+    caplog.clear()
+    flow_to_gridmap(uniform_flow(piers=[(15, 15, 2)]), (0, 0, 30, 30), 30)
+    assert "no piers given" not in caplog.text
