@@ -210,7 +210,7 @@ def plot(hists, maps, png: Path):
         g0, g1 = maps[kind]
         img = g0.obstacle.astype(int) + 2 * g1.obstacle.astype(int)
         ax.imshow(img.T, origin="lower", cmap="viridis", vmin=0, vmax=3)
-        ax.set(xlim=(40, 80), ylim=(40, 80), title=f"single pier, 0.25 m cells, {kind}: "
+        ax.set(xlim=(38, 70), ylim=(44, 76), title=f"single pier, 0.25 m cells, {kind}: "
                f"no data in mesh only {(img == 1).sum()}, cloud only {(img == 2).sum()}, "
                f"both {(img == 3).sum()}")
         ax.title.set_fontsize(8)

@@ -54,12 +54,13 @@ CONTACT_TOL = 1e-9
 #: A point cloud is triangulated in the window plus max(3 cells, 10 % of the window's width):
 #: enough points beyond the edge cells that their hull does not cut the window.
 CLOUD_MARGIN_CELLS, CLOUD_MARGIN_FRACTION = 3, 0.1
-#: A Delaunay simplex of a point cloud with an edge longer than this many times the local point
-#: spacing at either end of the edge (the median length of the Delaunay edges at that point)
-#: bridges a hole of the data (a pier, a concave bank) and is dropped: those points get no
-#: data. Measured (benchmarks/cloud_holes.py): simplices of the data's own meshes reach 1.7
-#: (mesh points) and 4.3 (cell centres), wall layers of aspect ratio 25 included; those
-#: bridging a pier reach 10-60, apart from thin ears along its wall (2-4, at most a few cm deep).
+#: A Delaunay simplex of a point cloud whose longest edge exceeds this many times the largest
+#: local spacing of its points (`local_spacing`) bridges a hole of the data (a pier, a concave
+#: bank) and is dropped: the points inside get no data. Measured (benchmarks/cloud_holes.py,
+#: benchmarks/README.md): the simplices of the builtin's meshes and of the URANS references'
+#: wall-layer meshes (aspect ratio 25) read as clouds reach 1.7 (mesh points) and 4.3 (cell
+#: centres), uniform random clouds 3.2, lattices of aspect ratio 100 1.0; those across a pier
+#: 5-25, apart from thin triangles between a few wall points (from 1.75, a few cm deep).
 HOLE_EDGE_FACTOR = 5.0
 #: A window with more than this fraction of its cells without flow data (outside the data,
 #: NaN) is refused: those cells would silently become obstacles. Any such cell is reported
