@@ -432,10 +432,6 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     nd = len(lo)
     inflate, near = _distances(inflate, near, where)
     pier = pier_array(piers, flow, where)
-    if len(pier) == 0:
-        log.warning("%s: no piers given (none recorded in the file, none in the config's "
-                    "flow.piers or on the command line's --pier): the obstacles are the "
-                    "cells without flow data only (the holes of the data)", where)
 
     limit = MAX_GRID_CELLS if max_cells is None else max_cells
     h, ny, k, dz, cells = _grid_counts(lo, hi, n, k, where, limit,
@@ -505,6 +501,10 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     if n_no_data > MAX_NO_DATA_FRACTION * n_cells:
         raise UserError(f"{where}: {n_no_data} of {n_cells} cells of the window have no flow "
                         f"data (more than {MAX_NO_DATA_FRACTION:.0%}): {why}")
+    if len(pier) == 0:          # after every refusal: a mistake stays one line on stderr
+        log.warning("%s: no piers given (none recorded in the file, none in the config's "
+                    "flow.piers or on the command line's --pier): the obstacles are the "
+                    "cells without flow data only (the holes of the data)", where)
     if n_no_data:
         log.warning("%s: %d of %d cells of the window have no flow data and become "
                     "obstacles (%s)", where, n_no_data, n_cells, why)
