@@ -16,16 +16,24 @@ selected. The data from each point are assigned to the grid cells". Here:
   by `inflate` (distance from the disc centre to the cell rectangle < r + inflate; a mere
   tangent contact does not count, so a 2 m pier centred on a vertex of 1 m cells gives the 2×2
   square of Fig. 10), extruded through all layers in 3D; and the cells without flow data
-  (outside the data's convex hull or the mesh, or where the data are NaN). Obstacle cells carry
-  a zero current.
+  (outside the mesh, outside the cloud's points or in a hole between them, or where the data are
+  NaN). Obstacle cells carry a zero current. Without any pier (none recorded in the flow, none
+  given) a warning says the obstacles come from the data's holes only.
 
 Interpolation: when the flow has its mesh (cell data from the builtin solver or OpenFOAM), the
 cell values are averaged to the mesh points and the queries probed with VTK (``pyvista``
 ``sample``: linear inside each mesh cell, no data outside the mesh or inside a pier hole). A
-point cloud (a user export) is triangulated once with scipy's ``Delaunay``, restricted to the
-window plus a margin, and that triangulation is probed the same way (linear per
-triangle/tetrahedron, no data outside the hull). All queries (cell centres and sub-points) go
-through one call. Timings, and why not ``LinearNDInterpolator``: benchmarks/README.md.
+point cloud (a user export: ParaView, Fluent, CFD-Post CSV, VTK points without cells) is
+triangulated once with scipy's ``Delaunay``, restricted to the window plus a margin; the
+triangulation spans the points' convex hull, so the simplices that bridge a hole of the data
+(a pier, a concave bank) are dropped (`hole_simplices`: the longest edge over
+HOLE_EDGE_FACTOR times the local point spacing), and what remains is probed the same way
+(linear per triangle/tetrahedron, no data outside it). A hole is found when it is a few local
+spacings wide (a pier resolved by its wall points is; a pier two spacings across is not);
+thin triangles between a few consecutive wall points stay, so data reach a few centimetres
+inside a finely meshed wall. All queries (cell centres and sub-points) go through one call.
+Timings, and why not ``LinearNDInterpolator``: benchmarks/README.md; the hole rule's
+measurements: benchmarks/cloud_holes.py.
 """
 
 from __future__ import annotations
@@ -46,6 +54,14 @@ CONTACT_TOL = 1e-9
 #: A point cloud is triangulated in the window plus max(3 cells, 10 % of the window's width):
 #: enough points beyond the edge cells that their hull does not cut the window.
 CLOUD_MARGIN_CELLS, CLOUD_MARGIN_FRACTION = 3, 0.1
+#: A Delaunay simplex of a point cloud whose longest edge exceeds this many times the largest
+#: local spacing of its points (`local_spacing`) bridges a hole of the data (a pier, a concave
+#: bank) and is dropped: the points inside get no data. Measured (benchmarks/cloud_holes.py,
+#: benchmarks/README.md): the simplices of the builtin's meshes and of the URANS references'
+#: wall-layer meshes (aspect ratio 25) read as clouds reach 1.7 (mesh points) and 4.3 (cell
+#: centres), uniform random clouds 3.2, lattices of aspect ratio 100 1.0; those across a pier
+#: 5-25, apart from thin triangles between a few wall points (from 1.75, a few cm deep).
+HOLE_EDGE_FACTOR = 5.0
 #: A window with more than this fraction of its cells without flow data (outside the data,
 #: NaN) is refused: those cells would silently become obstacles. Any such cell is reported
 #: on stderr (a warning with the count) below the limit.
@@ -106,6 +122,9 @@ class FlowSampler:
                 simplices = Delaunay(pts).simplices.astype(np.int64)
             except QhullError:
                 log.info("flow points inside the window are degenerate; no triangulation")
+        bridging = hole_simplices(pts, simplices)
+        simplices = simplices[~bridging]
+        self.n_dropped = int(bridging.sum())
         cell_type = pv.CellType.TRIANGLE if nd == 2 else pv.CellType.TETRA
         cells = np.column_stack([np.full(len(simplices), nd + 1), simplices]).ravel()
         xyz = np.zeros((len(pts), 3))
@@ -116,8 +135,10 @@ class FlowSampler:
         self._grid = grid
         self._z2d = 0.0
         self._mode = "mesh" if len(simplices) else "empty"
-        self.method = (f"scipy Delaunay triangulation of {len(pts)} points in the window, "
-                       f"probed linearly with pyvista")
+        self.method = (f"scipy Delaunay triangulation of {len(pts)} points in the window "
+                       f"({self.n_dropped} simplices bridging holes dropped: an edge over "
+                       f"{HOLE_EDGE_FACTOR:g} × the local spacing), probed linearly with "
+                       f"pyvista")
 
     def __call__(self, points: np.ndarray) -> np.ndarray:
         """Velocity (Q, 3) at `points` (Q, ndim) metres; rows of NaN where there is no data."""
@@ -136,6 +157,65 @@ class FlowSampler:
             valid = np.asarray(probe.point_data["vtkValidPointMask"]).astype(bool)
             out[valid] = np.asarray(probe.point_data["U"])[valid]
         return out
+
+
+def _median_by_point(ends: np.ndarray, values: np.ndarray, n: int) -> np.ndarray:
+    """Each point's median of the `values` listed against it in `ends` (inf if none)."""
+    by_end = values[np.lexsort((values, ends))]             # by point, then by value
+    count = np.bincount(ends, minlength=n)
+    first = np.cumsum(count) - count
+    median = np.full(n, np.inf)
+    has = count > 0
+    median[has] = 0.5 * (by_end[first[has] + (count[has] - 1) // 2]
+                         + by_end[first[has] + count[has] // 2])
+    return median
+
+
+def local_spacing(points: np.ndarray, simplices: np.ndarray, factor: float = HOLE_EDGE_FACTOR):
+    """The unique edges (a, b) of `simplices` (S, nd+1), their lengths, each simplex's edges as
+    indices into them (S, C(nd+1, 2)), and each point's spacing (inf for a point in no simplex).
+
+    A point's spacing is the median, over the point and its Delaunay neighbours, of their own
+    spacings; a point's own spacing is the median length of its edges, leaving out those
+    longer than `factor` times the median at their other end. Why each step:
+
+    - a median, not the shortest edge: in a wall layer the short edges run across the layer
+      (aspect ratios 10-100), the median runs along it;
+    - leaving out the edges long for their other end: a point on a pier's wall can carry a
+      fan of edges across the pier (the Delaunay triangulation of the hole), which would make
+      its own median as long as they are;
+    - the median over the neighbours: a point of a random cloud with a few close neighbours
+      has a short median of its own, which would cut its longer edges off."""
+    n, k = len(points), simplices.shape[1]
+    ii, jj = np.triu_indices(k, 1)
+    a, b = simplices[:, ii], simplices[:, jj]
+    key = np.minimum(a, b) * np.int64(n) + np.maximum(a, b)
+    edges, inverse = np.unique(key.ravel(), return_inverse=True)
+    ea, eb = edges // n, edges % n
+    length = np.linalg.norm(points[ea] - points[eb], axis=1)
+    ends, lengths = np.concatenate([ea, eb]), np.concatenate([length, length])
+    own = _median_by_point(ends, lengths, n)
+    kept = np.tile(length <= factor * np.minimum(own[ea], own[eb]), 2)
+    cut = _median_by_point(ends[kept], lengths[kept], n)
+    own = np.where(np.isfinite(cut), cut, own)
+    near = _median_by_point(np.concatenate([ends, np.arange(n)]),
+                            np.concatenate([own[eb], own[ea], own]), n)
+    return ea, eb, length, inverse.reshape(key.shape), near
+
+
+def hole_simplices(points: np.ndarray, simplices: np.ndarray,
+                   factor: float = HOLE_EDGE_FACTOR) -> np.ndarray:
+    """Mask of the Delaunay `simplices` (S, nd+1) of `points` (N, nd) that bridge a hole of the
+    cloud (a pier, a concave bank): their longest edge exceeds `factor` times the largest
+    spacing (`local_spacing`) among their points (the largest: a simplex of a graded mesh
+    spans fine and coarse points). In 3D the edges' horizontal (x, y) extents are measured:
+    the piers are vertical columns, and a mesh's layers are often far thicker than its
+    spacing beside a pier (the builtin's, 1 m, against 0.1 m on the wall), which would hide
+    a 2 m pier."""
+    if len(simplices) == 0:
+        return np.zeros(0, dtype=bool)
+    _, _, length, inverse, spacing = local_spacing(points[:, :2], simplices, factor)
+    return length[inverse].max(axis=1) > factor * spacing[simplices].max(axis=1)
 
 
 def _label(flow, file) -> str:
@@ -416,10 +496,15 @@ def flow_to_gridmap(flow, window, n: int, m: int = 1, piers=None, inflate: float
     n_cells = obstacle.size
     n_no_data = int(no_data.sum())
     sides = _uncovered(lo, grid_hi, elo, ehi)
-    why = "; ".join(sides) if sides else "they lie outside the data's convex hull or mesh"
+    why = "; ".join(sides) if sides else ("they lie outside the data's mesh or points, or in "
+                                          "a hole of a point cloud such as a pier")
     if n_no_data > MAX_NO_DATA_FRACTION * n_cells:
         raise UserError(f"{where}: {n_no_data} of {n_cells} cells of the window have no flow "
                         f"data (more than {MAX_NO_DATA_FRACTION:.0%}): {why}")
+    if len(pier) == 0:          # after every refusal: a mistake stays one line on stderr
+        log.warning("%s: no piers given (none recorded in the file, none in the config's "
+                    "flow.piers or on the command line's --pier): the obstacles are the "
+                    "cells without flow data only (the holes of the data)", where)
     if n_no_data:
         log.warning("%s: %d of %d cells of the window have no flow data and become "
                     "obstacles (%s)", where, n_no_data, n_cells, why)
