@@ -531,6 +531,15 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     for k, r in enumerate(used):
         (points if r in "xyz" else vel)[:, _AXIS[r]] = values[:, k]
     _check_samples(path, points, vel, lambda i: f"line {rows[i][0]}", "row")
+    slab = _one_cell_thick_planes(points)
+    if slab is not None:
+        # a 2D case's front and back planes (OpenFOAM's empty patches, saved as points):
+        # the flow is the lower plane's, in the plane
+        lower = points[:, 2] == slab[0]
+        points, vel = points[lower], vel[lower]
+        rows = [row for row, k in zip(rows, lower, strict=True) if k]
+        values = values[lower]
+        vel[:, 2] = 0.0
     keep = _merge_duplicates(path, points, vel, [ln for ln, _ in rows])
     if keep is not None:
         points, vel = points[keep], vel[keep]
@@ -538,11 +547,28 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     if ndim == 2:
         points[:, 2] = 0.0
     meta = {"ndim": ndim, "columns": [n.strip() for n in names], "rows": len(values)}
+    if slab is not None:
+        meta["one_cell_thick_planes"] = [float(z) for z in slab]
     if keep is not None:
         meta["duplicates_merged"] = len(values) - len(keep)
     if mask is not None:
         meta["invalid_points_dropped"] = total - len(rows)
     return FlowField(points, vel, meta)
+
+
+def _one_cell_thick_planes(points: np.ndarray) -> tuple[float, float] | None:
+    """The two z levels of a one-cell-thick slab (a 2D case's points on its front and back
+    planes, the same (x, y) on both), or None: a field on one plane, or a 3D one."""
+    levels = np.unique(points[:, 2])
+    if len(levels) != 2:
+        return None
+    planes = [points[points[:, 2] == z][:, :2] for z in levels]
+    if len(planes[0]) != len(planes[1]):
+        return None
+    ordered = [p[np.lexsort((p[:, 1], p[:, 0]))] for p in planes]
+    if not np.array_equal(ordered[0], ordered[1]):
+        return None
+    return float(levels[0]), float(levels[1])
 
 
 def _valid_points(path: Path, values: np.ndarray, rows):

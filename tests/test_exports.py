@@ -739,3 +739,21 @@ def test_vtk_velocity_in_capitals_or_as_scalar_components(tmp_path, arrays):
     flow = read_export(tmp_path / "f.vtu")
     np.testing.assert_allclose(flow.velocity, [[1.5, 0.25, 0.0]] * 12)
     assert flow.metadata["array"] == ", ".join(arrays)
+
+
+def test_a_one_cell_thick_2d_case_saved_as_points_reads_as_2d(tmp_path):
+    """ParaView's point data of a 2D OpenFOAM case: the same (x, y) on the front and back
+    planes (red team: refused as 3D, 'give a 3D window'). Read as the lower plane, in the
+    plane; two levels of other points stay 3D."""
+    xy = [(float(x), float(y)) for x in range(5) for y in range(4)]
+    lines = ['"U:0","U:1","U:2","Points:0","Points:1","Points:2"']
+    for z in (0.0, 0.5):
+        lines += [f"{1 + 0.1 * x},{0.2 * y},0,{x},{y},{z}" for x, y in xy]
+    flow = read_export(write(tmp_path, "\n".join(lines) + "\n"))
+    assert flow.metadata["ndim"] == 2 and len(flow.points) == 20
+    assert flow.metadata["one_cell_thick_planes"] == [0.0, 0.5]
+    assert np.allclose(flow.points[:, 2], 0.0) and np.allclose(flow.velocity[:, 2], 0.0)
+    assert np.allclose(flow.velocity[:, 0], 1 + 0.1 * flow.points[:, 0])
+    shifted = lines[:21] + [f"1,0,0,{x + 0.5},{y},0.5" for x, y in xy]
+    deep = read_export(write(tmp_path, "\n".join(shifted) + "\n", "deep.csv"))
+    assert deep.metadata["ndim"] == 3 and len(deep.points) == 40
