@@ -531,7 +531,7 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     for k, r in enumerate(used):
         (points if r in "xyz" else vel)[:, _AXIS[r]] = values[:, k]
     _check_samples(path, points, vel, lambda i: f"line {rows[i][0]}", "row")
-    slab = _one_cell_thick_planes(points)
+    slab = _one_cell_thick_planes(points, vel)
     if slab is not None:
         # a 2D case's front and back planes (OpenFOAM's empty patches, saved as points):
         # the flow is the lower plane's, in the plane
@@ -556,17 +556,22 @@ def _table_to_flow(path: Path, fmt: str, names: list[str], rows,
     return FlowField(points, vel, meta)
 
 
-def _one_cell_thick_planes(points: np.ndarray) -> tuple[float, float] | None:
-    """The two z levels of a one-cell-thick slab (a 2D case's points on its front and back
-    planes, the same (x, y) on both), or None: a field on one plane, or a 3D one."""
+def _one_cell_thick_planes(points: np.ndarray, vel: np.ndarray) -> tuple[float, float] | None:
+    """The two z levels of a one-cell-thick slab, or None (a field on one plane, or a 3D
+    one): a 2D case's points on its front and back planes, the same (x, y) and the same
+    in-plane velocity on both, no w (two layers of a 3D export differ in one of them)."""
     levels = np.unique(points[:, 2])
     if len(levels) != 2:
         return None
-    planes = [points[points[:, 2] == z][:, :2] for z in levels]
-    if len(planes[0]) != len(planes[1]):
+    on = [points[:, 2] == z for z in levels]
+    if on[0].sum() != on[1].sum():
         return None
-    ordered = [p[np.lexsort((p[:, 1], p[:, 0]))] for p in planes]
-    if not np.array_equal(ordered[0], ordered[1]):
+    order = [np.lexsort((points[k, 1], points[k, 0])) for k in on]
+    xy = [points[k][o, :2] for k, o in zip(on, order, strict=True)]
+    uv = [vel[k][o] for k, o in zip(on, order, strict=True)]
+    scale = max(float(np.abs(vel).max()), 1e-300)
+    if not np.array_equal(xy[0], xy[1]) or np.abs(vel[:, 2]).max() > 1e-9 * scale \
+            or not np.allclose(uv[0], uv[1], rtol=1e-6, atol=1e-9 * scale):
         return None
     return float(levels[0]), float(levels[1])
 

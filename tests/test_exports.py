@@ -757,3 +757,6 @@ def test_a_one_cell_thick_2d_case_saved_as_points_reads_as_2d(tmp_path):
     shifted = lines[:21] + [f"1,0,0,{x + 0.5},{y},0.5" for x, y in xy]
     deep = read_export(write(tmp_path, "\n".join(shifted) + "\n", "deep.csv"))
     assert deep.metadata["ndim"] == 3 and len(deep.points) == 40
+    layered = lines[:21] + [f"{1 + 0.1 * x},{0.3 * y},0,{x},{y},0.5" for x, y in xy]
+    assert read_export(write(tmp_path, "\n".join(layered) + "\n", "l.csv")).metadata[
+        "ndim"] == 3                    # two layers of a 3D field: another flow on each
