@@ -1056,7 +1056,19 @@ def check_foam_lists(file: Path) -> None:
                 opened.pop()
             continue
         count = int(m.group(1))
+        if data[max(0, m.start() - 64):m.start()].rstrip()[-1:] == b"(":
+            # the first element of a tuple such as a table's (t (u v w)) row: no count
+            opened.append(pos - 1)
+            continue
         if not binary:
+            if _OTHER_ENTRY.match(data, pos):
+                # a list of words or of tuples (a table): foamlib judges it, if it is short
+                closed = _closing(data, pos, pos + OTHER_LIST_BYTES)
+                if closed is None:
+                    _cut_short(file, data, m.start(), count, None) if _closing(
+                        data, pos, len(data)) is None else _too_long(file, data, m.start())
+                pos = closed
+                continue
             pos = _check_ascii_list(file, data, m.start(), pos, count)
             continue
         kind = data[max(0, m.start() - 40):m.start()].split()
@@ -1118,6 +1130,32 @@ def _check_ascii_list(file: Path, data: bytes, at: int, pos: int, count: int) ->
         raise UserError(f"{file}: not a valid OpenFOAM file (the list at line {line} declares "
                         f"{count} entries and holds {found})")
     return rest.end()
+
+
+#: a counted list whose first entry is a word or a tuple of tuples (a table's (t (u v w))
+#: rows, patch names), not a number, vector or face, is left to foamlib when it closes within
+#: this many bytes; a longer one could send foamlib's regexes into their exponential
+#: backtracking
+OTHER_LIST_BYTES = 1 << 16
+_PARENS = re.compile(rb"[()]")
+_OTHER_ENTRY = re.compile(rb"\s*+(?:(?![-+]?(?i:nan|inf))[A-Za-z_\"]|\(\s*+[^()\s]++\s++\()")
+
+
+def _too_long(file: Path, data: bytes, at: int):
+    raise UserError(f"{file}: the list at line {_line(data, at)} of words or tuples is longer "
+                    f"than {OTHER_LIST_BYTES} bytes, more than this reader checks; convert the "
+                    f"case to VTK (foamToVTK) and give the .vtu")
+
+
+def _closing(data: bytes, pos: int, limit: int) -> int | None:
+    """The position after the ``)`` that closes the list whose ``(`` ends at `pos`, if it
+    closes before `limit`; None otherwise."""
+    depth = 1
+    for m in _PARENS.finditer(data, pos, min(limit, len(data))):
+        depth += 1 if m.group() == b"(" else -1
+        if depth == 0:
+            return m.end()
+    return None
 
 
 def _line(data: bytes, at: int) -> int:

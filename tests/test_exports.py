@@ -602,6 +602,16 @@ def test_the_list_check_passes_every_valid_list(tmp_path):
     path.write_text(head + "internalField nonuniform List<scalar> 4(1 -2.5e-3 nan 4);\n"
                     "boundaryField { a { type calculated; value nonuniform List<scalar> 0(); } }")
     check_foam_lists(path)
+    # a ramped inlet's table of (time (u v w)) rows, counted and not, and a list of words
+    # (the reviewer: refused as 'not a valid OpenFOAM file')
+    head = FOAM_HEADER.format(fmt="ascii", cls="volVectorField", obj="U")
+    for table in ("table\n2\n(\n(0 (0 0 0))\n(10 (1 0 0))\n)\n;",
+                  "table ((0 (0 0 0)) (10 (1 0 0)));"):
+        path.write_text(head + "internalField uniform (0 0 0);\nboundaryField { inlet { type "
+                        f"uniformFixedValue; uniformValue {table} }} }}\n")
+        check_foam_lists(path)
+    path.write_text(head + "patches 2(inlet outlet);\ninternalField uniform (0 0 0);\n")
+    check_foam_lists(path)
 
 
 def test_a_stale_reconstruction_is_refused_unless_its_time_is_asked(foam_case):
