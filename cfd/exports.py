@@ -942,15 +942,20 @@ def _times(folder: Path) -> list[float]:
 
 def _decomposed(case: Path, time: float | None = None) -> bool:
     """True when the results to read are only in processor*/ (a parallel run not
-    reconstructed, or `time` only there); UserError when processor*/ hold a later time than the
-    case folder (a stale reconstruction) and no `time` the case folder holds is asked for."""
+    reconstructed, or `time` only there; for time 0, processor*/0/ holding U); UserError when
+    processor*/ hold a later time than the case folder (a stale reconstruction) and no `time`
+    the case folder holds is asked for."""
     processors = sorted(case.glob("processor[0-9]*"))
+    if time == 0 and processors:
+        # potentialFoam in parallel writes its solution into processor*/0/, leaving the case
+        # folder's 0/ the initial field
+        return any((processors[0] / "0" / name).is_file() for name in ("U", "U.gz"))
     split = _times(processors[0]) if processors else []
     root = _times(case)
     if not split or not root:
         return bool(split)
     if time is not None:
-        if np.isclose(root, time, rtol=1e-9, atol=1e-12).any() or time == 0:
+        if np.isclose(root, time, rtol=1e-9, atol=1e-12).any():
             return False
         return bool(np.isclose(split, time, rtol=1e-9, atol=1e-12).any())
     if max(split) > max(root):

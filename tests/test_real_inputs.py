@@ -7,6 +7,7 @@ exports made from a real OpenFOAM v1912 run of our backend (see tests/data/real/
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -517,3 +518,20 @@ def test_the_workflow_export_source_reads_foam_to_vtk_as_2d(tmp_path, reference)
     assert time.perf_counter() - t0 < 30
     np.testing.assert_array_equal(grid.obstacle, reference.obstacle)
     np.testing.assert_allclose(grid.u, reference.u, atol=1e-3)
+
+
+def test_a_parallel_potentialfoam_solution_in_processor_zero_is_read_with_time_0(tmp_path):
+    """potentialFoam run in parallel writes its solution into processor*/0/ and leaves the
+    case folder's 0/ the initial field: --time 0 must read the processors' (reviewer: it
+    read the unsolved 0/U)."""
+    from cfd.exports import read_export
+
+    case = tmp_path / "decomposed"
+    shutil.copytree(DATA / "decomposed", case)
+    solved = read_export(case)
+    for processor in case.glob("processor[0-9]*"):
+        shutil.rmtree(processor / "0")
+        (processor / "30").rename(processor / "0")
+    flow = read_export(case, time=0)
+    assert flow.metadata["decomposed"] == 2 and flow.metadata["time"] == 0
+    np.testing.assert_array_equal(np.sort(flow.velocity, axis=0), np.sort(solved.velocity, axis=0))
