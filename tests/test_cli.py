@@ -167,7 +167,7 @@ def test_a_closed_pipe_ends_quietly():
 
 
 def test_a_termination_unwinds_and_leaves_no_temporary_file(tmp_path, monkeypatch, capsys):
-    """A SIGTERM (a scheduler cancelling the job) while a command writes: one line, exit 130,
+    """A SIGTERM (a scheduler cancelling the job) while a command writes: one line, exit 143,
     the atomic writer's unfinished temporary file removed."""
     import os
     import signal
@@ -185,7 +185,20 @@ def test_a_termination_unwinds_and_leaves_no_temporary_file(tmp_path, monkeypatc
 
     monkeypatch.setattr(cli, "cmd_plan", writing)
     before = signal.getsignal(signal.SIGTERM)
-    assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20"]) == 130
-    assert capsys.readouterr().err == "pierpath: interrupted\n"
+    assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20"]) == 143
+    assert capsys.readouterr().err == "pierpath: terminated\n"
     assert list(tmp_path.iterdir()) == []
     assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_main_runs_in_a_worker_thread_without_touching_signals(capsys):
+    """Signals reach only the main thread: main() called from another thread (a notebook's
+    executor) runs the command instead of failing on signal.signal (reviewer)."""
+    import threading
+
+    out = {}
+    worker = threading.Thread(target=lambda: out.setdefault("code", main(
+        ["plan", MAP20, "--start", "1,1", "--goal", "20,20", "--algorithm", "exact"])))
+    worker.start()
+    worker.join()
+    assert out["code"] == 0 and "29.80 m" in capsys.readouterr().out

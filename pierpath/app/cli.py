@@ -12,6 +12,7 @@ A mistake in the input ends with one line on stderr and exit status 1; nothing i
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import logging
 import math
@@ -20,6 +21,7 @@ import re
 import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -390,13 +392,13 @@ def _check_same_grid(planned, gridmap, args) -> bool:
     same = (list(planned.get("shape", [])) == here["shape"]
             and math.isclose(float(planned.get("cell_size_m", math.nan)), here["cell_size_m"])
             and len(planned.get("origin_m", [])) == len(here["origin_m"])
-            and all(math.isclose(float(a), b, abs_tol=1e-9 * here["cell_size_m"])
+            and all(math.isclose(float(a), b, abs_tol=1e-6 * here["cell_size_m"])
                     for a, b in zip(planned.get("origin_m", []), here["origin_m"], strict=False)))
     if not same:
         def text(grid):
-            origin = ", ".join(f"{float(o):.6g}" for o in grid.get("origin_m", []))
+            origin = ", ".join(f"{float(o):.12g}" for o in grid.get("origin_m", []))
             return (f"{'×'.join(map(str, grid.get('shape', [])))} cells of "
-                    f"{float(grid.get('cell_size_m', math.nan)):.6g} m from origin ({origin})")
+                    f"{float(grid.get('cell_size_m', math.nan)):.12g} m from origin ({origin})")
         raise UserError(f"{args.plan}: planned on {text(planned)}, but {args.map} has "
                         f"{text(here)}; fly it over a map of the same grid (`pierpath gridmap` "
                         f"with the same window and n)")
@@ -738,8 +740,9 @@ def main(argv=None) -> int:
                         format="pierpath: %(message)s")
     quiet_vtk()
     # a SIGTERM (a scheduler cancelling the job) unwinds as Ctrl-C does, so that the atomic
-    # writers remove their unfinished temporary files
-    previous = signal.signal(signal.SIGTERM, _interrupt)
+    # writers remove their unfinished temporary files (signals reach only the main thread)
+    main_thread = threading.current_thread() is threading.main_thread()
+    previous = signal.signal(signal.SIGTERM, _terminate) if main_thread else None
     try:
         return args.func(args)
     except UserError as error:
@@ -748,17 +751,25 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("pierpath: interrupted\n")
         return 130
+    except Terminated:
+        sys.stderr.write("pierpath: terminated\n")
+        return 143
     except BrokenPipeError:
-        # the reader (e.g. `| head`) stopped reading: quietly, as other command-line tools
-        devnull = os.open(os.devnull, os.O_WRONLY)
-        os.dup2(devnull, sys.stdout.fileno())
+        # the reader of stdout (e.g. `| head`) stopped reading: quietly, as other tools do
+        with contextlib.suppress(OSError, ValueError, AttributeError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        if previous is not None:
+            signal.signal(signal.SIGTERM, previous)
 
 
-def _interrupt(signum, frame):
-    raise KeyboardInterrupt
+class Terminated(BaseException):
+    """A SIGTERM, raised where the command is, so that its `finally` blocks run."""
+
+
+def _terminate(signum, frame):
+    raise Terminated
 
 
 if __name__ == "__main__":
