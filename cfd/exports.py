@@ -570,8 +570,8 @@ def _one_cell_thick_planes(points: np.ndarray, vel: np.ndarray) -> tuple[float, 
     xy = [points[k][o, :2] for k, o in zip(on, order, strict=True)]
     uv = [vel[k][o] for k, o in zip(on, order, strict=True)]
     scale = max(float(np.abs(vel).max()), 1e-300)
-    if not np.array_equal(xy[0], xy[1]) or np.abs(vel[:, 2]).max() > 1e-9 * scale \
-            or not np.allclose(uv[0], uv[1], rtol=1e-6, atol=1e-9 * scale):
+    if not np.array_equal(xy[0], xy[1]) or np.abs(vel[:, 2]).max() > 1e-6 * scale \
+            or not np.allclose(uv[0], uv[1], rtol=1e-6, atol=1e-6 * scale):
         return None
     return float(levels[0]), float(levels[1])
 
