@@ -3,8 +3,6 @@
 from __future__ import annotations
 
 import shutil
-import signal
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -15,6 +13,7 @@ from hypothesis import strategies as st
 from cfd.artifact import read_flow, write_flow
 from cfd.exports import FORMATS, detect_format, read_export
 from pierpath.ground.errors import UserError
+from tests.limits import time_limit
 
 DATA = Path(__file__).parent / "data"
 
@@ -523,19 +522,6 @@ def foam_case(tmp_path):
     case = tmp_path / "case"
     shutil.copytree(DATA / "openfoam_case", case)
     return case
-
-
-@contextmanager
-def time_limit(seconds):
-    def timeout(signum, frame):
-        raise TimeoutError(f"took more than {seconds} s")
-    old = signal.signal(signal.SIGALRM, timeout)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
 
 
 @pytest.mark.parametrize("where", ["2/U", "constant/polyMesh/points"])

@@ -13,9 +13,7 @@ import io
 import os
 import re
 import shutil
-import signal
 import warnings
-from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -28,6 +26,7 @@ from cfd.artifact import FlowField
 from cfd.exports import FORMATS, read_export
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import GridMap, load_gridmap, parse_text_map
+from tests.limits import time_limit
 
 ROOT = Path(__file__).parent.parent
 DATA = Path(__file__).parent / "data"
@@ -135,26 +134,13 @@ def mangled(draw, data: bytes) -> bytes:
 
 # ----------------------------------------------------------------------------- the property
 
-@contextmanager
-def _time_limit(seconds):
-    def timeout(signum, frame):
-        raise TimeoutError(f"reader call took more than {seconds} s")
-    old = signal.signal(signal.SIGALRM, timeout)
-    signal.alarm(seconds)
-    try:
-        yield
-    finally:
-        signal.alarm(0)
-        signal.signal(signal.SIGALRM, old)
-
-
 def clean(call, name: str):
     """The result of `call()`, or None after a one-line UserError that names `name`.
 
     Any other exception propagates (the test fails); so do RuntimeWarnings (overflow, invalid
     value, complex cast), turned into errors here.
     """
-    with warnings.catch_warnings(), _time_limit(CALL_SECONDS):
+    with warnings.catch_warnings(), time_limit(CALL_SECONDS, "reader call"):
         warnings.simplefilter("error", RuntimeWarning)
         try:
             return call()
