@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from cfd.artifact import FlowField
-from cfd.openfoam.results import read_foam_case
+from cfd.openfoam.results import has_file, read_foam_case
 from cfd.vtkprobe import probe_vtk
 from pierpath.ground.errors import UserError
 from pierpath.ground.files import why_missing
@@ -949,7 +949,7 @@ def _decomposed(case: Path, time: float | None = None) -> bool:
     if time == 0 and processors:
         # potentialFoam in parallel writes its solution into processor*/0/, leaving the case
         # folder's 0/ the initial field
-        return any((processors[0] / "0" / name).is_file() for name in ("U", "U.gz"))
+        return has_file(processors[0] / "0" / "U")
     split = _times(processors[0]) if processors else []
     root = _times(case)
     if not split or not root:

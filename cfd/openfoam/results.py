@@ -92,7 +92,7 @@ def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
         times = [t for t in reader.time_values if t > 0 or zero]
         if not times:
             hint = ("; only 0/ holds U: pass --time 0 if that is the solution (potentialFoam "
-                    "writes there)" if field == "U" and _has_file(mesh_root / "0" / "U") else "")
+                    "writes there)" if field == "U" and has_file(mesh_root / "0" / "U") else "")
             raise UserError(f"{case_dir}: OpenFOAM case has no results (no time after 0){hint}")
         t = times[-1] if time_value is None else float(time_value)
         if time_value is not None and not np.isclose(times, t).any():
@@ -134,14 +134,14 @@ def read_foam_case(case_dir, field: str = "U", time_value: float | None = None,
     return points, vel, mesh, 2 if two_d else 3, t
 
 
-def _has_file(path: Path) -> bool:
+def has_file(path: Path) -> bool:
     """True if `path` or its compressed `path.gz` (``writeCompression on``) is a file."""
     return path.is_file() or path.with_name(path.name + ".gz").is_file()
 
 
 def has_mesh(case_dir: Path) -> bool:
     """True if the case has a polyMesh (its owner file, gzipped or not)."""
-    return _has_file(Path(case_dir) / "constant" / "polyMesh" / "owner")
+    return has_file(Path(case_dir) / "constant" / "polyMesh" / "owner")
 
 
 def _has_empty_patch(case_dir: Path) -> bool:
