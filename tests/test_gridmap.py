@@ -110,3 +110,11 @@ def test_a_flow_field_given_as_a_map_says_how_to_make_one(tmp_path, name, text):
     path.write_text(text)
     with pytest.raises(UserError, match=r"not a grid map; make one with `pierpath gridmap"):
         load_gridmap(path)
+
+
+def test_a_mesh_given_as_a_map_says_to_compute_its_flow_first(tmp_path):
+    path = tmp_path / "m.msh"
+    path.write_bytes(b"$MeshFormat\n4.1 1 8\n")
+    with pytest.raises(UserError, match=r"m\.msh: a mesh, not a grid map; compute its flow "
+                                        r"with `pierpath flow --mesh"):
+        load_gridmap(path)

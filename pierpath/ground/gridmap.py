@@ -294,8 +294,8 @@ def parse_text_map(text: str, source: str = "<map>") -> GridMap:
 _SEPARATED = re.compile(r"[\s,]")
 
 
-#: suffixes of flow fields (`pierpath flow`, VTK, a CFD export's text), never of a grid map
-FLOW_FIELD_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vti", ".vtm", ".pvd", ".foam", ".msh")
+#: suffixes of flow fields (`pierpath flow`, VTK, an OpenFOAM case), never of a grid map
+FLOW_FIELD_SUFFIXES = (".vtu", ".vtk", ".vtp", ".vti", ".vtm", ".pvd", ".foam")
 
 
 def load_gridmap(path) -> GridMap:
@@ -310,6 +310,9 @@ def load_gridmap(path) -> GridMap:
     if suffix in FLOW_FIELD_SUFFIXES:
         raise UserError(f"{path}: a flow field ({suffix}), not a grid map; make one with "
                         f"`pierpath gridmap {path} --window X0,Y0,X1,Y1 --n N -o MAP.npz`")
+    if suffix == ".msh":
+        raise UserError(f"{path}: a mesh, not a grid map; compute its flow with `pierpath flow "
+                        f"--mesh {path} -o FLOW.vtu`, then make a map with `pierpath gridmap`")
     try:
         if suffix == ".npz":
             return _load_npz(path)
