@@ -93,7 +93,7 @@ scenarios:
     start: [29, 16, 5]
     goal: [2, 15, 5]
 
-# The CFD cross-check (`snakemake -c2 crosscheck`, needs OpenFOAM): builtin solver against
+# The steady CFD cross-check (`snakemake -c2 crosscheck_steady`, needs OpenFOAM): builtin solver against
 # simpleFoam k-omega SST on the same mesh size, compared on each scenario's planning grid.
 crosscheck:
   scenarios: [pier2_upstream, piers4]

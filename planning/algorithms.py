@@ -6,11 +6,12 @@
 - ``improved-ga``: the improved GA of the paper's reference [31]: the same operators with the
   smoothness factor added to the fitness (E = ω1·D + ω2·S, Eqs. 5-7).
 - ``gam``: Algorithm 1: E = ω1·D + ω2·S, migration (Eqs. 4, 8), roulette selection (Eq. 9),
-  segmented crossover (Eq. 10), adaptive mutation (Eq. 11: the top ``elite_fraction`` = 1/5
-  exempt, the others at Pm·(1 + rank share), doubled when the population has converged), loop
-  removal (inside every operator, `planning.operators`); with ``problem.vmax`` set (and a map
-  with flow) also the flow rule of section 3.2 (Algorithm 2): a penalty
-  ``params.flow_penalty`` per infeasible segment in the cost and a replanning step.
+  segmented crossover (Eq. 10), mutation (Eq. 11: the top ``elite_fraction`` = 1/5 exempt,
+  the others at Pm; ``adaptive_mutation``: our rank-scaled rate, doubled when the population
+  has converged, `planning.operators.mutate_adaptive`), loop removal (inside every operator,
+  `planning.operators`); with ``problem.vmax`` set (and a map with flow) also the flow rule
+  of section 3.2 (Algorithm 2): a penalty ``params.flow_penalty`` per infeasible segment in
+  the cost and a replanning step.
 
 All three keep the best path out of the operators (elitism, `planning.evolution.evolve`).
 The conventional and improved GA are flow-blind, as in the paper. `RunResult.fitness` is E of
