@@ -2,6 +2,7 @@
 application above `cfd` and `planning`, which never import each other, above the ground.
 Imports inside functions count too."""
 
+import re
 import shutil
 import subprocess
 import sys
@@ -40,3 +41,18 @@ def test_ruff_is_clean_under_the_project_rules():
     proc = subprocess.run([exe, "check", "--output-format", "concise", str(ROOT)], cwd=ROOT,
                           capture_output=True, text=True, check=False)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-1000:]
+
+
+def test_every_job_rule_declares_threads_and_resources():
+    """README: every rule that runs a job declares ``threads`` and ``resources`` (``mem_mb``,
+    ``runtime``), so a cluster profile or ``--resources`` can schedule it."""
+    missing = []
+    for path in [ROOT / "Snakefile", *sorted((ROOT / "workflow" / "rules").glob("*.smk"))]:
+        for block in re.split(r"^(?=rule \w+:)", path.read_text(), flags=re.M)[1:]:
+            name = block.split(":", 1)[0].removeprefix("rule ")
+            if not re.search(r"^    (script|shell|run):", block, flags=re.M):
+                continue                                   # a target: no job of its own
+            for key in ("threads:", "resources:", "mem_mb=", "runtime="):
+                if key not in block:
+                    missing.append(f"{path.name}:{name} has no {key}")
+    assert not missing, missing

@@ -96,6 +96,10 @@ rule references_report:
         "results/references/report.md",
     params:
         stage="references_report",
+    threads: 1
+    resources:
+        mem_mb=500,
+        runtime=5,
     script:
         "../scripts/run_reference.py"
 
