@@ -81,6 +81,7 @@ CLAIMS = (
     SuccessClaim("Section 4.1.1 / Table 4", "pier2_upstream", "improved-ga", False),
     SuccessClaim("Section 4.1.1 / Table 4", "pier2_upstream", "gam", True),
     SuccessClaim("Section 4.1.2 / Table 5", "piers4", "ga+ga", False),
+    SuccessClaim("Section 4.1.2 / Table 5", "piers4", "ga+improved-ga", False),
     SuccessClaim("Section 4.1.2 / Table 5", "piers4", "tsp-gam+gam", True),
     SuccessClaim("Section 4.2 / Table 6(b)", "pier3d_upstream", "ga", False),
     SuccessClaim("Section 4.2 / Table 6(b)", "pier3d_upstream", "improved-ga", False),

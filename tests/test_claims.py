@@ -38,3 +38,12 @@ def test_success_share_has_a_wilson_interval():
                                                                   "trials": 10}}}})
     assert result["ours"] == "success in 1 of 10 trials under the paper's rule"
     assert result["supported"] == "partly"
+
+
+def test_table_5s_failure_claim_covers_both_baseline_tours():
+    """The paper: "for the algorithms GA+GA and GA+improved GA [31], infeasible segments
+    occur" (section 4.1.2): one success claim each."""
+    failing = {c.planner for c in claims.CLAIMS
+               if isinstance(c, claims.SuccessClaim) and c.scenario == "piers4"
+               and not c.succeeds}
+    assert failing == {"ga+ga", "ga+improved-ga"}

@@ -195,6 +195,8 @@ def test_report_md_has_table_parts_and_says_the_travel_time_plainly(tmp_path):
             "range 100–103 s), 1.3× the exact fastest; the exact min E path takes 900 s "
             "(11.2×)") in text
     assert "| noise |" in text
+    assert text.splitlines()[0].endswith("checked against our run")
+    assert "*partly* when some do" in text      # every verdict word the table uses is defined
 
 
 def _band_exact_and_gam_runs():
@@ -336,3 +338,22 @@ def test_a_tours_e_gap_counts_the_legs_on_both_sides():
     summary = report.summarize(runs, {"exact-fitness": best, "exact": registry.plan(
         "exact", gm, task)}, w)
     assert summary["fitness_gap_pct"] >= 0
+
+
+def test_the_tour_travel_time_says_its_mean_spans_every_order_flown():
+    """A tour's mean travel time is over every trial, whichever order it flew: the sentence
+    says how many flew the modal order instead of calling the mean that order's."""
+    from pierpath.app import reports
+
+    summary = {"exact": {"exact-time": {"travel_time_s": 72.0, "length_m": 63.53,
+                                        "order": [0, 3, 1, 2]}},
+               "ours": {"tsp-gam+gam": {
+                   "spread": {"travel_time_s": {"mean": 250.0, "n": 10, "of": 10,
+                                                "min": 83.4, "max": 340.0}},
+                   "travel_time_ratio": 3.47, "traversal_order": "P1P2P3P4",
+                   "text": {"traversal_order": "P1P2P3P4 (9 of 10)"}}}}
+    text = "\n".join(reports.proxy_section({"piers4": summary}, report,
+                                           {"piers4": "Table 5"}))
+    assert ("TSP-GAM+GAM's tours (order P1P2P3P4, 9 of 10) take 250 s (mean of 10 flyable "
+            "trials of 10, range 83.4–340 s), 3.5× the exact fastest") in text
+    assert "order P1P4P2P3" in text
