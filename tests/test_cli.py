@@ -148,6 +148,64 @@ def test_bad_numbers_are_one_line(args, message):
     assert message in proc.stderr and "Traceback" not in proc.stderr
 
 
+@pytest.mark.parametrize("args, message", [
+    (["--threshold", "0"], "argument --threshold: an angle in (0, 180] degrees, got '0'"),
+    (["--population", "0"], "argument --population: a whole number >= 2, got '0'"),
+    (["--iterations", "-1"], "argument --iterations: a whole number >= 0"),
+    (["--pm", "1.5"], "argument --pm: a probability in [0, 1]"),
+    (["--bogus"], "unrecognized arguments: --bogus (see pierpath plan --help)"),
+])
+def test_option_mistakes_name_the_option_and_its_help(args, message, capsys):
+    assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20", *args]) == 1
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
+
+
+def _not_files(tmp_path):
+    """A folder, a device and a FIFO, each where a file is wanted."""
+    import os
+
+    folder = tmp_path / "folder.txt"
+    folder.mkdir()
+    fifo = tmp_path / "pipe.json"
+    os.mkfifo(fifo)
+    return {"folder": (folder, "is a folder"), "device": (Path("/dev/null"), "is a device"),
+            "fifo": (fifo, "is a FIFO (named pipe)")}
+
+
+@pytest.mark.parametrize("kind", ["folder", "device", "fifo"])
+def test_a_map_or_plan_that_is_no_file_is_one_line_at_once(kind, tmp_path, capsys):
+    from tests.limits import time_limit
+
+    path, message = _not_files(tmp_path)[kind]
+    with time_limit(20, "reading a FIFO"):
+        assert main(["plan", str(path), "--start", "1,1", "--goal", "2,2"]) == 1
+        err = capsys.readouterr().err
+        assert f"{path}: {message}, not a map file" in err and err.count("\n") == 1
+        assert main(["fly", str(path), MAP20, "--vmax", "1"]) == 1
+        err = capsys.readouterr().err
+        assert f"{path}: {message}, not a plan file" in err and err.count("\n") == 1
+    assert main(["fly", str(tmp_path / "absent.json"), MAP20, "--vmax", "1"]) == 1
+    assert "absent.json: no such plan file" in capsys.readouterr().err
+
+
+def test_fly_over_a_map_without_current_says_what_to_give(tmp_path, capsys):
+    plan = tmp_path / "plan.json"
+    assert main(["plan", MAP20, "--start", "1,1", "--goal", "20,20", "--algorithm", "exact",
+                 "--json"]) == 0
+    plan.write_text(capsys.readouterr().out)
+    assert main(["fly", str(plan), MAP20, "--vmax", "1.3"]) == 1
+    err = capsys.readouterr().err
+    assert "has no current (u, v) to fly through" in err and "plan without" not in err
+
+
+def test_mesh_has_no_inlet_option():
+    """A mesh carries no inlet speed (the flow's --inlet sets it), so `mesh` offers none."""
+    proc = run_cli("mesh", "--help")
+    assert proc.returncode == 0 and "--inlet" not in proc.stdout
+    assert "--inlet" in run_cli("flow", "--help").stdout
+
+
 def test_layers_need_a_height(tmp_path, capsys):
     assert main(["mesh", "--layout", "tandem", "--layers", "3", "-o",
                  str(tmp_path / "m.msh")]) == 1

@@ -41,6 +41,16 @@ class _Parser(argparse.ArgumentParser):
     def error(self, message):
         self.exit(1, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
 
+    def parse_args(self, args=None, namespace=None):
+        """argparse's, but an unrecognized argument points to the help of its subcommand."""
+        args, extras = self.parse_known_args(args, namespace)
+        if extras:
+            command = getattr(args, "command", None)
+            where = f"{self.prog} {command}" if command else self.prog
+            self.exit(1, f"{self.prog}: error: unrecognized arguments: {' '.join(extras)} "
+                         f"(see {where} --help)\n")
+        return args
+
 
 #: A value that starts like a negative number (``-1,1``, ``-.5``, ``-inf``): argparse would
 #: read it as an option; `_join_negative_values` glues it to the option before it.
@@ -93,6 +103,41 @@ def _positive(text: str) -> float:
     if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}")
     return value
+
+
+def _degrees(text: str) -> float:
+    """The flow rule's angle threshold: degrees in (0, 180]."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected degrees, got {text!r}") from None
+    if not 0 < value <= 180:
+        raise argparse.ArgumentTypeError(f"an angle in (0, 180] degrees, got {text!r}")
+    return value
+
+
+def _probability(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not 0 <= value <= 1:
+        raise argparse.ArgumentTypeError(f"a probability in [0, 1], got {text!r}")
+    return value
+
+
+def _count(minimum: int):
+    """A whole number ≥ `minimum` (argparse type)."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"a whole number >= {minimum}, got {text!r}") \
+                from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"a whole number >= {minimum}, got {text!r}")
+        return value
+    return parse
 
 
 #: The largest inlet speed, the schema's `flow.inlet_speed` maximum (beyond it the solver
@@ -173,7 +218,8 @@ def _window(text: str):
     return _floats(text, (4, 6), "--window (X0,Y0,X1,Y1, or X0,Y0,Z0,X1,Y1,Z1 in 3D, metres)")
 
 
-def _add_domain_options(p: argparse.ArgumentParser) -> None:
+def _add_domain_options(p: argparse.ArgumentParser, inlet: bool = True) -> None:
+    """The pier domain's options; `inlet`: also --inlet (the flow's, not the mesh's)."""
     g = p.add_argument_group("pier domain (metres; origin at the inlet's lower corner, "
                              "inflow along +x)")
     g.add_argument("--layout", choices=("single", "tandem", "four"),
@@ -183,8 +229,9 @@ def _add_domain_options(p: argparse.ArgumentParser) -> None:
                    help="channel size; a HEIGHT makes the domain 3D")
     g.add_argument("--pier", type=_pier, action="append", metavar="X,Y,D",
                    help="a pier centre and diameter (repeat for several piers)")
-    g.add_argument("--inlet", type=_inlet, default=FLOW_DEFAULTS["inlet_speed"], metavar="U",
-                   help="inlet speed in m/s (default %(default)s, the paper's)")
+    if inlet:
+        g.add_argument("--inlet", type=_inlet, default=FLOW_DEFAULTS["inlet_speed"],
+                       metavar="U", help="inlet speed in m/s (default %(default)s, the paper's)")
     g.add_argument("--height", type=_positive, metavar="Z",
                    help="domain height in metres with --layout (3D; the paper's is 5D = 10 m)")
     g.add_argument("--mesh-size", type=_positive, default=FLOW_DEFAULTS["mesh_size"], metavar="H",
@@ -196,10 +243,12 @@ def _add_domain_options(p: argparse.ArgumentParser) -> None:
 def _domain_from(args):
     from cfd import geometry
 
+    # a mesh has no inlet speed (`pierpath mesh` has no --inlet): the domain's default then
+    inlet = getattr(args, "inlet", FLOW_DEFAULTS["inlet_speed"])
     if args.layout:
         if args.domain or args.pier:
             raise UserError("give either --layout or --domain with --pier, not both")
-        return geometry.LAYOUTS[args.layout](inlet_speed=args.inlet, height=args.height)
+        return geometry.LAYOUTS[args.layout](inlet_speed=inlet, height=args.height)
     if not args.domain or not args.pier:
         raise UserError("the pier domain needs --domain LENGTH,WIDTH[,HEIGHT] and at least one "
                         "--pier X,Y,D (or --layout single|tandem|four)")
@@ -208,7 +257,7 @@ def _domain_from(args):
                         f"{args.height:g} m: give it once")
     height = args.domain[2] if len(args.domain) == 3 else args.height
     return geometry.custom_piers(args.domain[0], args.domain[1], args.pier,
-                                 inlet_speed=args.inlet, height=height)
+                                 inlet_speed=inlet, height=height)
 
 
 def cmd_mesh(args) -> int:
@@ -406,10 +455,14 @@ def _check_same_grid(planned, gridmap, args) -> bool:
 
 
 def cmd_fly(args) -> int:
+    from pierpath.ground.files import not_a_file
     from pierpath.ground.gridmap import load_gridmap
     from planning.checks import check_task
     from planning.flight import check_path_on, fly
 
+    problem = not_a_file(args.plan, "plan file")
+    if problem:
+        raise UserError(f"{args.plan}: {problem} (a record of `pierpath plan --json`)")
     try:
         record = json.loads(args.plan.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError) as error:
@@ -422,6 +475,9 @@ def cmd_fly(args) -> int:
         raise UserError(f"{args.plan}: no 'path' to fly (a record of `pierpath plan --json` "
                         f"whose planner found a path)")
     gridmap = load_gridmap(args.map)
+    if not gridmap.has_flow:
+        raise UserError(f"{args.map}: has no current (u, v) to fly through; give a grid map "
+                        f"made from a flow field by `pierpath gridmap`")
     check_task(args.vmax, None, args.threshold, flow_map=gridmap, name="--vmax",
                where=f"{args.map}: ")
     known_grid = _check_same_grid(record.get("grid"), gridmap, args)
@@ -539,7 +595,7 @@ def build_parser() -> argparse.ArgumentParser:
                        description="Mesh a pier domain with gmsh: triangles refined near the "
                                    "piers (prisms in 3D), named boundaries inlet, outlet, "
                                    "sides, piers.")
-    _add_domain_options(p)
+    _add_domain_options(p, inlet=False)
     p.add_argument("--layers", type=int, metavar="K", help="layers over the height (3D)")
     _add_max_cells(p)
     p.add_argument("-o", "--output", type=pathlib.Path, required=True, metavar="MESH.msh",
@@ -562,7 +618,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--turbulence", choices=("kOmegaSST", "kOmega"),
                    default=FLOW_DEFAULTS["turbulence"],
                    help="openfoam: turbulence model (default %(default)s)")
-    p.add_argument("--iterations", type=int, default=FLOW_DEFAULTS["iterations"],
+    p.add_argument("--iterations", type=_count(1), default=FLOW_DEFAULTS["iterations"],
                    help="openfoam: SIMPLE iterations (default %(default)s)")
     p.add_argument("--average-last", type=int, default=FLOW_DEFAULTS["average_last"], metavar="N",
                    help="openfoam: average the last N iterations when the residuals plateau "
@@ -643,7 +699,7 @@ def build_parser() -> argparse.ArgumentParser:
                         "the paper's Algorithm 2 (angle ≥ threshold and current ≥ vmax), which "
                         "lets through currents faster than the vehicle across a move; the "
                         "workflow reproduces the paper with it (default %(default)s)")
-    p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
+    p.add_argument("--threshold", type=_degrees, default=SCENARIO_DEFAULTS["threshold_deg"],
                    metavar="DEG",
                    help="the paper's rule: angle between move and current, degrees in "
                         "(0, 180] (default %(default)s)")
@@ -653,13 +709,13 @@ def build_parser() -> argparse.ArgumentParser:
                         "corner-cut = any move between free cells (the paper's grid); "
                         "no-corner-cut = every cell of the move's box free "
                         "(default %(default)s)")
-    p.add_argument("--population", type=int, default=GA_DEFAULTS["population"],
+    p.add_argument("--population", type=_count(2), default=GA_DEFAULTS["population"],
                    help="GA population (default %(default)s)")
-    p.add_argument("--iterations", type=int, default=GA_DEFAULTS["iterations"],
+    p.add_argument("--iterations", type=_count(0), default=GA_DEFAULTS["iterations"],
                    help="GA iterations (default %(default)s)")
-    p.add_argument("--pc", type=float, default=GA_DEFAULTS["pc"],
+    p.add_argument("--pc", type=_probability, default=GA_DEFAULTS["pc"],
                    help="crossover probability (default %(default)s)")
-    p.add_argument("--pm", type=float, default=GA_DEFAULTS["pm"],
+    p.add_argument("--pm", type=_probability, default=GA_DEFAULTS["pm"],
                    help="mutation probability (default %(default)s)")
     weights = SCENARIO_DEFAULTS["weights"]
     p.add_argument("--w-length", type=float, default=weights["length"],
@@ -685,7 +741,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="grid map with a current (.npz or .csv from `pierpath gridmap`)")
     p.add_argument("--vmax", type=float, required=True, metavar="V",
                    help="vehicle speed through the water, m/s")
-    p.add_argument("--threshold", type=float, default=SCENARIO_DEFAULTS["threshold_deg"],
+    p.add_argument("--threshold", type=_degrees, default=SCENARIO_DEFAULTS["threshold_deg"],
                    metavar="DEG", help="the paper's rule's angle, degrees (default %(default)s)")
     p.add_argument("--clearance", choices=CLEARANCES, default=None,
                    help="the rule for diagonal moves near this map's obstacles: no-squeeze, "

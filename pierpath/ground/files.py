@@ -1,5 +1,5 @@
 """Writing outputs so that a failure never leaves a half-written file behind, and saying why an
-input path does not exist."""
+input path does not exist or is not a file."""
 
 from __future__ import annotations
 
@@ -78,3 +78,26 @@ def why_missing(path: str | os.PathLike) -> str:
         if exc.errno == errno.ELOOP:
             return "a loop of symbolic links"
     return f"a symbolic link to {os.readlink(path)}, which does not exist"
+
+
+def not_a_file(path: str | os.PathLike, what: str = "file") -> str | None:
+    """Why `path` cannot be read as a regular `what` file (None when it can): missing
+    (`why_missing`), a folder, or a FIFO, device or socket (a reader would hang on one or
+    never end)."""
+    import stat
+
+    path = Path(path)
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        return f"no such {what}" if not path.is_symlink() else why_missing(path)
+    except OSError as exc:
+        return f"cannot read ({exc.strerror})"
+    if stat.S_ISREG(mode):
+        return None
+    if stat.S_ISDIR(mode):
+        return f"is a folder, not a {what}"
+    kind = ("a FIFO (named pipe)" if stat.S_ISFIFO(mode) else
+            "a device" if stat.S_ISCHR(mode) or stat.S_ISBLK(mode) else
+            "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+    return f"is {kind}, not a {what}"

@@ -29,7 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from pierpath.ground.errors import UserError
-from pierpath.ground.files import atomic_path, write_text_atomic
+from pierpath.ground.files import atomic_path, not_a_file, write_text_atomic
 
 FORMAT_VERSION = 1
 FREE_CHARS = {".", "0"}
@@ -304,8 +304,9 @@ def load_gridmap(path) -> GridMap:
     Every error message starts with the file's path.
     """
     path = Path(path)
-    if not path.is_file():
-        raise UserError(f"{path}: no such map file")
+    problem = not_a_file(path, "map file")
+    if problem:
+        raise UserError(f"{path}: {problem}")
     suffix = path.suffix.lower()
     if suffix in FLOW_FIELD_SUFFIXES:
         raise UserError(f"{path}: a flow field ({suffix}), not a grid map; make one with "
