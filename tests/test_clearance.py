@@ -206,6 +206,17 @@ def test_physics_flyable_paths_have_the_independent_travel_time(case, name):
     try:
         record = registry.plan(name, g, task, TINY, lambda *tag: np.random.default_rng(seed))
     except UserError:
+        # a refusal must be right: no flyable path exists, so the exact fastest planner
+        # refuses too, and a path gam-physics still finds cannot be flown (independent time)
+        with pytest.raises(UserError):
+            registry.plan("exact-time", g, task)
+        try:
+            other = registry.plan("gam-physics", g, task, TINY,
+                                  lambda *tag: np.random.default_rng(seed))
+        except UserError:                # not even reachable on the grid
+            return
+        if other["path"] is not None:
+            assert not math.isfinite(reference_time(g.velocity, np.array(other["path"]), vmax))
         return
     json.dumps(record)
     if record["path"] is None:

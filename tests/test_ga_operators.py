@@ -333,13 +333,18 @@ def test_random_initialization_gives_valid_paths_and_the_baselines_keep_loops():
     assert any(len(np.unique(p)) < len(p) for p in raw)    # random waypoints wander back
 
 
-def test_initialization_without_fallback_is_valid_and_may_be_short():
-    problem = random_problem(4, (12, 12), 0.25)
-    params = GAParams(population=20, init_fallback=False)
-    paths = op.initialize_paths(problem.tables, params, np.random.default_rng(0))
-    if problem.goal_reachable:
-        assert len(paths) <= 20
+def test_initialization_without_fallback_is_valid_and_short_where_the_fallback_fills_it():
+    """grid20 has a wall that Eq. 3's midpoints cannot pass from the left half of its last
+    rows (config/README.md, `init_fallback`): redrawing alone gives fewer than N valid
+    paths, the graph fallback all N."""
+    from pierpath.ground.gridmap import load_gridmap
+
+    problem = PathProblem(load_gridmap("config/maps/grid20.txt"), (1, 1), (20, 20))
+    for fallback in (False, True):
+        params = GAParams(population=20, init_fallback=fallback)
+        paths = op.initialize_paths(problem.tables, params, np.random.default_rng(0))
         assert_valid(paths, problem)
+        assert (len(paths) == 20) == fallback and len(paths) > 0
 
 
 @pytest.mark.parametrize("fallback", [True, False])

@@ -86,16 +86,15 @@ def test_plan_text_says_why_a_path_is_not_feasible(capsys):
 
 
 # --- outputs that cannot be written, before any work -------------------------------------------
-@pytest.mark.parametrize("output", ["DIR", "/proc/pierpath.vtu", "RO/f.vtu"])
+@pytest.mark.parametrize("output", ["DIR", "/proc/pierpath.vtu", "FILE/f.vtu"])
 def test_flow_output_checked_before_the_solve(tmp_path, output):
-    (tmp_path / "ro").mkdir()
-    os.chmod(tmp_path / "ro", 0o500)
-    target = {"DIR": tmp_path, "RO/f.vtu": tmp_path / "ro" / "f.vtu"}.get(output, output)
+    """An output that is a folder, in a file system that takes no files, or under a regular
+    file (no folder can be made there, even by root) is refused before the solve."""
+    (tmp_path / "plain").write_text("not a folder")
+    target = {"FILE/f.vtu": tmp_path / "plain" / "f.vtu"}.get(output, output)
     if output == "DIR":
         target = tmp_path / "d.vtu"
         target.mkdir()
-    if output == "RO/f.vtu" and os.access(tmp_path / "ro", os.W_OK) and os.geteuid() == 0:
-        pytest.skip("root writes into a read-only folder")
     proc = run_cli("flow", "--layout", "single", "--mesh-size", "100", "-o", target, timeout=30)
     one_line_error(proc, str(target))
 

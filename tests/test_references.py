@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from cfd.openfoam.urans import PERIODS
@@ -109,7 +109,6 @@ def test_mirror_average_is_symmetric_and_idempotent(seed):
 
 
 def test_fly_on_the_planning_grid_itself_is_the_optimum():
-    _, _, _ = read_reference(REFS, "tandem_3d")
     grids, _, _ = read_reference(REFS, "tandem_3d", symmetrize=True)
     g = grids["m5"]
     r = fly_on_reference(g, g, LAYOUTS["tandem_3d"].vmax)
@@ -117,14 +116,20 @@ def test_fly_on_the_planning_grid_itself_is_the_optimum():
     assert abs(r["mean_time_ratio"] - 1.0) < 1e-12
 
 
-@given(st.floats(0.0, 1.0))
+@given(st.floats(0.0, 0.5))
+@example(1.0)
 @settings(max_examples=8, deadline=None)
 def test_a_path_planned_elsewhere_is_never_faster_than_the_references_optimum(scale):
+    """Paths planned on a weakened copy of the reference's current (scale ≤ 0.5, where some
+    of them can still be flown on it; from about 0.8 to 0.95 none can) and on the reference
+    itself never beat its optimum."""
     grids, _, _ = read_reference(REFS, "tandem_3d", symmetrize=True)
     ref = grids["m5"]
     plan = _grid(ref.u * scale, ref.v * scale, ref.obstacle)
     r = fly_on_reference(plan, ref, LAYOUTS["tandem_3d"].vmax)
-    assert all(p["ratio"] >= 1.0 - 1e-9 for p in r["pairs"] if p["ratio"] is not None)
+    ratios = [p["ratio"] for p in r["pairs"] if p["ratio"] is not None]
+    assert ratios, "no planned path could be flown on the reference: nothing compared"
+    assert all(ratio >= 1.0 - 1e-9 for ratio in ratios)
 
 
 def test_planning_grids_of_a_uniform_flow_have_no_strong_cell():
@@ -170,8 +175,7 @@ def test_a_reference_of_the_fixed_setup_has_its_full_provenance(name):
     upstream turbulence, the force normalisation and `PERIODS` whole periods of the
     shedding."""
     _, _, prov = read_reference(REFS, name)
-    if not _fixed_setup(prov):
-        pytest.skip(f"{name}: still the legacy set-up (see data/references/README.md)")
+    assert _fixed_setup(prov), f"{name}: still the legacy set-up (data/references/README.md)"
     setup = prov["setup"]
     assert setup["decay_control"] and 1 <= setup["viscosity_ratio"] <= 100
     # the pier sees the inlet's turbulence (decay control), not a decayed one
@@ -193,8 +197,7 @@ def test_the_single_pier_of_the_fixed_setup_sheds_like_a_cylinder():
     """Against the literature (cfd.openfoam.urans.LITERATURE): St 0.2-0.3; Cd of a 2D URANS
     well above the legacy set-up's 0.13; the shedding does not die out."""
     _, _, prov = read_reference(REFS, "single_u1.2")
-    if not _fixed_setup(prov):
-        pytest.skip("single_u1.2: still the legacy set-up")
+    assert _fixed_setup(prov), "single_u1.2: still the legacy set-up"
     assert 0.2 <= prov["strouhal"] <= 0.3
     assert 0.4 <= prov["cd_mean"] <= 1.0
     # modulated from period to period (0.57-1.12 over 20), so quarters of the window
