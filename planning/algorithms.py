@@ -507,15 +507,10 @@ def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
                                      params.convergence_measure)
     converged = convergence["best_length" if params.convergence_measure == "length"
                             else "best_cost"]
-    own = (score.unflyable_segments or []) if rule == "physics" else score.infeasible_segments
-    return RunResult(algorithm=algorithm, path=path, feasible=score.feasible_under(rule),
-                     length_m=score.length_m, inflections=score.inflections,
-                     smoothness=score.smoothness, fitness=score.fitness,
-                     converged_iteration=converged, history=list(evolution.history),
-                     infeasible_segments=own, travel_time_s=score.travel_time_s,
-                     fitness_history=fitness_history, paper_infeasible=score.infeasible_segments,
-                     unflyable=score.unflyable_segments, rule=rule,
-                     clearance=problem.clearance, convergence=convergence)
+    return RunResult(algorithm=algorithm, path=path, converged_iteration=converged,
+                     history=list(evolution.history), fitness_history=fitness_history,
+                     rule=rule, clearance=problem.clearance, convergence=convergence,
+                     **score.result_fields(rule))
 
 
 def _valid(cells: np.ndarray, tables) -> bool:

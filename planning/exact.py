@@ -209,13 +209,8 @@ def _result(algorithm: str, gridmap: GridMap, path: np.ndarray, weights, vmax,
     rule the planner obeyed (None without vmax)."""
     score = score_path(gridmap, path, weights, vmax, threshold_deg)
     rule = rule if vmax is not None and gridmap.has_flow else None
-    own = (score.unflyable_segments or []) if rule == "physics" else score.infeasible_segments
-    return ExactResult(algorithm=algorithm, path=path, length_m=score.length_m,
-                       fitness=score.fitness, smoothness=score.smoothness,
-                       inflections=score.inflections, travel_time_s=score.travel_time_s,
-                       infeasible_segments=own, feasible=score.feasible_under(rule),
-                       paper_infeasible=score.infeasible_segments,
-                       unflyable=score.unflyable_segments, rule=rule, clearance=clearance)
+    return ExactResult(algorithm=algorithm, path=path, rule=rule, clearance=clearance,
+                       **score.result_fields(rule))
 
 
 def _rule_text(vmax, threshold_deg, rule) -> str:

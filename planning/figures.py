@@ -67,7 +67,7 @@ def _hatch_cells(ax, cells: np.ndarray, linewidth: float) -> None:
                                           hatch="///", linewidth=linewidth))
 
 
-def _layer(gridmap: GridMap, array: np.ndarray, layer: int | None) -> np.ndarray:
+def _layer(array: np.ndarray, layer: int | None) -> np.ndarray:
     return array if layer is None else array[:, :, layer]
 
 
@@ -76,10 +76,10 @@ def _draw_layer(ax, gridmap: GridMap, layer: int | None, norm: Normalize, vmax: 
     """One x-y slice: speed colours, obstacles, current arrows, strong-current cells."""
     nx, ny = gridmap.shape[:2]
     extent = (0.5, nx + 0.5, 0.5, ny + 0.5)
-    obstacle = _layer(gridmap, gridmap.obstacle, layer)
+    obstacle = _layer(gridmap.obstacle, layer)
     image = None
     if gridmap.has_flow:
-        speed = np.ma.masked_where(obstacle, _layer(gridmap, gridmap.speed, layer))
+        speed = np.ma.masked_where(obstacle, _layer(gridmap.speed, layer))
         image = ax.imshow(speed.T, origin="lower", extent=extent, cmap=CMAP, norm=norm,
                           interpolation="nearest")
     else:
@@ -95,8 +95,8 @@ def _draw_layer(ax, gridmap: GridMap, layer: int | None, norm: Normalize, vmax: 
               interpolation="nearest")
     if gridmap.has_flow and arrows:
         step = max(1, math.ceil(max(nx, ny) / 40))
-        u = _layer(gridmap, gridmap.u, layer)[::step, ::step]
-        v = _layer(gridmap, gridmap.v, layer)[::step, ::step]
+        u = _layer(gridmap.u, layer)[::step, ::step]
+        v = _layer(gridmap.v, layer)[::step, ::step]
         keep = ~obstacle[::step, ::step]
         gx, gy = np.meshgrid(np.arange(1, nx + 1)[::step], np.arange(1, ny + 1)[::step],
                              indexing="ij")
@@ -104,7 +104,7 @@ def _draw_layer(ax, gridmap: GridMap, layer: int | None, norm: Normalize, vmax: 
         ax.quiver(gx[keep], gy[keep], u[keep], v[keep], angles="xy", scale_units="xy",
                   scale=top / (0.85 * step), width=0.003, color="black", pivot="middle")
     if gridmap.has_flow and vmax is not None:
-        _hatch_cells(ax, (_layer(gridmap, gridmap.speed, layer) >= vmax) & ~obstacle, 0.8)
+        _hatch_cells(ax, (_layer(gridmap.speed, layer) >= vmax) & ~obstacle, 0.8)
     ax.set_xlim(0.5, nx + 0.5)
     ax.set_ylim(0.5, ny + 0.5)
     ax.set_aspect("equal")

@@ -529,9 +529,10 @@ def change_path(immigrant: np.ndarray, emigrant: np.ndarray, problem, params, rn
 
 def migrate(population, costs, problem, params, rng, elite=None):
     """Migration (Eq. 8): each pair of `migration_pairs` grafts the emigrant's path onto the
-    immigrant's (change_path). ``elite`` (the loop's best path and its cost, see
-    `planning.evolution`) joins the emigrants when ``params.elite_emigrates``: its rank gives
-    it μ = E and λ = 0 (Eq. 4), so it donates and is never changed."""
+    immigrant's (T of Eq. 8, `_change_paths`: all pairs in one batch). ``elite`` (the loop's
+    best path and its cost, see `planning.evolution`) joins the emigrants when
+    ``params.elite_emigrates``: its rank gives it μ = E and λ = 0 (Eq. 4), so it donates and
+    is never changed."""
     pool, pool_costs = list(population), np.asarray(costs, dtype=float)
     if elite is not None and params.elite_emigrates:
         pool.append(elite[0])

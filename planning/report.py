@@ -45,8 +45,6 @@ PAPER_TABLES = Path(__file__).resolve().parent.parent / "config" / "paper_tables
 PAPER_COLUMN = {"ga": "conventional_ga", "improved-ga": "improved_ga", "gam": "gam",
                 "ga+ga": "conventional_ga", "ga+improved-ga": "improved_ga",
                 "tsp-gam+gam": "gam"}
-PAPER_METRICS = ("traversal_order", "optimal_path_length_m", "average_path_length_m",
-                 "average_iteration", "inflection_points")
 METRIC_LABELS = {
     "traversal_order": "Traversal order",
     "optimal_path_length_m": "Optimal path length (m)",

@@ -54,6 +54,18 @@ class PathScore:
             return self.flyable is not False
         return self.paper_feasible
 
+    def result_fields(self, rule: str | None) -> dict:
+        """The fields every planner's result (GA run, exact reference, tour) takes from the
+        score: the terms, the verdict and segments of the rule it obeys (``feasible``,
+        ``infeasible_segments``: the unflyable ones under ``physics``, else the paper's),
+        and both rules' segments (``paper_infeasible``, ``unflyable``)."""
+        own = (self.unflyable_segments or []) if rule == "physics" else self.infeasible_segments
+        return {"length_m": self.length_m, "inflections": self.inflections,
+                "smoothness": self.smoothness, "fitness": self.fitness,
+                "travel_time_s": self.travel_time_s, "feasible": self.feasible_under(rule),
+                "infeasible_segments": own, "paper_infeasible": self.infeasible_segments,
+                "unflyable": self.unflyable_segments}
+
 
 def fitness_terms(path: np.ndarray, cell_size: float, weights) -> tuple[float, float, float]:
     """E = ω1·D + ω2·S (Eq. 5) of a coordinate path, D in metres (Eq. 6) and S (Eq. 7): what
@@ -80,14 +92,6 @@ def score_path(gridmap: GridMap, path, weights, vmax: float | None = None,
                      fitness=fitness,
                      infeasible_segments=bad, travel_time_s=time_s,
                      unflyable_segments=unflyable)
-
-
-def verdicts(score: PathScore | None) -> dict:
-    """The result attributes of both verdicts (None: no path)."""
-    if score is None:
-        return {"paper_infeasible": [], "unflyable": None, "travel_time_s": None}
-    return {"paper_infeasible": score.infeasible_segments, "unflyable": score.unflyable_segments,
-            "travel_time_s": score.travel_time_s}
 
 
 def path_record(result) -> dict:

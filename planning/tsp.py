@@ -36,7 +36,7 @@ def euclidean_matrix(targets, cell_size: float = 1.0) -> np.ndarray:
     return np.linalg.norm(points[:, None, :] - points[None, :, :], axis=-1) * float(cell_size)
 
 
-def leg_matrix(gridmap: GridMap, targets, plan_leg, cost: str = "length_m"):
+def leg_matrix(targets, plan_leg, cost: str = "length_m"):
     """Cost matrix from a planner run for every ordered pair of targets (i -> j ≠ j -> i).
 
     ``plan_leg(i, j)`` returns a RunResult or ExactResult for the leg from target i to target
@@ -246,7 +246,7 @@ def plan_tour(gridmap: GridMap, targets, strategy: TourStrategy, params, rng_for
     if strategy.matrix == "euclidean":
         matrix = euclidean_matrix(cells, gridmap.cell_size)
     else:
-        matrix, legs = leg_matrix(gridmap, cells, plan_leg, cost=strategy.leg_cost)
+        matrix, legs = leg_matrix(cells, plan_leg, cost=strategy.leg_cost)
     if strategy.order == "held-karp":
         order, order_cost = held_karp(matrix)
         if not math.isfinite(order_cost):
@@ -300,10 +300,4 @@ def _tour_result(strategy, gridmap, cells, solved, pairs, flown, weights, vmax, 
                           unflyable=[] if judged else None, **common)
     path = _join([np.asarray(r.path, dtype=np.int64) for r in flown])
     score = score_path(gridmap, path, weights, vmax, threshold_deg)
-    own = (score.unflyable_segments or []) if rule == "physics" else score.infeasible_segments
-    return TourResult(path=path, length_m=score.length_m, inflections=score.inflections,
-                      smoothness=score.smoothness, fitness=score.fitness,
-                      infeasible_segments=own, travel_time_s=score.travel_time_s,
-                      feasible=score.feasible_under(rule),
-                      paper_infeasible=score.infeasible_segments,
-                      unflyable=score.unflyable_segments, **common)
+    return TourResult(path=path, **score.result_fields(rule), **common)

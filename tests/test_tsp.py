@@ -171,7 +171,7 @@ def test_euclidean_matrix():
 
 def test_leg_matrix_is_asymmetric_in_a_current():
     g = _flow_map()
-    m, legs = tsp.leg_matrix(g, TARGETS, lambda i, j: exact.shortest_path(
+    m, legs = tsp.leg_matrix(TARGETS, lambda i, j: exact.shortest_path(
         g, TARGETS[i], TARGETS[j], vmax=1.4))
     assert set(legs) == set(itertools.permutations(range(4), 2))
     assert np.all(np.diag(m) == 0)
@@ -204,7 +204,7 @@ def test_exact_tour_is_the_best_order():
     _check_tour(result, g, TARGETS)
     assert result.feasible and result.infeasible_segments == []
     assert result.converged_iteration is None
-    m, _ = tsp.leg_matrix(g, TARGETS, lambda i, j: exact.shortest_path(
+    m, _ = tsp.leg_matrix(TARGETS, lambda i, j: exact.shortest_path(
         g, TARGETS[i], TARGETS[j], vmax=1.4))
     for perm in itertools.permutations(range(1, 4)):
         assert result.length_m <= orders.order_costs(perm, m)[0] + 1e-9
@@ -217,7 +217,7 @@ def test_exact_tour_is_the_best_order():
     least = registry.plan_tour(g, TARGETS, "exact-fitness", SMALL, _rng_for(0), vmax=1.4,
                                weights=weights)
     _check_tour(least, g, TARGETS)
-    e, _ = tsp.leg_matrix(g, TARGETS, lambda i, j: exact.fitness_optimal_path(
+    e, _ = tsp.leg_matrix(TARGETS, lambda i, j: exact.fitness_optimal_path(
         g, TARGETS[i], TARGETS[j], weights=weights, vmax=1.4), cost="fitness")
     assert least.order_cost == pytest.approx(orders.enumerate_tours(e)[1])
     shortest_e = sum(w * leg[k] for leg in result.legs

@@ -153,7 +153,7 @@ def build_foam_mesh(domain: Domain, case_dir, mesh_size: float, near_size: float
     thickness, nlayers = info["thickness"], info["layers"]
     t_gmsh = time.perf_counter() - t0
     run_utility(["gmshToFoam", "mesh.msh"], case_dir, "gmshToFoam")
-    _set_patch_types(case_dir, three_d=domain.height is not None)
+    _set_patch_types(case_dir)
     cells = _count_cells(case_dir)
     return {"cells": cells, "seconds": time.perf_counter() - t0, "gmsh_seconds": t_gmsh,
             "thickness": thickness, "layers": nlayers}
@@ -163,7 +163,7 @@ PATCH_TYPES = {"inlet": "patch", "outlet": "patch", "sides": "symmetry", "piers"
                "frontAndBack": "empty", "bottom": "wall", "top": "symmetry"}
 
 
-def _set_patch_types(case_dir: Path, three_d: bool) -> None:
+def _set_patch_types(case_dir: Path) -> None:
     """Set the patch types of constant/polyMesh/boundary (gmshToFoam writes all as `patch`)."""
     from foamlib import FoamFile
 
