@@ -39,6 +39,8 @@ from pathlib import Path
 
 import numpy as np
 
+from planning.algorithms import WITHIN_SHARE
+from planning.evolution import first_within
 from planning.registry import BEYOND_PAPER, BY_NAME, LABELS
 
 PAPER_TABLES = Path(__file__).resolve().parent.parent / "config" / "paper_tables.csv"
@@ -67,8 +69,6 @@ DECIMALS = {"optimal_path_length_m": 2, "average_path_length_m": 2, "average_ite
             "iterations_to_2pct": 1, "success_rate": 2, "flyable_rate": 2,
             "infeasible_segments": 1, "travel_time_s": 2, "travel_time_ratio": 2,
             "length_gap_pct": 2, "fitness_gap_pct": 2}
-#: the closeness to the exact min E that counts as "there" (iterations_to_2pct)
-NEAR_OPTIMUM = 0.02
 
 
 def load_paper_tables(path=PAPER_TABLES) -> dict:
@@ -139,16 +139,14 @@ def _spread(values, total: int) -> dict:
             "min": float(x.min()), "max": float(x.max())}
 
 
-def iterations_to_near(history, reference: float, tol: float = NEAR_OPTIMUM,
-                       initial: float | None = None) -> int | None:
-    """First iteration whose best E is within `tol` of `reference` (1-based over `history`;
-    0 when the `initial` population's best already is); None if never."""
+def iterations_to_near(history, reference: float, initial: float | None = None) -> int | None:
+    """First iteration whose best E is within `planning.algorithms.WITHIN_SHARE` of
+    `reference` (1-based over `history`; 0 when the `initial` population's best already is);
+    None if never or without a history. The runs' own ``within_2pct_e`` is the same measure
+    (`planning.algorithms.within_iteration`)."""
     if not history:
         return None
-    for i, value in enumerate([initial, *history]):
-        if value is not None and math.isfinite(value) and value <= (1 + tol) * reference:
-            return i
-    return None
+    return first_within(history, initial, reference, WITHIN_SHARE)
 
 
 def references_for(algorithm: str, exact: dict, blind: dict | None,
