@@ -378,18 +378,16 @@ def _evaluate_gam(paths, problem, params):
 
 CONVENTIONAL_GA = Recipe(
     name="ga", initialize=op.initialize_baseline, evaluate=_evaluate_length,
-    steps=(select_roulette, op.crossover_common, op.mutate))
+    steps=(select_roulette, op.crossover_common, op.mutate), keeps_loops=True)
 
 IMPROVED_GA = Recipe(
     name="improved-ga", initialize=op.initialize_baseline, evaluate=_evaluate_smooth,
-    steps=(select_roulette, op.crossover_common, op.mutate))
+    steps=(select_roulette, op.crossover_common, op.mutate), keeps_loops=True)
 
 GAM = Recipe(
     name="gam", initialize=op.initialize_paths, evaluate=_evaluate_gam,
     steps=(op.migrate, select_roulette, op.crossover_segmented, op.mutate_gam, replan_flow))
 
-#: the recipes without GAM's remove-loops operator (unless ``params.baseline_loop_removal``)
-BASELINES = (CONVENTIONAL_GA.name, IMPROVED_GA.name)
 #: the convergence measure's "close to the optimum": E within this share of the exact min E
 WITHIN_SHARE = 0.02
 
@@ -469,7 +467,7 @@ def run_planner(problem: PathProblem, recipe: Recipe, params: GAParams,
     `planning.registry.run_planner`)."""
     algorithm = recipe.name
     tables = problem.tables
-    if algorithm in BASELINES and not params.baseline_loop_removal:
+    if recipe.keeps_loops and not params.baseline_loop_removal:
         tables = dataclasses.replace(tables, remove_loops=False)
     fitness_history, lengths = [], []
 

@@ -39,12 +39,15 @@ Operator = Callable[[list, np.ndarray, Any, Any, np.random.Generator], list]
 
 @dataclass(frozen=True)
 class Recipe:
-    """A GA variant: how to start, how to score (lower is better) and which operators to run."""
+    """A GA variant: how to start, how to score (lower is better) and which operators to run;
+    ``keeps_loops``: its operators leave loops in the paths (the paper's baselines, which have
+    no remove-loops operator) unless the caller's parameters say otherwise."""
 
     name: str
     initialize: Callable[[Any, Any, np.random.Generator], list]
     evaluate: Callable[[Sequence, Any, Any], np.ndarray]
     steps: tuple[Operator, ...] = ()
+    keeps_loops: bool = False
 
 
 @dataclass
