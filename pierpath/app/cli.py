@@ -106,14 +106,15 @@ def _positive(text: str) -> float:
 
 
 def _degrees(text: str) -> float:
-    """The flow rule's angle threshold: degrees in (0, 180]."""
+    """The flow rule's angle threshold (`planning.checks.check_threshold`: degrees in
+    (0, 180]), refused by argparse so that the message names the option."""
+    from planning.checks import check_threshold
+
     try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected degrees, got {text!r}") from None
-    if not 0 < value <= 180:
-        raise argparse.ArgumentTypeError(f"an angle in (0, 180] degrees, got {text!r}")
-    return value
+        return check_threshold(text)
+    except UserError:
+        raise argparse.ArgumentTypeError(f"an angle in (0, 180] degrees, got {text!r}") \
+            from None
 
 
 def _probability(text: str) -> float:
