@@ -4,7 +4,6 @@ summary, the CFD cross-check's report."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 from pierpath.ground.files import atomic_dir, write_text_atomic
@@ -206,7 +205,7 @@ def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
                            title=f"{settings['scenario']}: {parameter} sweep")
 
 
-def crosscheck_report_stage(json_paths, out_dir) -> None:
+def crosscheck_steady_report_stage(json_paths, out_dir) -> None:
     """results/crosscheck/: report.md (one row per scenario), the JSON and the figures."""
     import shutil
 
@@ -259,16 +258,12 @@ def _mean_ci(values):
 
 
 def _share_ci(k: int, n: int):
-    """Share k/n and its 95% Wilson score interval."""
-    from scipy import stats
+    """Share k/n and its 95% Wilson score interval (`planning.claims.wilson`)."""
+    from planning.claims import wilson
 
     if n == 0:
         return None, None, None
-    z = float(stats.norm.ppf(0.975))
-    p = k / n
-    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return p, max(0.0, centre - half), min(1.0, centre + half)
+    return (k / n, *wilson(k, n))
 
 
 def _fmt(mean, half, digits=1, suffix=""):

@@ -55,8 +55,8 @@ rule crosscheck_steady:
     output:
         directory("results/crosscheck_steady"),
     params:
-        stage="crosscheck",
-        settings={"name": "crosscheck"},
+        stage="crosscheck_steady_report",
+        settings={"name": "crosscheck_steady"},
     log:
         f"{WORK}/crosscheck/logs/report.log",
     threads: 1

@@ -53,8 +53,8 @@ try:
                  for base, path in zip(smk.params.bases, smk.input.gridmaps, strict=True)}
         reports.ablation_stage(smk.params.variants, smk.input.runs, smk.params.exact,
                                smk.output[0], bases)
-    elif stage == "crosscheck":
-        reports.crosscheck_report_stage(smk.input, smk.output[0])
+    elif stage == "crosscheck_steady_report":
+        reports.crosscheck_steady_report_stage(smk.input, smk.output[0])
     else:
         raise RuntimeError(f"unknown stage {stage!r}")
 except UserError as error:
