@@ -323,8 +323,8 @@ class PathProblem:
 
     @functools.cached_property
     def _cell_velocity(self) -> np.ndarray:
-        """(n_cells, ndim) current by cell number."""
-        return self.gridmap.velocity[tuple(self.grid.coords.T - 1)]
+        """(n_cells, ndim) current by cell number (computed once per problem)."""
+        return self.gridmap.velocity_by_cell
 
     @functools.cached_property
     def strong(self) -> np.ndarray:

@@ -141,26 +141,18 @@ def _grid_edges(gridmap: GridMap, clearance: str = DEFAULT_CLEARANCE) -> gridgra
     return edges
 
 
-def _velocity(gridmap: GridMap) -> np.ndarray:
-    return gridmap.velocity.reshape(-1, gridmap.ndim, order="F")
-
-
 def _flow_allowed(gridmap: GridMap, edges: gridgraph.Edges, vmax: float, threshold_deg: float,
                   rule: str = DEFAULT_RULE):
     """True for moves the flow rule allows (`planning.gridgraph.breaks_flow`)."""
-    return gridgraph.flow_allowed(edges, _velocity(gridmap), vmax, threshold_deg, rule)
+    return gridgraph.flow_allowed(edges, gridmap.velocity_by_cell, vmax, threshold_deg, rule)
 
 
 def _edge_times(gridmap: GridMap, edges: gridgraph.Edges, vmax: float) -> np.ndarray:
-    """Travel time of every move (flowrule.segment_times, vectorized over edges); inf = no way."""
-    velocity = _velocity(gridmap)
+    """Travel time of every move (`planning.flowrule.step_times`); inf = no way."""
+    velocity = gridmap.velocity_by_cell
     steps = gridgraph.moves(gridmap.ndim)[edges.k]
-    half = 0.5 * np.linalg.norm(steps.astype(float), axis=1) * gridmap.cell_size
-    g_a = flowrule.ground_speed(steps, velocity[edges.src], vmax)
-    g_b = flowrule.ground_speed(steps, velocity[edges.dst], vmax)
-    with np.errstate(invalid="ignore"):
-        times = half / g_a + half / g_b
-    return np.where(np.isnan(times), np.inf, times)
+    return flowrule.step_times(steps, velocity[edges.src], velocity[edges.dst], vmax,
+                               gridmap.cell_size)
 
 
 def _cell_dijkstra(edges: gridgraph.Edges, weight: np.ndarray, start: int):

@@ -108,16 +108,23 @@ def unflyable_segments(gridmap: GridMap, path: np.ndarray, vmax: float) -> np.nd
     return np.flatnonzero(~ok)
 
 
-def segment_times(gridmap: GridMap, path: np.ndarray, vmax: float) -> np.ndarray:
-    """Travel time of each segment, seconds (inf where unreachable)."""
-    path = np.asarray(path, dtype=np.int64)
-    steps = np.diff(path, axis=0)
-    half = 0.5 * np.linalg.norm(steps, axis=1) * gridmap.cell_size
-    g_a = ground_speed(steps, _cell_velocity(gridmap, path[:-1]), vmax)
-    g_b = ground_speed(steps, _cell_velocity(gridmap, path[1:]), vmax)
+def step_times(steps: np.ndarray, c_from: np.ndarray, c_to: np.ndarray, vmax: float,
+               cell_size: float) -> np.ndarray:
+    """Travel time of each move (seconds; inf where it cannot be flown): half its length in
+    the cell it leaves, at that cell's ground speed, plus half in the cell it enters."""
+    half = 0.5 * np.linalg.norm(np.asarray(steps, dtype=float), axis=1) * cell_size
+    g_a = ground_speed(steps, c_from, vmax)
+    g_b = ground_speed(steps, c_to, vmax)
     with np.errstate(invalid="ignore"):
         times = half / g_a + half / g_b
     return np.where(np.isnan(times), np.inf, times)
+
+
+def segment_times(gridmap: GridMap, path: np.ndarray, vmax: float) -> np.ndarray:
+    """Travel time of each segment, seconds (inf where unreachable)."""
+    path = np.asarray(path, dtype=np.int64)
+    return step_times(np.diff(path, axis=0), _cell_velocity(gridmap, path[:-1]),
+                      _cell_velocity(gridmap, path[1:]), vmax, gridmap.cell_size)
 
 
 def travel_time(gridmap: GridMap, path: np.ndarray, vmax: float) -> float:

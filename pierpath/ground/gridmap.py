@@ -120,6 +120,11 @@ class GridMap:
         return np.stack(parts, axis=-1)
 
     @property
+    def velocity_by_cell(self) -> np.ndarray:
+        """`velocity` by cell number (`number`, Eq. 1): shape (cells, ndim), m/s."""
+        return self.velocity.reshape(-1, self.ndim, order="F")
+
+    @property
     def speed(self) -> np.ndarray:
         """Current speed per cell, m/s."""
         return np.linalg.norm(self.velocity, axis=-1)
