@@ -285,6 +285,39 @@ def test_an_export_that_misses_the_window_is_one_line(tmp_path, fluent_export):
     assert "fluent.csv: 96 of 120 cells of the window have no flow data" in proc.stderr
 
 
+@pytest.mark.parametrize("folder", [False, True])
+def test_a_changed_export_reruns_its_flow_job(tmp_path, fluent_export, folder):
+    """The export (a file, or any file of a case folder) is the flow job's input: editing it
+    in place reruns the job, as any other input would (it was only a string in the params,
+    so the old grid map and results stayed)."""
+    import os
+    import re
+    import shutil
+    import time
+
+    config = EXPORT_CONFIG
+    workdir = make_workdir(tmp_path / "w", config if not folder else
+                           config.replace("path: fluent.csv, format: auto",
+                                          "path: case, format: fluent"))
+    export = workdir / "fluent.csv"
+    shutil.copy(fluent_export, export)
+    if folder:            # a folder export: any file in it counts (here a stand-in file)
+        (workdir / "case" / "sub").mkdir(parents=True)
+        export = workdir / "case" / "sub" / "notes.txt"
+        export.write_text("v1\n")
+    plan = snakemake(workdir, "-n", "results/from_fluent")
+    assert plan.returncode == 0, plan.stderr[-2000:]
+    flow_vtu = re.search(r"results/_work/flows/[^/\s]+/flow\.vtu", plan.stdout).group(0)
+    (workdir / flow_vtu).parent.mkdir(parents=True)
+    (workdir / flow_vtu).write_text("made before the export changed")
+    later = time.time() + 5
+    os.utime(export, (later, later))
+    again = snakemake(workdir, "-n", flow_vtu)
+    assert again.returncode == 0, again.stderr[-2000:]
+    assert re.search(r"^flow\s+1$", again.stdout, flags=re.M), again.stdout[-2000:]
+    assert "updated input files" in again.stdout or "Updated input files" in again.stdout
+
+
 def test_a_flow_scenario_s_point_on_a_pier_is_refused_before_any_job(tmp_path):
     """The goal on the export's pier: one line naming the scenario's field, before the export
     is read or anything is written (the flow would be computed first for an OpenFOAM case)."""

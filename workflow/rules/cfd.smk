@@ -1,6 +1,9 @@
 # CFD stage: gmsh mesh and flow field (builtin | openfoam | export), planning grid.
 # The builtin solver's mesh is made in its flow job (one job start-up instead of two); an
 # OpenFOAM case meshes itself and an export needs no mesh.
+import os
+from pathlib import Path
+
 BUILTIN_CASES = sorted(c for c, s in CASE_SETTINGS.items() if s["flow"]["source"] == "builtin")
 OTHER_CASES = sorted(set(CASE_SETTINGS) - set(BUILTIN_CASES))
 
@@ -34,7 +37,21 @@ rule builtin_flow:
         "../scripts/run_stage.py"
 
 
+def export_files(wildcards):
+    """An export's file, or every file of its case folder, as the flow job's input: a change
+    to the export reruns the job (OpenFOAM runs read nothing)."""
+    flow = CASE_SETTINGS[wildcards.case]["flow"]
+    if flow["source"] != "export":
+        return []
+    root = Path(flow["path"])
+    if not root.is_dir():
+        return [str(root)]
+    return sorted(str(Path(d) / f) for d, _, files in os.walk(root) for f in files)
+
+
 rule flow:
+    input:
+        export_files,
     output:
         vtu=f"{FLOWS}/{{case}}/flow.vtu",
         png=report(f"{FLOWS}/{{case}}/flow.png", category="Flow fields",
