@@ -1,5 +1,7 @@
 """The shared grid map: Eq. 1 numbering, text/npz/csv files, and the errors a user can make."""
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given
@@ -118,3 +120,33 @@ def test_a_mesh_given_as_a_map_says_to_compute_its_flow_first(tmp_path):
     with pytest.raises(UserError, match=r"m\.msh: a mesh, not a grid map; compute its flow "
                                         r"with `pierpath flow --mesh"):
         load_gridmap(path)
+
+
+def test_a_csv_map_keeps_its_grid_and_current_far_from_the_origin(tmp_path):
+    """The CSV's centres and currents carry round-trip decimals: a UTM-like origin, cells of
+    60/7 m and a current a hair under vmax come back as they were (with 6 digits the cell
+    size came back 1.111 m for 1 m, and −1.2999996 m/s became −1.3)."""
+    shape = (10, 10)
+    g = GridMap(obstacle=np.zeros(shape, bool), u=np.full(shape, -1.2999996),
+                v=np.zeros(shape), cell_size=60 / 7, origin=(500000.0, 4000000.0))
+    g.save(tmp_path / "m.csv")
+    back = load_gridmap(tmp_path / "m.csv")
+    assert back.cell_size == pytest.approx(g.cell_size, rel=1e-12)
+    assert np.allclose(back.origin, g.origin, rtol=0, atol=1e-9)
+    assert np.array_equal(back.u, g.u) and np.array_equal(back.v, g.v)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("ix,iy,x,y,u,obstacle\n1,1,.5,.5,1,0\n2,1,1.5,.5,1,0\n1,2,.5,1.5,1,0\n2,2,1.5,1.5,1,0\n",
+     "has column(s) u of the current but not v"),
+    ("ix,iy,x,y,obstacle\n1,1,1,.5,0\n2,1,3,.5,0\n1,2,1,1.5,0\n2,2,3,1.5,0\n",
+     "the cell centres are 2 m along x and 1 m along y apart"),
+    ("ix,iy,u,v,speed,obstacle\n1,1,1,0,nan,0\n2,1,1,0,1,0\n1,2,1,0,1,0\n2,2,1,0,1,0\n",
+     "line 2, column 'speed': not a finite number"),
+    ("ix,iy,u,v,speed,obstacle\n1,1,1,0,2,0\n2,1,1,0,1,0\n1,2,1,0,1,0\n2,2,1,0,1,0\n",
+     "line 2: speed 2 is not the speed of its current (1 m/s)"),
+])
+def test_csv_map_mistakes_are_refused(tmp_path, text, message):
+    (tmp_path / "m.csv").write_text(text)
+    with pytest.raises(UserError, match=re.escape(message)):
+        load_gridmap(tmp_path / "m.csv")

@@ -230,10 +230,12 @@ class GridMap:
         centres = self.cell_centres()
         velocity = self.velocity if self.has_flow else None
         speed = self.speed if self.has_flow else None
+        # shortest round-trip decimals: the reader works cell size and origin back out of the
+        # centres, and a current at exactly vmax must stay at vmax
         for idx in np.ndindex(*self.shape):
-            row = [i + 1 for i in idx] + [f"{c:.6g}" for c in centres[idx]]
+            row = [i + 1 for i in idx] + [repr(float(c)) for c in centres[idx]]
             if velocity is not None:
-                row += [f"{c:.6g}" for c in velocity[idx]] + [f"{speed[idx]:.6g}"]
+                row += [repr(float(c)) for c in velocity[idx]] + [repr(float(speed[idx]))]
             row.append(int(self.obstacle[idx]))
             writer.writerow(row)
         return buf.getvalue()
@@ -464,29 +466,70 @@ def _load_csv(path: Path) -> GridMap:
     where = tuple(idx[:, a] - 1 for a in range(ndim))
     obstacle[where] = _csv_flags(path, rows, lines, col["obstacle"])
     kwargs = {"obstacle": obstacle}
-    names = "xyz"[:ndim]
-    if all(c in header for c in names) and len(rows) > 1:
-        centres = _csv_numbers(path, rows, lines, col, names)
-        with np.errstate(over="ignore", invalid="ignore"):
-            spans = [np.ptp(centres[:, a]) / max(shape[a] - 1, 1) for a in range(ndim)]
-            size = max(spans) if max(spans) > 0 else 1.0
-            first_cell = np.argmin(idx.sum(axis=1))
-            origin = centres[first_cell] - size * (idx[first_cell] - 0.5)
-        if not (np.isfinite(size) and np.all(np.isfinite(origin))):
-            raise UserError(f"{path}: cell centres {', '.join(names)} are too large to give a "
-                            f"finite cell size and origin")
-        kwargs["cell_size"] = size
-        kwargs["origin"] = tuple(origin)
-    flow_names = [c for c in ["u", "v", "w"][:ndim] if c in header]
-    if "u" in flow_names and "v" in flow_names:
-        values = _csv_numbers(path, rows, lines, col, flow_names)
-        for a, name in enumerate(flow_names):
-            arr = np.zeros(shape)
-            arr[where] = values[:, a]
-            kwargs[name] = arr
+    table = (path, rows, lines, col)
+    if all(c in header for c in "xyz"[:ndim]) and len(rows) > 1:
+        kwargs["cell_size"], kwargs["origin"] = _csv_grid(table, idx, shape)
+    kwargs.update(_csv_current(table, header, shape, where))
     kwargs["provenance"] = {"source": "grid map CSV", "file": str(path)}
     return GridMap(**kwargs)
 
+
+def _csv_grid(table, idx: np.ndarray, shape) -> tuple[float, tuple]:
+    """Cell size and origin of a grid map CSV from its cell centres (square cells)."""
+    path, rows, lines, col = table
+    ndim = len(shape)
+    names = "xyz"[:ndim]
+    centres = _csv_numbers(path, rows, lines, col, names)
+    with np.errstate(over="ignore", invalid="ignore"):
+        spans = [np.ptp(centres[:, a]) / max(shape[a] - 1, 1) for a in range(ndim)]
+        size = max(spans) if max(spans) > 0 else 1.0
+    axes = [a for a in range(ndim) if shape[a] > 1]
+    steps = [spans[a] for a in axes]
+    if steps and max(steps) - min(steps) > CSV_SQUARE_TOL * max(steps):
+        apart = " and ".join(f"{spans[a]:g} m along {names[a]}" for a in axes)
+        raise UserError(f"{path}: the cell centres are {apart} apart: a grid map's cells are "
+                        f"squares (cubes in 3D) of one size")
+    with np.errstate(over="ignore", invalid="ignore"):
+        first_cell = np.argmin(idx.sum(axis=1))
+        origin = centres[first_cell] - size * (idx[first_cell] - 0.5)
+    if not (np.isfinite(size) and np.all(np.isfinite(origin))):
+        raise UserError(f"{path}: cell centres {', '.join(names)} are too large to give a "
+                        f"finite cell size and origin")
+    return size, tuple(origin)
+
+
+def _csv_current(table, header, shape, where) -> dict:
+    """The current's components of a grid map CSV (all of u, v[, w], or none), the speed
+    column checked against them."""
+    path, rows, lines, col = table
+    axes = ["u", "v", "w"][:len(shape)]
+    flow_names = [c for c in axes if c in header]
+    if not flow_names:
+        return {}
+    if len(flow_names) < len(axes):
+        lacking = [c for c in axes if c not in flow_names]
+        raise UserError(f"{path}: has column(s) {', '.join(flow_names)} of the current but not "
+                        f"{', '.join(lacking)}: give every component, or none for a map "
+                        f"without current")
+    values = _csv_numbers(path, rows, lines, col, flow_names)
+    out = {}
+    for a, name in enumerate(flow_names):
+        out[name] = np.zeros(shape)
+        out[name][where] = values[:, a]
+    if "speed" in header:           # written beside the current: it must be the current's
+        speed = _csv_numbers(path, rows, lines, col, ["speed"])[:, 0]
+        norm = np.linalg.norm(values, axis=1)
+        off = np.flatnonzero(np.abs(speed - norm) > CSV_SQUARE_TOL * np.maximum(norm, 1.0))
+        if len(off):
+            k = int(off[0])
+            raise UserError(f"{path}: line {lines[k]}: speed {speed[k]:g} is not the speed of "
+                            f"its current ({norm[k]:g} m/s)")
+    return out
+
+
+#: relative tolerance of a grid map CSV's centres (square cells) and speed column: files
+#: written before the centres had round-trip decimals carry 6 significant digits
+CSV_SQUARE_TOL = 1e-4
 
 _CSV_BOOL = {"0": False, "1": True, "False": False, "True": True, "false": False, "true": True}
 
