@@ -36,7 +36,7 @@ from planning.checks import DEFAULT_WEIGHTS, check_task
 from planning.evolution import Recipe, evolve, first_settled, first_within
 from planning.exact import mask_graph
 from planning.flowrepair import replan_flow
-from planning.flowrule import DEFAULT_THRESHOLD_DEG
+from planning.flowrule import DEFAULT_THRESHOLD_DEG, at_least_vmax
 from planning.paths import Grid
 from planning.scoring import fitness_terms, path_record, round_sig, score_path
 from planning.selection import select_roulette
@@ -332,7 +332,7 @@ class PathProblem:
         either rule; below vmax every move is flyable)."""
         if not self.flow_aware:
             return np.zeros(self.gridmap.shape, dtype=bool)
-        return self.gridmap.speed >= self.vmax
+        return at_least_vmax(self.gridmap.speed, self.vmax)
 
     @functools.cached_property
     def flow_graph(self) -> sparse.csr_matrix:

@@ -14,6 +14,9 @@ from pierpath.ground.errors import UserError
 #: (ω1, ω2) of Eq. 5, the one default of every API, the CLI and the config: 1 per metre and
 #: 0.05 per unit of smoothness cost (config/README.md says why)
 DEFAULT_WEIGHTS = (1.0, 0.05)
+#: the largest vehicle speed, m/s (the config schema's `vmax` maximum): far above any vehicle,
+#: below the speeds whose square overflows the ground-speed formula
+MAX_VMAX = 100.0
 
 
 def check_vmax(vmax, gridmap=None, name: str = "vmax", where: str = "") -> float | None:
@@ -24,6 +27,8 @@ def check_vmax(vmax, gridmap=None, name: str = "vmax", where: str = "") -> float
     value = float(vmax)
     if not value > 0:
         raise UserError(f"{where}{name} must be positive (a speed in m/s), got {vmax}")
+    if not value <= MAX_VMAX:
+        raise UserError(f"{where}{name} = {vmax} m/s is above the limit {MAX_VMAX:g} m/s")
     if gridmap is not None and not gridmap.has_flow:
         raise UserError(f"{where}{name} needs a map with flow data (u, v) and this map has no "
                         f"flow data; plan without {name} or build a flow grid map with "

@@ -25,6 +25,7 @@ from pierpath.ground.gridmap import GridMap
 from pierpath.ground.plotting import Style
 from pierpath.ground.plotting import new_figure as _figure
 from pierpath.ground.plotting import save_png as _save
+from planning.flowrule import at_least_vmax
 from planning.registry import COLOURS_BY_LABEL
 
 CMAP = "turbo"
@@ -104,7 +105,7 @@ def _draw_layer(ax, gridmap: GridMap, layer: int | None, norm: Normalize, vmax: 
         ax.quiver(gx[keep], gy[keep], u[keep], v[keep], angles="xy", scale_units="xy",
                   scale=top / (0.85 * step), width=0.003, color="black", pivot="middle")
     if gridmap.has_flow and vmax is not None:
-        _hatch_cells(ax, (_layer(gridmap.speed, layer) >= vmax) & ~obstacle, 0.8)
+        _hatch_cells(ax, at_least_vmax(_layer(gridmap.speed, layer), vmax) & ~obstacle, 0.8)
     ax.set_xlim(0.5, nx + 0.5)
     ax.set_ylim(0.5, ny + 0.5)
     ax.set_aspect("equal")
@@ -302,7 +303,8 @@ def _projection(ax, gridmap, axis: int, vmax):
     ax.imshow(np.ma.masked_where(share == 0, shade).T, origin="lower", extent=extent,
               cmap="Greys", vmin=0.0, vmax=1.0, interpolation="nearest", aspect="equal")
     if gridmap.has_flow and vmax is not None:
-        _hatch_cells(ax, ((gridmap.speed >= vmax) & ~gridmap.obstacle).any(axis=axis), 0.6)
+        strong = at_least_vmax(gridmap.speed, vmax) & ~gridmap.obstacle
+        _hatch_cells(ax, strong.any(axis=axis), 0.6)
     ax.set_xlim(0.5, na + 0.5)
     ax.set_ylim(0.5, nb + 0.5)
     ax.xaxis.set_major_locator(MaxNLocator(integer=True, nbins=8))

@@ -50,12 +50,30 @@ def move_current_angles(directions: np.ndarray, currents: np.ndarray) -> np.ndar
     return np.degrees(np.arctan2(cross, dot))
 
 
+#: relative rounding (of vmax², of vmax) under which vmax² − |c|² + (c·e)² and the ground
+#: speed g are taken as 0 (a cross-current of exactly vmax; a current of exactly vmax against
+#: the move)
+DISC_ROUNDING = 1e-12
+
+
+#: slack of the angle test β ≥ threshold, degrees (β at exactly the threshold counts), never
+#: more than a thousandth of the threshold (a tiny threshold must still pass β = 0)
+ANGLE_SLACK_DEG = 1e-9
+
+
+def at_least_vmax(speed, vmax: float):
+    """The paper's "not less than the vehicle" (Eq. 12): speed ≥ vmax up to the rounding of
+    the norm (|(−0.3, −0.72)| computes to 0.7799999999999999, not 0.78)."""
+    return np.asarray(speed) >= vmax * (1.0 - DISC_ROUNDING)
+
+
 def infeasible_steps(directions: np.ndarray, currents: np.ndarray, vmax: float,
                      threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> np.ndarray:
     """True where a move in `directions` through `currents` breaks the rule (one cell each)."""
     speed = np.linalg.norm(np.asarray(currents, dtype=float), axis=-1)
     beta = move_current_angles(directions, currents)
-    return (beta >= threshold_deg - 1e-9) & (speed >= vmax)
+    slack = min(ANGLE_SLACK_DEG, 1e-3 * threshold_deg)
+    return (beta >= threshold_deg - slack) & at_least_vmax(speed, vmax)
 
 
 def infeasible_segments(gridmap: GridMap, path: np.ndarray, vmax: float,
@@ -68,12 +86,6 @@ def infeasible_segments(gridmap: GridMap, path: np.ndarray, vmax: float,
     bad = (infeasible_steps(steps, _cell_velocity(gridmap, path[:-1]), vmax, threshold_deg)
            | infeasible_steps(steps, _cell_velocity(gridmap, path[1:]), vmax, threshold_deg))
     return np.flatnonzero(bad)
-
-
-#: relative rounding (of vmax², of vmax) under which vmax² − |c|² + (c·e)² and the ground
-#: speed g are taken as 0 (a cross-current of exactly vmax; a current of exactly vmax against
-#: the move)
-DISC_ROUNDING = 1e-12
 
 
 def ground_speed(directions: np.ndarray, currents: np.ndarray, vmax: float) -> np.ndarray:

@@ -90,3 +90,32 @@ def test_a_slow_vehicle_in_still_water_flies_at_its_own_speed():
     for vmax in (1e-3, 1e-9, 1e-14):
         g = flowrule.ground_speed(STEPS, np.zeros((len(STEPS), 2)), vmax)
         np.testing.assert_allclose(g, vmax)
+
+
+def test_a_current_of_exactly_vmax_counts_though_its_norm_rounds_down():
+    """|(−0.3, −0.72)| computes to 0.7799999999999999: against vmax 0.78 the paper's rule
+    ("not less than the vehicle") must still forbid a move against it (red team)."""
+    current = np.array([[-0.3, -0.72]])
+    assert np.linalg.norm(current) < 0.78
+    assert flowrule.infeasible_steps(np.array([[1, 1]]), current, 0.78).all()
+    assert flowrule.infeasible_steps(np.array([[0, 0, 1]]), np.array([[-0.2, -0.28, -1.46]]),
+                                     1.5).all()
+
+
+def test_a_tiny_threshold_still_lets_a_move_with_the_current_through():
+    """β = 0 (a move straight downstream) is never at or above a positive threshold, however
+    small: the angle's slack shrinks with the threshold."""
+    steps = np.array([[1, 0]])
+    assert not flowrule.infeasible_steps(steps, np.array([[2.0, 0.0]]), 1.0, 1e-10).any()
+    assert flowrule.infeasible_steps(steps, np.array([[-2.0, 0.0]]), 1.0, 1e-10).all()
+
+
+def test_a_vmax_beyond_the_limit_is_one_clear_refusal():
+    """vmax² overflowed the ground speed above ~1e154 m/s (a traceback); the config's limit
+    100 m/s now holds for every caller."""
+    from pierpath.ground.errors import UserError
+    from planning.checks import MAX_VMAX, check_vmax
+
+    assert check_vmax(MAX_VMAX) == MAX_VMAX
+    with pytest.raises(UserError, match="above the limit 100 m/s"):
+        check_vmax(1e200, name="--vmax")
