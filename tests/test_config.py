@@ -462,3 +462,25 @@ def test_a_scenario_may_not_take_a_folder_of_the_workflow_s_own():
     with pytest.raises(UserError, match=r"scenarios\.abl-grid20-paper: the name of one of the "
                                         r"ablation's scenarios"):
         validate_config(config)
+
+
+def test_the_ablation_s_paper_row_is_the_paper_s_whatever_the_config_sets():
+    """With our variant in `defaults.ga` (config/README.md shows how), the ablation's `paper`
+    variant still runs every switch at the paper's value and each row flips one switch from
+    there (the rows were all 'ours' before, and no flip changed anything; red team)."""
+    from pierpath.app.config import ablation_variants
+    from pierpath.app.settings import ga_params, scenario_settings
+    from planning.algorithms import FLIPS, OURS, GAParams
+
+    config = copy.deepcopy(CONFIG)
+    config["defaults"] = {**config.get("defaults", {}), "ga": dict(OURS)}
+    config["ablation"] = {"scenarios": {"grid20": 2}}
+    variants = ablation_variants(config)
+    config["scenarios"].update(variants)
+    paper = ga_params(scenario_settings(config, "abl-grid20-paper"))
+    for switch in FLIPS:
+        assert getattr(paper, switch) == getattr(GAParams(), switch), switch
+    flipped = ga_params(scenario_settings(config, "abl-grid20-adaptive-mutation"))
+    assert flipped.adaptive_mutation and not flipped.baseline_loop_removal
+    ours = ga_params(scenario_settings(config, "abl-grid20-ours"))
+    assert all(getattr(ours, k) == v for k, v in OURS.items())

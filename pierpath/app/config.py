@@ -363,20 +363,26 @@ def ablation_variants(config: dict) -> dict[str, dict]:
     (`paper`), each switch flipped alone (`planning.algorithms.FLIPS`), and `ours`
     (`planning.algorithms.OURS`), each with the trials of `ablation.scenarios` and only the
     planners the switch changes (`planning.algorithms.AFFECTS`); `base` names the scenario
-    whose grid map, exact references and seeds they share."""
-    from planning.algorithms import AFFECTS, FLIPS, OURS
+    whose grid map, exact references and seeds they share. Every variant sets every switch
+    (the paper's value unless it flips it), so a switch set in `defaults.ga` or the
+    scenario's `ga` cannot make `paper` something else; the other GA parameters are the
+    scenario's."""
+    import dataclasses
 
+    from planning.algorithms import AFFECTS, FLIPS, OURS, GAParams
+
+    paper = {f.name: f.default for f in dataclasses.fields(GAParams) if f.name in FLIPS}
     out = {}
     for base, trials in ((config.get("ablation") or {}).get("scenarios") or {}).items():
         if base not in config["scenarios"]:
             raise UserError(f"ablation.scenarios: unknown scenario {base!r}")
         spec = config["scenarios"][base]
         tour = "targets" in spec
-        variants = [("paper", {}, ("ga", "improved-ga", "gam"))]
+        variants = [("paper", paper, ("ga", "improved-ga", "gam"))]
         for switch, planners in AFFECTS.items():
             if planners and not (switch == "exact_repairs" and "flow" not in spec):
-                variants.append((switch, {switch: FLIPS[switch]}, planners))
-        variants.append(("ours", dict(OURS), ("ga", "improved-ga", "gam")))
+                variants.append((switch, {**paper, switch: FLIPS[switch]}, planners))
+        variants.append(("ours", {**paper, **OURS}, ("ga", "improved-ga", "gam")))
         for variant, ga, planners in variants:
             derived = copy.deepcopy(spec)
             derived.pop("table", None)
