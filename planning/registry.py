@@ -237,13 +237,17 @@ def plan(name: str, gridmap: GridMap, task: Task, params: GAParams | None = None
     for a tour's order GA and legs. ``shared``: a `planning.algorithms.SharedSetup` the GA
     problems of a job's runs share their set-up tables through (no result depends on it).
     Refuses (UserError) what no planner can plan: the start as goal, a vmax on a map without
-    a current. Raises `planning.exact.NoPath` when an exact planner finds no path, and for
-    every planner when the goal cannot be reached at all (the flow rule aside).
+    a current, a planner with the physics rule of its own without a vmax. Raises
+    `planning.exact.NoPath` when an exact planner finds no path, and for every planner when
+    the goal cannot be reached at all (the flow rule aside).
     """
     planner = get(name)
     params = GAParams() if params is None else params
     # a vmax needs a current to judge by, whatever the planner (the CLI's --vmax rule)
     check_task(task.vmax, flow_map=gridmap)
+    if planner.rule == "physics" and task.vmax is None:
+        raise UserError(f"{name} obeys the physics rule, which needs the vehicle's speed "
+                        f"(vmax) on a map with a current")
     if not task.is_tour and planner.kind != "tour":
         start, goal = gridmap.check_cell(task.start, "start"), gridmap.check_cell(task.goal,
                                                                                     "goal")

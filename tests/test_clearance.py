@@ -164,9 +164,11 @@ def test_exact_time_equals_networkx_under_each_clearance(case, clearance):
                                                            "gam-physics"]))
 def test_no_ga_planner_breaks_the_clearance_rule(case, clearance, name):
     seed, shape = case
-    g = _map(seed, shape, density=0.35)
+    physics = name == "gam-physics"        # its own rule needs a current and a vmax
+    g = _map(seed, shape, density=0.35, flow=physics)
     start, goal = (1,) * len(shape), shape
-    task = registry.Task(start=start, goal=goal, clearance=clearance)
+    task = registry.Task(start=start, goal=goal, clearance=clearance,
+                         vmax=1.4 if physics else None)
     try:
         record = registry.plan(name, g, task, TINY, lambda *tag: np.random.default_rng(seed))
     except NoPath:                   # the goal cannot be reached under this clearance at all

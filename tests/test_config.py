@@ -484,3 +484,34 @@ def test_the_ablation_s_paper_row_is_the_paper_s_whatever_the_config_sets():
     assert flipped.adaptive_mutation and not flipped.baseline_loop_removal
     ours = ga_params(scenario_settings(config, "abl-grid20-ours"))
     assert all(getattr(ours, k) == v for k, v in OURS.items())
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda s: s.update(algorithms=["gam", "gam-physics"]),
+     "scenarios.grid20.algorithms: gam-physics obeys the physics rule, which needs the "
+     "vehicle's speed: give vmax"),
+    (lambda s: s.update(algorithms=["ga", "ga"]), "scenarios.grid20.algorithms: ga listed "
+     "more than once"),
+    (lambda s: s.update(vmax=1.3), "scenarios.grid20.vmax: the map config/maps/grid20.txt has "
+     "no current (u, v)"),
+])
+def test_planner_mistakes_are_refused_on_start(edit, message):
+    """Accepted before and run anyway (red team): gam-physics without vmax ran as plain GAM
+    under a 'flyable' heading, a planner twice gave two identical columns, a vmax on a map
+    without current failed later, in the exact job, without naming the config's field."""
+    config = copy.deepcopy(CONFIG)
+    edit(config["scenarios"]["grid20"])
+    with pytest.raises(UserError, match=re.escape(message)):
+        validate_config(config, source="config/config.yaml")
+
+
+def test_a_physics_planner_without_vmax_is_refused_by_every_caller():
+    from pierpath.ground.gridmap import load_gridmap
+    from planning import registry
+
+    grid = load_gridmap("config/maps/grid20.txt")
+    for name, task in [("gam-physics", registry.Task(start=(1, 1), goal=(20, 20))),
+                       ("tsp-gam+gam-physics",
+                        registry.Task(targets=((1, 1), (20, 20), (1, 20))))]:
+        with pytest.raises(UserError, match=f"{re.escape(name)} obeys the physics rule"):
+            registry.plan(name, grid, task)

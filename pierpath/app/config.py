@@ -220,6 +220,10 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
         raise UserError(f"{where}: needs 'start' and 'goal' (or 'targets')")
     if has_map:
         _check_points_on_map(where, s)
+        if s.get("vmax") is not None and not _static_map(resolve(s["map"])).has_flow:
+            raise UserError(f"{where}.vmax: the map {s['map']} has no current (u, v) for a "
+                            f"vehicle speed to be judged against; drop vmax or give a map "
+                            f"with a current")
     flow = s["flow"] if has_flow else {"source": None, "layout": None}
     if flow["source"] == "export" and "path" not in flow:
         raise UserError(f"{where}.flow: source 'export' needs 'path' (the exported file)")
@@ -227,13 +231,27 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
             and not ("piers" in flow and "domain" in flow)):
         raise UserError(f"{where}.flow: layout 'custom' needs 'domain' [length, width] and "
                         f"'piers' [[x, y, D], …]")
+    _check_algorithms(where, s)
+    if has_flow:
+        _check_points_on_flow_grid(where, s)
+
+
+def _check_algorithms(where: str, s: dict) -> None:
+    """The scenario's planners: known for its kind of task, each once, and those with the
+    physics rule of their own only with a vmax to judge it by."""
+    from planning import registry
+
     known = TOUR_STRATEGIES if "targets" in s else STATIC_ALGORITHMS
     for algorithm in s["algorithms"]:
         if algorithm not in known:
             raise UserError(f"{where}.algorithms: unknown planner {algorithm!r} "
                             f"(known: {', '.join(known)})")
-    if has_flow:
-        _check_points_on_flow_grid(where, s)
+        if registry.get(algorithm).rule == "physics" and s.get("vmax") is None:
+            raise UserError(f"{where}.algorithms: {algorithm} obeys the physics rule, which "
+                            f"needs the vehicle's speed: give vmax, or leave {algorithm} out")
+    twice = sorted({a for a in s["algorithms"] if s["algorithms"].count(a) > 1})
+    if twice:
+        raise UserError(f"{where}.algorithms: {', '.join(twice)} listed more than once")
 
 
 def _check_points_on_map(where: str, s: dict) -> None:
