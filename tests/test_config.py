@@ -515,3 +515,18 @@ def test_a_physics_planner_without_vmax_is_refused_by_every_caller():
                         registry.Task(targets=((1, 1), (20, 20), (1, 20))))]:
         with pytest.raises(UserError, match=f"{re.escape(name)} obeys the physics rule"):
             registry.plan(name, grid, task)
+
+
+def test_a_sweep_of_a_flow_parameter_an_export_ignores_is_refused(tmp_path):
+    """Sweeping flow.inlet_speed on an export ran every point on the same file and reported
+    the GAs' seed noise as the parameter's effect (red team)."""
+    export = tmp_path / "flow.csv"
+    export.write_text("x,y,u,v\n0,0,1,0\n1,0,1,0\n0,1,1,0\n1,1,1,0\n")
+    config = {"scenarios": {"ex": {
+        "flow": {"source": "export", "path": str(export)},
+        "gridmap": {"window": [0, 0, 1, 1], "n": 2}, "start": [1, 1], "goal": [2, 2]}},
+        "sweeps": {"sx": {"scenario": "ex", "parameter": "flow.inlet_speed",
+                          "values": [0.3, 3.0]}}}
+    with pytest.raises(UserError, match=re.escape(
+            "sweeps.sx.parameter: flow.inlet_speed does not change an export's flow")):
+        validate_config(config, source="c.yaml")

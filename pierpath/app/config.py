@@ -333,6 +333,10 @@ def sweep_scenarios(config: dict, source: str = "config") -> dict[str, list[tupl
         if spec["parameter"] in INTEGER_PARAMETERS and any(
                 v != int(v) for v in spec["values"]):
             raise UserError(f"{where}.values: {spec['parameter']} takes whole numbers")
+        flow = config["scenarios"][spec["scenario"]].get("flow") or {}
+        if spec["parameter"].startswith("flow.") and flow.get("source") == "export":
+            raise UserError(f"{where}.parameter: {spec['parameter']} does not change an export's "
+                            f"flow (the file is the flow); sweep vmax, trials or gridmap.n")
         out[sweep] = [(value, f"{sweep}-{k}") for k, value in enumerate(spec["values"])]
     return out
 
@@ -348,6 +352,8 @@ def expand_sweeps(config: dict, source: str = "config") -> dict:
                                 f"taken; rename the sweep")
             derived = copy.deepcopy(config["scenarios"][spec["scenario"]])
             derived.pop("table", None)
+            # common random numbers: every point draws as the swept scenario does
+            derived.setdefault("seed_from", spec["scenario"])
             derived["title"] = f"{derived.get('title', spec['scenario'])}, " \
                                f"{spec['parameter']} = {value:g}"
             *parents, key = spec["parameter"].split(".")

@@ -189,6 +189,9 @@ def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow([parameter, "algorithm", *SWEEP_METRICS])
     md = [f"# Sweep `{settings['name']}`: {parameter} on scenario `{settings['scenario']}`", "",
+          (f"Every point draws its random numbers as `{settings['scenario']}` does (common "
+           f"random numbers): a difference between points is the parameter's effect plus "
+           f"the GAs' own noise, whose size the ± SD over the trials shows."), "",
           f"| {parameter} | planner | " + " | ".join(report.METRIC_LABELS[m]
                                                       for m in SWEEP_METRICS) + " |",
           "|---|---|" + "---|" * len(SWEEP_METRICS)]
@@ -197,7 +200,11 @@ def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
             ours = summaries[i]["ours"][alg]
             cells = [report.format_metric(m, ours.get(m)) for m in SWEEP_METRICS]
             writer.writerow([f"{value:g}", alg, *cells])
-            md.append(f"| {value:g} | {report.LABELS.get(alg, alg)} | " + " | ".join(cells) + " |")
+            # the table's cells carry the spread over the trials (mean ± SD, n of N)
+            shown = [ours.get("text", {}).get(m, c) for m, c in zip(SWEEP_METRICS, cells,
+                                                                     strict=True)]
+            md.append(f"| {value:g} | {report.LABELS.get(alg, alg)} | " + " | ".join(shown)
+                      + " |")
     with atomic_dir(out_dir) as tmp:
         (tmp / "summary.csv").write_text(buf.getvalue(), encoding="utf-8")
         (tmp / "summary.md").write_text("\n".join(md) + "\n", encoding="utf-8")

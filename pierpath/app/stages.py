@@ -161,15 +161,16 @@ def _task(settings: dict) -> registry.Task:
 def plan_stage(settings: dict, gridmap, algorithm: str, trial: int, out_json,
                exact_fitness: float | None = None, shared: SharedSetup | None = None) -> dict:
     """One run of one planner (GA family or tour strategy) on the scenario's grid map (a
-    GridMap or its file); writes its JSON. The seed is the scenario's (an ablation variant's
-    `base` scenario's, so its runs pair with the base's). With ``exact_fitness`` (the exact
-    min E) a GA run's ``convergence`` gets ``within_2pct_e``. ``shared``: set-up tables reused
-    between the trials of one job (`planning.algorithms.SharedSetup`; no result depends on
-    it)."""
+    GridMap or its file); writes its JSON. The seed is the scenario's, or the one named by its
+    `seed_from` (a sweep point's: its sweep's scenario), or an ablation variant's `base`
+    scenario's, so their runs pair with that scenario's (common random numbers). With
+    ``exact_fitness`` (the exact min E) a GA run's ``convergence`` gets ``within_2pct_e``.
+    ``shared``: set-up tables reused between the trials of one job
+    (`planning.algorithms.SharedSetup`; no result depends on it)."""
     if not isinstance(gridmap, GridMap):
         gridmap = load_gridmap(gridmap)
     name = settings["name"]
-    seed_name = settings.get("base", name)
+    seed_name = settings.get("seed_from") or settings.get("base", name)
     record = {"scenario": name, "algorithm": algorithm, "trial": int(trial),
               "seed": seed_int(seed_name, algorithm, int(trial))}
     record.update(registry.plan(algorithm, gridmap, _task(settings), ga_params(settings),

@@ -153,6 +153,7 @@ properties:
       properties:
         table: {type: integer, minimum: 1}
         title: {type: string}
+        seed_from: {type: string}
         map: {type: string}
         flow: {$ref: "#/$defs/flow"}
         gridmap: {$ref: "#/$defs/gridmap"}
