@@ -10,6 +10,7 @@ import sys
 
 from pierpath.app.config import (
     ablation_variants,
+    check_config_files,
     expand_sweeps,
     flow_case_name,
     sweep_scenarios,
@@ -26,6 +27,7 @@ CONFIG_SOURCE = ", ".join(map(str, workflow.configfiles)) or "config"
 if workflow.config_settings.config:        # values given on the command line win over the files
     CONFIG_SOURCE += f" with --config {', '.join(workflow.config_settings.config)}"
 try:
+    check_config_files(workflow.configfiles)
     validate_config(config, source=CONFIG_SOURCE)
 except UserError as error:
     sys.stderr.write(f"pierpath: {error}\n")

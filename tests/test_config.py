@@ -530,3 +530,17 @@ def test_a_sweep_of_a_flow_parameter_an_export_ignores_is_refused(tmp_path):
     with pytest.raises(UserError, match=re.escape(
             "sweeps.sx.parameter: flow.inlet_speed does not change an export's flow")):
         validate_config(config, source="c.yaml")
+
+
+def test_a_key_given_twice_in_a_config_file_is_refused(tmp_path):
+    """YAML keeps the last of two equal keys silently (a second `goal:`, two sweeps of one
+    name): the config files are read once more with a loader that refuses it (red team)."""
+    from pierpath.app.config import check_config_files
+
+    path = tmp_path / "c.yaml"
+    path.write_text("scenarios:\n  a:\n    map: config/maps/grid20.txt\n    start: [1, 1]\n"
+                    "    goal: [20, 20]\n    goal: [2, 2]\n")
+    with pytest.raises(UserError, match=re.escape(
+            f"{path}: key 'goal' appears twice in one mapping (lines 5 and 6)")):
+        check_config_files([path])
+    check_config_files(["config/config.yaml"])

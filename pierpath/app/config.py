@@ -27,13 +27,44 @@ from pierpath.ground.errors import UserError
 SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
 
 
+class _DuplicateKey(yaml.constructor.ConstructorError):
+    """A key given twice in one YAML mapping."""
+
+
+class _UniqueKeyLoader(yaml.SafeLoader):
+    """PyYAML's safe loader, refusing a key given twice in one mapping (YAML itself keeps the
+    last one silently: a second `goal:` or sweep of the same name would win unseen)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            if key in seen:
+                raise _DuplicateKey(
+                    None, None, f"key {key!r} appears twice in one mapping (lines "
+                    f"{seen[key] + 1} and {key_node.start_mark.line + 1}): YAML would keep the "
+                    f"last silently; give it once", key_node.start_mark)
+            seen[key] = key_node.start_mark.line
+        return super().construct_mapping(node, deep=deep)
+
+
+def check_config_files(paths) -> None:
+    """Each config file read as `load_config` reads it (valid YAML, no key twice in one
+    mapping): Snakemake loads them with a loader that keeps the last of two equal keys."""
+    for path in paths:
+        load_config(path)
+
+
 def load_config(path) -> dict:
-    """Read a YAML config file; UserError if it is missing or not YAML."""
+    """Read a YAML config file; UserError if it is missing, not YAML, or gives a key twice in
+    one mapping."""
     path = Path(path)
     if not path.is_file():
         raise UserError(f"{path}: no such config file")
     try:
-        data = yaml.safe_load(path.read_text(encoding="utf-8"))
+        data = yaml.load(path.read_text(encoding="utf-8"), Loader=_UniqueKeyLoader)
+    except _DuplicateKey as exc:
+        raise UserError(f"{path}: {exc.problem}") from None
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark else ""
