@@ -388,14 +388,25 @@ def test_a_flow_scenarios_task_points_are_checked_on_its_pier_cells_on_start():
     ({"gridmap": {"window": [18, 13, 48, 3000013], "n": 1000}},
      r"piers4\.gridmap: a 1000 × 100000000 grid is 1e\+11 cells \(limit 2e\+06, .*\): use a "
      r"smaller n \(or k\), or a smaller window$"),
-    ({"flow": {"source": "builtin", "layout": "four", "piers": [[0, 0, 1]]},
+    ({"flow": {"source": "builtin", "layout": "four"},
       "targets": [[8, 5], [12, 13], [29, 19], [1, 26]]},
      r"targets\[1\] \(12, 13\) is on an obstacle .* the piers of layout 'four' inflated"),
+    ({"flow": {"source": "builtin", "layout": "four", "piers": [[0, 0, 1]]}},
+     r"piers4\.flow\.piers: layout 'four' has its own; drop 'piers', or give layout 'custom'$"),
+    ({"flow": {"source": "builtin", "layout": "tandem", "domain": [60, 60]}},
+     r"piers4\.flow\.domain: layout 'tandem' has its own"),
+    ({"flow": {"source": "builtin", "layout": "custom", "domain": [60, 60, 6],
+               "piers": [[30, 30, 2]], "height": 10}},
+     r"piers4\.flow: domain gives the height 6 m and height 10 m: give it once$"),
+    ({"flow": {"source": "builtin", "layout": "custom", "domain": [60, 60],
+               "piers": [[30, 30, 2]], "diameter": 3}},
+     r"piers4\.flow\.diameter: a custom layout's piers carry their own diameters"),
 ])
 def test_a_flow_scenario_s_layout_and_grid_mistakes_stay_one_line(edit, message):
     """The on-start point check comes after the layout's own checks, refuses a grid above the
-    stage's limit before making it, and names the piers the grid map will have (a builtin
-    layout other than 'custom' ignores `flow.piers`)."""
+    stage's limit before making it, and names the piers the grid map will have; keys the
+    layout would ignore (its own piers and domain, two heights, a custom diameter) are
+    refused."""
     config = copy.deepcopy(CONFIG)
     scenario = config["scenarios"]["piers4"]
     for key, value in edit.items():
@@ -544,3 +555,11 @@ def test_a_key_given_twice_in_a_config_file_is_refused(tmp_path):
             f"{path}: key 'goal' appears twice in one mapping (lines 5 and 6)")):
         check_config_files([path])
     check_config_files(["config/config.yaml"])
+
+
+def test_a_grid_map_block_on_a_static_map_is_refused():
+    config = copy.deepcopy(CONFIG)
+    config["scenarios"]["grid20"]["gridmap"] = {"window": [0, 0, 10, 10], "n": 10}
+    with pytest.raises(UserError, match=r"scenarios\.grid20\.gridmap: a static map scenario "
+                                        r"has no flow to resample"):
+        validate_config(config, source="config/config.yaml")

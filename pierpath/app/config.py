@@ -195,6 +195,7 @@ def validate_config(config: dict, source: str = "config") -> dict:
         if name in RESERVED_NAMES:
             raise UserError(f"{source}: scenarios.{name}: the name of one of the workflow's own "
                             f"result folders ({', '.join(RESERVED_NAMES)}); rename the scenario")
+        _check_given_keys(f"{source}: scenarios.{name}", expanded["scenarios"][name])
         settings = scenario_settings(expanded, name)
         _check_scenario(name, settings, source)
     for name in crosscheck_settings(config)["scenarios"]:
@@ -265,6 +266,29 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
     _check_algorithms(where, s)
     if has_flow:
         _check_points_on_flow_grid(where, s)
+
+
+def _check_given_keys(where: str, raw: dict) -> None:
+    """Keys a scenario gives that its kind of task would ignore, refused (they were read as
+    if they applied): a grid-map block on a static map, a domain or piers beside a layout
+    that has its own, a diameter beside custom piers that carry theirs, two heights."""
+    if "map" in raw and "gridmap" in raw:
+        raise UserError(f"{where}.gridmap: a static map scenario has no flow to resample; "
+                        f"'gridmap' belongs to a 'flow' scenario")
+    flow = raw.get("flow") or {}
+    layout = flow.get("layout")
+    if layout not in (None, "custom"):
+        for key in ("domain", "piers"):
+            if key in flow:
+                raise UserError(f"{where}.flow.{key}: layout {layout!r} has its own; drop "
+                                f"'{key}', or give layout 'custom'")
+    if layout == "custom" and flow.get("source") != "export" and "diameter" in flow:
+        raise UserError(f"{where}.flow.diameter: a custom layout's piers carry their own "
+                        f"diameters ([x, y, D] in flow.piers); drop 'diameter'")
+    domain = flow.get("domain") or []
+    if len(domain) == 3 and flow.get("height") is not None and flow["height"] != domain[2]:
+        raise UserError(f"{where}.flow: domain gives the height {domain[2]:g} m and height "
+                        f"{flow['height']:g} m: give it once")
 
 
 def _check_algorithms(where: str, s: dict) -> None:
