@@ -309,6 +309,7 @@ def test_a_whole_float_count_is_an_integer():
 @pytest.mark.parametrize("ablation, message", [
     ({"nope": 3}, "config/config.yaml: ablation.scenarios: unknown scenario 'nope'"),
     ({"grid20": 10 ** 9}, "ablation.scenarios.grid20: 1000000000 is greater than the maximum"),
+    ({}, "ablation.scenarios: {} should be non-empty"),       # a traceback in the figure before
 ])
 def test_bad_ablation(ablation, message):
     config = copy.deepcopy(CONFIG)

@@ -131,6 +131,7 @@ properties:
     properties:
       scenarios:
         type: object
+        minProperties: 1
         additionalProperties: {type: integer, minimum: 1, maximum: 10000}
   sweeps:
     type: object
