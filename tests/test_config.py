@@ -564,3 +564,21 @@ def test_a_grid_map_block_on_a_static_map_is_refused():
     with pytest.raises(UserError, match=r"scenarios\.grid20\.gridmap: a static map scenario "
                                         r"has no flow to resample"):
         validate_config(config, source="config/config.yaml")
+
+
+def test_overrides_reach_the_wake_and_read_numbers_as_written():
+    """`--config` strings are typed inside an anyOf too (`flow.wake`: a mapping or null; they
+    were refused), and a number reads as written: YAML 1.1 made '010' eight and '1:30'
+    ninety (red team)."""
+    config = copy.deepcopy(CONFIG)
+    flow = config["scenarios"]["pier2_upstream"]["flow"]
+    flow["wake"] = {"cd": "0.7"}
+    config["defaults"] = {"trials": "010"}
+    validate_config(config)
+    assert flow["wake"] == {"cd": 0.7} and config["defaults"]["trials"] == 10
+    flow["wake"] = "null"
+    validate_config(config)
+    assert flow["wake"] is None
+    config["defaults"] = {"trials": "1:30"}
+    with pytest.raises(UserError, match=r"defaults\.trials: '1:30' is not of type 'integer'"):
+        validate_config(config)

@@ -96,6 +96,31 @@ _JSON_TYPES = {"integer": int, "number": (int, float), "boolean": bool, "object"
                "array": list, "null": type(None)}
 
 
+def _type_errors(errors):
+    """The schema's 'type' errors, those inside an 'anyOf' (e.g. ``flow.wake``: a mapping or
+    null) included."""
+    for error in errors:
+        if error.validator == "type":
+            yield error
+        elif error.context:
+            yield from _type_errors(error.context)
+
+
+def _override_value(text: str):
+    """The value of an override string: a number as Python reads it (YAML 1.1 would read
+    '010' as 8 and '1:30' as 90, so its other number forms are refused), else its YAML value
+    (a list, a mapping, true/false, null)."""
+    for parse in (int, float):
+        try:
+            return parse(text)
+        except ValueError:
+            pass
+    value = yaml.safe_load(text)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        raise ValueError(f"{text!r}: not a plain number")
+    return value
+
+
 def coerce_overrides(config: dict, validator) -> int:
     """Type the strings of ``snakemake --config`` overrides in place: Snakemake reads
     ``defaults={"trials": 5}`` with YAML's BaseLoader, so 5 arrives as '5'. A string where the
@@ -105,8 +130,8 @@ def coerce_overrides(config: dict, validator) -> int:
     typed = 0
     for _ in range(100):                         # nested strings appear once their parent is typed
         fixes = []
-        for error in validator.iter_errors(config):
-            if error.validator != "type" or not error.absolute_path:
+        for error in _type_errors(validator.iter_errors(config)):
+            if not error.absolute_path:
                 continue
             if isinstance(error.instance, float):
                 value = error.instance
@@ -114,8 +139,8 @@ def coerce_overrides(config: dict, validator) -> int:
                 continue
             else:
                 try:
-                    value = yaml.safe_load(error.instance)
-                except yaml.YAMLError:
+                    value = _override_value(error.instance)
+                except (yaml.YAMLError, ValueError):
                     continue
             wanted = error.validator_value
             wanted = [wanted] if isinstance(wanted, str) else wanted
