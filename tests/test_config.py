@@ -582,3 +582,14 @@ def test_overrides_reach_the_wake_and_read_numbers_as_written():
     config["defaults"] = {"trials": "1:30"}
     with pytest.raises(UserError, match=r"defaults\.trials: '1:30' is not of type 'integer'"):
         validate_config(config)
+
+
+def test_a_sweep_points_mistake_is_told_in_the_sweeps_words():
+    """A bad value was reported on the derived scenario 'x-1', a name the user never wrote
+    (red team): now the sweep, the value's place and the scenario's key."""
+    config = copy.deepcopy(CONFIG)
+    config["sweeps"]["x"] = {"scenario": "grid20", "parameter": "trials", "values": [2, 0]}
+    with pytest.raises(UserError, match=re.escape(
+            "config/config.yaml: sweeps.x.values[1] (trials = 0): scenarios.grid20.trials: 0 is "
+            "less than the minimum of 1")):
+        validate_config(config, source="config/config.yaml")

@@ -212,6 +212,31 @@ def validate_config(config: dict, source: str = "config") -> dict:
             raise UserError(f"{source}: ablation.scenarios: unknown scenario {base!r} "
                             f"(configured: {', '.join(config['scenarios'])})")
     expanded = expand_sweeps(config, source)
+    try:
+        _check_expanded(config, expanded, source)
+    except UserError as error:
+        raise UserError(_in_sweep_terms(str(error), config)) from None
+    return config
+
+
+def _in_sweep_terms(message: str, config: dict) -> str:
+    """A message about a sweep point's derived scenario ('scenarios.<sweep>-<k>') told in the
+    words the user wrote: the sweep's value on its scenario."""
+    for sweep, points in sweep_scenarios(config).items():
+        spec = config["sweeps"][sweep]
+        for k, (value, name) in enumerate(points):
+            if f"scenarios.{name}" in message:
+                here = (f"sweeps.{sweep}.values[{k}] ({spec['parameter']} = {value:g}): "
+                        f"scenarios.{spec['scenario']}")
+                return message.replace(f"scenarios.{name}", here, 1)
+    return message
+
+
+def _check_expanded(config: dict, expanded: dict, source: str) -> None:
+    """The cross-key rules on every scenario, sweep points included (`expand_sweeps`)."""
+    import jsonschema
+
+    validator = _validator(yaml.safe_load(SCHEMA_PATH.read_text(encoding="utf-8")))
     for name in ablation_variants(config):
         if name in expanded["scenarios"]:
             raise UserError(f"{source}: scenarios.{name}: the name of one of the ablation's "
@@ -232,7 +257,6 @@ def validate_config(config: dict, source: str = "config") -> dict:
         if errors:
             best = jsonschema.exceptions.best_match(errors)
             raise UserError(f"{source}: {_schema_message(best)}")
-    return config
 
 
 #: Upper bounds on a scenario's GA, checked on start (GAParams takes any size; beyond these a
