@@ -18,6 +18,7 @@ from pierpath.app.settings import (
     STATIC_ALGORITHMS,
     TOUR_STRATEGIES,
     crosscheck_settings,
+    domain_of,
     gridmap_piers,
     resolve,
     scenario_settings,
@@ -380,9 +381,11 @@ def _check_points_on_flow_grid(where: str, s: dict) -> None:
     from pierpath.ground.gridmap import GridMap
 
     g = s["gridmap"]
+    flow = s["flow"]
+    if flow["source"] != "export":
+        _check_window_in_domain(where, g["window"], domain_of(s))
     mask = pier_cells(g["window"], g["n"], piers or [], g["inflate"], g["k"],
                       where=f"{where}.gridmap")
-    flow = s["flow"]
     if piers is None:
         context = "(the grid of gridmap.window; the export's piers are known once it is read)"
     else:
@@ -391,6 +394,23 @@ def _check_points_on_flow_grid(where: str, s: dict) -> None:
         context = (f"(the grid of gridmap.window, whose obstacles are the piers of {whose} "
                    f"inflated by {g['inflate']:g} m)")
     _check_points(where, s, GridMap(obstacle=mask), context)
+
+
+def _check_window_in_domain(where: str, window, domain) -> None:
+    """The grid-map window of a computed flow inside its domain and of its dimension (known
+    before the flow is: the stage would refuse it only after the solve)."""
+    three_d = domain.height is not None
+    if (len(window) == 6) != three_d:
+        need = ("a 3D window (x0, y0, z0, x1, y1, z1)" if three_d else
+                "a 2D window (x0, y0, x1, y1)")
+        raise UserError(f"{where}.gridmap.window: the flow is {'3D' if three_d else '2D'}; "
+                        f"give {need}")
+    sizes = [domain.length, domain.width] + ([domain.height] if three_d else [])
+    k = len(sizes)
+    for axis, (lo, hi, size) in enumerate(zip(window[:k], window[k:], sizes, strict=True)):
+        if lo < -1e-9 * size or hi > size * (1 + 1e-9):
+            raise UserError(f"{where}.gridmap.window: {'xyz'[axis]} {lo:g}..{hi:g} m lies "
+                            f"outside the flow's domain 0..{size:g} m")
 
 
 def _check_points(where: str, s: dict, gridmap, context: str) -> None:
