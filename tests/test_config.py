@@ -135,7 +135,7 @@ def test_crosscheck_defaults():
     (lambda c: c["scenarios"]["grid20"].update(trials=0),
      "scenarios.grid20.trials: 0 is less than the minimum of 1"),
     (lambda c: c["scenarios"]["grid20"].update(map="config/maps/none.txt"),
-     "scenarios.grid20.map: no such file"),
+     "scenarios.grid20.map: 'config/maps/none.txt' no such map file"),
     (lambda c: c["scenarios"]["grid20"].pop("goal"), "needs 'start' and 'goal'"),
     (lambda c: c["scenarios"]["grid20"].update(algorithms=["gam", "dijkstra"]),
      "unknown planner 'dijkstra'"),

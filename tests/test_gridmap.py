@@ -63,7 +63,7 @@ def test_unreadable_and_missing_files(tmp_path):
         load_gridmap(binary)
     bad_npz = tmp_path / "b.npz"
     bad_npz.write_bytes(b"not a zip")
-    with pytest.raises(UserError, match=r"not a readable \.npz"):
+    with pytest.raises(UserError, match=r"not an \.npz archive \(numpy\.savez writes one"):
         load_gridmap(bad_npz)
 
 

@@ -24,6 +24,7 @@ from pierpath.app.settings import (
     scenario_settings,
 )
 from pierpath.ground.errors import UserError
+from pierpath.ground.files import not_a_file
 
 SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
 
@@ -292,8 +293,10 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
                         f"(with 'gridmap')")
     if has_flow and "gridmap" not in s:
         raise UserError(f"{where}: a flow scenario needs a 'gridmap' block (window, n)")
-    if has_map and not (ROOT / s["map"]).is_file() and not Path(s["map"]).is_file():
-        raise UserError(f"{where}.map: no such file {s['map']!r}")
+    if has_map:
+        problem = not_a_file(resolve(s["map"]), "map file")
+        if problem:
+            raise UserError(f"{where}.map: {s['map']!r} {problem}")
     if "targets" in s:
         if "start" in s or "goal" in s:
             raise UserError(f"{where}: give either 'targets' (multi-target, the first is the "

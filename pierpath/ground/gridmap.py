@@ -365,6 +365,13 @@ def _read_text(path: Path, what: str) -> str:
 
 def _load_npz(path: Path) -> GridMap:
     """Read every array of the archive first (a broken zip fails here), then check them."""
+    import zipfile
+
+    with open(path, "rb") as fh:
+        head = fh.read(6)
+    if not zipfile.is_zipfile(path) and not head.startswith(b"\x93NUMPY"):
+        raise UserError(f"{path}: not an .npz archive (numpy.savez writes one: a zip of "
+                        f"arrays); a text map is .txt, a table of cells .csv")
     try:
         with open(path, "rb") as fh:
             data = np.load(fh, allow_pickle=False)
