@@ -3,8 +3,10 @@
 Inside the GA a path is a read-only 1-D int64 array of cell numbers (Eq. 1, 0-based,
 `GridMap.number`) whose consecutive cells are neighbours under `planning.gridgraph.moves(ndim)`
 (Eq. 2: max |Δ| == 1 between their coordinates). Coordinates (1-based, shape (n, ndim)) appear
-only at the edges: `Grid.to_coords` / `Grid.to_cells`, and the coordinate-path helpers
-`is_valid_path`, `remove_loops`, `connect` kept for callers that hold coordinates.
+only at the edges: `Grid.to_coords` / `Grid.to_cells`, and the one-path coordinate helpers
+(`is_valid_path`, `is_continuous`, `remove_loops`, `connect`, `free_around`,
+`common_nodes_many`), which no planner calls: the tests use them as the plain statement of
+what the batched kernels must do.
 
 ``blocked`` is a boolean array of the grid's shape: True where a path may not go (obstacles,
 cells that cannot be reached from the start and, for the flow repair, strong-current cells).

@@ -27,6 +27,7 @@ import numpy as np
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.files import atomic_dir, write_text_atomic
+from planning.flowrule import DEFAULT_THRESHOLD_DEG
 
 log = logging.getLogger("pierpath")
 
@@ -305,7 +306,7 @@ def reference_pairs(n: int = 30) -> list[tuple[tuple[int, int], tuple[int, int]]
 
 
 def fly_on_reference(plan_grid, ref_grid, vmax: float, pairs=None,
-                     threshold_deg: float = 90.0) -> dict:
+                     threshold_deg: float = DEFAULT_THRESHOLD_DEG) -> dict:
     """Plan `exact-time` on `plan_grid`, fly each path on `ref_grid` (see the module docstring).
 
     Returns {"pairs": [...per pair...], "share_flyable", "mean_time_ratio", "max_time_ratio",
