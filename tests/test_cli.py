@@ -199,11 +199,12 @@ def test_fly_over_a_map_without_current_says_what_to_give(tmp_path, capsys):
     assert "has no current (u, v) to fly through" in err and "plan without" not in err
 
 
-def test_mesh_has_no_inlet_option():
+def test_mesh_has_no_inlet_option(capsys):
     """A mesh carries no inlet speed (the flow's --inlet sets it), so `mesh` offers none."""
-    proc = run_cli("mesh", "--help")
-    assert proc.returncode == 0 and "--inlet" not in proc.stdout
-    assert "--inlet" in run_cli("flow", "--help").stdout
+    assert main(["mesh", "--help"]) == 0
+    assert "--inlet" not in capsys.readouterr().out
+    assert main(["flow", "--help"]) == 0
+    assert "--inlet" in capsys.readouterr().out
 
 
 def test_layers_need_a_height(tmp_path, capsys):

@@ -285,8 +285,7 @@ def test_an_export_that_misses_the_window_is_one_line(tmp_path, fluent_export):
     assert "fluent.csv: 96 of 120 cells of the window have no flow data" in proc.stderr
 
 
-@pytest.mark.parametrize("folder", [False, True])
-def test_a_changed_export_reruns_its_flow_job(tmp_path, fluent_export, folder):
+def test_a_changed_export_reruns_its_flow_job(tmp_path, fluent_export):
     """The export (a file, or any file of a case folder) is the flow job's input: editing it
     in place reruns the job, as any other input would (it was only a string in the params,
     so the old grid map and results stayed)."""
@@ -295,27 +294,27 @@ def test_a_changed_export_reruns_its_flow_job(tmp_path, fluent_export, folder):
     import shutil
     import time
 
-    config = EXPORT_CONFIG
-    workdir = make_workdir(tmp_path / "w", config if not folder else
-                           config.replace("path: fluent.csv, format: auto",
-                                          "path: case, format: fluent"))
-    export = workdir / "fluent.csv"
-    shutil.copy(fluent_export, export)
-    if folder:            # a folder export: any file in it counts (here a stand-in file)
-        (workdir / "case" / "sub").mkdir(parents=True)
-        export = workdir / "case" / "sub" / "notes.txt"
-        export.write_text("v1\n")
-    plan = snakemake(workdir, "-n", "results/from_fluent")
+    folder_scenario = EXPORT_CONFIG.split("scenarios:\n", 1)[1].replace(
+        "from_fluent:", "from_case:").replace("path: fluent.csv, format: auto",
+                                               "path: case, format: fluent")
+    workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG + folder_scenario)
+    shutil.copy(fluent_export, workdir / "fluent.csv")
+    (workdir / "case" / "sub").mkdir(parents=True)     # a folder export: any file counts
+    (workdir / "case" / "sub" / "notes.txt").write_text("v1\n")
+    plan = snakemake(workdir, "-n", "results/from_fluent", "results/from_case")
     assert plan.returncode == 0, plan.stderr[-2000:]
-    flow_vtu = re.search(r"results/_work/flows/[^/\s]+/flow\.vtu", plan.stdout).group(0)
-    (workdir / flow_vtu).parent.mkdir(parents=True)
-    (workdir / flow_vtu).write_text("made before the export changed")
+    flows = sorted(set(re.findall(r"results/_work/flows/[^/\s]+/flow\.vtu", plan.stdout)))
+    assert len(flows) == 2
+    for flow_vtu in flows:
+        (workdir / flow_vtu).parent.mkdir(parents=True)
+        (workdir / flow_vtu).write_text("made before the export changed")
     later = time.time() + 5
-    os.utime(export, (later, later))
-    again = snakemake(workdir, "-n", flow_vtu)
+    for export in (workdir / "fluent.csv", workdir / "case" / "sub" / "notes.txt"):
+        os.utime(export, (later, later))
+    again = snakemake(workdir, "-n", *flows)
     assert again.returncode == 0, again.stderr[-2000:]
-    assert re.search(r"^flow\s+1$", again.stdout, flags=re.M), again.stdout[-2000:]
-    assert "updated input files" in again.stdout or "Updated input files" in again.stdout
+    assert re.search(r"^flow\s+2$", again.stdout, flags=re.M), again.stdout[-2000:]
+    assert "updated input files" in again.stdout.lower()
 
 
 def test_a_flow_scenario_s_point_on_a_pier_is_refused_before_any_job(tmp_path):
