@@ -94,15 +94,22 @@ def _floats(text: str, n: tuple[int, ...], what: str, finite: bool = True) -> tu
     return values
 
 
-def _positive(text: str) -> float:
-    """A finite positive number (a speed, a size in metres)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (math.isfinite(value) and value > 0):
-        raise argparse.ArgumentTypeError(f"expected a finite positive number, got {text!r}")
-    return value
+def _number(accept, what: str):
+    """An argparse type: a number that `accept` takes, else "`what`, got …"."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+        if not accept(value):
+            raise argparse.ArgumentTypeError(f"{what}, got {text!r}")
+        return value
+    return parse
+
+
+#: a finite positive number (a speed, a size in metres)
+_positive = _number(lambda v: math.isfinite(v) and v > 0, "expected a finite positive number")
+_probability = _number(lambda v: 0 <= v <= 1, "a probability in [0, 1]")
 
 
 def _degrees(text: str) -> float:
@@ -115,16 +122,6 @@ def _degrees(text: str) -> float:
     except UserError:
         raise argparse.ArgumentTypeError(f"an angle in (0, 180] degrees, got {text!r}") \
             from None
-
-
-def _probability(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not 0 <= value <= 1:
-        raise argparse.ArgumentTypeError(f"a probability in [0, 1], got {text!r}")
-    return value
 
 
 def _count(minimum: int):
