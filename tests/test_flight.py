@@ -210,3 +210,22 @@ def test_cli_refuses_to_fly_a_plan_over_another_grid(tmp_path, capsys):
     bare.write_text(json.dumps({"path": json.loads(plan.stdout)["path"]}))
     flown = run_main(capsys, "fly", bare, calm, "--vmax", "1")
     assert flown.returncode == 0 and "does not say which grid" in flown.stderr
+
+
+def test_fly_judges_by_the_plans_threshold_unless_told(tmp_path, capsys):
+    """A plan made with --threshold 135 was re-judged at 90° by a plain `fly` (red team):
+    the record keeps the threshold, and --threshold still overrides it."""
+    calm, strong = tmp_path / "calm.npz", tmp_path / "strong.npz"
+    uniform(0.3, 0.0).save(calm)
+    uniform(0.0, 1.5).save(strong)        # along +y, faster than the vehicle
+    plan = run_main(capsys, "plan", calm, "--start", "1,1", "--goal", "4,4", "--json",
+                    "--algorithm", "exact", "--threshold", "135")
+    assert plan.returncode == 0, plan.stderr
+    assert json.loads(plan.stdout)["threshold_deg"] == 135
+    (tmp_path / "plan.json").write_text(plan.stdout)
+    # the diagonal moves are at 45° to the current: allowed at 135°, forbidden at 40°
+    own = run_main(capsys, "fly", tmp_path / "plan.json", strong, "--vmax", "1", "--json")
+    told = run_main(capsys, "fly", tmp_path / "plan.json", strong, "--vmax", "1", "--json",
+                    "--threshold", "40")
+    assert json.loads(own.stdout)["paper_rule_infeasible_segments"] == []
+    assert json.loads(told.stdout)["paper_rule_infeasible_segments"] == [0, 1, 2]

@@ -406,7 +406,7 @@ def cmd_plan(args) -> int:
             raise UserError(f"{args.map}: {error}") from None
         raise
     record = {"algorithm": args.algorithm, "seed": args.seed, "grid": _grid_record(gridmap),
-              **planned}
+              "threshold_deg": args.threshold, **planned}
     if gridmap.has_flow and args.vmax is None:
         sys.stderr.write(f"pierpath: note: {args.map} carries a current; without --vmax it is "
                          f"ignored (no flow rule, no travel time)\n")
@@ -476,7 +476,10 @@ def cmd_fly(args) -> int:
     if not gridmap.has_flow:
         raise UserError(f"{args.map}: has no current (u, v) to fly through; give a grid map "
                         f"made from a flow field by `pierpath gridmap`")
-    check_task(args.vmax, None, args.threshold, flow_map=gridmap, name="--vmax",
+    threshold = args.threshold
+    if threshold is None:          # the plan's own, as it was judged; else the default
+        threshold = record.get("threshold_deg", SCENARIO_DEFAULTS["threshold_deg"])
+    check_task(args.vmax, None, threshold, flow_map=gridmap, name="--vmax",
                where=f"{args.map}: ")
     known_grid = _check_same_grid(record.get("grid"), gridmap, args)
     check_path_on(gridmap, path, where=f"{args.plan}: path on {args.map}")
@@ -484,7 +487,7 @@ def cmd_fly(args) -> int:
     if clearance not in CLEARANCES:
         raise UserError(f"{args.plan}: clearance {clearance!r} is not one of "
                         f"{', '.join(CLEARANCES)}")
-    flight = fly(gridmap, path, args.vmax, args.threshold, clearance)
+    flight = fly(gridmap, path, args.vmax, threshold, clearance)
     if not known_grid:
         sys.stderr.write(f"pierpath: note: {args.plan} does not say which grid it was planned "
                          f"on; its cells are taken as cells of {args.map}\n")
@@ -739,8 +742,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="grid map with a current (.npz or .csv from `pierpath gridmap`)")
     p.add_argument("--vmax", type=float, required=True, metavar="V",
                    help="vehicle speed through the water, m/s")
-    p.add_argument("--threshold", type=_degrees, default=SCENARIO_DEFAULTS["threshold_deg"],
-                   metavar="DEG", help="the paper's rule's angle, degrees (default %(default)s)")
+    p.add_argument("--threshold", type=_degrees, default=None, metavar="DEG",
+                   help="the paper's rule's angle, degrees (default: the plan's, from its "
+                        f"record, else {SCENARIO_DEFAULTS['threshold_deg']:g})")
     p.add_argument("--clearance", choices=CLEARANCES, default=None,
                    help="the rule for diagonal moves near this map's obstacles: no-squeeze, "
                         "corner-cut or no-corner-cut, as for `pierpath plan` (default: the "
