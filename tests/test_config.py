@@ -597,3 +597,14 @@ def test_a_sweep_points_mistake_is_told_in_the_sweeps_words():
             "config/config.yaml: sweeps.x.values[1] (trials = 0): scenarios.grid20.trials: 0 is "
             "less than the minimum of 1")):
         validate_config(config, source="config/config.yaml")
+
+
+def test_the_code_s_speed_limits_are_the_schema_s():
+    """The CLI and the planners refuse a vmax or inlet speed above the config schema's own
+    maxima, one limit for every way in."""
+    from pierpath.app.cli import MAX_INLET_SPEED
+    from planning.checks import MAX_VMAX
+
+    scenario = SCHEMA["properties"]["scenarios"]["additionalProperties"]["properties"]
+    assert scenario["vmax"]["maximum"] == MAX_VMAX
+    assert SCHEMA["$defs"]["flow"]["properties"]["inlet_speed"]["maximum"] == MAX_INLET_SPEED
