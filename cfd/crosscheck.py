@@ -36,7 +36,7 @@ from cfd.builtin import solve_builtin
 from cfd.openfoam import run_openfoam
 from cfd.resample import FlowSampler, flow_to_gridmap, pier_array
 from pierpath.ground.errors import UserError
-from pierpath.ground.gridmap import GridMap
+from pierpath.ground.gridmap import GridMap, at_least_vmax
 from pierpath.ground.plotting import Style, new_figure, save_png
 
 log = logging.getLogger(__name__)
@@ -76,8 +76,8 @@ def compare_grids(grid_ref: GridMap, grid_cand: GridMap, vmax: float) -> dict:
         raise UserError("crosscheck: the window has no free cell to compare")
     dv = grid_ref.velocity - grid_cand.velocity
     s_ref, s_cand = grid_ref.speed, grid_cand.speed
-    strong_ref = free & (s_ref >= vmax)
-    strong_cand = free & (s_cand >= vmax)
+    strong_ref = free & at_least_vmax(s_ref, vmax)
+    strong_cand = free & at_least_vmax(s_cand, vmax)
     inter = int((strong_ref & strong_cand).sum())
     union = int((strong_ref | strong_cand).sum())
     agree = int((free & (strong_ref == strong_cand)).sum())
@@ -181,7 +181,7 @@ def plot_comparison(reference, candidate, grid_ref: GridMap, grid_cand: GridMap,
     lo = np.array(grid_ref.origin[:2])
     hi = lo + np.array(grid_ref.shape) * h
     free = ~grid_ref.obstacle & ~grid_cand.obstacle
-    strong = [free & (g.speed >= vmax) for g in (grid_ref, grid_cand)]
+    strong = [free & at_least_vmax(g.speed, vmax) for g in (grid_ref, grid_cand)]
     piers = pier_array(None, reference, "reference flow")
     cls = np.where(~free, 0, 1)
     cls = np.where(strong[0] & strong[1], 2, cls)
@@ -320,7 +320,7 @@ def _pair_metrics(g_ref, g_cand, vmax, band) -> dict:
 
 def mirror_iou(grid: GridMap, vmax: float) -> float:
     """IoU of the strong-cell set with its mirror image about the window's mid-line (y)."""
-    s = ~grid.obstacle & (grid.speed >= vmax)
+    s = ~grid.obstacle & at_least_vmax(grid.speed, vmax)
     m = s[:, ::-1]
     union = int((s | m).sum())
     return 1.0 if union == 0 else float((s & m).sum() / union)

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pierpath.ground.gridmap import GridMap
+from pierpath.ground.gridmap import GridMap, at_least_vmax
 
 DEFAULT_THRESHOLD_DEG = 90.0
 
@@ -59,12 +59,6 @@ DISC_ROUNDING = 1e-12
 #: slack of the angle test β ≥ threshold, degrees (β at exactly the threshold counts), never
 #: more than a thousandth of the threshold (a tiny threshold must still pass β = 0)
 ANGLE_SLACK_DEG = 1e-9
-
-
-def at_least_vmax(speed, vmax: float):
-    """The paper's "not less than the vehicle" (Eq. 12): speed ≥ vmax up to the rounding of
-    the norm (|(−0.3, −0.72)| computes to 0.7799999999999999, not 0.78)."""
-    return np.asarray(speed) >= vmax * (1.0 - DISC_ROUNDING)
 
 
 def infeasible_steps(directions: np.ndarray, currents: np.ndarray, vmax: float,

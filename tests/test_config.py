@@ -392,8 +392,8 @@ def test_a_flow_scenarios_task_points_are_checked_on_its_pier_cells_on_start():
     ({"flow": {"source": "builtin", "layout": "four"},
       "targets": [[8, 5], [12, 13], [29, 19], [1, 26]]},
      r"targets\[1\] \(12, 13\) is on an obstacle .* the piers of layout 'four' inflated"),
-    ({"gridmap": {"window": [18, 13, 148, 43], "n": 30}},
-     r"piers4\.gridmap\.window: x 18\.\.148 m lies outside the flow's domain 0\.\.128 m$"),
+    ({"gridmap": {"window": [130, 13, 160, 43], "n": 30}},
+     r"piers4\.gridmap\.window: x 130\.\.160 m lies outside the flow's domain 0\.\.128 m$"),
     ({"gridmap": {"window": [18, 13, 0, 48, 43, 5], "n": 30}},
      r"piers4\.gridmap\.window: the flow is 2D; give a 2D window \(x0, y0, x1, y1\)$"),
     ({"flow": {"source": "builtin", "layout": "four", "piers": [[0, 0, 1]]}},
@@ -430,10 +430,11 @@ def test_a_huge_3d_grid_is_refused_on_start_before_it_is_made():
         validate_config(config, source="config/config.yaml")
 
 
-def test_an_export_s_points_wait_for_its_piers_unless_the_config_gives_them():
+def test_an_export_s_points_wait_for_its_piers_unless_the_config_gives_them(tmp_path):
     config = copy.deepcopy(CONFIG)
     scenario = config["scenarios"]["pier2_upstream"]
-    scenario["flow"] = {"source": "export", "path": "somewhere/flow.csv"}
+    (tmp_path / "flow.csv").write_text("x,y,u,v\n")       # read by the stage, not on start
+    scenario["flow"] = {"source": "export", "path": str(tmp_path / "flow.csv")}
     scenario["goal"] = [12, 15]                                    # on a pier of the tandem
     validate_config(config, source="config/config.yaml")           # only the file knows them
     scenario["goal"] = [12, 31]
@@ -608,3 +609,50 @@ def test_the_code_s_speed_limits_are_the_schema_s():
     scenario = SCHEMA["properties"]["scenarios"]["additionalProperties"]["properties"]
     assert scenario["vmax"]["maximum"] == MAX_VMAX
     assert SCHEMA["$defs"]["flow"]["properties"]["inlet_speed"]["maximum"] == MAX_INLET_SPEED
+
+
+def test_config_checks_keep_what_is_valid(tmp_path):
+    """The on-start refusals leave valid configs alone (review): an export's own piers beside
+    a layout (its piers win), a window partly outside the domain (the stage judges its
+    uncovered cells), a custom layout's diameter when it sets an inverse-C depth, YAML merge
+    keys overriding what they bring; and they catch a domain beside the default layout and
+    a missing export at once."""
+    from pierpath.app.config import check_config_files
+
+    export = tmp_path / "flow.csv"
+    export.write_text("x,y,u,v\n")
+    config = copy.deepcopy(CONFIG)
+    up = config["scenarios"]["pier2_upstream"]
+    up["flow"] = {"source": "export", "path": str(export), "layout": "tandem",
+                  "piers": [[30.0, 30.0, 2.0]]}
+    config["scenarios"]["piers4"]["gridmap"]["window"] = [-1, 13, 29, 43]
+    validate_config(config)
+    custom = {"source": "builtin", "layout": "custom", "domain": [60, 40],
+              "piers": [[20, 20, 2]], "diameter": 2.5, "profile": "inverse-c"}
+    config = copy.deepcopy(CONFIG)
+    config["scenarios"]["piers4"] = {**config["scenarios"]["piers4"], "flow": custom,
+                                     "gridmap": {"window": [5, 5, 0, 35, 35, 12.5], "n": 10},
+                                     "targets": [[1, 1, 1], [10, 10, 1]]}
+    validate_config(config)
+    merge = tmp_path / "m.yaml"
+    merge.write_text("a: &w {x: 1, n: 2}\nb: {<<: *w, n: 20}\n")
+    check_config_files([merge])
+    config = copy.deepcopy(CONFIG)
+    config["scenarios"]["pier2_upstream"]["flow"] = {"source": "builtin", "domain": [60, 40]}
+    with pytest.raises(UserError, match=r"flow\.domain: layout 'tandem' has its own"):
+        validate_config(config)
+    config = copy.deepcopy(CONFIG)
+    config["scenarios"]["pier2_upstream"]["flow"] = {"source": "export",
+                                                     "path": str(tmp_path / "nope.csv")}
+    with pytest.raises(UserError, match=r"pier2_upstream\.flow\.path: '.*nope\.csv': no such"):
+        validate_config(config)
+
+
+def test_a_sweep_of_eleven_points_names_the_right_one():
+    """'sweep-1' is a prefix of 'sweep-10': the point's name must match whole (review)."""
+    config = copy.deepcopy(CONFIG)
+    config["sweeps"]["nsweep"] = {"scenario": "pier2_upstream", "parameter": "gridmap.n",
+                                  "values": [30, 31, 32, 33, 34, 35, 36, 37, 38, 39, 10]}
+    with pytest.raises(UserError, match=re.escape(
+            "sweeps.nsweep.values[10] (gridmap.n = 10): scenarios.pier2_upstream: start")):
+        validate_config(config, source="config/config.yaml")

@@ -229,3 +229,20 @@ def test_fly_judges_by_the_plans_threshold_unless_told(tmp_path, capsys):
                     "--threshold", "40")
     assert json.loads(own.stdout)["paper_rule_infeasible_segments"] == []
     assert json.loads(told.stdout)["paper_rule_infeasible_segments"] == [0, 1, 2]
+
+
+@pytest.mark.parametrize("value, message", [
+    (None, "threshold_deg = None must be a number of degrees"),
+    (500, "threshold_deg = 500 must be in (0, 180]"),
+])
+def test_a_plan_record_s_bad_threshold_is_one_line_naming_the_plan(tmp_path, capsys, value,
+                                                                   message):
+    calm = tmp_path / "calm.npz"
+    uniform(0.3, 0.0).save(calm)
+    plan = run_main(capsys, "plan", calm, "--start", "1,1", "--goal", "4,4", "--json",
+                    "--algorithm", "exact")
+    record = {**json.loads(plan.stdout), "threshold_deg": value}
+    (tmp_path / "plan.json").write_text(json.dumps(record))
+    proc = run_cli("fly", tmp_path / "plan.json", calm, "--vmax", "1")
+    assert proc.returncode == 1 and proc.stderr.count("\n") == 1
+    assert f"plan.json: the record's {message}" in proc.stderr

@@ -455,7 +455,7 @@ def _check_same_grid(planned, gridmap, args) -> bool:
 def cmd_fly(args) -> int:
     from pierpath.ground.files import not_a_file
     from pierpath.ground.gridmap import load_gridmap
-    from planning.checks import check_task
+    from planning.checks import check_task, check_threshold
     from planning.flight import check_path_on, fly
 
     problem = not_a_file(args.plan, "plan file")
@@ -478,7 +478,12 @@ def cmd_fly(args) -> int:
                         f"made from a flow field by `pierpath gridmap`")
     threshold = args.threshold
     if threshold is None:          # the plan's own, as it was judged; else the default
-        threshold = record.get("threshold_deg", SCENARIO_DEFAULTS["threshold_deg"])
+        try:
+            threshold = check_threshold(record.get("threshold_deg",
+                                                   SCENARIO_DEFAULTS["threshold_deg"]))
+        except UserError as error:
+            raise UserError(f"{args.plan}: the record's {error}; or give --threshold") \
+                from None
     check_task(args.vmax, None, threshold, flow_map=gridmap, name="--vmax",
                where=f"{args.map}: ")
     known_grid = _check_same_grid(record.get("grid"), gridmap, args)

@@ -14,6 +14,7 @@ from pathlib import Path
 import yaml
 
 from pierpath.app.settings import (
+    LAYOUT_DEFAULTS,
     ROOT,
     STATIC_ALGORITHMS,
     TOUR_STRATEGIES,
@@ -24,7 +25,7 @@ from pierpath.app.settings import (
     scenario_settings,
 )
 from pierpath.ground.errors import UserError
-from pierpath.ground.files import not_a_file
+from pierpath.ground.files import not_a_file, why_missing
 
 SCHEMA_PATH = ROOT / "workflow" / "schemas" / "config.schema.yaml"
 
@@ -40,7 +41,13 @@ class _UniqueKeyLoader(yaml.SafeLoader):
     def construct_mapping(self, node, deep=False):
         seen = {}
         for key_node, _ in node.value:
-            key = self.construct_object(key_node, deep=deep)
+            if key_node.tag == "tag:yaml.org,2002:merge":    # `<<: *anchor`: keys it brings
+                continue                                     # may be overridden, as YAML says
+            try:
+                key = self.construct_object(key_node, deep=deep)
+                hash(key)
+            except (TypeError, yaml.YAMLError):              # left to PyYAML's own message
+                continue
             if key in seen:
                 raise _DuplicateKey(
                     None, None, f"key {key!r} appears twice in one mapping (lines "
@@ -224,13 +231,16 @@ def validate_config(config: dict, source: str = "config") -> dict:
 def _in_sweep_terms(message: str, config: dict) -> str:
     """A message about a sweep point's derived scenario ('scenarios.<sweep>-<k>') told in the
     words the user wrote: the sweep's value on its scenario."""
+    import re
+
     for sweep, points in sweep_scenarios(config).items():
         spec = config["sweeps"][sweep]
         for k, (value, name) in enumerate(points):
-            if f"scenarios.{name}" in message:
+            found = re.search(rf"scenarios\.{re.escape(name)}(?=[.:\s]|$)", message)
+            if found:
                 here = (f"sweeps.{sweep}.values[{k}] ({spec['parameter']} = {value:g}): "
                         f"scenarios.{spec['scenario']}")
-                return message.replace(f"scenarios.{name}", here, 1)
+                return message[:found.start()] + here + message[found.end():]
     return message
 
 
@@ -312,6 +322,8 @@ def _check_scenario(name: str, s: dict, source: str) -> None:
     flow = s["flow"] if has_flow else {"source": None, "layout": None}
     if flow["source"] == "export" and "path" not in flow:
         raise UserError(f"{where}.flow: source 'export' needs 'path' (the exported file)")
+    if flow["source"] == "export" and not resolve(flow["path"]).exists():
+        raise UserError(f"{where}.flow.path: {flow['path']!r}: {why_missing(flow['path'])}")
     if (flow["layout"] == "custom" and flow["source"] != "export"
             and not ("piers" in flow and "domain" in flow)):
         raise UserError(f"{where}.flow: layout 'custom' needs 'domain' [length, width] and "
@@ -329,16 +341,21 @@ def _check_given_keys(where: str, raw: dict) -> None:
         raise UserError(f"{where}.gridmap: a static map scenario has no flow to resample; "
                         f"'gridmap' belongs to a 'flow' scenario")
     flow = raw.get("flow") or {}
-    layout = flow.get("layout")
-    if layout not in (None, "custom"):
+    export = flow.get("source") == "export"
+    layout = flow.get("layout", LAYOUT_DEFAULTS.get(flow.get("source")))
+    if layout not in (None, "custom") and not export:   # an export's piers win (export_piers)
         for key in ("domain", "piers"):
             if key in flow:
                 raise UserError(f"{where}.flow.{key}: layout {layout!r} has its own; drop "
                                 f"'{key}', or give layout 'custom'")
-    if layout == "custom" and flow.get("source") != "export" and "diameter" in flow:
+    domain = flow.get("domain") or []
+    # a custom layout's piers carry their diameters; D still sets an inverse-C profile's
+    # default depth (5 D) when no height is given
+    depth_from_d = flow.get("profile") == "inverse-c" and flow.get("height") is None \
+        and len(domain) < 3
+    if layout == "custom" and not export and "diameter" in flow and not depth_from_d:
         raise UserError(f"{where}.flow.diameter: a custom layout's piers carry their own "
                         f"diameters ([x, y, D] in flow.piers); drop 'diameter'")
-    domain = flow.get("domain") or []
     if len(domain) == 3 and flow.get("height") is not None and flow["height"] != domain[2]:
         raise UserError(f"{where}.flow: domain gives the height {domain[2]:g} m and height "
                         f"{flow['height']:g} m: give it once")
@@ -400,18 +417,20 @@ def _check_points_on_flow_grid(where: str, s: dict) -> None:
 
 
 def _check_window_in_domain(where: str, window, domain) -> None:
-    """The grid-map window of a computed flow inside its domain and of its dimension (known
-    before the flow is: the stage would refuse it only after the solve)."""
+    """The grid-map window of a computed flow of its dimension and overlapping its domain
+    (known before the flow is: the stage would refuse it only after the solve; a window
+    partly outside is the stage's to judge, its uncovered cells obstacles)."""
     three_d = domain.height is not None
     if (len(window) == 6) != three_d:
         need = ("a 3D window (x0, y0, z0, x1, y1, z1)" if three_d else
                 "a 2D window (x0, y0, x1, y1)")
-        raise UserError(f"{where}.gridmap.window: the flow is {'3D' if three_d else '2D'}; "
-                        f"give {need}")
+        why = " (flow.height, a 3-value domain or the inverse-c profile)" if three_d else ""
+        raise UserError(f"{where}.gridmap.window: the flow is {'3D' if three_d else '2D'}"
+                        f"{why}; give {need}")
     sizes = [domain.length, domain.width] + ([domain.height] if three_d else [])
     k = len(sizes)
     for axis, (lo, hi, size) in enumerate(zip(window[:k], window[k:], sizes, strict=True)):
-        if lo < -1e-9 * size or hi > size * (1 + 1e-9):
+        if hi <= 0 or lo >= size:
             raise UserError(f"{where}.gridmap.window: {'xyz'[axis]} {lo:g}..{hi:g} m lies "
                             f"outside the flow's domain 0..{size:g} m")
 

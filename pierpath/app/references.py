@@ -27,6 +27,7 @@ import numpy as np
 
 from pierpath.ground.errors import UserError
 from pierpath.ground.files import atomic_dir, write_text_atomic
+from pierpath.ground.gridmap import at_least_vmax
 from planning.flowrule import DEFAULT_THRESHOLD_DEG
 
 log = logging.getLogger("pierpath")
@@ -602,7 +603,7 @@ def _reference_table(names, ref_dir) -> list[str]:
         mirror = "—"
         if prov.get("mirror_symmetric"):
             g = grids["m5"]
-            strong = ~g.obstacle & (g.speed >= prov["vmax"])
+            strong = ~g.obstacle & at_least_vmax(g.speed, prov["vmax"])
             union = int((strong | strong[:, ::-1]).sum())
             mirror = f"{(strong & strong[:, ::-1]).sum() / union:.2f}" if union else "1.00"
         st = prov.get("strouhal")

@@ -241,6 +241,17 @@ class GridMap:
         return buf.getvalue()
 
 
+#: relative rounding of a current's norm under which it still counts as vmax
+SPEED_ROUNDING = 1e-12
+
+
+def at_least_vmax(speed, vmax: float):
+    """The paper's "not less than the vehicle" (Eq. 12), the strong cells of every check:
+    speed ≥ vmax up to the rounding of the norm (|(−0.3, −0.72)| computes to
+    0.7799999999999999, not 0.78)."""
+    return np.asarray(speed) >= vmax * (1.0 - SPEED_ROUNDING)
+
+
 def _obstacle_array(obstacle) -> np.ndarray:
     """`obstacle` as a 2D/3D boolean array (booleans or 0/1 numbers), else a UserError."""
     arr = np.asarray(obstacle)
@@ -506,18 +517,18 @@ def _csv_grid(table, idx: np.ndarray, shape) -> tuple[float, tuple]:
 
 
 def _csv_current(table, header, shape, where) -> dict:
-    """The current's components of a grid map CSV (all of u, v[, w], or none), the speed
-    column checked against them."""
+    """The current's components of a grid map CSV (u and v, in 3D w too or not: then 0; or
+    none), the speed column checked against them."""
     path, rows, lines, col = table
     axes = ["u", "v", "w"][:len(shape)]
     flow_names = [c for c in axes if c in header]
     if not flow_names:
         return {}
-    if len(flow_names) < len(axes):
-        lacking = [c for c in axes if c not in flow_names]
+    if "u" not in flow_names or "v" not in flow_names:
+        lacking = [c for c in ("u", "v") if c not in flow_names]
         raise UserError(f"{path}: has column(s) {', '.join(flow_names)} of the current but not "
-                        f"{', '.join(lacking)}: give every component, or none for a map "
-                        f"without current")
+                        f"{', '.join(lacking)}: give u and v (and w in 3D, else 0), or none "
+                        f"for a map without current")
     values = _csv_numbers(path, rows, lines, col, flow_names)
     out = {}
     for a, name in enumerate(flow_names):

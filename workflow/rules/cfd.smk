@@ -4,6 +4,8 @@
 import os
 from pathlib import Path
 
+from pierpath.app.settings import resolve
+
 BUILTIN_CASES = sorted(c for c, s in CASE_SETTINGS.items() if s["flow"]["source"] == "builtin")
 OTHER_CASES = sorted(set(CASE_SETTINGS) - set(BUILTIN_CASES))
 
@@ -43,10 +45,11 @@ def export_files(wildcards):
     flow = CASE_SETTINGS[wildcards.case]["flow"]
     if flow["source"] != "export":
         return []
-    root = Path(flow["path"])
+    root = resolve(flow["path"])       # as the stage finds it (checked on start to exist)
     if not root.is_dir():
         return [str(root)]
-    return sorted(str(Path(d) / f) for d, _, files in os.walk(root) for f in files)
+    files = (Path(d) / f for d, _, names in os.walk(root) for f in names)
+    return sorted(str(f) for f in files if f.exists())      # not a dangling link
 
 
 rule flow:
