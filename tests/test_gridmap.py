@@ -150,3 +150,14 @@ def test_csv_map_mistakes_are_refused(tmp_path, text, message):
     (tmp_path / "m.csv").write_text(text)
     with pytest.raises(UserError, match=re.escape(message)):
         load_gridmap(tmp_path / "m.csv")
+
+
+def test_a_3d_csv_map_may_leave_w_out(tmp_path):
+    """w = 0 then, as for an .npz without w and GridMap itself (review: refused for a while)."""
+    rows = ["ix,iy,iz,u,v,obstacle"] + [f"{i},{j},{k},1,0,0" for k in (1, 2) for j in (1, 2)
+                                        for i in (1, 2)]
+    (tmp_path / "m.csv").write_text("\n".join(rows) + "\n")
+    g = load_gridmap(tmp_path / "m.csv")
+    assert g.ndim == 3 and g.has_flow
+    assert np.array_equal(g.velocity[..., 0], np.ones((2, 2, 2)))
+    assert not g.velocity[..., 2].any()

@@ -506,7 +506,9 @@ def _csv_grid(table, idx: np.ndarray, shape) -> tuple[float, tuple]:
     if steps and max(steps) - min(steps) > CSV_SQUARE_TOL * max(steps):
         apart = " and ".join(f"{spans[a]:g} m along {names[a]}" for a in axes)
         raise UserError(f"{path}: the cell centres are {apart} apart: a grid map's cells are "
-                        f"squares (cubes in 3D) of one size")
+                        f"squares (cubes in 3D) of one size (a CSV that pierpath wrote before "
+                        f"it kept full decimals reads so far from the origin: save it again "
+                        f"from its .npz or flow)")
     with np.errstate(over="ignore", invalid="ignore"):
         first_cell = np.argmin(idx.sum(axis=1))
         origin = centres[first_cell] - size * (idx[first_cell] - 0.5)
