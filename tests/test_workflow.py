@@ -321,6 +321,7 @@ def test_a_flow_scenario_s_point_on_a_pier_is_refused_before_any_job(tmp_path):
     """The goal on the export's pier: one line naming the scenario's field, before the export
     is read or anything is written (the flow would be computed first for an OpenFOAM case)."""
     workdir = make_workdir(tmp_path / "w", EXPORT_CONFIG.replace("goal: [1, 8]", "goal: [8, 8]"))
+    (workdir / "fluent.csv").write_text("not read on start\n")   # it must exist, unread
     proc = snakemake(workdir, "results/from_fluent")
     assert proc.returncode != 0 and "Traceback" not in proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("pierpath:")]
