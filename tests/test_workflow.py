@@ -367,12 +367,15 @@ def test_openfoam_flow_source_through_the_workflow(tmp_path):
 
 def test_a_sweep_expands_and_summarizes(fluent_run):
     import json
+    import re
 
     from pierpath.ground.seeding import seed_int
 
     summary = (fluent_run / "results" / "sweeps" / "speed" / "summary.md").read_text()
     assert "| 0.5 | GAM |" in summary and "| 1.3 | GAM |" in summary
-    assert "common random numbers" in summary and " ± " in summary     # the spread is shown
+    assert "common random numbers" in summary
+    # each cell shows the spread over the trials (mean ± SD), not the mean alone
+    assert re.search(r"^\| 1\.3 \| GAM \| [^|]+ \| \d+\.\d+ ± \d+\.\d+ \|", summary, re.M)
     assert (fluent_run / "results" / "sweeps" / "speed" / "sweep.png").is_file()
     # every point draws as its scenario does: a difference between points is not seed noise
     for point in ("speed-0", "speed-1"):

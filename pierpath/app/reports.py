@@ -201,8 +201,7 @@ def sweep_stage(settings: dict, summary_paths, out_dir) -> None:
             cells = [report.format_metric(m, ours.get(m)) for m in SWEEP_METRICS]
             writer.writerow([f"{value:g}", alg, *cells])
             # the table's cells carry the spread over the trials (mean ± SD, n of N)
-            shown = [ours.get("text", {}).get(m, c) for m, c in zip(SWEEP_METRICS, cells,
-                                                                     strict=True)]
+            shown = [report.cell_text(m, ours) for m in SWEEP_METRICS]
             md.append(f"| {value:g} | {report.LABELS.get(alg, alg)} | " + " | ".join(shown)
                       + " |")
     with atomic_dir(out_dir) as tmp:
