@@ -38,7 +38,6 @@ from scipy.spatial import Delaunay
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from cfd.artifact import FlowField  # noqa: E402
 from cfd.builtin import solve_builtin  # noqa: E402
 from cfd.geometry import four_piers, single_pier, tandem_piers  # noqa: E402
 from cfd.references import LAYOUTS  # noqa: E402
@@ -50,6 +49,7 @@ from cfd.resample import (  # noqa: E402
     flow_to_gridmap,
     local_spacing,
 )
+from tests.clouds import mesh_clouds  # noqa: E402
 
 WINDOW_2D = (18.0, 15.0, 48.0, 45.0)
 
@@ -71,17 +71,9 @@ def reference_flow(name: str, work: Path):
 
 
 def clouds(flow):
-    """The two clouds of a mesh flow: mesh points (cell values averaged) and cell centres."""
-    grid = flow.mesh.copy()
-    grid.clear_data()
-    grid.cell_data["U"] = flow.velocity
-    used = np.unique(grid.cell_connectivity)             # not the points no cell uses
-    pts = grid.cell_data_to_point_data()
-    meta = {k: v for k, v in flow.metadata.items() if k != "piers"}
-    meta["ndim"] = flow.ndim
-    return {"points": FlowField(np.asarray(grid.points)[used],
-                                np.asarray(pts.point_data["U"])[used], meta),
-            "centres": FlowField(np.asarray(grid.cell_centers().points), flow.velocity, meta)}
+    """The two clouds of a mesh flow (`tests.clouds.mesh_clouds`), its metadata without the
+    piers, as an export's would be."""
+    return mesh_clouds(flow, {k: v for k, v in flow.metadata.items() if k != "piers"})
 
 
 def in_mesh(mesh, pts, simp, nd):

@@ -10,6 +10,7 @@ from cfd.artifact import FlowField
 from cfd.resample import flow_to_gridmap
 from pierpath.ground.errors import UserError
 from pierpath.ground.gridmap import load_gridmap
+from tests.clouds import mesh_clouds
 
 U0, R, XC, YC = 1.2, 1.0, 15.0, 15.0
 
@@ -286,16 +287,8 @@ def test_bad_3d_input_raises_user_error(kwargs, message):
 #: between a few consecutive wall points (chords up to HOLE_EDGE_FACTOR wall spacings).
 EAR_DEPTH = 0.05
 def _clouds(flow):
-    """The mesh points (cell values averaged to them) and the cell centres, as point clouds."""
-    grid = flow.mesh.copy()
-    grid.clear_data()
-    grid.cell_data["U"] = flow.velocity
-    used = np.unique(grid.cell_connectivity)             # not the points no cell uses
-    pts = grid.cell_data_to_point_data()
-    meta = {"ndim": flow.ndim, "source": "test cloud"}
-    return {"points": FlowField(np.asarray(grid.points)[used],
-                                np.asarray(pts.point_data["U"])[used], meta),
-            "centres": FlowField(np.asarray(grid.cell_centers().points), flow.velocity, meta)}
+    """The mesh points and the cell centres, as point clouds (`tests.clouds.mesh_clouds`)."""
+    return mesh_clouds(flow, {"source": "test cloud"})
 
 
 @pytest.fixture(scope="module")
